@@ -1,0 +1,254 @@
+//! `#[model]`: the module's generated `Model` type and the callback that lets
+//! barriers and Lyapunov functions in other crates see the model.
+
+use crate::ast::{Module, Record};
+use crate::codegen::emit;
+use crate::diff::jacobian;
+use crate::errors::Errors;
+use crate::model::ModelSpec;
+use crate::structure::classify;
+use proc_macro2::{Ident, Span, TokenStream};
+use quote::{format_ident, quote};
+use syn::ItemMod;
+
+/// Expression of model variable `v` in generated code over slices `x`, `u`, `p`.
+pub fn model_var(spec: &ModelSpec, v: u32) -> TokenStream {
+    let (nx, nu) = (spec.nx() as u32, spec.nu() as u32);
+    let slot = |name: &str, i: u32| {
+        let name = Ident::new(name, Span::call_site());
+        let i = i as usize;
+        quote!(#name[#i])
+    };
+    if v < nx {
+        slot("x", v)
+    } else if v < nx + nu {
+        slot("u", v - nx)
+    } else {
+        slot("p", v - nx - nu)
+    }
+}
+
+pub fn expand(item: ItemMod) -> syn::Result<TokenStream> {
+    let mut errors = Errors::new();
+    let Some(module) = Module::from_syn(item, &mut errors) else {
+        return errors.finish(TokenStream::new());
+    };
+    let spec = ModelSpec::from_module(&module, &mut errors);
+    Ok(match (spec, errors.finish(())) {
+        (Some(mut spec), Ok(())) => generate(&module, &mut spec),
+        (_, result) => with_errors(result.err(), &module),
+    })
+}
+
+/// The compile errors plus the module without its functions, so the user's
+/// structs still exist and no secondary errors cascade.
+pub fn with_errors(error: Option<syn::Error>, module: &Module) -> TokenStream {
+    let error = error.map(syn::Error::into_compile_error);
+    let stub = module.without_functions();
+    quote!(#error #stub)
+}
+
+fn generate(module: &Module, spec: &mut ModelSpec) -> TokenStream {
+    let (nx, nu, np) = (spec.nx(), spec.nu(), spec.np());
+    let name = spec.name.to_string();
+    let state_names = spec.state.names();
+    let input_names = spec.input.names();
+    let param_names = spec.params.names();
+    let (f, inputs) = (spec.f.clone(), spec.inputs());
+    let structure = format_ident!("{}", classify(&mut spec.graph, &f, 0..inputs.end).variant_name());
+    let smooth = spec.graph.is_smooth(&spec.f);
+
+    let dfdx = jacobian(&mut spec.graph, &f, 0..nx as u32);
+    let dfdu = jacobian(&mut spec.graph, &f, inputs);
+    // Column-major (nalgebra's layout): entry (i, j) at j * rows + i.
+    let col_major = |m: &[Vec<crate::ir::Id>], cols: usize| -> Vec<crate::ir::Id> {
+        (0..cols).flat_map(|j| m.iter().map(move |row| row[j])).collect()
+    };
+    let mut lin_outputs = f.clone();
+    lin_outputs.extend(col_major(&dfdx, nx));
+    lin_outputs.extend(col_major(&dfdu, nu));
+    let var = |v: u32| model_var(spec, v);
+    let f_block = emit(&spec.graph, &f, &var);
+    let lin_block = emit(&spec.graph, &lin_outputs, &var);
+    let generated_lets = f_block.bindings + lin_block.bindings;
+    let (f_body, f_out) = (&f_block.body, &f_block.outputs);
+    let lin_body = &lin_block.body;
+    let fx_out = &lin_block.outputs[..nx];
+    let dfdx_out = &lin_block.outputs[nx..nx + nx * nx];
+    let dfdu_out = &lin_block.outputs[nx + nx * nx..];
+    let (i_nx, i_fx, i_nxx, i_nxu) = (0..nx, 0..nx, 0..nx * nx, 0..nx * nu);
+
+    let rt = quote!(::dsmpc);
+    let na = quote!(::dsmpc::__private::nalgebra);
+    let records = records_impl(&spec.state, &spec.input, &spec.params, module);
+    let callback = callback(module);
+    let doc = format!("The generated functions of model `{name}`: f, its Jacobians and the constants the runtime reads.");
+
+    let generated = quote! {
+        #[doc = #doc]
+        #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+        pub struct Model;
+
+        #[allow(clippy::all, clippy::pedantic, unused_parens)]
+        impl Model {
+            /// Name of the model (its module).
+            pub const NAME: &'static str = #name;
+            /// Number of states.
+            pub const NX: usize = #nx;
+            /// Number of inputs.
+            pub const NU: usize = #nu;
+            /// Number of run-time parameters.
+            pub const NP: usize = #np;
+            pub const STATE_NAMES: [&'static str; #nx] = [#(#state_names),*];
+            pub const INPUT_NAMES: [&'static str; #nu] = [#(#input_names),*];
+            pub const PARAM_NAMES: [&'static str; #np] = [#(#param_names),*];
+            /// Structure of f in (x, u): affine dynamics make one linearisation exact.
+            pub const DYNAMICS_STRUCTURE: #rt::Structure = #rt::Structure::#structure;
+            /// Whether f uses only smooth operations (no abs, min, max).
+            pub const SMOOTH: bool = #smooth;
+            /// Number of `let` bindings in the generated straight-line code.
+            pub const GENERATED_LETS: usize = #generated_lets;
+
+            /// x+ = f(x, u, p) into `out`.
+            #[inline]
+            pub fn f_into(x: &[f64], u: &[f64], p: &[f64], out: &mut [f64]) {
+                assert!(x.len() == #nx && u.len() == #nu && p.len() == #np && out.len() == #nx, "dimension mismatch");
+                #f_body
+                #( out[#i_nx] = #f_out; )*
+            }
+
+            /// f and its Jacobians in one pass (shared subexpressions),
+            /// `dfdx` (nx x nx) and `dfdu` (nx x nu) column-major.
+            #[inline]
+            pub fn linearize_into(x: &[f64], u: &[f64], p: &[f64], fx: &mut [f64], dfdx: &mut [f64], dfdu: &mut [f64]) {
+                assert!(x.len() == #nx && u.len() == #nu && p.len() == #np, "dimension mismatch");
+                assert!(fx.len() == #nx && dfdx.len() == #nx * #nx && dfdu.len() == #nx * #nu, "dimension mismatch");
+                #lin_body
+                #( fx[#i_fx] = #fx_out; )*
+                #( dfdx[#i_nxx] = #dfdx_out; )*
+                #( dfdu[#i_nxu] = #dfdu_out; )*
+            }
+
+            /// x+ = f(x, u, p).
+            pub fn f(x: &#na::SVector<f64, #nx>, u: &#na::SVector<f64, #nu>, p: &Params) -> #na::SVector<f64, #nx> {
+                let mut out = #na::SVector::<f64, #nx>::zeros();
+                Self::f_into(x.as_slice(), u.as_slice(), &p.to_array(), out.as_mut_slice());
+                out
+            }
+
+            /// (df/dx, df/du) at (x, u).
+            pub fn jacobians(x: &#na::SVector<f64, #nx>, u: &#na::SVector<f64, #nu>, p: &Params) -> (#na::SMatrix<f64, #nx, #nx>, #na::SMatrix<f64, #nx, #nu>) {
+                let mut fx = [0.0; #nx];
+                let mut a = #na::SMatrix::<f64, #nx, #nx>::zeros();
+                let mut b = #na::SMatrix::<f64, #nx, #nu>::zeros();
+                Self::linearize_into(x.as_slice(), u.as_slice(), &p.to_array(), &mut fx, a.as_mut_slice(), b.as_mut_slice());
+                (a, b)
+            }
+        }
+
+        impl #rt::VehicleModel for Model {
+            fn name(&self) -> &'static str { Self::NAME }
+            fn state_names(&self) -> &'static [&'static str] { &Self::STATE_NAMES }
+            fn input_names(&self) -> &'static [&'static str] { &Self::INPUT_NAMES }
+            fn param_names(&self) -> &'static [&'static str] { &Self::PARAM_NAMES }
+            fn structure(&self) -> #rt::Structure { Self::DYNAMICS_STRUCTURE }
+            fn step(&self, x: &[f64], u: &[f64], p: &[f64], out: &mut [f64]) { Self::f_into(x, u, p, out) }
+            fn linearize(&self, x: &[f64], u: &[f64], p: &[f64], fx: &mut [f64], dfdx: &mut [f64], dfdu: &mut [f64]) {
+                Self::linearize_into(x, u, p, fx, dfdx, dfdu)
+            }
+        }
+
+        #records
+        #callback
+    };
+    with_items(&module.item, generated)
+}
+
+/// The module with `generated` appended to its items.
+pub fn with_items(item: &ItemMod, generated: TokenStream) -> TokenStream {
+    let mut item = item.clone();
+    if let Some((_, items)) = &mut item.content {
+        items.push(syn::Item::Verbatim(generated));
+    }
+    quote!(#item)
+}
+
+/// Conversions between the user's structs and vectors / arrays.
+fn records_impl(state: &Record, input: &Record, params: &Record, module: &Module) -> TokenStream {
+    let na = quote!(::dsmpc::__private::nalgebra);
+    let vector_impl = |ty: &str, r: &Record| {
+        let ty = format_ident!("{}", ty);
+        let fields = &r.fields;
+        let n = fields.len();
+        let idx = 0..n;
+        quote! {
+            impl #ty {
+                /// Field names, in vector order.
+                pub const NAMES: [&'static str; #n] = [#(stringify!(#fields)),*];
+                /// The fields as a vector, in declaration order.
+                pub fn to_vector(&self) -> #na::SVector<f64, #n> {
+                    #na::SVector::<f64, #n>::from([#(self.#fields),*])
+                }
+                /// The struct from a vector in declaration order.
+                pub fn from_vector(v: &#na::SVector<f64, #n>) -> Self {
+                    let _ = v;
+                    Self { #(#fields: v[#idx]),* }
+                }
+            }
+        }
+    };
+    let state_impl = vector_impl("State", state);
+    let input_impl = vector_impl("Input", input);
+    let params_impl = params_impl(params, module.params_declared);
+    quote!(#state_impl #input_impl #params_impl)
+}
+
+/// `Params::to_array`/`from_array`, declaring an empty `Params` when the module has none.
+pub fn params_impl(params: &Record, declared: bool) -> TokenStream {
+    let fields = &params.fields;
+    let n = fields.len();
+    let idx = 0..n;
+    let decl = if declared {
+        quote!()
+    } else {
+        quote! {
+            /// This declaration has no run-time parameters.
+            #[derive(Clone, Copy, Debug, Default, PartialEq)]
+            pub struct Params {}
+        }
+    };
+    quote! {
+        #decl
+        impl Params {
+            /// Field names, in array order.
+            pub const NAMES: [&'static str; #n] = [#(stringify!(#fields)),*];
+            /// The parameters as an array, in declaration order.
+            pub fn to_array(&self) -> [f64; #n] {
+                [#(self.#fields),*]
+            }
+            /// The parameters from an array in declaration order.
+            pub fn from_array(a: [f64; #n]) -> Self {
+                let _ = a;
+                Self { #(#fields: a[#idx]),* }
+            }
+        }
+    }
+}
+
+/// A hidden `macro_rules!` replaying the model's tokens into the barrier and
+/// Lyapunov macros, so they can be declared in any crate (the callback pattern).
+fn callback(module: &Module) -> TokenStream {
+    let name = format_ident!("__dsmpc_model_{}", module.name);
+    let item = &module.item;
+    quote! {
+        #[doc(hidden)]
+        #[macro_export]
+        macro_rules! #name {
+            ($kind:ident ($($path:tt)*) { $($decl:tt)* }) => {
+                ::dsmpc::__private::expand_with_model! { $kind ($($path)*) { #item } { $($decl)* } }
+            };
+        }
+        #[doc(hidden)]
+        pub use #name as __dsmpc_model;
+    }
+}

@@ -1,0 +1,59 @@
+//! Compile-time engine of dsmpc. Use it through the `dsmpc` crate, which
+//! re-exports these macros and holds the traits the generated code implements.
+//!
+//! A declaration is an ordinary Rust module; the macros lower its expressions
+//! into a hash-consed expression graph (`ir`), derive the discrete-time
+//! relative degree (`reldeg`), build the psi chain, differentiate (`diff`),
+//! classify structure (`structure`) and emit straight-line code (`codegen`).
+//! See the `dsmpc` crate documentation for a complete example.
+
+mod ast;
+mod barrier;
+mod codegen;
+mod diff;
+mod errors;
+mod expand_model;
+mod ir;
+mod lower;
+mod lyapunov;
+mod model;
+mod reldeg;
+mod structure;
+mod with_model;
+
+#[cfg(test)]
+mod tests;
+
+use proc_macro::TokenStream;
+
+/// Declares a vehicle model: `State`, `Input`, optional `Params` structs of
+/// `f64` fields and `fn step(x: &State, u: &Input, p: &Params) -> State`.
+#[proc_macro_attribute]
+pub fn model(args: TokenStream, item: TokenStream) -> TokenStream {
+    let args = proc_macro2::TokenStream::from(args);
+    if !args.is_empty() {
+        return syn::Error::new_spanned(args, "`#[model]` takes no arguments").into_compile_error().into();
+    }
+    let item = syn::parse_macro_input!(item as syn::ItemMod);
+    expand_model::expand(item).unwrap_or_else(syn::Error::into_compile_error).into()
+}
+
+/// Declares a barrier h(x, p) >= 0 for a model: `#[barrier(model = path)]` on a
+/// module with an optional `Params` struct and `fn h(x: &State, p: &Params) -> f64`.
+#[proc_macro_attribute]
+pub fn barrier(args: TokenStream, item: TokenStream) -> TokenStream {
+    with_model::forward("barrier", args.into(), item.into()).into()
+}
+
+/// Declares a formation Lyapunov function v(y, p) for a model:
+/// `#[lyapunov(model = path)]` on a module with `fn v(y: &State, p: &Params) -> f64`.
+#[proc_macro_attribute]
+pub fn lyapunov(args: TokenStream, item: TokenStream) -> TokenStream {
+    with_model::forward("lyapunov", args.into(), item.into()).into()
+}
+
+#[doc(hidden)]
+#[proc_macro]
+pub fn expand_with_model(input: TokenStream) -> TokenStream {
+    with_model::expand(input.into()).unwrap_or_else(syn::Error::into_compile_error).into()
+}

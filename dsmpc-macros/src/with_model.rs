@@ -1,0 +1,85 @@
+//! The callback pattern: `#[barrier(model = path)]` asks the model's hidden
+//! `macro_rules!` (emitted by `#[model]`) to replay the model's tokens, which
+//! come back here together with the declaration.
+
+use crate::ast::Module;
+use crate::errors::Errors;
+use crate::model::ModelSpec;
+use proc_macro2::TokenStream;
+use quote::quote;
+use syn::parse::{Parse, ParseStream};
+use syn::{braced, parenthesized, Ident, ItemMod, Path, Token};
+
+/// `model = path`.
+struct ModelArg(Path);
+
+impl Parse for ModelArg {
+    fn parse(input: ParseStream) -> syn::Result<Self> {
+        let key: Ident = input.parse()?;
+        if key != "model" {
+            return Err(syn::Error::new(key.span(), "expected `model = path::to::model`"));
+        }
+        input.parse::<Token![=]>()?;
+        let path: Path = input.parse()?;
+        if !input.is_empty() {
+            return Err(input.error("expected only `model = path::to::model`"));
+        }
+        Ok(ModelArg(path))
+    }
+}
+
+/// Expands the attribute into a call of the model's callback macro.
+pub fn forward(kind: &str, args: TokenStream, item: TokenStream) -> TokenStream {
+    let kind = Ident::new(kind, proc_macro2::Span::call_site());
+    let path = match syn::parse2::<ModelArg>(args.clone()) {
+        Ok(ModelArg(path)) => path,
+        Err(e) if args.is_empty() => {
+            let e = syn::Error::new(e.span(), format!("`#[{kind}]` needs the model it is declared for: `#[{kind}(model = path::to::model)]`"));
+            return e.into_compile_error();
+        }
+        Err(e) => return e.into_compile_error(),
+    };
+    if let Err(e) = syn::parse2::<ItemMod>(item.clone()) {
+        return e.into_compile_error();
+    }
+    quote!(#path::__dsmpc_model! { #kind (#path) { #item } })
+}
+
+/// `kind (path) { model module } { declaration module }`.
+struct Callback {
+    kind: Ident,
+    path: Path,
+    model: ItemMod,
+    decl: ItemMod,
+}
+
+impl Parse for Callback {
+    fn parse(input: ParseStream) -> syn::Result<Self> {
+        let kind = input.parse()?;
+        let content;
+        parenthesized!(content in input);
+        let path = content.parse()?;
+        let content;
+        braced!(content in input);
+        let model = content.parse()?;
+        let content;
+        braced!(content in input);
+        let decl = content.parse()?;
+        Ok(Callback { kind, path, model, decl })
+    }
+}
+
+pub fn expand(input: TokenStream) -> syn::Result<TokenStream> {
+    let cb: Callback = syn::parse2(input)?;
+    let mut errors = Errors::new();
+    let model = Module::from_syn(cb.model, &mut errors).and_then(|m| ModelSpec::from_module(&m, &mut errors));
+    let decl = Module::from_syn(cb.decl, &mut errors);
+    let (Some(mut model), Some(decl), true) = (model, decl, errors.is_empty()) else {
+        return errors.finish(TokenStream::new());
+    };
+    Ok(if cb.kind == "barrier" {
+        crate::barrier::expand(&mut model, &cb.path, &decl)
+    } else {
+        crate::lyapunov::expand(&mut model, &decl)
+    })
+}

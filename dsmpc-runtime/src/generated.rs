@@ -1,0 +1,86 @@
+//! The interface between generated code and the runtime.
+//!
+//! The macros emit a unit type per declaration (`Model`, `Barrier`,
+//! `Lyapunov`) with typed, fixed-size functions and constants, and implement
+//! these object-safe traits on slices so the runtime can hold models chosen
+//! at run time (from a scenario file). Matrices are column-major, as in
+//! nalgebra. Slices of the wrong length are a programming error and panic.
+
+/// Structure class of a generated function in its decision variables,
+/// ordered from most to least special.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Structure {
+    /// Does not depend on the variables.
+    Constant,
+    /// Affine: one linearisation is exact.
+    Affine,
+    /// Quadratic with a constant positive semidefinite Hessian.
+    ConvexQuadratic,
+    /// Anything else: linearise at every iterate.
+    General,
+}
+
+/// A discrete-time model x+ = f(x, u, p) declared with `#[model]`.
+pub trait VehicleModel: Send + Sync {
+    /// Name of the declaring module.
+    fn name(&self) -> &'static str;
+    /// State names, in vector order.
+    fn state_names(&self) -> &'static [&'static str];
+    /// Input names, in vector order.
+    fn input_names(&self) -> &'static [&'static str];
+    /// Run-time parameter names, in vector order.
+    fn param_names(&self) -> &'static [&'static str];
+    /// Structure of f in (x, u).
+    fn structure(&self) -> Structure;
+    /// Number of states.
+    fn nx(&self) -> usize {
+        self.state_names().len()
+    }
+    /// Number of inputs.
+    fn nu(&self) -> usize {
+        self.input_names().len()
+    }
+    /// x+ = f(x, u, p) into `out`.
+    fn step(&self, x: &[f64], u: &[f64], p: &[f64], out: &mut [f64]);
+    /// f(x, u, p), df/dx and df/du (column-major) in one pass.
+    fn linearize(&self, x: &[f64], u: &[f64], p: &[f64], fx: &mut [f64], dfdx: &mut [f64], dfdu: &mut [f64]);
+}
+
+/// A barrier h(x, p) >= 0 of relative degree m, declared with `#[barrier]`.
+///
+/// `mp` are the model's parameters, `p` the barrier's, `phi[l - 1]` the
+/// class-K gain of level l of the psi chain (eq. `psi`).
+#[allow(clippy::too_many_arguments)]
+pub trait SafetyBarrier: Send + Sync {
+    /// Name of the declaring module.
+    fn name(&self) -> &'static str;
+    /// Name of the model the barrier was declared for.
+    fn model_name(&self) -> &'static str;
+    /// Barrier parameter names.
+    fn param_names(&self) -> &'static [&'static str];
+    /// Discrete-time relative degree m.
+    fn relative_degree(&self) -> usize;
+    /// Structure of psi_m in (x, u).
+    fn psi_structure(&self) -> Structure;
+    /// psi_0 = h, ..., psi_m into `out` (m + 1 values).
+    fn psi(&self, x: &[f64], u: &[f64], mp: &[f64], p: &[f64], phi: &[f64], out: &mut [f64]);
+    /// psi_m with its gradients in x and u.
+    fn psi_m_gradient(&self, x: &[f64], u: &[f64], mp: &[f64], p: &[f64], phi: &[f64], gx: &mut [f64], gu: &mut [f64]) -> f64;
+    /// h with its gradient in x.
+    fn h_gradient(&self, x: &[f64], p: &[f64], gx: &mut [f64]) -> f64;
+}
+
+/// A convex quadratic Lyapunov function v(y, p) of an edge's formation error,
+/// declared with `#[lyapunov]`.
+pub trait LyapunovFunction: Send + Sync {
+    /// Name of the declaring module.
+    fn name(&self) -> &'static str;
+    /// Name of the model whose state y is laid out as.
+    fn model_name(&self) -> &'static str;
+    /// Parameter names.
+    fn param_names(&self) -> &'static [&'static str];
+    /// v(y).
+    fn value(&self, y: &[f64], p: &[f64]) -> f64;
+    /// v(y) with its gradient and Hessian (column-major).
+    fn derivatives(&self, y: &[f64], p: &[f64], grad: &mut [f64], hess: &mut [f64]) -> f64;
+}

@@ -1,0 +1,162 @@
+//! The vehicle models. Each is an ordinary Rust module; `#[dsmpc::model]`
+//! generates its `Model` type (f, Jacobians, structure class, names).
+#![allow(missing_docs)]
+
+/// The paper's vehicle, eq. `ex1`: planar position and velocity with cubic drag `a v^3`.
+#[dsmpc::model]
+pub mod paper_vehicle {
+    /// Position and velocity.
+    pub struct State {
+        pub px: f64,
+        pub py: f64,
+        pub vx: f64,
+        pub vy: f64,
+    }
+    /// Acceleration command.
+    pub struct Input {
+        pub ux: f64,
+        pub uy: f64,
+    }
+    /// Sampling time and drag coefficient (paper: delta = 0.1, a = -3).
+    pub struct Params {
+        pub delta: f64,
+        pub a: f64,
+    }
+    /// x+ = f(x, u), eq. `ex1`.
+    pub fn step(x: &State, u: &Input, p: &Params) -> State {
+        State {
+            px: x.px + p.delta * x.vx,
+            py: x.py + p.delta * x.vy,
+            vx: x.vx + p.delta * (p.a * x.vx.powi(3) + u.ux),
+            vy: x.vy + p.delta * (p.a * x.vy.powi(3) + u.uy),
+        }
+    }
+}
+
+/// Planar double integrator, forward Euler like eq. `ex1` (affine dynamics).
+#[dsmpc::model]
+pub mod double_integrator {
+    /// Position and velocity.
+    pub struct State {
+        pub px: f64,
+        pub py: f64,
+        pub vx: f64,
+        pub vy: f64,
+    }
+    /// Acceleration.
+    pub struct Input {
+        pub ax: f64,
+        pub ay: f64,
+    }
+    /// Sampling time.
+    pub struct Params {
+        pub delta: f64,
+    }
+    /// p+ = p + delta v, v+ = v + delta a.
+    pub fn step(x: &State, u: &Input, p: &Params) -> State {
+        State {
+            px: x.px + p.delta * x.vx,
+            py: x.py + p.delta * x.vy,
+            vx: x.vx + p.delta * u.ax,
+            vy: x.vy + p.delta * u.ay,
+        }
+    }
+}
+
+/// Kinematic unicycle with a speed state; inputs are turn rate and acceleration.
+#[dsmpc::model]
+pub mod unicycle {
+    /// Position, heading and forward speed.
+    pub struct State {
+        pub px: f64,
+        pub py: f64,
+        pub theta: f64,
+        pub v: f64,
+    }
+    /// Turn rate and forward acceleration.
+    pub struct Input {
+        pub omega: f64,
+        pub accel: f64,
+    }
+    /// Sampling time.
+    pub struct Params {
+        pub delta: f64,
+    }
+    /// Forward Euler of the unicycle.
+    pub fn step(x: &State, u: &Input, p: &Params) -> State {
+        State {
+            px: x.px + p.delta * x.v * x.theta.cos(),
+            py: x.py + p.delta * x.v * x.theta.sin(),
+            theta: x.theta + p.delta * u.omega,
+            v: x.v + p.delta * u.accel,
+        }
+    }
+}
+
+/// 3-D point mass driven by jerk: position, velocity and acceleration states.
+#[dsmpc::model]
+pub mod point_mass_3d {
+    /// Position, velocity and acceleration in 3-D.
+    pub struct State {
+        pub px: f64,
+        pub py: f64,
+        pub pz: f64,
+        pub vx: f64,
+        pub vy: f64,
+        pub vz: f64,
+        pub ax: f64,
+        pub ay: f64,
+        pub az: f64,
+    }
+    /// Jerk.
+    pub struct Input {
+        pub jx: f64,
+        pub jy: f64,
+        pub jz: f64,
+    }
+    /// Sampling time.
+    pub struct Params {
+        pub delta: f64,
+    }
+    /// Forward Euler of the triple integrator.
+    pub fn step(x: &State, u: &Input, p: &Params) -> State {
+        let d = p.delta;
+        State {
+            px: x.px + d * x.vx,
+            py: x.py + d * x.vy,
+            pz: x.pz + d * x.vz,
+            vx: x.vx + d * x.ax,
+            vy: x.vy + d * x.ay,
+            vz: x.vz + d * x.az,
+            ax: x.ax + d * u.jx,
+            ay: x.ay + d * u.jy,
+            az: x.az + d * u.jz,
+        }
+    }
+}
+
+/// Planar single integrator: the input is the velocity.
+#[dsmpc::model]
+pub mod single_integrator {
+    /// Position.
+    pub struct State {
+        pub px: f64,
+        pub py: f64,
+    }
+    /// Velocity.
+    pub struct Input {
+        pub vx: f64,
+        pub vy: f64,
+    }
+    /// Sampling time.
+    pub struct Params {
+        pub delta: f64,
+    }
+    /// p+ = p + delta v.
+    pub fn step(x: &State, u: &Input, p: &Params) -> State {
+        State {
+            px: x.px + p.delta * u.vx,
+            py: x.py + p.delta * u.vy,
+        }
+    }
+}

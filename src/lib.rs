@@ -1,0 +1,3 @@
+//! dsmpc: distributed safety-critical MPC (DHCBF + DCLF) for multi-agent systems.
+pub use dsmpc_models as models;
+pub use dsmpc_runtime::*;

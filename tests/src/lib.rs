@@ -1,0 +1,1 @@
+//! Integration and trybuild tests of the dsmpc workspace (see `tests/`).
