@@ -40,7 +40,10 @@ impl Module {
     /// Reads a module and its `State`, `Input`, `Params` structs and functions.
     pub fn from_syn(item: ItemMod, errors: &mut Errors) -> Option<Module> {
         let Some((_, items)) = &item.content else {
-            errors.at(&item, "a dsmpc declaration must be an inline module: `mod name { ... }`");
+            errors.at(
+                &item,
+                "a dsmpc declaration must be an inline module: `mod name { ... }`",
+            );
             return None;
         };
         let mut module = Module {
@@ -97,7 +100,10 @@ fn record(s: &ItemStruct, errors: &mut Errors) -> Record {
             for f in &named.named {
                 let Some(ident) = &f.ident else { continue };
                 if !is_f64(&f.ty) {
-                    errors.at(&f.ty, format!("field `{ident}` of `{}` must have type `f64`", s.ident));
+                    errors.at(
+                        &f.ty,
+                        format!("field `{ident}` of `{}` must have type `f64`", s.ident),
+                    );
                 }
                 if fields.contains(ident) {
                     errors.at(ident, format!("duplicate name `{ident}` in `{}`", s.ident));
@@ -108,7 +114,10 @@ fn record(s: &ItemStruct, errors: &mut Errors) -> Record {
         Fields::Unit => {}
         Fields::Unnamed(_) => errors.at(
             &s.ident,
-            format!("`{}` must have named `f64` fields: `struct {} {{ name: f64, ... }}`", s.ident, s.ident),
+            format!(
+                "`{}` must have named `f64` fields: `struct {} {{ name: f64, ... }}`",
+                s.ident, s.ident
+            ),
         ),
     }
     Record { fields }

@@ -18,14 +18,23 @@ use syn::Path;
 pub fn reject_inputs(f: &syn::ItemFn, what: &str, errors: &mut Errors) {
     for arg in args(f, &mut Errors::new()) {
         if arg.type_name == "Input" {
-            errors.at(&arg.type_name, format!("{what} depends on the state only; it cannot take the input"));
+            errors.at(
+                &arg.type_name,
+                format!("{what} depends on the state only; it cannot take the input"),
+            );
         }
     }
 }
 
 /// Lowers the function `name` of a barrier or Lyapunov module with its state
 /// argument at the model's states and its `Params` after the model's variables.
-pub fn lower_state_function(model: &mut ModelSpec, module: &Module, name: &str, what: &str, errors: &mut Errors) -> Option<(Id, syn::Expr)> {
+pub fn lower_state_function(
+    model: &mut ModelSpec,
+    module: &Module,
+    name: &str,
+    what: &str,
+    errors: &mut Errors,
+) -> Option<(Id, syn::Expr)> {
     let signature = format!("{name}(x: &State, p: &Params) -> f64");
     let f = module.function(name, &signature, errors)?;
     reject_inputs(f, what, errors);
@@ -63,8 +72,17 @@ fn no_relative_degree(model: &ModelSpec, module: &Module, h: Id) -> String {
         .filter(|&(i, _)| model.graph.depends_on(&[h], i as u32..i as u32 + 1))
         .map(|(_, s)| format!("`{s}`"))
         .collect();
-    let inputs: Vec<String> = model.input.fields.iter().map(|s| format!("`{s}`")).collect();
-    let depends = if states.is_empty() { "no state".to_string() } else { format!("the states {}", states.join(", ")) };
+    let inputs: Vec<String> = model
+        .input
+        .fields
+        .iter()
+        .map(|s| format!("`{s}`"))
+        .collect();
+    let depends = if states.is_empty() {
+        "no state".to_string()
+    } else {
+        format!("the states {}", states.join(", "))
+    };
     format!(
         "barrier `{}` has no discrete-time relative degree up to the state dimension {} of model `{}`: \
          d/du [h o fbar^l o f(x, u)] is identically zero for l = 0..{} and the inputs {}; h depends on {depends}, \
@@ -77,7 +95,13 @@ fn no_relative_degree(model: &ModelSpec, module: &Module, h: Id) -> String {
     )
 }
 
-fn generate(model: &mut ModelSpec, model_path: &Path, module: &Module, h: Id, m: usize) -> TokenStream {
+fn generate(
+    model: &mut ModelSpec,
+    model_path: &Path,
+    module: &Module,
+    h: Id,
+    m: usize,
+) -> TokenStream {
     let (nx, nu, nb) = (model.nx(), model.nu(), module.params.fields.len());
     let b_first = model.next_var();
     let phi_first = b_first + nb as u32;
@@ -88,7 +112,10 @@ fn generate(model: &mut ModelSpec, model_path: &Path, module: &Module, h: Id, m:
     let grad_psi: Vec<Id> = jacobian(g, &[psi_m], 0..(nx + nu) as u32).remove(0);
     let grad_h: Vec<Id> = jacobian(g, &[h], 0..nx as u32).remove(0);
     let h_structure = format_ident!("{}", classify(g, &[h], 0..nx as u32).variant_name());
-    let psi_structure = format_ident!("{}", classify(g, &[psi_m], 0..(nx + nu) as u32).variant_name());
+    let psi_structure = format_ident!(
+        "{}",
+        classify(g, &[psi_m], 0..(nx + nu) as u32).variant_name()
+    );
     let smooth = g.is_smooth(&chain);
 
     let var = |v: u32| -> TokenStream {

@@ -31,7 +31,11 @@ pub fn emit(g: &Graph, outputs: &[Id], var: &dyn Fn(u32) -> TokenStream) -> Bloc
         bindings += 1;
     }
     let outputs = outputs.iter().map(|&id| operand(g, id, var)).collect();
-    Block { body, outputs, bindings }
+    Block {
+        body,
+        outputs,
+        bindings,
+    }
 }
 
 fn is_leaf(g: &Graph, id: Id) -> bool {

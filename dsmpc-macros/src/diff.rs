@@ -138,7 +138,9 @@ fn binary_rule(g: &mut Graph, op: Binary, (a, da): (Id, Id), (b, db): (Id, Id), 
 /// The Jacobian d roots / d vars, row-major: `result[i][j] = d roots[i] / d vars[j]`.
 pub fn jacobian(g: &mut Graph, roots: &[Id], vars: std::ops::Range<u32>) -> Vec<Vec<Id>> {
     let columns: Vec<Vec<Id>> = vars.map(|v| derivative(g, roots, v)).collect();
-    (0..roots.len()).map(|i| columns.iter().map(|c| c[i]).collect()).collect()
+    (0..roots.len())
+        .map(|i| columns.iter().map(|c| c[i]).collect())
+        .collect()
 }
 
 #[cfg(test)]
@@ -154,7 +156,11 @@ mod tests {
         let f = g.mul(x, s); // x sin x
         let df = derivative(&mut g, &[f], 0)[0];
         let at = 0.7_f64;
-        assert_relative_eq!(g.eval(&[df], &[at])[0], at.sin() + at * at.cos(), epsilon = 1e-14);
+        assert_relative_eq!(
+            g.eval(&[df], &[at])[0],
+            at.sin() + at * at.cos(),
+            epsilon = 1e-14
+        );
     }
 
     #[test]
@@ -163,7 +169,8 @@ mod tests {
         let (x, y) = (g.var(0), g.var(1));
         let e = g.unary(Unary::Exp, x);
         let f = g.mul(e, x);
-        assert!(g.is_zero(derivative(&mut g, &[f], 1)[0]));
+        let d = derivative(&mut g, &[f], 1)[0];
+        assert!(g.is_zero(d));
         let _ = y;
     }
 }

@@ -176,7 +176,9 @@ impl Graph {
         match (op, self.node(a)) {
             (Unary::Neg, Node::Unary(Unary::Neg, inner)) => inner,
             (Unary::Neg, Node::Binary(Binary::Sub, x, y)) => self.binary(Binary::Sub, y, x),
-            (Unary::Abs, Node::Unary(Unary::Abs | Unary::Neg, inner)) => self.unary(Unary::Abs, inner),
+            (Unary::Abs, Node::Unary(Unary::Abs | Unary::Neg, inner)) => {
+                self.unary(Unary::Abs, inner)
+            }
             _ => self.intern(Node::Unary(op, a)),
         }
     }
@@ -188,7 +190,11 @@ impl Graph {
         if let Some(id) = self.simplify_binary(op, a, b) {
             return id;
         }
-        let (a, b) = if op.is_commutative() && b < a { (b, a) } else { (a, b) };
+        let (a, b) = if op.is_commutative() && b < a {
+            (b, a)
+        } else {
+            (a, b)
+        };
         self.intern(Node::Binary(op, a, b))
     }
 
@@ -317,7 +323,10 @@ impl Graph {
     /// `map[v]` is the replacement of `Var(v)`; `None` keeps the variable.
     pub fn substitute(&mut self, roots: &[Id], map: &[Option<Id>]) -> Vec<Id> {
         let mut memo: HashMap<Id, Id> = HashMap::new();
-        roots.iter().map(|&r| self.substitute_one(r, map, &mut memo)).collect()
+        roots
+            .iter()
+            .map(|&r| self.substitute_one(r, map, &mut memo))
+            .collect()
     }
 
     fn substitute_one(&mut self, root: Id, map: &[Option<Id>], memo: &mut HashMap<Id, Id>) -> Id {
@@ -367,21 +376,28 @@ impl Graph {
             }
             stack.extend(self.children(id));
         }
-        (0..self.nodes.len() as u32).map(Id).filter(|id| seen[id.0 as usize]).collect()
+        (0..self.nodes.len() as u32)
+            .map(Id)
+            .filter(|id| seen[id.0 as usize])
+            .collect()
     }
 
     /// Whether any node reachable from `roots` is `Var(v)` for a `v` in `vars`.
     pub fn depends_on(&self, roots: &[Id], vars: std::ops::Range<u32>) -> bool {
-        self.reachable(roots).into_iter().any(|id| matches!(self.node(id), Node::Var(v) if vars.contains(&v)))
+        self.reachable(roots)
+            .into_iter()
+            .any(|id| matches!(self.node(id), Node::Var(v) if vars.contains(&v)))
     }
 
     /// Whether every operation reachable from `roots` is smooth.
     pub fn is_smooth(&self, roots: &[Id]) -> bool {
-        self.reachable(roots).into_iter().all(|id| match self.node(id) {
-            Node::Unary(op, _) => op.is_smooth(),
-            Node::Binary(op, _, _) => op.is_smooth(),
-            _ => true,
-        })
+        self.reachable(roots)
+            .into_iter()
+            .all(|id| match self.node(id) {
+                Node::Unary(op, _) => op.is_smooth(),
+                Node::Binary(op, _, _) => op.is_smooth(),
+                _ => true,
+            })
     }
 
     /// Evaluates `roots` with `vars[v]` as the value of `Var(v)`.

@@ -32,10 +32,14 @@ use proc_macro::TokenStream;
 pub fn model(args: TokenStream, item: TokenStream) -> TokenStream {
     let args = proc_macro2::TokenStream::from(args);
     if !args.is_empty() {
-        return syn::Error::new_spanned(args, "`#[model]` takes no arguments").into_compile_error().into();
+        return syn::Error::new_spanned(args, "`#[model]` takes no arguments")
+            .into_compile_error()
+            .into();
     }
     let item = syn::parse_macro_input!(item as syn::ItemMod);
-    expand_model::expand(item).unwrap_or_else(syn::Error::into_compile_error).into()
+    expand_model::expand(item)
+        .unwrap_or_else(syn::Error::into_compile_error)
+        .into()
 }
 
 /// Declares a barrier h(x, p) >= 0 for a model: `#[barrier(model = path)]` on a
@@ -55,5 +59,7 @@ pub fn lyapunov(args: TokenStream, item: TokenStream) -> TokenStream {
 #[doc(hidden)]
 #[proc_macro]
 pub fn expand_with_model(input: TokenStream) -> TokenStream {
-    with_model::expand(input.into()).unwrap_or_else(syn::Error::into_compile_error).into()
+    with_model::expand(input.into())
+        .unwrap_or_else(syn::Error::into_compile_error)
+        .into()
 }

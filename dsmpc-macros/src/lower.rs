@@ -5,7 +5,8 @@ use crate::errors::Errors;
 use crate::ir::{Binary, Graph, Id, Unary};
 use syn::{BinOp, Block, Expr, Ident, Lit, Pat, Stmt, UnOp};
 
-const SUPPORTED: &str = "supported: literals, names, + - * /, unary minus, powi, powf, sqrt, sin, cos, \
+const SUPPORTED: &str =
+    "supported: literals, names, + - * /, unary minus, powi, powf, sqrt, sin, cos, \
 tan, exp, ln, tanh, atan2, abs, min, max, field access such as `x.px`, and `let` bindings";
 
 /// A struct argument in scope: `binding.field` is `Var(first + index)`.
@@ -25,16 +26,30 @@ pub struct Scope {
 
 impl Scope {
     pub fn bind_record(&mut self, binding: Ident, type_name: &str, record: &Record, first: u32) {
-        self.records.push(RecordBinding { binding, type_name: type_name.to_string(), record: record.clone(), first });
+        self.records.push(RecordBinding {
+            binding,
+            type_name: type_name.to_string(),
+            record: record.clone(),
+            first,
+        });
     }
 
     fn local(&self, name: &str) -> Option<Id> {
-        self.locals.iter().rev().find(|(n, _)| n == name).map(|&(_, id)| id)
+        self.locals
+            .iter()
+            .rev()
+            .find(|(n, _)| n == name)
+            .map(|&(_, id)| id)
     }
 }
 
 /// Lowers the `let` statements of a body; returns its tail expression.
-pub fn lower_lets<'b>(g: &mut Graph, scope: &mut Scope, body: &'b Block, errors: &mut Errors) -> Option<&'b Expr> {
+pub fn lower_lets<'b>(
+    g: &mut Graph,
+    scope: &mut Scope,
+    body: &'b Block,
+    errors: &mut Errors,
+) -> Option<&'b Expr> {
     let mut tail = None;
     for (i, stmt) in body.stmts.iter().enumerate() {
         let last = i + 1 == body.stmts.len();
@@ -57,7 +72,10 @@ pub fn lower_lets<'b>(g: &mut Graph, scope: &mut Scope, body: &'b Block, errors:
                     continue;
                 };
                 if init.diverge.is_some() {
-                    errors.at(local, format!("`let ... else` is not supported; {SUPPORTED}"));
+                    errors.at(
+                        local,
+                        format!("`let ... else` is not supported; {SUPPORTED}"),
+                    );
                     continue;
                 }
                 if let Some(id) = lower(g, scope, &init.expr, errors) {
@@ -65,11 +83,20 @@ pub fn lower_lets<'b>(g: &mut Graph, scope: &mut Scope, body: &'b Block, errors:
                 }
             }
             Stmt::Expr(e, None) if last => tail = Some(e),
-            other => errors.at(other, format!("unsupported statement in a dsmpc declaration; {SUPPORTED}")),
+            other => errors.at(
+                other,
+                format!("unsupported statement in a dsmpc declaration; {SUPPORTED}"),
+            ),
         }
     }
     if tail.is_none() {
-        errors.at(&body.stmts.last().map_or_else(|| quote::quote!({}), |s| quote::quote!(#s)), "the body must end with an expression (no `;` after it)");
+        errors.at(
+            &body
+                .stmts
+                .last()
+                .map_or_else(|| quote::quote!({}), |s| quote::quote!(#s)),
+            "the body must end with an expression (no `;` after it)",
+        );
     }
     tail
 }
@@ -89,7 +116,14 @@ pub fn lower(g: &mut Graph, scope: &Scope, expr: &Expr, errors: &mut Errors) -> 
             }
             let name = quote::quote!(#p).to_string().replace(' ', "");
             let hint = match scope.records.iter().find(|r| r.binding == name) {
-                Some(r) => format!("; `{name}` is a `{}`: use one of its fields, e.g. `{name}.{}`", r.type_name, r.record.fields.first().map_or("field".into(), |f| f.to_string())),
+                Some(r) => format!(
+                    "; `{name}` is a `{}`: use one of its fields, e.g. `{name}.{}`",
+                    r.type_name,
+                    r.record
+                        .fields
+                        .first()
+                        .map_or("field".into(), |f| f.to_string())
+                ),
                 None => String::new(),
             };
             errors.at(p, format!("unknown name `{name}`{hint}"));
@@ -129,7 +163,9 @@ pub fn lower(g: &mut Graph, scope: &Scope, expr: &Expr, errors: &mut Errors) -> 
         Expr::Call(c) => {
             // `f64::sqrt(a)`, `f64::max(a, b)`: the same functions in path form.
             let name = match &*c.func {
-                Expr::Path(p) if p.path.segments.len() == 2 && p.path.segments[0].ident == "f64" => {
+                Expr::Path(p)
+                    if p.path.segments.len() == 2 && p.path.segments[0].ident == "f64" =>
+                {
                     Some(p.path.segments[1].ident.clone())
                 }
                 _ => None,
@@ -142,7 +178,10 @@ pub fn lower(g: &mut Graph, scope: &Scope, expr: &Expr, errors: &mut Errors) -> 
             call(g, scope, &name, &args, expr, errors)
         }
         other => {
-            errors.at(other, format!("unsupported expression in a dsmpc declaration; {SUPPORTED}"));
+            errors.at(
+                other,
+                format!("unsupported expression in a dsmpc declaration; {SUPPORTED}"),
+            );
             None
         }
     }
@@ -187,7 +226,10 @@ fn field(g: &mut Graph, scope: &Scope, f: &syn::ExprField, errors: &mut Errors) 
         _ => None,
     };
     let Some(base) = base else {
-        errors.at(&f.base, format!("field access must be on an argument, e.g. `x.px`; {SUPPORTED}"));
+        errors.at(
+            &f.base,
+            format!("field access must be on an argument, e.g. `x.px`; {SUPPORTED}"),
+        );
         return None;
     };
     let Some(rec) = scope.records.iter().find(|r| r.binding == base) else {
@@ -202,15 +244,29 @@ fn field(g: &mut Graph, scope: &Scope, f: &syn::ExprField, errors: &mut Errors) 
         Some(i) => Some(g.var(rec.first + i as u32)),
         None => {
             let known = rec.record.names().join(", ");
-            let known = if known.is_empty() { "no fields".to_string() } else { format!("fields {known}") };
-            errors.at(name, format!("unknown field `{name}`: `{}` has {known}", rec.type_name));
+            let known = if known.is_empty() {
+                "no fields".to_string()
+            } else {
+                format!("fields {known}")
+            };
+            errors.at(
+                name,
+                format!("unknown field `{name}`: `{}` has {known}", rec.type_name),
+            );
             None
         }
     }
 }
 
 /// One of the supported functions, called with `args` (receiver first).
-fn call(g: &mut Graph, scope: &Scope, name: &Ident, args: &[&Expr], whole: &Expr, errors: &mut Errors) -> Option<Id> {
+fn call(
+    g: &mut Graph,
+    scope: &Scope,
+    name: &Ident,
+    args: &[&Expr],
+    whole: &Expr,
+    errors: &mut Errors,
+) -> Option<Id> {
     let unary = match name.to_string().as_str() {
         "sqrt" => Some(Unary::Sqrt),
         "sin" => Some(Unary::Sin),
@@ -229,13 +285,22 @@ fn call(g: &mut Graph, scope: &Scope, name: &Ident, args: &[&Expr], whole: &Expr
         "max" => Some(Binary::Max),
         _ => None,
     };
-    let expected = if unary.is_some() { 1 } else if binary.is_some() || name == "powi" { 2 } else { 0 };
+    let expected = if unary.is_some() {
+        1
+    } else if binary.is_some() || name == "powi" {
+        2
+    } else {
+        0
+    };
     if expected == 0 {
         errors.at(name, format!("unsupported function `{name}`; {SUPPORTED}"));
         return None;
     }
     if args.len() != expected {
-        errors.at(whole, format!("`{name}` takes {} argument(s)", expected - 1));
+        errors.at(
+            whole,
+            format!("`{name}` takes {} argument(s)", expected - 1),
+        );
         return None;
     }
     if name == "powi" {
@@ -256,8 +321,14 @@ fn call(g: &mut Graph, scope: &Scope, name: &Ident, args: &[&Expr], whole: &Expr
 
 fn int_literal(e: &Expr) -> Option<i32> {
     match e {
-        Expr::Lit(syn::ExprLit { lit: Lit::Int(i), .. }) => i.base10_parse().ok(),
-        Expr::Unary(syn::ExprUnary { op: UnOp::Neg(_), expr, .. }) => int_literal(expr).map(|n| -n),
+        Expr::Lit(syn::ExprLit {
+            lit: Lit::Int(i), ..
+        }) => i.base10_parse().ok(),
+        Expr::Unary(syn::ExprUnary {
+            op: UnOp::Neg(_),
+            expr,
+            ..
+        }) => int_literal(expr).map(|n| -n),
         Expr::Paren(p) => int_literal(&p.expr),
         Expr::Group(p) => int_literal(&p.expr),
         _ => None,

@@ -6,10 +6,10 @@
 //! rather than a surprise at run time.
 
 use crate::ast::Module;
+use crate::barrier::lower_state_function;
 use crate::codegen::emit;
 use crate::diff::jacobian;
 use crate::errors::Errors;
-use crate::barrier::lower_state_function;
 use crate::expand_model::{params_impl, with_errors, with_items};
 use crate::ir::Id;
 use crate::model::ModelSpec;
@@ -88,7 +88,8 @@ fn generate(model: &mut ModelSpec, module: &Module, v: Id) -> TokenStream {
     let param_names = module.params.names();
     let rt = quote!(::dsmpc);
     let na = quote!(::dsmpc::__private::nalgebra);
-    let doc = format!("The generated Lyapunov function `{name}` on the states of model `{model_name}`.");
+    let doc =
+        format!("The generated Lyapunov function `{name}` on the states of model `{model_name}`.");
     let params = params_impl(&module.params, module.params_declared);
 
     let generated = quote! {

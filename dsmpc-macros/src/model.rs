@@ -45,19 +45,38 @@ impl ModelSpec {
     }
 
     /// Binds `&State`, `&Input`, `&Params` arguments of a model function.
-    pub fn bind(&self, scope: &mut Scope, f: &syn::ItemFn, errors: &mut Errors, extra: &[(&str, &Record, u32)]) {
+    pub fn bind(
+        &self,
+        scope: &mut Scope,
+        f: &syn::ItemFn,
+        errors: &mut Errors,
+        extra: &[(&str, &Record, u32)],
+    ) {
         for arg in args(f, errors) {
             let ty = arg.type_name.to_string();
             let slot = match ty.as_str() {
                 "State" => Some((&self.state, 0)),
                 "Input" => Some((&self.input, self.nx() as u32)),
-                _ => extra.iter().find(|(name, _, _)| *name == ty).map(|&(_, r, first)| (r, first)),
+                _ => extra
+                    .iter()
+                    .find(|(name, _, _)| *name == ty)
+                    .map(|&(_, r, first)| (r, first)),
             };
             match slot {
                 Some((record, first)) => scope.bind_record(arg.binding, &ty, record, first),
                 None => {
-                    let allowed: Vec<String> = ["State", "Input"].iter().map(|s| s.to_string()).chain(extra.iter().map(|e| e.0.to_string())).collect();
-                    errors.at(&arg.type_name, format!("unexpected argument type `{ty}`: expected a reference to one of {}", allowed.join(", ")));
+                    let allowed: Vec<String> = ["State", "Input"]
+                        .iter()
+                        .map(|s| s.to_string())
+                        .chain(extra.iter().map(|e| e.0.to_string()))
+                        .collect();
+                    errors.at(
+                        &arg.type_name,
+                        format!(
+                            "unexpected argument type `{ty}`: expected a reference to one of {}",
+                            allowed.join(", ")
+                        ),
+                    );
                 }
             }
         }
@@ -66,7 +85,13 @@ impl ModelSpec {
     /// Reads a model module; every problem is recorded in `errors`.
     pub fn from_module(module: &Module, errors: &mut Errors) -> Option<ModelSpec> {
         let Some(state) = module.state.clone() else {
-            errors.at(&module.name, format!("model `{}` needs `pub struct State {{ ... }}` with one `f64` field per state", module.name));
+            errors.at(
+                &module.name,
+                format!(
+                    "model `{}` needs `pub struct State {{ ... }}` with one `f64` field per state",
+                    module.name
+                ),
+            );
             return None;
         };
         if state.fields.is_empty() {
@@ -74,14 +99,24 @@ impl ModelSpec {
         }
         let input = module.input.clone().unwrap_or_else(Record::empty);
         if input.fields.is_empty() {
-            errors.at(&module.name, format!("model `{}` needs `pub struct Input {{ ... }}` with at least one `f64` field", module.name));
+            errors.at(
+                &module.name,
+                format!(
+                    "model `{}` needs `pub struct Input {{ ... }}` with at least one `f64` field",
+                    module.name
+                ),
+            );
         }
         for i in &input.fields {
             if state.fields.contains(i) {
                 errors.at(i, format!("duplicate name `{i}`: it is already a state"));
             }
         }
-        let step = module.function("step", "step(x: &State, u: &Input, p: &Params) -> State", errors)?;
+        let step = module.function(
+            "step",
+            "step(x: &State, u: &Input, p: &Params) -> State",
+            errors,
+        )?;
         let mut spec = ModelSpec {
             name: module.name.clone(),
             state,
@@ -93,7 +128,12 @@ impl ModelSpec {
         };
         let mut scope = Scope::default();
         let params = spec.params.clone();
-        spec.bind(&mut scope, step, errors, &[("Params", &params, (spec.nx() + spec.nu()) as u32)]);
+        spec.bind(
+            &mut scope,
+            step,
+            errors,
+            &[("Params", &params, (spec.nx() + spec.nu()) as u32)],
+        );
         let tail = lower_lets(&mut spec.graph, &mut scope, &step.block, errors)?;
         spec.f = spec.lower_map(&mut scope, tail, errors)?;
         let mut zero_inputs: Vec<Option<Id>> = vec![None; spec.next_var() as usize];
@@ -106,7 +146,12 @@ impl ModelSpec {
     }
 
     /// The tail `State { px: ..., ... }`: one expression per state, in declaration order.
-    fn lower_map(&mut self, scope: &mut Scope, tail: &Expr, errors: &mut Errors) -> Option<Vec<Id>> {
+    fn lower_map(
+        &mut self,
+        scope: &mut Scope,
+        tail: &Expr,
+        errors: &mut Errors,
+    ) -> Option<Vec<Id>> {
         let Expr::Struct(lit) = tail else {
             errors.at(tail, "`step` must end with the next state as `State { name: expression, ... }`, one field per state");
             return None;
@@ -123,11 +168,20 @@ impl ModelSpec {
             let value = lower(&mut self.graph, scope, &field.expr, errors);
             match names.iter().position(|n| name == n) {
                 None => {
-                    errors.at(name, format!("`{name}` is not a state of `State` (states: {})", names.join(", ")));
+                    errors.at(
+                        name,
+                        format!(
+                            "`{name}` is not a state of `State` (states: {})",
+                            names.join(", ")
+                        ),
+                    );
                     ok = false;
                 }
                 Some(i) if f[i].is_some() => {
-                    errors.at(name, format!("state `{name}` is given twice in the dynamics map"));
+                    errors.at(
+                        name,
+                        format!("state `{name}` is given twice in the dynamics map"),
+                    );
                     ok = false;
                 }
                 Some(i) => {
@@ -137,10 +191,18 @@ impl ModelSpec {
             }
         }
         if let Some(rest) = &lit.rest {
-            errors.at(rest, "the dynamics map must give every state explicitly (no `..`)");
+            errors.at(
+                rest,
+                "the dynamics map must give every state explicitly (no `..`)",
+            );
             ok = false;
         }
-        let missing: Vec<&str> = names.iter().zip(&f).filter(|(_, v)| v.is_none()).map(|(n, _)| n.as_str()).collect();
+        let missing: Vec<&str> = names
+            .iter()
+            .zip(&f)
+            .filter(|(_, v)| v.is_none())
+            .map(|(n, _)| n.as_str())
+            .collect();
         if !missing.is_empty() && lit.rest.is_none() {
             errors.at(
                 &lit.path,
@@ -148,7 +210,11 @@ impl ModelSpec {
                     "the dynamics map has {} components but `State` has {} states: missing {}",
                     names.len() - missing.len(),
                     names.len(),
-                    missing.iter().map(|m| format!("`{m}`")).collect::<Vec<_>>().join(", ")
+                    missing
+                        .iter()
+                        .map(|m| format!("`{m}`"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
                 ),
             );
             ok = false;

@@ -44,7 +44,13 @@ fn degrees(g: &Graph, roots: &[Id], vars: &Range<u32>) -> HashMap<Id, Option<u32
                 match op {
                     Binary::Add | Binary::Sub => da.zip(db).map(|(x, y)| x.max(y)),
                     Binary::Mul => da.zip(db).map(|(x, y)| x + y),
-                    Binary::Div => if db == Some(0) { da } else { None },
+                    Binary::Div => {
+                        if db == Some(0) {
+                            da
+                        } else {
+                            None
+                        }
+                    }
                     _ => (da == Some(0) && db == Some(0)).then_some(0),
                 }
             }
@@ -64,11 +70,18 @@ fn degrees(g: &Graph, roots: &[Id], vars: &Range<u32>) -> HashMap<Id, Option<u32
 /// Hessian is a numeric positive semidefinite matrix for every root.
 pub fn classify(g: &mut Graph, roots: &[Id], vars: Range<u32>) -> Structure {
     let deg = degrees(g, roots, &vars);
-    let worst = roots.iter().map(|r| deg[r]).try_fold(0, |acc, d| d.map(|d| acc.max(d)));
+    let worst = roots
+        .iter()
+        .map(|r| deg[r])
+        .try_fold(0, |acc, d| d.map(|d| acc.max(d)));
     match worst {
         Some(0) => Structure::Constant,
         Some(1) => Structure::Affine,
-        Some(2) if roots.iter().all(|&r| hessian_is_numeric_psd(g, r, vars.clone())) => {
+        Some(2)
+            if roots
+                .iter()
+                .all(|&r| hessian_is_numeric_psd(g, r, vars.clone())) =>
+        {
             Structure::ConvexQuadratic
         }
         _ => Structure::General,

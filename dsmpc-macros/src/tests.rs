@@ -1,0 +1,337 @@
+//! Engine tests: simplification keeps values, derivatives match central
+//! differences, relative degrees and psi chains of declarations parsed here.
+
+use crate::ast::Module;
+use crate::diff::derivative;
+use crate::errors::Errors;
+use crate::ir::{Binary, Graph, Id, Unary};
+use crate::model::ModelSpec;
+use crate::reldeg::{compose, psi_chain, relative_degree};
+use proptest::prelude::*;
+
+/// An expression tree evaluated without any simplification: the reference.
+#[derive(Clone, Debug)]
+enum Tree {
+    Const(f64),
+    Var(u32),
+    Unary(Unary, Box<Tree>),
+    Binary(Binary, Box<Tree>, Box<Tree>),
+    Powi(Box<Tree>, i32),
+}
+
+impl Tree {
+    fn eval(&self, vars: &[f64]) -> f64 {
+        match self {
+            Tree::Const(c) => *c,
+            Tree::Var(v) => vars[*v as usize],
+            Tree::Unary(op, a) => op.apply(a.eval(vars)),
+            Tree::Binary(op, a, b) => op.apply(a.eval(vars), b.eval(vars)),
+            Tree::Powi(a, n) => a.eval(vars).powi(*n),
+        }
+    }
+
+    fn build(&self, g: &mut Graph) -> Id {
+        match self {
+            Tree::Const(c) => g.constant(*c),
+            Tree::Var(v) => g.var(*v),
+            Tree::Unary(op, a) => {
+                let a = a.build(g);
+                g.unary(*op, a)
+            }
+            Tree::Binary(op, a, b) => {
+                let (a, b) = (a.build(g), b.build(g));
+                g.binary(*op, a, b)
+            }
+            Tree::Powi(a, n) => {
+                let a = a.build(g);
+                g.powi(a, *n)
+            }
+        }
+    }
+}
+
+const NVARS: u32 = 3;
+
+/// Random smooth expressions whose values stay finite near the sample points.
+fn tree() -> impl Strategy<Value = Tree> {
+    let leaf = prop_oneof![
+        prop_oneof![Just(0.0), Just(1.0), Just(-1.0), -2.0..2.0f64].prop_map(Tree::Const),
+        (0..NVARS).prop_map(Tree::Var),
+    ];
+    leaf.prop_recursive(5, 40, 2, |inner| {
+        prop_oneof![
+            (
+                prop_oneof![
+                    Just(Unary::Neg),
+                    Just(Unary::Sin),
+                    Just(Unary::Cos),
+                    Just(Unary::Tanh)
+                ],
+                inner.clone()
+            )
+                .prop_map(|(op, a)| Tree::Unary(op, Box::new(a))),
+            // exp, sqrt, ln of bounded positive arguments.
+            inner.clone().prop_map(|a| Tree::Unary(
+                Unary::Exp,
+                Box::new(Tree::Unary(Unary::Sin, Box::new(a)))
+            )),
+            inner.clone().prop_map(|a| {
+                let positive = Tree::Binary(
+                    Binary::Add,
+                    Box::new(Tree::Const(1.5)),
+                    Box::new(Tree::Unary(Unary::Cos, Box::new(a))),
+                );
+                Tree::Unary(Unary::Sqrt, Box::new(positive))
+            }),
+            inner.clone().prop_map(|a| {
+                let positive = Tree::Binary(
+                    Binary::Add,
+                    Box::new(Tree::Const(2.0)),
+                    Box::new(Tree::Unary(Unary::Sin, Box::new(a))),
+                );
+                Tree::Unary(Unary::Ln, Box::new(positive))
+            }),
+            (
+                prop_oneof![Just(Binary::Add), Just(Binary::Sub), Just(Binary::Mul)],
+                inner.clone(),
+                inner.clone()
+            )
+                .prop_map(|(op, a, b)| Tree::Binary(op, Box::new(a), Box::new(b))),
+            (inner.clone(), inner.clone()).prop_map(|(a, b)| {
+                let den = Tree::Binary(
+                    Binary::Add,
+                    Box::new(Tree::Const(2.0)),
+                    Box::new(Tree::Unary(Unary::Sin, Box::new(b))),
+                );
+                Tree::Binary(Binary::Div, Box::new(a), Box::new(den))
+            }),
+            (inner.clone(), inner.clone()).prop_map(|(a, b)| {
+                let x = Tree::Binary(
+                    Binary::Add,
+                    Box::new(Tree::Const(3.0)),
+                    Box::new(Tree::Unary(Unary::Cos, Box::new(b))),
+                );
+                Tree::Binary(Binary::Atan2, Box::new(a), Box::new(x))
+            }),
+            (inner.clone(), -3..4i32)
+                .prop_map(|(a, n)| Tree::Powi(Box::new(Tree::Unary(Unary::Tanh, Box::new(a))), n)),
+            (inner, 1..4i32).prop_map(|(a, n)| Tree::Powi(Box::new(a), n)),
+        ]
+    })
+}
+
+fn point() -> impl Strategy<Value = Vec<f64>> {
+    proptest::collection::vec(-1.5..1.5f64, NVARS as usize)
+}
+
+fn close(a: f64, b: f64, rel: f64, abs: f64) -> bool {
+    a == b || (a.is_nan() && b.is_nan()) || (a - b).abs() <= abs + rel * a.abs().max(b.abs())
+}
+
+proptest! {
+    #[test]
+    fn simplification_preserves_values(t in tree(), x in point()) {
+        let mut g = Graph::new();
+        let id = t.build(&mut g);
+        let expected = t.eval(&x);
+        let got = g.eval(&[id], &x)[0];
+        prop_assert!(close(got, expected, 1e-12, 1e-12), "got {got}, expected {expected} for {t:?}");
+    }
+
+    #[test]
+    fn derivatives_match_central_differences(t in tree(), x in point(), var in 0..NVARS) {
+        let mut g = Graph::new();
+        let id = t.build(&mut g);
+        let d = derivative(&mut g, &[id], var)[0];
+        let exact = g.eval(&[d], &x)[0];
+        let h = 1e-6;
+        let (mut lo, mut hi) = (x.clone(), x.clone());
+        lo[var as usize] -= h;
+        hi[var as usize] += h;
+        let fd = (t.eval(&hi) - t.eval(&lo)) / (2.0 * h);
+        // Skip points where the function is numerically singular (tanh^-3 near 0).
+        prop_assume!(fd.is_finite() && exact.is_finite() && fd.abs() < 1e6);
+        prop_assert!(close(exact, fd, 1e-5, 1e-6), "exact {exact}, finite difference {fd} for {t:?}");
+    }
+}
+
+#[test]
+fn nonsmooth_derivatives_pick_the_active_branch() {
+    let mut g = Graph::new();
+    let (x, y) = (g.var(0), g.var(1));
+    let m = g.binary(Binary::Min, x, y);
+    let dm = derivative(&mut g, &[m], 0)[0];
+    assert_eq!(g.eval(&[dm], &[1.0, 2.0])[0], 1.0);
+    assert_eq!(g.eval(&[dm], &[3.0, 2.0])[0], 0.0);
+    let a = g.unary(Unary::Abs, x);
+    let da = derivative(&mut g, &[a], 0)[0];
+    assert_eq!(g.eval(&[da], &[-2.0, 0.0])[0], -1.0);
+}
+
+/// Parses a model declaration written as Rust tokens.
+pub fn model(tokens: proc_macro2::TokenStream) -> ModelSpec {
+    let mut errors = Errors::new();
+    let module = Module::from_syn(syn::parse2(tokens).unwrap(), &mut errors).unwrap();
+    let spec = ModelSpec::from_module(&module, &mut errors);
+    assert!(errors.is_empty(), "declaration has errors");
+    spec.unwrap()
+}
+
+fn paper_vehicle() -> ModelSpec {
+    model(quote::quote! {
+        mod paper_vehicle {
+            pub struct State { pub px: f64, pub py: f64, pub vx: f64, pub vy: f64 }
+            pub struct Input { pub ux: f64, pub uy: f64 }
+            pub struct Params { pub delta: f64, pub a: f64 }
+            pub fn step(x: &State, u: &Input, p: &Params) -> State {
+                State {
+                    px: x.px + p.delta * x.vx,
+                    py: x.py + p.delta * x.vy,
+                    vx: x.vx + p.delta * (p.a * x.vx.powi(3) + u.ux),
+                    vy: x.vy + p.delta * (p.a * x.vy.powi(3) + u.uy),
+                }
+            }
+        }
+    })
+}
+
+#[test]
+fn relative_degree_of_position_and_velocity_barriers() {
+    let mut m = paper_vehicle();
+    let (f, fbar, u) = (m.f.clone(), m.fbar.clone(), m.inputs());
+    let px = m.graph.var(0);
+    assert_eq!(
+        relative_degree(&mut m.graph, px, &f, &fbar, u.clone()),
+        Some(2)
+    );
+    let vy = m.graph.var(3);
+    assert_eq!(
+        relative_degree(&mut m.graph, vy, &f, &fbar, u.clone()),
+        Some(1)
+    );
+    let delta = m.graph.var(6); // a parameter: no state, no relative degree
+    assert_eq!(relative_degree(&mut m.graph, delta, &f, &fbar, u), None);
+}
+
+#[test]
+fn psi_levels_below_m_are_input_free_and_match_the_recursion() {
+    let mut m = paper_vehicle();
+    let (f, fbar, inputs) = (m.f.clone(), m.fbar.clone(), m.inputs());
+    let g = &mut m.graph;
+    let (px, py) = (g.var(0), g.var(1));
+    let px2 = g.powi(px, 2);
+    let py2 = g.powi(py, 2);
+    let h = g.add(px2, py2);
+    let phi_first = 6;
+    let chain = psi_chain(g, h, &f, &fbar, 2, phi_first);
+    // psi_0 and psi_1 do not depend on u; psi_1 through f has zero u-derivative.
+    assert!(!g.depends_on(&chain[..2], inputs.clone()));
+    let psi0_f = compose(g, &[chain[0]], &f)[0];
+    for u in inputs.clone() {
+        let d = derivative(g, &[psi0_f], u)[0];
+        assert!(g.is_zero(d));
+    }
+    assert!(g.depends_on(&chain[2..], inputs));
+    // Numerically: psi_2(x, u) = psi_1(f(x, u)) - (1 - phi_2) psi_1(x).
+    let vars = [0.3, -0.7, 0.5, -0.2, 0.1, -3.0, 0.4, 0.8];
+    let psi1_f = compose(g, &[chain[1]], &f)[0];
+    let v = g.eval(&[chain[1], chain[2], psi1_f], &vars);
+    approx::assert_relative_eq!(v[1], v[2] - (1.0 - vars[7]) * v[0], epsilon = 1e-14);
+}
+
+/// Prints expansion time and generated size for the deepest chains.
+/// `cargo test -p dsmpc-macros --release -- --ignored --nocapture expansion_report`
+#[test]
+#[ignore = "a report, not a check"]
+fn expansion_report() {
+    for (name, decl, m) in [
+        (
+            "paper_vehicle (4 states, m = 2)",
+            quote::quote!(
+                mod a {
+                    pub struct State {
+                        pub px: f64,
+                        pub py: f64,
+                        pub vx: f64,
+                        pub vy: f64,
+                    }
+                    pub struct Input {
+                        pub ux: f64,
+                        pub uy: f64,
+                    }
+                    pub struct Params {
+                        pub delta: f64,
+                        pub a: f64,
+                    }
+                    pub fn step(x: &State, u: &Input, p: &Params) -> State {
+                        State {
+                            px: x.px + p.delta * x.vx,
+                            py: x.py + p.delta * x.vy,
+                            vx: x.vx + p.delta * (p.a * x.vx.powi(3) + u.ux),
+                            vy: x.vy + p.delta * (p.a * x.vy.powi(3) + u.uy),
+                        }
+                    }
+                }
+            ),
+            2usize,
+        ),
+        (
+            "6-state nonlinear jerk chain (m = 3)",
+            quote::quote!(
+                mod b {
+                    pub struct State {
+                        pub px: f64,
+                        pub py: f64,
+                        pub vx: f64,
+                        pub vy: f64,
+                        pub ax: f64,
+                        pub ay: f64,
+                    }
+                    pub struct Input {
+                        pub jx: f64,
+                        pub jy: f64,
+                    }
+                    pub struct Params {
+                        pub d: f64,
+                        pub c: f64,
+                    }
+                    pub fn step(x: &State, u: &Input, p: &Params) -> State {
+                        State {
+                            px: x.px + p.d * x.vx * x.vy.cos(),
+                            py: x.py + p.d * x.vy * x.vx.sin(),
+                            vx: x.vx + p.d * (x.ax - p.c * x.vx.powi(3)),
+                            vy: x.vy + p.d * (x.ay - p.c * x.vy.powi(3)),
+                            ax: x.ax + p.d * (u.jx + (x.ax * x.ay).tanh()),
+                            ay: x.ay + p.d * (u.jy - x.ax.exp() * 0.01),
+                        }
+                    }
+                }
+            ),
+            3,
+        ),
+    ] {
+        let start = std::time::Instant::now();
+        let mut spec = model(decl);
+        let (f, fbar, u) = (spec.f.clone(), spec.fbar.clone(), spec.inputs());
+        let g = &mut spec.graph;
+        let (px, py) = (g.var(0), g.var(1));
+        let px2 = g.powi(px, 2);
+        let py2 = g.powi(py, 2);
+        let h = g.add(px2, py2);
+        assert_eq!(relative_degree(g, h, &f, &fbar, u.clone()), Some(m));
+        let first = spec.next_var() + 3;
+        let chain = psi_chain(&mut spec.graph, h, &f, &fbar, m, first);
+        let grad = crate::diff::jacobian(&mut spec.graph, &[chain[m]], 0..u.end).remove(0);
+        let mut outputs = chain.clone();
+        outputs.extend(grad);
+        let block = crate::codegen::emit(&spec.graph, &outputs, &|v| quote::quote!(v[#v]));
+        let elapsed = start.elapsed();
+        println!(
+            "{name}: expansion {:.2} ms, graph {} nodes, psi chain + gradient {} lets, {} bytes of code",
+            elapsed.as_secs_f64() * 1e3,
+            spec.graph.len(),
+            block.bindings,
+            block.body.to_string().len()
+        );
+    }
+}

@@ -17,7 +17,10 @@ impl Parse for ModelArg {
     fn parse(input: ParseStream) -> syn::Result<Self> {
         let key: Ident = input.parse()?;
         if key != "model" {
-            return Err(syn::Error::new(key.span(), "expected `model = path::to::model`"));
+            return Err(syn::Error::new(
+                key.span(),
+                "expected `model = path::to::model`",
+            ));
         }
         input.parse::<Token![=]>()?;
         let path: Path = input.parse()?;
@@ -65,14 +68,20 @@ impl Parse for Callback {
         let content;
         braced!(content in input);
         let decl = content.parse()?;
-        Ok(Callback { kind, path, model, decl })
+        Ok(Callback {
+            kind,
+            path,
+            model,
+            decl,
+        })
     }
 }
 
 pub fn expand(input: TokenStream) -> syn::Result<TokenStream> {
     let cb: Callback = syn::parse2(input)?;
     let mut errors = Errors::new();
-    let model = Module::from_syn(cb.model, &mut errors).and_then(|m| ModelSpec::from_module(&m, &mut errors));
+    let model = Module::from_syn(cb.model, &mut errors)
+        .and_then(|m| ModelSpec::from_module(&m, &mut errors));
     let decl = Module::from_syn(cb.decl, &mut errors);
     let (Some(mut model), Some(decl), true) = (model, decl, errors.is_empty()) else {
         return errors.finish(TokenStream::new());

@@ -43,7 +43,15 @@ pub trait VehicleModel: Send + Sync {
     /// x+ = f(x, u, p) into `out`.
     fn step(&self, x: &[f64], u: &[f64], p: &[f64], out: &mut [f64]);
     /// f(x, u, p), df/dx and df/du (column-major) in one pass.
-    fn linearize(&self, x: &[f64], u: &[f64], p: &[f64], fx: &mut [f64], dfdx: &mut [f64], dfdu: &mut [f64]);
+    fn linearize(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        p: &[f64],
+        fx: &mut [f64],
+        dfdx: &mut [f64],
+        dfdu: &mut [f64],
+    );
 }
 
 /// A barrier h(x, p) >= 0 of relative degree m, declared with `#[barrier]`.
@@ -65,7 +73,16 @@ pub trait SafetyBarrier: Send + Sync {
     /// psi_0 = h, ..., psi_m into `out` (m + 1 values).
     fn psi(&self, x: &[f64], u: &[f64], mp: &[f64], p: &[f64], phi: &[f64], out: &mut [f64]);
     /// psi_m with its gradients in x and u.
-    fn psi_m_gradient(&self, x: &[f64], u: &[f64], mp: &[f64], p: &[f64], phi: &[f64], gx: &mut [f64], gu: &mut [f64]) -> f64;
+    fn psi_m_gradient(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        mp: &[f64],
+        p: &[f64],
+        phi: &[f64],
+        gx: &mut [f64],
+        gu: &mut [f64],
+    ) -> f64;
     /// h with its gradient in x.
     fn h_gradient(&self, x: &[f64], p: &[f64], gx: &mut [f64]) -> f64;
 }

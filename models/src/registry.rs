@@ -21,7 +21,11 @@ pub fn model(name: &str) -> Option<&'static dyn VehicleModel> {
 pub fn barriers_of(model: &str) -> &'static [&'static dyn SafetyBarrier] {
     macro_rules! set {
         ($m:ident) => {
-            &[&barriers::$m::circle::Barrier, &barriers::$m::agent_distance::Barrier, &barriers::$m::wall::Barrier]
+            &[
+                &barriers::$m::circle::Barrier,
+                &barriers::$m::agent_distance::Barrier,
+                &barriers::$m::wall::Barrier,
+            ]
         };
     }
     match model {
@@ -36,7 +40,10 @@ pub fn barriers_of(model: &str) -> &'static [&'static dyn SafetyBarrier] {
 
 /// The barrier `name` of the model called `model`.
 pub fn barrier(model: &str, name: &str) -> Option<&'static dyn SafetyBarrier> {
-    barriers_of(model).iter().copied().find(|b| b.name() == name)
+    barriers_of(model)
+        .iter()
+        .copied()
+        .find(|b| b.name() == name)
 }
 
 /// The formation Lyapunov function of the model called `model`.
