@@ -89,6 +89,8 @@ impl Module {
         if let Some((_, items)) = &mut item.content {
             items.retain(|it| !matches!(it, Item::Fn(_)));
         }
+        // The imports the functions used are now unused: no warnings about them.
+        item.attrs.push(syn::parse_quote!(#[allow(unused_imports)]));
         item
     }
 }

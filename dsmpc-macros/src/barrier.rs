@@ -85,13 +85,13 @@ fn no_relative_degree(model: &ModelSpec, module: &Module, h: Id) -> String {
     };
     format!(
         "barrier `{}` has no discrete-time relative degree up to the state dimension {} of model `{}`: \
-         d/du [h o fbar^l o f(x, u)] is identically zero for l = 0..{} and the inputs {}; h depends on {depends}, \
-         which the inputs never reach",
+         d/du [h o fbar^l o f(x, u)] is identically zero for every input ({}) and l = 0..{}; \
+         h depends on {depends}, which the inputs never reach",
         module.name,
         model.nx(),
         model.name,
-        model.nx() - 1,
         inputs.join(", "),
+        model.nx() - 1,
     )
 }
 
