@@ -60,10 +60,7 @@ pub mod formation {
 const _: () = assert!(obstacle::Barrier::RELATIVE_DEGREE == 2 && vehicle::Model::NX == 4);
 
 fn main() {
-    let p = vehicle::Params {
-        delta: 0.1,
-        a: -3.0,
-    };
+    let p = vehicle::Params { delta: 0.1, a: -3.0 };
     let o = obstacle::Params {
         cx: 0.0,
         cy: -0.4,
@@ -79,25 +76,14 @@ fn main() {
         vehicle::Model::STATE_NAMES,
         vehicle::Model::INPUT_NAMES
     );
-    println!(
-        "dynamics structure: {:?}",
-        vehicle::Model::DYNAMICS_STRUCTURE
-    );
+    println!("dynamics structure: {:?}", vehicle::Model::DYNAMICS_STRUCTURE);
     println!(
         "barrier `{}`: relative degree m = {}",
         obstacle::Barrier::NAME,
         obstacle::Barrier::RELATIVE_DEGREE
     );
-    println!(
-        "at x = {:?}, u = {:?}, phi = {:?}:",
-        x.as_slice(),
-        u.as_slice(),
-        phi
-    );
-    for (l, psi) in obstacle::Barrier::psi(&x, &u, &p, &o, &phi)
-        .iter()
-        .enumerate()
-    {
+    println!("at x = {:?}, u = {:?}, phi = {:?}:", x.as_slice(), u.as_slice(), phi);
+    for (l, psi) in obstacle::Barrier::psi(&x, &u, &p, &o, &phi).iter().enumerate() {
         println!("  psi_{l} = {psi:+.6}");
     }
     let (psi_m, gx, gu) = obstacle::Barrier::psi_m_gradient(&x, &u, &p, &o, &phi);

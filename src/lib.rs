@@ -1,4 +1,8 @@
-//! dsmpc: distributed safety-critical MPC (DHCBF + DCLF) for multi-agent systems.
+#![doc = include_str!("../README.md")]
+#![warn(missing_docs)]
+
+/// The built-in vehicle models, barriers and formation functions.
 pub use dsmpc_models as models;
+/// nalgebra, as used by the generated typed functions.
 pub use dsmpc_runtime::__private::nalgebra;
 pub use dsmpc_runtime::*;

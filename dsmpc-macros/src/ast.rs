@@ -102,10 +102,7 @@ fn record(s: &ItemStruct, errors: &mut Errors) -> Record {
             for f in &named.named {
                 let Some(ident) = &f.ident else { continue };
                 if !is_f64(&f.ty) {
-                    errors.at(
-                        &f.ty,
-                        format!("field `{ident}` of `{}` must have type `f64`", s.ident),
-                    );
+                    errors.at(&f.ty, format!("field `{ident}` of `{}` must have type `f64`", s.ident));
                 }
                 if fields.contains(ident) {
                     errors.at(ident, format!("duplicate name `{ident}` in `{}`", s.ident));

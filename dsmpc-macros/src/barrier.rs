@@ -72,12 +72,7 @@ fn no_relative_degree(model: &ModelSpec, module: &Module, h: Id) -> String {
         .filter(|&(i, _)| model.graph.depends_on(&[h], i as u32..i as u32 + 1))
         .map(|(_, s)| format!("`{s}`"))
         .collect();
-    let inputs: Vec<String> = model
-        .input
-        .fields
-        .iter()
-        .map(|s| format!("`{s}`"))
-        .collect();
+    let inputs: Vec<String> = model.input.fields.iter().map(|s| format!("`{s}`")).collect();
     let depends = if states.is_empty() {
         "no state".to_string()
     } else {
@@ -95,13 +90,7 @@ fn no_relative_degree(model: &ModelSpec, module: &Module, h: Id) -> String {
     )
 }
 
-fn generate(
-    model: &mut ModelSpec,
-    model_path: &Path,
-    module: &Module,
-    h: Id,
-    m: usize,
-) -> TokenStream {
+fn generate(model: &mut ModelSpec, model_path: &Path, module: &Module, h: Id, m: usize) -> TokenStream {
     let (nx, nu, nb) = (model.nx(), model.nu(), module.params.fields.len());
     let b_first = model.next_var();
     let phi_first = b_first + nb as u32;
@@ -112,10 +101,7 @@ fn generate(
     let grad_psi: Vec<Id> = jacobian(g, &[psi_m], 0..(nx + nu) as u32).remove(0);
     let grad_h: Vec<Id> = jacobian(g, &[h], 0..nx as u32).remove(0);
     let h_structure = format_ident!("{}", classify(g, &[h], 0..nx as u32).variant_name());
-    let psi_structure = format_ident!(
-        "{}",
-        classify(g, &[psi_m], 0..(nx + nu) as u32).variant_name()
-    );
+    let psi_structure = format_ident!("{}", classify(g, &[psi_m], 0..(nx + nu) as u32).variant_name());
     let smooth = g.is_smooth(&chain);
 
     let var = |v: u32| -> TokenStream {

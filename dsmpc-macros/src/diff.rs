@@ -156,11 +156,7 @@ mod tests {
         let f = g.mul(x, s); // x sin x
         let df = derivative(&mut g, &[f], 0)[0];
         let at = 0.7_f64;
-        assert_relative_eq!(
-            g.eval(&[df], &[at])[0],
-            at.sin() + at * at.cos(),
-            epsilon = 1e-14
-        );
+        assert_relative_eq!(g.eval(&[df], &[at])[0], at.sin() + at * at.cos(), epsilon = 1e-14);
     }
 
     #[test]

@@ -55,19 +55,14 @@ fn generate(module: &Module, spec: &mut ModelSpec) -> TokenStream {
     let input_names = spec.input.names();
     let param_names = spec.params.names();
     let (f, inputs) = (spec.f.clone(), spec.inputs());
-    let structure = format_ident!(
-        "{}",
-        classify(&mut spec.graph, &f, 0..inputs.end).variant_name()
-    );
+    let structure = format_ident!("{}", classify(&mut spec.graph, &f, 0..inputs.end).variant_name());
     let smooth = spec.graph.is_smooth(&spec.f);
 
     let dfdx = jacobian(&mut spec.graph, &f, 0..nx as u32);
     let dfdu = jacobian(&mut spec.graph, &f, inputs);
     // Column-major (nalgebra's layout): entry (i, j) at j * rows + i.
     let col_major = |m: &[Vec<crate::ir::Id>], cols: usize| -> Vec<crate::ir::Id> {
-        (0..cols)
-            .flat_map(|j| m.iter().map(move |row| row[j]))
-            .collect()
+        (0..cols).flat_map(|j| m.iter().map(move |row| row[j])).collect()
     };
     let mut lin_outputs = f.clone();
     lin_outputs.extend(col_major(&dfdx, nx));
@@ -87,7 +82,8 @@ fn generate(module: &Module, spec: &mut ModelSpec) -> TokenStream {
     let na = quote!(::dsmpc::__private::nalgebra);
     let records = records_impl(&spec.state, &spec.input, &spec.params, module);
     let callback = callback(module);
-    let doc = format!("The generated functions of model `{name}`: f, its Jacobians and the constants the runtime reads.");
+    let doc =
+        format!("The generated functions of model `{name}`: f, its Jacobians and the constants the runtime reads.");
 
     let generated = quote! {
         #[doc = #doc]

@@ -176,9 +176,7 @@ impl Graph {
         match (op, self.node(a)) {
             (Unary::Neg, Node::Unary(Unary::Neg, inner)) => inner,
             (Unary::Neg, Node::Binary(Binary::Sub, x, y)) => self.binary(Binary::Sub, y, x),
-            (Unary::Abs, Node::Unary(Unary::Abs | Unary::Neg, inner)) => {
-                self.unary(Unary::Abs, inner)
-            }
+            (Unary::Abs, Node::Unary(Unary::Abs | Unary::Neg, inner)) => self.unary(Unary::Abs, inner),
             _ => self.intern(Node::Unary(op, a)),
         }
     }
@@ -190,11 +188,7 @@ impl Graph {
         if let Some(id) = self.simplify_binary(op, a, b) {
             return id;
         }
-        let (a, b) = if op.is_commutative() && b < a {
-            (b, a)
-        } else {
-            (a, b)
-        };
+        let (a, b) = if op.is_commutative() && b < a { (b, a) } else { (a, b) };
         self.intern(Node::Binary(op, a, b))
     }
 
@@ -323,10 +317,7 @@ impl Graph {
     /// `map[v]` is the replacement of `Var(v)`; `None` keeps the variable.
     pub fn substitute(&mut self, roots: &[Id], map: &[Option<Id>]) -> Vec<Id> {
         let mut memo: HashMap<Id, Id> = HashMap::new();
-        roots
-            .iter()
-            .map(|&r| self.substitute_one(r, map, &mut memo))
-            .collect()
+        roots.iter().map(|&r| self.substitute_one(r, map, &mut memo)).collect()
     }
 
     fn substitute_one(&mut self, root: Id, map: &[Option<Id>], memo: &mut HashMap<Id, Id>) -> Id {
@@ -391,13 +382,11 @@ impl Graph {
 
     /// Whether every operation reachable from `roots` is smooth.
     pub fn is_smooth(&self, roots: &[Id]) -> bool {
-        self.reachable(roots)
-            .into_iter()
-            .all(|id| match self.node(id) {
-                Node::Unary(op, _) => op.is_smooth(),
-                Node::Binary(op, _, _) => op.is_smooth(),
-                _ => true,
-            })
+        self.reachable(roots).into_iter().all(|id| match self.node(id) {
+            Node::Unary(op, _) => op.is_smooth(),
+            Node::Binary(op, _, _) => op.is_smooth(),
+            _ => true,
+        })
     }
 
     /// Evaluates `roots` with `vars[v]` as the value of `Var(v)`.

@@ -5,8 +5,7 @@ use crate::errors::Errors;
 use crate::ir::{Binary, Graph, Id, Unary};
 use syn::{BinOp, Block, Expr, Ident, Lit, Pat, Stmt, UnOp};
 
-const SUPPORTED: &str =
-    "supported: literals, names, + - * /, unary minus, powi, powf, sqrt, sin, cos, \
+const SUPPORTED: &str = "supported: literals, names, + - * /, unary minus, powi, powf, sqrt, sin, cos, \
 tan, exp, ln, tanh, atan2, abs, min, max, field access such as `x.px`, and `let` bindings";
 
 /// A struct argument in scope: `binding.field` is `Var(first + index)`.
@@ -35,21 +34,12 @@ impl Scope {
     }
 
     fn local(&self, name: &str) -> Option<Id> {
-        self.locals
-            .iter()
-            .rev()
-            .find(|(n, _)| n == name)
-            .map(|&(_, id)| id)
+        self.locals.iter().rev().find(|(n, _)| n == name).map(|&(_, id)| id)
     }
 }
 
 /// Lowers the `let` statements of a body; returns its tail expression.
-pub fn lower_lets<'b>(
-    g: &mut Graph,
-    scope: &mut Scope,
-    body: &'b Block,
-    errors: &mut Errors,
-) -> Option<&'b Expr> {
+pub fn lower_lets<'b>(g: &mut Graph, scope: &mut Scope, body: &'b Block, errors: &mut Errors) -> Option<&'b Expr> {
     let mut tail = None;
     for (i, stmt) in body.stmts.iter().enumerate() {
         let last = i + 1 == body.stmts.len();
@@ -72,10 +62,7 @@ pub fn lower_lets<'b>(
                     continue;
                 };
                 if init.diverge.is_some() {
-                    errors.at(
-                        local,
-                        format!("`let ... else` is not supported; {SUPPORTED}"),
-                    );
+                    errors.at(local, format!("`let ... else` is not supported; {SUPPORTED}"));
                     continue;
                 }
                 if let Some(id) = lower(g, scope, &init.expr, errors) {
@@ -119,10 +106,7 @@ pub fn lower(g: &mut Graph, scope: &Scope, expr: &Expr, errors: &mut Errors) -> 
                 Some(r) => format!(
                     "; `{name}` is a `{}`: use one of its fields, e.g. `{name}.{}`",
                     r.type_name,
-                    r.record
-                        .fields
-                        .first()
-                        .map_or("field".into(), |f| f.to_string())
+                    r.record.fields.first().map_or("field".into(), |f| f.to_string())
                 ),
                 None => String::new(),
             };
@@ -163,9 +147,7 @@ pub fn lower(g: &mut Graph, scope: &Scope, expr: &Expr, errors: &mut Errors) -> 
         Expr::Call(c) => {
             // `f64::sqrt(a)`, `f64::max(a, b)`: the same functions in path form.
             let name = match &*c.func {
-                Expr::Path(p)
-                    if p.path.segments.len() == 2 && p.path.segments[0].ident == "f64" =>
-                {
+                Expr::Path(p) if p.path.segments.len() == 2 && p.path.segments[0].ident == "f64" => {
                     Some(p.path.segments[1].ident.clone())
                 }
                 _ => None,
@@ -249,24 +231,14 @@ fn field(g: &mut Graph, scope: &Scope, f: &syn::ExprField, errors: &mut Errors) 
             } else {
                 format!("fields {known}")
             };
-            errors.at(
-                name,
-                format!("unknown field `{name}`: `{}` has {known}", rec.type_name),
-            );
+            errors.at(name, format!("unknown field `{name}`: `{}` has {known}", rec.type_name));
             None
         }
     }
 }
 
 /// One of the supported functions, called with `args` (receiver first).
-fn call(
-    g: &mut Graph,
-    scope: &Scope,
-    name: &Ident,
-    args: &[&Expr],
-    whole: &Expr,
-    errors: &mut Errors,
-) -> Option<Id> {
+fn call(g: &mut Graph, scope: &Scope, name: &Ident, args: &[&Expr], whole: &Expr, errors: &mut Errors) -> Option<Id> {
     let unary = match name.to_string().as_str() {
         "sqrt" => Some(Unary::Sqrt),
         "sin" => Some(Unary::Sin),
@@ -297,17 +269,17 @@ fn call(
         return None;
     }
     if args.len() != expected {
-        errors.at(
-            whole,
-            format!("`{name}` takes {} argument(s)", expected - 1),
-        );
+        errors.at(whole, format!("`{name}` takes {} argument(s)", expected - 1));
         return None;
     }
     if name == "powi" {
         let base = lower(g, scope, args[0], errors);
         let n = int_literal(args[1]);
         if n.is_none() {
-            errors.at(args[1], "the exponent of `powi` must be an integer literal, e.g. `x.powi(3)`; use `powf` for other exponents");
+            errors.at(
+                args[1],
+                "the exponent of `powi` must be an integer literal, e.g. `x.powi(3)`; use `powf` for other exponents",
+            );
         }
         return Some(g.powi(base?, n?));
     }
@@ -321,13 +293,9 @@ fn call(
 
 fn int_literal(e: &Expr) -> Option<i32> {
     match e {
-        Expr::Lit(syn::ExprLit {
-            lit: Lit::Int(i), ..
-        }) => i.base10_parse().ok(),
+        Expr::Lit(syn::ExprLit { lit: Lit::Int(i), .. }) => i.base10_parse().ok(),
         Expr::Unary(syn::ExprUnary {
-            op: UnOp::Neg(_),
-            expr,
-            ..
+            op: UnOp::Neg(_), expr, ..
         }) => int_literal(expr).map(|n| -n),
         Expr::Paren(p) => int_literal(&p.expr),
         Expr::Group(p) => int_literal(&p.expr),

@@ -88,8 +88,7 @@ fn generate(model: &mut ModelSpec, module: &Module, v: Id) -> TokenStream {
     let param_names = module.params.names();
     let rt = quote!(::dsmpc);
     let na = quote!(::dsmpc::__private::nalgebra);
-    let doc =
-        format!("The generated Lyapunov function `{name}` on the states of model `{model_name}`.");
+    let doc = format!("The generated Lyapunov function `{name}` on the states of model `{model_name}`.");
     let params = params_impl(&module.params, module.params_declared);
 
     let generated = quote! {

@@ -45,13 +45,7 @@ impl ModelSpec {
     }
 
     /// Binds `&State`, `&Input`, `&Params` arguments of a model function.
-    pub fn bind(
-        &self,
-        scope: &mut Scope,
-        f: &syn::ItemFn,
-        errors: &mut Errors,
-        extra: &[(&str, &Record, u32)],
-    ) {
+    pub fn bind(&self, scope: &mut Scope, f: &syn::ItemFn, errors: &mut Errors, extra: &[(&str, &Record, u32)]) {
         for arg in args(f, errors) {
             let ty = arg.type_name.to_string();
             let slot = match ty.as_str() {
@@ -112,11 +106,7 @@ impl ModelSpec {
                 errors.at(i, format!("duplicate name `{i}`: it is already a state"));
             }
         }
-        let step = module.function(
-            "step",
-            "step(x: &State, u: &Input, p: &Params) -> State",
-            errors,
-        )?;
+        let step = module.function("step", "step(x: &State, u: &Input, p: &Params) -> State", errors)?;
         let mut spec = ModelSpec {
             name: module.name.clone(),
             state,
@@ -146,14 +136,12 @@ impl ModelSpec {
     }
 
     /// The tail `State { px: ..., ... }`: one expression per state, in declaration order.
-    fn lower_map(
-        &mut self,
-        scope: &mut Scope,
-        tail: &Expr,
-        errors: &mut Errors,
-    ) -> Option<Vec<Id>> {
+    fn lower_map(&mut self, scope: &mut Scope, tail: &Expr, errors: &mut Errors) -> Option<Vec<Id>> {
         let Expr::Struct(lit) = tail else {
-            errors.at(tail, "`step` must end with the next state as `State { name: expression, ... }`, one field per state");
+            errors.at(
+                tail,
+                "`step` must end with the next state as `State { name: expression, ... }`, one field per state",
+            );
             return None;
         };
         let names = self.state.names();
@@ -170,18 +158,12 @@ impl ModelSpec {
                 None => {
                     errors.at(
                         name,
-                        format!(
-                            "`{name}` is not a state of `State` (states: {})",
-                            names.join(", ")
-                        ),
+                        format!("`{name}` is not a state of `State` (states: {})", names.join(", ")),
                     );
                     ok = false;
                 }
                 Some(i) if f[i].is_some() => {
-                    errors.at(
-                        name,
-                        format!("state `{name}` is given twice in the dynamics map"),
-                    );
+                    errors.at(name, format!("state `{name}` is given twice in the dynamics map"));
                     ok = false;
                 }
                 Some(i) => {
@@ -191,10 +173,7 @@ impl ModelSpec {
             }
         }
         if let Some(rest) = &lit.rest {
-            errors.at(
-                rest,
-                "the dynamics map must give every state explicitly (no `..`)",
-            );
+            errors.at(rest, "the dynamics map must give every state explicitly (no `..`)");
             ok = false;
         }
         let missing: Vec<&str> = names
@@ -210,11 +189,7 @@ impl ModelSpec {
                     "the dynamics map has {} components but `State` has {} states: missing {}",
                     names.len() - missing.len(),
                     names.len(),
-                    missing
-                        .iter()
-                        .map(|m| format!("`{m}`"))
-                        .collect::<Vec<_>>()
-                        .join(", ")
+                    missing.iter().map(|m| format!("`{m}`")).collect::<Vec<_>>().join(", ")
                 ),
             );
             ok = false;

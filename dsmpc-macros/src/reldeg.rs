@@ -15,13 +15,7 @@ pub fn compose(g: &mut Graph, roots: &[Id], f: &[Id]) -> Vec<Id> {
 }
 
 /// The relative degree of `h`, or `None` if u never reaches it within `f.len()` steps.
-pub fn relative_degree(
-    g: &mut Graph,
-    h: Id,
-    f: &[Id],
-    fbar: &[Id],
-    inputs: Range<u32>,
-) -> Option<usize> {
+pub fn relative_degree(g: &mut Graph, h: Id, f: &[Id], fbar: &[Id], inputs: Range<u32>) -> Option<usize> {
     let mut h_l = h; // h o fbar^l
     for l in 0..f.len() {
         let through_f = compose(g, &[h_l], f)[0];

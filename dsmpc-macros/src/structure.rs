@@ -70,20 +70,11 @@ fn degrees(g: &Graph, roots: &[Id], vars: &Range<u32>) -> HashMap<Id, Option<u32
 /// Hessian is a numeric positive semidefinite matrix for every root.
 pub fn classify(g: &mut Graph, roots: &[Id], vars: Range<u32>) -> Structure {
     let deg = degrees(g, roots, &vars);
-    let worst = roots
-        .iter()
-        .map(|r| deg[r])
-        .try_fold(0, |acc, d| d.map(|d| acc.max(d)));
+    let worst = roots.iter().map(|r| deg[r]).try_fold(0, |acc, d| d.map(|d| acc.max(d)));
     match worst {
         Some(0) => Structure::Constant,
         Some(1) => Structure::Affine,
-        Some(2)
-            if roots
-                .iter()
-                .all(|&r| hessian_is_numeric_psd(g, r, vars.clone())) =>
-        {
-            Structure::ConvexQuadratic
-        }
+        Some(2) if roots.iter().all(|&r| hessian_is_numeric_psd(g, r, vars.clone())) => Structure::ConvexQuadratic,
         _ => Structure::General,
     }
 }

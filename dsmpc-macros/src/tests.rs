@@ -61,20 +61,14 @@ fn tree() -> impl Strategy<Value = Tree> {
     leaf.prop_recursive(5, 40, 2, |inner| {
         prop_oneof![
             (
-                prop_oneof![
-                    Just(Unary::Neg),
-                    Just(Unary::Sin),
-                    Just(Unary::Cos),
-                    Just(Unary::Tanh)
-                ],
+                prop_oneof![Just(Unary::Neg), Just(Unary::Sin), Just(Unary::Cos), Just(Unary::Tanh)],
                 inner.clone()
             )
                 .prop_map(|(op, a)| Tree::Unary(op, Box::new(a))),
             // exp, sqrt, ln of bounded positive arguments.
-            inner.clone().prop_map(|a| Tree::Unary(
-                Unary::Exp,
-                Box::new(Tree::Unary(Unary::Sin, Box::new(a)))
-            )),
+            inner
+                .clone()
+                .prop_map(|a| Tree::Unary(Unary::Exp, Box::new(Tree::Unary(Unary::Sin, Box::new(a))))),
             inner.clone().prop_map(|a| {
                 let positive = Tree::Binary(
                     Binary::Add,
@@ -113,8 +107,7 @@ fn tree() -> impl Strategy<Value = Tree> {
                 );
                 Tree::Binary(Binary::Atan2, Box::new(a), Box::new(x))
             }),
-            (inner.clone(), -3..4i32)
-                .prop_map(|(a, n)| Tree::Powi(Box::new(Tree::Unary(Unary::Tanh, Box::new(a))), n)),
+            (inner.clone(), -3..4i32).prop_map(|(a, n)| Tree::Powi(Box::new(Tree::Unary(Unary::Tanh, Box::new(a))), n)),
             (inner, 1..4i32).prop_map(|(a, n)| Tree::Powi(Box::new(a), n)),
         ]
     })
@@ -200,15 +193,9 @@ fn relative_degree_of_position_and_velocity_barriers() {
     let mut m = paper_vehicle();
     let (f, fbar, u) = (m.f.clone(), m.fbar.clone(), m.inputs());
     let px = m.graph.var(0);
-    assert_eq!(
-        relative_degree(&mut m.graph, px, &f, &fbar, u.clone()),
-        Some(2)
-    );
+    assert_eq!(relative_degree(&mut m.graph, px, &f, &fbar, u.clone()), Some(2));
     let vy = m.graph.var(3);
-    assert_eq!(
-        relative_degree(&mut m.graph, vy, &f, &fbar, u.clone()),
-        Some(1)
-    );
+    assert_eq!(relative_degree(&mut m.graph, vy, &f, &fbar, u.clone()), Some(1));
     let delta = m.graph.var(6); // a parameter: no state, no relative degree
     assert_eq!(relative_degree(&mut m.graph, delta, &f, &fbar, u), None);
 }

@@ -17,10 +17,7 @@ impl Parse for ModelArg {
     fn parse(input: ParseStream) -> syn::Result<Self> {
         let key: Ident = input.parse()?;
         if key != "model" {
-            return Err(syn::Error::new(
-                key.span(),
-                "expected `model = path::to::model`",
-            ));
+            return Err(syn::Error::new(key.span(), "expected `model = path::to::model`"));
         }
         input.parse::<Token![=]>()?;
         let path: Path = input.parse()?;
@@ -37,7 +34,10 @@ pub fn forward(kind: &str, args: TokenStream, item: TokenStream) -> TokenStream 
     let path = match syn::parse2::<ModelArg>(args.clone()) {
         Ok(ModelArg(path)) => path,
         Err(e) if args.is_empty() => {
-            let e = syn::Error::new(e.span(), format!("`#[{kind}]` needs the model it is declared for: `#[{kind}(model = path::to::model)]`"));
+            let e = syn::Error::new(
+                e.span(),
+                format!("`#[{kind}]` needs the model it is declared for: `#[{kind}(model = path::to::model)]`"),
+            );
             return e.into_compile_error();
         }
         Err(e) => return e.into_compile_error(),
@@ -80,8 +80,7 @@ impl Parse for Callback {
 pub fn expand(input: TokenStream) -> syn::Result<TokenStream> {
     let cb: Callback = syn::parse2(input)?;
     let mut errors = Errors::new();
-    let model = Module::from_syn(cb.model, &mut errors)
-        .and_then(|m| ModelSpec::from_module(&m, &mut errors));
+    let model = Module::from_syn(cb.model, &mut errors).and_then(|m| ModelSpec::from_module(&m, &mut errors));
     let decl = Module::from_syn(cb.decl, &mut errors);
     let (Some(mut model), Some(decl), true) = (model, decl, errors.is_empty()) else {
         return errors.finish(TokenStream::new());

@@ -43,15 +43,7 @@ pub trait VehicleModel: Send + Sync {
     /// x+ = f(x, u, p) into `out`.
     fn step(&self, x: &[f64], u: &[f64], p: &[f64], out: &mut [f64]);
     /// f(x, u, p), df/dx and df/du (column-major) in one pass.
-    fn linearize(
-        &self,
-        x: &[f64],
-        u: &[f64],
-        p: &[f64],
-        fx: &mut [f64],
-        dfdx: &mut [f64],
-        dfdu: &mut [f64],
-    );
+    fn linearize(&self, x: &[f64], u: &[f64], p: &[f64], fx: &mut [f64], dfdx: &mut [f64], dfdu: &mut [f64]);
 }
 
 /// A barrier h(x, p) >= 0 of relative degree m, declared with `#[barrier]`.

@@ -40,10 +40,7 @@ pub fn barriers_of(model: &str) -> &'static [&'static dyn SafetyBarrier] {
 
 /// The barrier `name` of the model called `model`.
 pub fn barrier(model: &str, name: &str) -> Option<&'static dyn SafetyBarrier> {
-    barriers_of(model)
-        .iter()
-        .copied()
-        .find(|b| b.name() == name)
+    barriers_of(model).iter().copied().find(|b| b.name() == name)
 }
 
 /// The formation Lyapunov function of the model called `model`.

@@ -50,14 +50,7 @@ fn generated_functions_do_not_allocate() {
         );
         for bar in bs.iter() {
             let (deg, nb) = (bar.relative_degree(), bar.param_names().len());
-            bar.psi(
-                &x[..nx],
-                &u[..nu],
-                &p[..np],
-                &p[..nb],
-                &phi[..deg],
-                &mut out[..=deg],
-            );
+            bar.psi(&x[..nx], &u[..nu], &p[..np], &p[..nb], &phi[..deg], &mut out[..=deg]);
             bar.psi_m_gradient(
                 &x[..nx],
                 &u[..nu],

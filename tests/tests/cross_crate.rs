@@ -30,10 +30,7 @@ pub mod weighted {
 fn barrier_of_another_crate_composes_with_its_model() {
     assert_eq!(ceiling::Barrier::RELATIVE_DEGREE, 2);
     assert_eq!(ceiling::Barrier::MODEL_NAME, "paper_vehicle");
-    let mp = paper_vehicle::Params {
-        delta: 0.1,
-        a: -3.0,
-    };
+    let mp = paper_vehicle::Params { delta: 0.1, a: -3.0 };
     let x = Vector4::new(0.0, 0.5, 0.0, 1.0);
     let u = Vector2::new(0.0, 0.5);
     let c = ceiling::Params { ymax: 1.0 };

@@ -64,10 +64,7 @@ fn relative_degrees_of_every_model_and_barrier() {
 fn structure_classes() {
     use dsmpc::models::*;
     assert_eq!(paper_vehicle::Model::DYNAMICS_STRUCTURE, Structure::General);
-    assert_eq!(
-        double_integrator::Model::DYNAMICS_STRUCTURE,
-        Structure::Affine
-    );
+    assert_eq!(double_integrator::Model::DYNAMICS_STRUCTURE, Structure::Affine);
     assert_eq!(point_mass_3d::Model::DYNAMICS_STRUCTURE, Structure::Affine);
     assert_eq!(unicycle::Model::DYNAMICS_STRUCTURE, Structure::General);
     assert_eq!(
@@ -97,12 +94,7 @@ fn model_jacobians_match_central_differences() {
             m.linearize(&x, &u, &p, &mut fx, &mut a, &mut b);
             let mut stepped = vec![0.0; nx];
             m.step(&x, &u, &p, &mut stepped);
-            assert_eq!(
-                fx,
-                stepped,
-                "{}: f from linearize and step differ",
-                m.name()
-            );
+            assert_eq!(fx, stepped, "{}: f from linearize and step differ", m.name());
             for i in 0..nx {
                 let fi_x = |xx: &[f64]| {
                     let mut o = vec![0.0; nx];
@@ -209,11 +201,7 @@ fn lyapunov_gradients_and_hessians() {
             let v = l.derivatives(&y, &[], &mut g, &mut h);
             assert_relative_eq!(v, l.value(&y, &[]), epsilon = 1e-15);
             for i in 0..nx {
-                assert_relative_eq!(
-                    g[i],
-                    central(&|yy: &[f64]| l.value(yy, &[]), &y, i),
-                    epsilon = 1e-7
-                );
+                assert_relative_eq!(g[i], central(&|yy: &[f64]| l.value(yy, &[]), &y, i), epsilon = 1e-7);
                 for j in 0..nx {
                     let gi = |yy: &[f64]| {
                         let (mut g, mut h) = (vec![0.0; nx], vec![0.0; nx * nx]);
