@@ -6,3 +6,13 @@ pub use dsmpc_models as models;
 /// nalgebra, as used by the generated typed functions.
 pub use dsmpc_runtime::__private::nalgebra;
 pub use dsmpc_runtime::*;
+
+/// The built-in models, barriers and formation functions, for scenario files.
+pub fn catalog() -> Catalog {
+    Catalog {
+        model: dsmpc_models::model,
+        barrier: dsmpc_models::barrier,
+        lyapunov: dsmpc_models::lyapunov_of,
+        models: || dsmpc_models::MODELS.iter().map(|m| m.name()).collect(),
+    }
+}

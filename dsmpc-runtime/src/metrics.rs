@@ -1,0 +1,169 @@
+//! Table 1's columns, computed from the true simulated trajectories
+//! (definitions in `scenarios/paper-3v.md`).
+
+use crate::estimate::q_norm;
+use crate::problem::{Node, Problem};
+use crate::simulation::{node_state, Outcome, Run};
+use serde::Serialize;
+
+/// Formation and target errors below this count as converged.
+pub const CONVERGENCE_TOLERANCE: f64 = 0.05;
+
+/// The metrics of one run; `None` is written as JSON `null`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Metrics {
+    pub controller: String,
+    pub tp: Option<usize>,
+    pub gamma: Option<f64>,
+    /// "solved" or "infeasible".
+    pub status: String,
+    pub infeasible_step: Option<usize>,
+    pub infeasible_agent: Option<String>,
+    pub infeasible_cause: Option<String>,
+    /// Mean and standard deviation of one agent's subproblem wall time (s).
+    pub act_mean_s: Option<f64>,
+    pub act_std_s: Option<f64>,
+    /// Minimum over agents and steps of the signed distance to an obstacle.
+    pub min_d: Option<f64>,
+    /// Maximum distance between agents joined by an edge.
+    pub max_r: Option<f64>,
+    /// sum over steps and agents of sum_j ||y_ij||_Q^2 + ||u_i||_R^2 (leader edges included).
+    pub cost: Option<f64>,
+    /// First step from which every formation and target error stays below 0.05.
+    pub converged_step: Option<usize>,
+    /// Steps applied.
+    pub steps: usize,
+    pub fallbacks: usize,
+    pub fallback_steps: Vec<usize>,
+}
+
+/// y_ij(t) = x_i(t) - x_j(t) - d_ij for every edge, with the edge's agent index.
+fn edge_errors(problem: &Problem, run: &Run, t: usize) -> Vec<(usize, Vec<f64>)> {
+    problem
+        .edges
+        .iter()
+        .map(|e| {
+            let xj = node_state(problem, run, e.from, t);
+            let y = run.states[t][e.to]
+                .iter()
+                .zip(&xj)
+                .zip(&e.offset)
+                .map(|((xi, xj), d)| xi - xj - d)
+                .collect();
+            (e.to, y)
+        })
+        .collect()
+}
+
+impl Metrics {
+    /// Metrics of `run` under the name `controller`; an infeasible run's
+    /// metrics cover the steps before it stopped.
+    pub fn of(problem: &Problem, run: &Run, controller: &str, tp: Option<usize>, gamma: Option<f64>) -> Metrics {
+        let times: Vec<f64> = run.solve_times.iter().flatten().copied().collect();
+        let (act_mean_s, act_std_s) = if times.is_empty() {
+            (None, None)
+        } else {
+            let mean = times.iter().sum::<f64>() / times.len() as f64;
+            let var = times.iter().map(|t| (t - mean).powi(2)).sum::<f64>() / times.len() as f64;
+            (Some(mean), Some(var.sqrt()))
+        };
+        let mut min_d: Option<f64> = None;
+        let mut max_r: Option<f64> = None;
+        for states in &run.states {
+            for (i, a) in problem.agents.iter().enumerate() {
+                let p: Vec<f64> = a.position_indices().iter().map(|&k| states[i][k]).collect();
+                for o in &problem.obstacles {
+                    let d = o.shape.distance(&p);
+                    min_d = Some(min_d.map_or(d, |m| m.min(d)));
+                }
+            }
+            for e in &problem.edges {
+                if let Node::Agent(j) = e.from {
+                    let pos = |i: usize| -> Vec<f64> {
+                        problem.agents[i]
+                            .position_indices()
+                            .iter()
+                            .map(|&k| states[i][k])
+                            .collect()
+                    };
+                    let r = pos(e.to)
+                        .iter()
+                        .zip(pos(j))
+                        .map(|(a, b)| (a - b).powi(2))
+                        .sum::<f64>()
+                        .sqrt();
+                    max_r = Some(max_r.map_or(r, |m| m.max(r)));
+                }
+            }
+        }
+        let mut cost = 0.0;
+        for t in 0..run.steps() {
+            for (i, y) in edge_errors(problem, run, t) {
+                cost += q_norm(&problem.agents[i].q, &y).powi(2);
+            }
+            for (i, u) in run.inputs[t].iter().enumerate() {
+                cost += q_norm(&problem.agents[i].r, u).powi(2);
+            }
+        }
+        let converged_step = (0..run.states.len())
+            .rev()
+            .take_while(|&t| {
+                edge_errors(problem, run, t)
+                    .iter()
+                    .all(|(_, y)| y.iter().map(|v| v * v).sum::<f64>().sqrt() < CONVERGENCE_TOLERANCE)
+            })
+            .last();
+        let (status, infeasible_step, infeasible_agent, infeasible_cause) = match &run.outcome {
+            Outcome::Completed => ("solved", None, None, None),
+            Outcome::Infeasible { step, agent, cause } => {
+                ("infeasible", Some(*step), Some(agent.clone()), Some(cause.clone()))
+            }
+        };
+        Metrics {
+            controller: controller.to_string(),
+            tp,
+            gamma,
+            status: status.to_string(),
+            infeasible_step,
+            infeasible_agent,
+            infeasible_cause,
+            act_mean_s,
+            act_std_s,
+            min_d,
+            max_r,
+            cost: Some(cost),
+            converged_step: if run.outcome == Outcome::Completed {
+                converged_step
+            } else {
+                None
+            },
+            steps: run.steps(),
+            fallbacks: run.fallbacks.len(),
+            fallback_steps: run.fallbacks.iter().map(|f| f.step).collect(),
+        }
+    }
+
+    /// The one-line summary printed by `dsmpc run`.
+    pub fn summary(&self) -> String {
+        let f = |v: Option<f64>, digits: usize| v.map_or("-".to_string(), |v| format!("{v:.digits$}"));
+        let status = match (self.infeasible_step, &self.infeasible_agent) {
+            (Some(s), Some(a)) => format!("infeasible at step {s} (agent {a})"),
+            _ => self.status.clone(),
+        };
+        format!(
+            "{} tp={} gamma={} {}: act {} +- {} s, min d {}, max r {}, cost {}, converged at step {}, {} steps, {} fallbacks",
+            self.controller,
+            self.tp.map_or("-".into(), |t| t.to_string()),
+            self.gamma.map_or("-".into(), |g| g.to_string()),
+            status,
+            f(self.act_mean_s, 4),
+            f(self.act_std_s, 4),
+            f(self.min_d, 3),
+            f(self.max_r, 3),
+            f(self.cost, 1),
+            self.converged_step.map_or("-".into(), |s| s.to_string()),
+            self.steps,
+            self.fallbacks
+        )
+    }
+}

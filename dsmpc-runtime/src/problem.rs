@@ -1,0 +1,182 @@
+//! A validated multi-agent problem: agents with their models, bounds, weights
+//! and barriers; virtual leaders; the directed communication graph.
+//!
+//! Built from a scenario file (`scenario.rs`) or in code; every vector here
+//! has the right length and every number is finite.
+
+use crate::generated::{LyapunovFunction, SafetyBarrier, VehicleModel};
+use nalgebra::DMatrix;
+
+/// DSMPC tuning shared by all agents (paper: Tp, gamma, lambda).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tuning {
+    /// Prediction horizon Tp (steps).
+    pub tp: usize,
+    /// Compatibility gain gamma in [0, 1) (eq. `compatibility`).
+    pub gamma: f64,
+    /// DCLF decay lambda in (0, 1] (eq. `vrho`).
+    pub lambda: f64,
+}
+
+/// A barrier constraint of one agent, with its parameters and class-K gains.
+#[derive(Clone)]
+pub struct BarrierUse {
+    /// Name of the obstacle (or other source) this barrier encodes.
+    pub label: String,
+    pub barrier: &'static dyn SafetyBarrier,
+    pub params: Vec<f64>,
+    /// phi_1..phi_m.
+    pub phi: Vec<f64>,
+}
+
+/// One controlled agent.
+#[derive(Clone)]
+pub struct Agent {
+    pub name: String,
+    pub model: &'static dyn VehicleModel,
+    /// Model parameters, in the model's order.
+    pub params: Vec<f64>,
+    pub x0: Vec<f64>,
+    pub x_min: Vec<f64>,
+    pub x_max: Vec<f64>,
+    pub u_min: Vec<f64>,
+    pub u_max: Vec<f64>,
+    /// State weight Q (positive definite).
+    pub q: DMatrix<f64>,
+    /// Input weight R (positive definite).
+    pub r: DMatrix<f64>,
+    /// Consensus gain K (nu x nx) of eq. `nominalu_revised`.
+    pub k: DMatrix<f64>,
+    pub lyapunov: &'static dyn LyapunovFunction,
+    pub lyapunov_params: Vec<f64>,
+    pub barriers: Vec<BarrierUse>,
+}
+
+impl Agent {
+    pub fn nx(&self) -> usize {
+        self.x0.len()
+    }
+
+    pub fn nu(&self) -> usize {
+        self.u_min.len()
+    }
+
+    /// Indices of the position states (`px`, `py`, and `pz` if present).
+    pub fn position_indices(&self) -> Vec<usize> {
+        ["px", "py", "pz"]
+            .iter()
+            .filter_map(|p| self.model.state_names().iter().position(|s| s == p))
+            .collect()
+    }
+}
+
+/// A virtual leader: a reference state trajectory that agents follow as a neighbour.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Leader {
+    pub name: String,
+    pub reference: Reference,
+}
+
+/// Reference state of a leader over time.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Reference {
+    Constant(Vec<f64>),
+    /// Piecewise linear through `(time in seconds, state)`, held after the last point.
+    Waypoints(Vec<(f64, Vec<f64>)>),
+}
+
+impl Reference {
+    /// The reference state at `time` (seconds).
+    pub fn at(&self, time: f64) -> Vec<f64> {
+        match self {
+            Reference::Constant(x) => x.clone(),
+            Reference::Waypoints(points) => {
+                let after = points.iter().position(|(t, _)| *t > time);
+                match after {
+                    Some(0) => points[0].1.clone(),
+                    None => points[points.len() - 1].1.clone(),
+                    Some(i) => {
+                        let ((t0, x0), (t1, x1)) = (&points[i - 1], &points[i]);
+                        let s = (time - t0) / (t1 - t0);
+                        x0.iter().zip(x1).map(|(a, b)| a + s * (b - a)).collect()
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// A node of the communication graph.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Node {
+    Agent(usize),
+    Leader(usize),
+}
+
+/// Edge (j, i): agent `to` receives from `from`, with weight w_ij and offset d_ij.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Edge {
+    pub from: Node,
+    pub to: usize,
+    pub weight: f64,
+    pub offset: Vec<f64>,
+}
+
+/// Geometry of an obstacle, for the `min d` metric.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Shape {
+    /// Disk (or ball) with centre and radius.
+    Circle { center: Vec<f64>, radius: f64 },
+    /// Half-space normal . p - offset >= 0.
+    Wall { normal: Vec<f64>, offset: f64 },
+}
+
+impl Shape {
+    /// Signed distance from a position to the obstacle (negative inside).
+    pub fn distance(&self, position: &[f64]) -> f64 {
+        match self {
+            Shape::Circle { center, radius } => {
+                center
+                    .iter()
+                    .zip(position)
+                    .map(|(c, p)| (p - c).powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+                    - radius
+            }
+            Shape::Wall { normal, offset } => {
+                let norm = normal.iter().map(|n| n * n).sum::<f64>().sqrt();
+                (normal.iter().zip(position).map(|(n, p)| n * p).sum::<f64>() - offset) / norm
+            }
+        }
+    }
+}
+
+/// A named obstacle.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Obstacle {
+    pub name: String,
+    pub shape: Shape,
+}
+
+/// The whole problem.
+#[derive(Clone)]
+pub struct Problem {
+    pub name: String,
+    /// Sampling time delta (seconds).
+    pub delta: f64,
+    /// Number of closed-loop steps to simulate.
+    pub steps: usize,
+    pub tuning: Tuning,
+    pub agents: Vec<Agent>,
+    pub leaders: Vec<Leader>,
+    pub edges: Vec<Edge>,
+    pub obstacles: Vec<Obstacle>,
+}
+
+impl Problem {
+    /// Edges into agent `i`: its neighbours N_i.
+    pub fn in_edges(&self, i: usize) -> impl Iterator<Item = &Edge> {
+        self.edges.iter().filter(move |e| e.to == i)
+    }
+}

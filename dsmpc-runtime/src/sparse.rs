@@ -1,0 +1,86 @@
+//! A fixed sparsity pattern with value slots, for Clarabel's value-only updates.
+//!
+//! Entries are declared once (structural zeros included); afterwards only
+//! values change, written through the slot returned at declaration.
+
+use clarabel::algebra::CscMatrix;
+
+/// Handle of one declared entry.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Slot(usize);
+
+/// Collects the (row, column) entries of a matrix.
+#[derive(Default)]
+pub struct PatternBuilder {
+    entries: Vec<(usize, usize)>,
+}
+
+impl PatternBuilder {
+    pub fn add(&mut self, row: usize, col: usize) -> Slot {
+        self.entries.push((row, col));
+        Slot(self.entries.len() - 1)
+    }
+
+    /// The compressed-column pattern of an `m` x `n` matrix.
+    pub fn build(self, m: usize, n: usize) -> Pattern {
+        let mut order: Vec<usize> = (0..self.entries.len()).collect();
+        order.sort_by_key(|&i| (self.entries[i].1, self.entries[i].0));
+        let mut colptr = vec![0usize; n + 1];
+        let mut rowval = Vec::with_capacity(order.len());
+        let mut position = vec![0usize; order.len()];
+        for (nz, &i) in order.iter().enumerate() {
+            let (row, col) = self.entries[i];
+            debug_assert!(row < m && col < n, "entry ({row}, {col}) outside {m} x {n}");
+            colptr[col + 1] += 1;
+            rowval.push(row);
+            position[i] = nz;
+        }
+        for c in 0..n {
+            colptr[c + 1] += colptr[c];
+        }
+        debug_assert!(
+            order.windows(2).all(|w| self.entries[w[0]] != self.entries[w[1]]),
+            "duplicate entry in a sparsity pattern"
+        );
+        let values = vec![0.0; order.len()];
+        Pattern {
+            matrix: CscMatrix::new(m, n, colptr, rowval, values),
+            position,
+        }
+    }
+}
+
+/// A matrix whose pattern is fixed and whose values are set through slots.
+pub struct Pattern {
+    pub matrix: CscMatrix<f64>,
+    position: Vec<usize>,
+}
+
+impl Pattern {
+    #[inline]
+    pub fn set(&mut self, slot: Slot, value: f64) {
+        self.matrix.nzval[self.position[slot.0]] = value;
+    }
+
+    #[cfg(test)]
+    pub fn values(&self) -> &[f64] {
+        &self.matrix.nzval
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn slots_address_their_entries_and_zeros_stay_structural() {
+        let mut b = PatternBuilder::default();
+        let s = [b.add(1, 1), b.add(0, 0), b.add(0, 1)];
+        let mut p = b.build(2, 2);
+        p.set(s[0], 4.0);
+        p.set(s[2], 2.0);
+        assert_eq!(p.matrix.colptr, vec![0, 1, 3]);
+        assert_eq!(p.matrix.rowval, vec![0, 0, 1]);
+        assert_eq!(p.values(), &[0.0, 2.0, 4.0]);
+    }
+}
