@@ -368,10 +368,8 @@ impl AgentSolver {
                     failure = Some(SolveStatus::SolverFailure("conic solver iteration limit".into()));
                     break;
                 }
-                ConicStatus::Failed => {
-                    failure = Some(SolveStatus::SolverFailure(
-                        "conic solver reported a numerical error".into(),
-                    ));
+                ConicStatus::Failed(why) => {
+                    failure = Some(SolveStatus::SolverFailure(format!("conic solver: {why}")));
                     break;
                 }
             }

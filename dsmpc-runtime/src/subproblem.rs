@@ -92,7 +92,8 @@ pub enum ConicStatus {
     Solved,
     Infeasible,
     IterationLimit,
-    Failed,
+    /// Numerical trouble, with Clarabel's status.
+    Failed(&'static str),
 }
 
 /// Large enough to switch a row off without making the problem badly scaled.
@@ -448,7 +449,7 @@ impl Subproblem {
                     .and_then(|_| solver.update_A(&self.a.matrix.nzval))
                     .and_then(|_| solver.update_b(&self.b));
                 if updated.is_err() {
-                    return ConicStatus::Failed;
+                    return ConicStatus::Failed("data update rejected");
                 }
                 solver
             }
@@ -462,11 +463,16 @@ impl Subproblem {
                     tol_gap_rel: self.settings.tol_gap_rel,
                     tol_feas: self.settings.tol_feas,
                     iterative_refinement_enable: self.settings.iterative_refinement,
+                    // Scaling computed from the first instance would be reused for
+                    // every later one, whose values differ (zero rows become
+                    // nonzero): measured on paper-3v Tp = 2, that fails where
+                    // an unscaled solve succeeds.
+                    equilibrate_enable: false,
                     ..DefaultSettings::default()
                 };
                 match DefaultSolver::new(&self.p, &self.q, &self.a.matrix, &self.b, &self.cones, settings) {
                     Ok(s) => self.solver.insert(s),
-                    Err(_) => return ConicStatus::Failed,
+                    Err(_) => return ConicStatus::Failed("setup rejected the data"),
                 }
             }
         };
@@ -475,7 +481,9 @@ impl Subproblem {
             SolverStatus::Solved | SolverStatus::AlmostSolved => ConicStatus::Solved,
             SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => ConicStatus::Infeasible,
             SolverStatus::MaxIterations | SolverStatus::MaxTime => ConicStatus::IterationLimit,
-            _ => ConicStatus::Failed,
+            SolverStatus::NumericalError => ConicStatus::Failed("numerical error"),
+            SolverStatus::InsufficientProgress => ConicStatus::Failed("insufficient progress"),
+            _ => ConicStatus::Failed("unexpected status"),
         };
         if status == ConicStatus::Solved {
             z.copy_from_slice(&solver.solution.x);
