@@ -48,7 +48,7 @@ pub enum SolveStatus {
     Inexact { what: String, by: f64 },
     /// No input sequence meets the constraints of the linearised program;
     /// `group` is the constraint group whose relaxation restores feasibility.
-    Infeasible { group: String },
+    Infeasible { group: String, detail: String },
     /// The convex iteration did not converge to a feasible point.
     IterationLimit { violation: f64 },
     /// The conic solver failed (numerical trouble, bad data).
@@ -66,7 +66,7 @@ impl SolveStatus {
         match self {
             SolveStatus::Solved => "solved".into(),
             SolveStatus::Inexact { what, by } => format!("solved inexactly: {what} by {by:.3e}"),
-            SolveStatus::Infeasible { group } => format!("infeasible: {group} cannot be met"),
+            SolveStatus::Infeasible { group, detail } => format!("infeasible: {group} cannot be met{detail}"),
             SolveStatus::IterationLimit { violation } => {
                 format!("iteration limit: constraints still violated by {violation:.3e}")
             }
@@ -104,6 +104,10 @@ pub struct Plan {
     pub status: SolveStatus,
     /// Convex solves used.
     pub solves: usize,
+    /// Smallest psi_m over the horizon and the barriers (infinite without barriers).
+    pub dhcbf_margin: f64,
+    /// Smallest eta - ||x(k) - x^a(k)||_Q over the horizon (infinite if inactive).
+    pub compat_margin: f64,
 }
 
 /// The convex iteration of one agent, with its reusable conic program.
@@ -241,7 +245,7 @@ impl AgentSolver {
         let rho = (terminal - data.beta).max(0.0);
         cost += rho * rho;
 
-        let mut dhcbf = 0.0_f64;
+        let mut dhcbf = f64::NEG_INFINITY;
         for k in 0..tp {
             for b in &a.barriers {
                 let m = b.barrier.relative_degree();
@@ -258,7 +262,7 @@ impl AgentSolver {
                 bounds = bounds.max(v - a.x_max[i]).max(a.x_min[i] - v);
             }
         }
-        let mut compat = 0.0_f64;
+        let mut compat = f64::NEG_INFINITY;
         if data.eta.is_finite() {
             for k in 1..tp {
                 let e: Vec<f64> = x[k * nx..(k + 1) * nx]
@@ -269,18 +273,11 @@ impl AgentSolver {
                 compat = compat.max(self.q_norm(&e) - data.eta);
             }
         }
-        Evaluation {
-            cost,
-            dhcbf: dhcbf.max(0.0),
-            bounds: bounds.max(0.0),
-            compat: compat.max(0.0),
-            rho,
-            terminal,
-        }
+        Evaluation { cost, dhcbf, bounds: bounds.max(0.0), compat, rho, terminal }
     }
 
     fn merit(&self, e: &Evaluation) -> f64 {
-        e.cost + self.settings.merit_penalty * (e.dhcbf + e.bounds + e.compat)
+        e.cost + self.settings.merit_penalty * (e.dhcbf.max(0.0) + e.bounds + e.compat.max(0.0))
     }
 
     /// Writes the program linearised at (ubar, xbar).
@@ -360,8 +357,8 @@ impl AgentSolver {
                     continue;
                 }
                 ConicStatus::Infeasible => {
-                    let group = self.diagnose(&ubar, &xbar, data);
-                    failure = Some(SolveStatus::Infeasible { group });
+                    let (group, detail) = self.diagnose(&ubar, &xbar, data);
+                    failure = Some(SolveStatus::Infeasible { group, detail });
                     break;
                 }
                 ConicStatus::IterationLimit => {
@@ -406,6 +403,8 @@ impl AgentSolver {
             terminal: current.terminal,
             status,
             solves,
+            dhcbf_margin: -current.dhcbf,
+            compat_margin: -current.compat,
         }
     }
 
@@ -428,6 +427,7 @@ impl AgentSolver {
         ]
         .into_iter()
         .fold(("", 0.0), |acc, g| if g.1 > acc.1 { g } else { acc });
+        // Negative entries are margins, not violations: the fold starts at 0.
         if worst.1 > 100.0 * tol {
             return SolveStatus::IterationLimit { violation: worst.1 };
         }
@@ -446,8 +446,9 @@ impl AgentSolver {
         SolveStatus::Solved
     }
 
-    /// Names the constraint group that makes the linearised program infeasible.
-    fn diagnose(&mut self, ubar: &[f64], xbar: &[f64], data: &StepData) -> String {
+    /// Names the constraint group that makes the linearised program infeasible
+    /// (the first whose relaxation restores feasibility), with a detail.
+    fn diagnose(&mut self, ubar: &[f64], xbar: &[f64], data: &StepData) -> (String, String) {
         let full = self.full_radius();
         let mut z = vec![0.0; self.layout.n()];
         for group in [Group::Compatibility, Group::Dhcbf, Group::StateBounds] {
@@ -456,18 +457,57 @@ impl AgentSolver {
             let status = self.subproblem.solve(&mut z);
             self.subproblem.restore(saved);
             if status == ConicStatus::Solved {
-                return group.name().to_string();
+                let detail = if group == Group::Dhcbf { self.stage_zero_dhcbf(data.x0) } else { String::new() };
+                return (group.name().to_string(), detail);
             }
         }
-        "several constraint groups together (compatibility, DHCBF, state bounds)".to_string()
+        ("several constraint groups together (compatibility, DHCBF, state bounds)".to_string(), String::new())
+    }
+
+    /// Whether some admissible input meets psi_m(x(0), u) >= 0 for every
+    /// barrier: if not, no horizon helps (the paper's Assumption `asp1` fails
+    /// at this state). Checked on a grid of the input box, vertices included.
+    fn stage_zero_dhcbf(&self, x0: &[f64]) -> String {
+        let a = &self.agent;
+        let nu = a.nu();
+        let points = 21usize;
+        let mut best = f64::NEG_INFINITY;
+        let mut u = vec![0.0; nu];
+        let mut psi = Vec::new();
+        for index in 0..points.pow(nu as u32) {
+            let mut rest = index;
+            for (i, ui) in u.iter_mut().enumerate() {
+                let s = (rest % points) as f64 / (points - 1) as f64;
+                rest /= points;
+                *ui = a.u_min[i] + s * (a.u_max[i] - a.u_min[i]);
+            }
+            let worst = a
+                .barriers
+                .iter()
+                .map(|b| {
+                    psi.resize(b.barrier.relative_degree() + 1, 0.0);
+                    b.barrier.psi(x0, &u, &a.params, &b.params, &b.phi, &mut psi);
+                    psi[psi.len() - 1]
+                })
+                .fold(f64::INFINITY, f64::min);
+            best = best.max(worst);
+        }
+        if best < 0.0 {
+            format!(" at stage 0: no admissible input gives psi_m >= 0 (best {best:.3e}; Assumption asp1 fails here)")
+        } else {
+            format!(" over the horizon: stage 0 alone is feasible (best psi_m {best:.3e}), later stages are not")
+        }
     }
 }
 
-/// Cost and violations of one rollout.
+/// Cost and constraint values of one rollout.
 struct Evaluation {
     cost: f64,
+    /// max over stages and barriers of -psi_m (negative: the smallest margin).
     dhcbf: f64,
+    /// Largest state-bound violation (0 if none).
     bounds: f64,
+    /// max over stages of ||x(k) - x^a(k)||_Q - eta (negative: margin; -inf if inactive).
     compat: f64,
     rho: f64,
     terminal: f64,

@@ -99,6 +99,8 @@ impl Estimates {
             terminal,
             status,
             solves: 0,
+            dhcbf_margin: f64::NAN,
+            compat_margin: f64::NAN,
         }
     }
 }

@@ -66,6 +66,10 @@ pub struct Run {
     pub solves: Vec<Vec<usize>>,
     /// eta_i(t) used (infinite: inactive).
     pub etas: Vec<Vec<f64>>,
+    /// Smallest psi_m of each agent's plan (0: the DHCBF constraint is active).
+    pub dhcbf_margins: Vec<Vec<f64>>,
+    /// Smallest compatibility slack of each agent's plan (0: active).
+    pub compat_margins: Vec<Vec<f64>>,
     pub fallbacks: Vec<Fallback>,
     pub outcome: Outcome,
 }
@@ -102,6 +106,8 @@ pub fn run_dsmpc(problem: &Problem, settings: &RunSettings) -> Run {
         statuses: Vec::new(),
         solves: Vec::new(),
         etas: Vec::new(),
+        dhcbf_margins: Vec::new(),
+        compat_margins: Vec::new(),
         fallbacks: Vec::new(),
         outcome: Outcome::Completed,
     };
@@ -193,6 +199,8 @@ pub fn run_dsmpc(problem: &Problem, settings: &RunSettings) -> Run {
         run.statuses.push(plans.iter().map(|p| p.status.clone()).collect());
         run.solves.push(results.iter().map(|r| r.0.solves).collect());
         run.etas.push(data.iter().map(|d| d.1).collect());
+        run.dhcbf_margins.push(plans.iter().map(|p| p.dhcbf_margin).collect());
+        run.compat_margins.push(plans.iter().map(|p| p.compat_margin).collect());
     }
     run
 }

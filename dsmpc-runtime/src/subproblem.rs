@@ -442,6 +442,18 @@ impl Subproblem {
 
     /// Solves the current program; the solution is in `z`.
     pub fn solve(&mut self, z: &mut [f64]) -> ConicStatus {
+        let reused = self.solver.is_some();
+        let status = self.solve_once(z);
+        if reused && matches!(status, ConicStatus::Failed(_)) {
+            // A solver built for earlier data can lose accuracy on very different
+            // values; one fresh setup is cheap next to a failed step.
+            self.solver = None;
+            return self.solve_once(z);
+        }
+        status
+    }
+
+    fn solve_once(&mut self, z: &mut [f64]) -> ConicStatus {
         let solver = match &mut self.solver {
             Some(solver) => {
                 let updated = solver
