@@ -273,7 +273,14 @@ impl AgentSolver {
                 compat = compat.max(self.q_norm(&e) - data.eta);
             }
         }
-        Evaluation { cost, dhcbf, bounds: bounds.max(0.0), compat, rho, terminal }
+        Evaluation {
+            cost,
+            dhcbf,
+            bounds: bounds.max(0.0),
+            compat,
+            rho,
+            terminal,
+        }
     }
 
     fn merit(&self, e: &Evaluation) -> f64 {
@@ -457,11 +464,18 @@ impl AgentSolver {
             let status = self.subproblem.solve(&mut z);
             self.subproblem.restore(saved);
             if status == ConicStatus::Solved {
-                let detail = if group == Group::Dhcbf { self.stage_zero_dhcbf(data.x0) } else { String::new() };
+                let detail = if group == Group::Dhcbf {
+                    self.stage_zero_dhcbf(data.x0)
+                } else {
+                    String::new()
+                };
                 return (group.name().to_string(), detail);
             }
         }
-        ("several constraint groups together (compatibility, DHCBF, state bounds)".to_string(), String::new())
+        (
+            "several constraint groups together (compatibility, DHCBF, state bounds)".to_string(),
+            String::new(),
+        )
     }
 
     /// Whether some admissible input meets psi_m(x(0), u) >= 0 for every

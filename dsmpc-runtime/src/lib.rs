@@ -22,7 +22,7 @@ pub use metrics::Metrics;
 pub use problem::{Agent, BarrierUse, Edge, Leader, Node, Obstacle, Problem, Reference, Shape, Tuning};
 pub use report::{write_metrics, write_trajectory};
 pub use scenario::{load as load_scenario, parse as parse_scenario, Catalog, ScenarioError};
-pub use simulation::{run_dsmpc, Fallback, OnInfeasible, Outcome, Run, RunSettings};
+pub use simulation::{node_state, run_dsmpc, Fallback, OnInfeasible, Outcome, Run, RunSettings};
 pub use subproblem::{ConicSettings, Layout};
 
 #[doc(hidden)]

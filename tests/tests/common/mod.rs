@@ -1,0 +1,67 @@
+//! Shared helpers of the integration tests: scenario loading and checks on
+//! the true simulated trajectories.
+#![allow(dead_code)]
+
+use dsmpc::{Problem, Run};
+use std::path::PathBuf;
+
+/// A scenario shipped in `scenarios/`.
+pub fn scenario(name: &str) -> Problem {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../scenarios")
+        .join(name);
+    dsmpc::load_scenario(&path, &dsmpc::catalog()).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Problem with another horizon and gamma.
+pub fn with(mut p: Problem, tp: usize, gamma: f64) -> Problem {
+    p.tuning.tp = tp;
+    p.tuning.gamma = gamma;
+    p
+}
+
+/// Largest violation of the state and input bounds along the run.
+pub fn bound_violation(p: &Problem, run: &Run) -> f64 {
+    let mut worst: f64 = 0.0;
+    for (t, states) in run.states.iter().enumerate() {
+        for (i, a) in p.agents.iter().enumerate() {
+            for (k, x) in states[i].iter().enumerate() {
+                worst = worst.max(x - a.x_max[k]).max(a.x_min[k] - x);
+            }
+            if let Some(u) = run.inputs.get(t) {
+                for (k, v) in u[i].iter().enumerate() {
+                    worst = worst.max(v - a.u_max[k]).max(a.u_min[k] - v);
+                }
+            }
+        }
+    }
+    worst
+}
+
+/// Smallest psi_l, l < m, over agents, barriers and steps (forward invariance).
+pub fn min_invariant_psi(run: &Run) -> f64 {
+    run.barrier_values
+        .iter()
+        .flatten()
+        .flatten()
+        .map(|psi| psi[..psi.len() - 1].iter().copied().fold(f64::INFINITY, f64::min))
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Largest ||y_ij|| over all edges at the last state.
+pub fn final_formation_error(p: &Problem, run: &Run) -> f64 {
+    let t = run.states.len() - 1;
+    p.edges
+        .iter()
+        .map(|e| {
+            let xj = dsmpc::node_state(p, run, e.from, t);
+            run.states[t][e.to]
+                .iter()
+                .zip(&xj)
+                .zip(&e.offset)
+                .map(|((a, b), d)| (a - b - d).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .fold(0.0, f64::max)
+}

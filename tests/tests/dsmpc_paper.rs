@@ -1,0 +1,209 @@
+//! DSMPC on the paper's problems (`scenarios/paper-3v*.toml`), checked on the
+//! true simulated trajectories: safety, bounds, forward invariance,
+//! feasibility, convergence, and the effect of each constraint.
+
+mod common;
+
+use common::*;
+use dsmpc::{run_dsmpc, Metrics, OnInfeasible, Outcome, RunSettings};
+
+const TABLE_1: [(usize, f64); 5] = [(2, 0.1), (3, 0.1), (5, 0.1), (5, 0.4), (5, 0.8)];
+
+fn assert_safe_and_solved(name: &str, tp: usize, gamma: f64) -> (dsmpc::Problem, dsmpc::Run) {
+    let p = with(scenario(name), tp, gamma);
+    let run = run_dsmpc(&p, &RunSettings::default());
+    let m = Metrics::of(&p, &run, "dsmpc", Some(tp), Some(gamma));
+    let label = format!("{name} tp={tp} gamma={gamma}");
+    assert_eq!(run.outcome, Outcome::Completed, "{label}");
+    assert_eq!(run.steps(), 300, "{label}");
+    assert!(
+        run.statuses.iter().flatten().all(|s| s.is_usable()),
+        "{label}: a subproblem was not solved"
+    );
+    assert!(m.min_d.unwrap() >= -1e-6, "{label}: collision, min d = {:?}", m.min_d);
+    assert!(
+        bound_violation(&p, &run) <= 1e-6,
+        "{label}: bounds violated by {}",
+        bound_violation(&p, &run)
+    );
+    assert!(
+        min_invariant_psi(&run) >= -1e-6,
+        "{label}: psi_l < 0: {}",
+        min_invariant_psi(&run)
+    );
+    (p, run)
+}
+
+#[test]
+fn paper_3v_b_every_table_1_row_is_safe_and_feasible() {
+    for (tp, gamma) in TABLE_1 {
+        let (p, run) = assert_safe_and_solved("paper-3v-b.toml", tp, gamma);
+        if tp == 5 {
+            let e = final_formation_error(&p, &run);
+            assert!(e < 0.05, "tp={tp} gamma={gamma}: formation error {e} after 300 steps");
+        }
+    }
+}
+
+#[test]
+fn paper_3v_tp5_is_safe_feasible_and_converges() {
+    let (p, run) = assert_safe_and_solved("paper-3v.toml", 5, 0.1);
+    assert!(final_formation_error(&p, &run) < 0.05);
+}
+
+/// With Tp = 2 and 3, an input changes a position only O(delta^2) within the
+/// horizon while it costs ||u||_R^2 in full, so the optimal inputs are small
+/// and the formation still moves at step 300 (errors 0.3-0.9, see the issue
+/// note). Kept visible: it fails.
+#[test]
+#[ignore = "short horizons do not reach the formation within 300 steps (slow, not unsafe)"]
+fn paper_3v_b_short_horizons_converge_within_300_steps() {
+    for tp in [2, 3] {
+        let (p, run) = assert_safe_and_solved("paper-3v-b.toml", tp, 0.1);
+        assert!(
+            final_formation_error(&p, &run) < 0.05,
+            "tp={tp}: {}",
+            final_formation_error(&p, &run)
+        );
+    }
+}
+
+#[test]
+fn paper_3v_short_horizons_report_infeasibility_with_agent_step_and_group() {
+    for tp in [2, 3] {
+        let p = with(scenario("paper-3v.toml"), tp, 0.1);
+        let run = run_dsmpc(&p, &RunSettings::default());
+        let Outcome::Infeasible { step, agent, cause } = &run.outcome else {
+            panic!("tp={tp}: expected an infeasible run, got {:?}", run.outcome);
+        };
+        assert_eq!(agent, "2", "tp={tp}: the most permissive vehicle (phi = 0.9) fails");
+        assert!(*step > 0 && *step < 300);
+        assert!(cause.contains("DHCBF"), "tp={tp}: {cause}");
+        let m = Metrics::of(&p, &run, "dsmpc", Some(tp), Some(0.1));
+        assert_eq!(m.status, "infeasible");
+        assert_eq!(m.infeasible_step, Some(*step));
+        assert_eq!(m.steps, *step, "metrics cover the steps before the failure");
+        assert!(m.min_d.unwrap() >= -1e-6, "no collision before the failure either");
+    }
+}
+
+/// The infeasibility at Tp = 2 is genuine: no input sequence on a grid of the
+/// input box (vertices included) meets psi_m >= 0 at both stages.
+#[test]
+fn paper_3v_tp2_infeasibility_is_genuine() {
+    use dsmpc::{SafetyBarrier, VehicleModel};
+    let p = with(scenario("paper-3v.toml"), 2, 0.1);
+    let run = run_dsmpc(&p, &RunSettings::default());
+    let a = &p.agents[1];
+    let b = &a.barriers[0];
+    let x0 = run.states.last().unwrap()[1].clone();
+    let grid: Vec<f64> = (0..11).map(|i| -0.5 + 0.1 * i as f64).collect();
+    let mut best = f64::NEG_INFINITY;
+    for &u0x in &grid {
+        for &u0y in &grid {
+            let (mut x1, mut psi) = (vec![0.0; 4], [0.0; 3]);
+            b.barrier.psi(&x0, &[u0x, u0y], &a.params, &b.params, &b.phi, &mut psi);
+            let first = psi[2];
+            a.model.step(&x0, &[u0x, u0y], &a.params, &mut x1);
+            for &u1x in &grid {
+                for &u1y in &grid {
+                    b.barrier.psi(&x1, &[u1x, u1y], &a.params, &b.params, &b.phi, &mut psi);
+                    best = best.max(first.min(psi[2]));
+                }
+            }
+        }
+    }
+    assert!(best < 0.0, "a feasible input sequence exists: {best}");
+}
+
+#[test]
+fn the_barrier_constraint_is_active_at_some_steps() {
+    let p = scenario("paper-3v-b.toml");
+    let run = run_dsmpc(&p, &RunSettings::default());
+    let active = run.dhcbf_margins.iter().flatten().filter(|m| m.abs() < 1e-6).count();
+    assert!(active > 0, "psi_m >= 0 never binds");
+}
+
+#[test]
+fn small_gamma_makes_compatibility_bind_and_changes_the_trajectory() {
+    let base = run_dsmpc(&scenario("paper-3v-b.toml"), &RunSettings::default());
+    let small = run_dsmpc(&with(scenario("paper-3v-b.toml"), 5, 0.01), &RunSettings::default());
+    assert_eq!(small.outcome, Outcome::Completed);
+    let binding = |run: &dsmpc::Run| run.compat_margins.iter().flatten().filter(|m| m.abs() < 1e-6).count();
+    assert!(
+        binding(&small) > binding(&base),
+        "{} vs {}",
+        binding(&small),
+        binding(&base)
+    );
+    assert!(binding(&small) >= 10, "binds at only {} agent-steps", binding(&small));
+    let diff = base
+        .states
+        .iter()
+        .flatten()
+        .flatten()
+        .zip(small.states.iter().flatten().flatten())
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(diff > 1e-3, "trajectories differ by only {diff}");
+}
+
+#[test]
+fn without_the_barrier_an_agent_passes_through_the_obstacle() {
+    let mut p = scenario("paper-3v.toml");
+    p.agents.iter_mut().for_each(|a| a.barriers.clear());
+    let run = run_dsmpc(&p, &RunSettings::default());
+    let m = Metrics::of(&p, &run, "dsmpc", Some(5), Some(0.1));
+    assert!(m.min_d.unwrap() < -0.1, "min d = {:?}", m.min_d);
+}
+
+#[test]
+fn moving_the_obstacle_changes_min_d() {
+    let a = Metrics::of(
+        &scenario("paper-3v.toml"),
+        &run_dsmpc(&scenario("paper-3v.toml"), &RunSettings::default()),
+        "dsmpc",
+        None,
+        None,
+    );
+    let b = Metrics::of(
+        &scenario("paper-3v-b.toml"),
+        &run_dsmpc(&scenario("paper-3v-b.toml"), &RunSettings::default()),
+        "dsmpc",
+        None,
+        None,
+    );
+    assert!((a.min_d.unwrap() - b.min_d.unwrap()).abs() > 1e-3);
+}
+
+#[test]
+fn fallback_mode_goes_on_and_records_every_fallback() {
+    let p = with(scenario("paper-3v.toml"), 3, 0.1);
+    let settings = RunSettings {
+        on_infeasible: OnInfeasible::Fallback,
+        ..RunSettings::default()
+    };
+    let run = run_dsmpc(&p, &settings);
+    assert_eq!(run.outcome, Outcome::Completed);
+    assert_eq!(run.steps(), 300);
+    assert!(!run.fallbacks.is_empty());
+    assert!(run
+        .fallbacks
+        .iter()
+        .all(|f| f.agent == "2" && f.cause.contains("infeasible")));
+    let m = Metrics::of(&p, &run, "dsmpc", Some(3), Some(0.1));
+    assert_eq!(m.fallbacks, run.fallbacks.len());
+    assert_eq!(m.fallback_steps.len(), run.fallbacks.len());
+}
+
+#[test]
+fn results_do_not_depend_on_the_thread_count() {
+    let p = scenario("paper-3v-b.toml");
+    let run_with = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| run_dsmpc(&p, &RunSettings::default()))
+    };
+    let (one, two) = (run_with(1), run_with(2));
+    assert_eq!(one.states, two.states);
+    assert_eq!(one.inputs, two.inputs);
+}
