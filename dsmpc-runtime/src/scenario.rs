@@ -142,8 +142,8 @@ pub fn parse(text: &str, file: &str, catalog: &Catalog) -> Result<Problem, Scena
         ScenarioError {
             file: file.into(),
             line,
-            field: "syntax".into(),
-            message: e.message().to_string(),
+            field: "format".into(),
+            message: e.message().trim().replace('\n', "; "),
         }
     })?;
     cx.problem(spec)
@@ -477,7 +477,7 @@ impl Context<'_> {
             avoid.as_ref(),
             obstacles,
             &who,
-            spanned.span(),
+            (spanned.span(), a.x0.as_ref().map_or(spanned.span(), |x| x.span())),
         )?;
         Ok(Agent {
             name: name.get_ref().clone(),
@@ -562,7 +562,7 @@ impl Context<'_> {
         avoid: Option<&Spanned<Vec<String>>>,
         obstacles: &[Spanned<ObstacleSpec>],
         who: &dyn Fn(&str) -> String,
-        agent_span: std::ops::Range<usize>,
+        (agent_span, x0_span): (std::ops::Range<usize>, std::ops::Range<usize>),
     ) -> Result<Vec<BarrierUse>> {
         if let Some(avoid) = avoid {
             if let Some(name) = avoid
@@ -627,7 +627,7 @@ impl Context<'_> {
                     format!("starts outside the safe set C^{l} of obstacle")
                 };
                 return self.error(
-                    agent_span.clone(),
+                    x0_span.clone(),
                     who("x0"),
                     format!("{what} `{}` (psi_{l} = {:.4})", o.name.get_ref(), psi[l]),
                 );

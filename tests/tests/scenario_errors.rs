@@ -1,0 +1,40 @@
+//! Scenario files: the shipped ones load, and every file in
+//! `tests/scenarios/bad/` is rejected with the exact message on its first line
+//! (`# expect: LINE: FIELD: MESSAGE`), naming the file, line and field.
+
+use std::path::PathBuf;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn shipped_scenarios_load() {
+    for name in ["paper-3v.toml", "paper-3v-b.toml"] {
+        let p = dsmpc::load_scenario(&root().join("../scenarios").join(name), &dsmpc::catalog()).unwrap();
+        assert_eq!(p.agents.len(), 3);
+        assert_eq!(p.edges.len(), 4);
+        assert_eq!(p.agents[0].barriers[0].barrier.relative_degree(), 2);
+        assert_eq!(p.agents[0].params, vec![0.1, -3.0]);
+    }
+}
+
+#[test]
+fn bad_scenarios_give_their_exact_message() {
+    let dir = root().join("scenarios/bad");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
+    files.sort();
+    assert!(files.len() >= 20, "only {} bad scenarios", files.len());
+    for path in files {
+        let text = std::fs::read_to_string(&path).unwrap();
+        let expected = text
+            .lines()
+            .next()
+            .and_then(|l| l.strip_prefix("# expect: "))
+            .unwrap_or_else(|| panic!("{}: no `# expect:` line", path.display()));
+        let error = dsmpc::load_scenario(&path, &dsmpc::catalog())
+            .err()
+            .unwrap_or_else(|| panic!("{} was accepted", path.display()));
+        assert_eq!(error.to_string(), format!("{}:{expected}", path.display()));
+    }
+}
