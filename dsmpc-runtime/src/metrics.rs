@@ -1,6 +1,7 @@
 //! Table 1's columns, computed from the true simulated trajectories
 //! (definitions in `scenarios/paper-3v.md`).
 
+use crate::agent_solver::SolveStatus;
 use crate::estimate::q_norm;
 use crate::problem::{Node, Problem};
 use crate::simulation::{node_state, Outcome, Run};
@@ -35,6 +36,10 @@ pub struct Metrics {
     pub steps: usize,
     pub fallbacks: usize,
     pub fallback_steps: Vec<usize>,
+    /// Mean number of convex solves per agent and step.
+    pub solves_mean: Option<f64>,
+    /// Agent-steps whose subproblem was solved only inexactly.
+    pub inexact_solves: usize,
 }
 
 /// y_ij(t) = x_i(t) - x_j(t) - d_ij for every edge, with the edge's agent index.
@@ -140,6 +145,9 @@ impl Metrics {
             steps: run.steps(),
             fallbacks: run.fallbacks.len(),
             fallback_steps: run.fallbacks.iter().map(|f| f.step).collect(),
+            solves_mean: (!times.is_empty())
+                .then(|| run.solves.iter().flatten().sum::<usize>() as f64 / times.len() as f64),
+            inexact_solves: run.statuses.iter().flatten().filter(|s| matches!(s, SolveStatus::Inexact { .. })).count(),
         }
     }
 
