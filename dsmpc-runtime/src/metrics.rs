@@ -147,7 +147,12 @@ impl Metrics {
             fallback_steps: run.fallbacks.iter().map(|f| f.step).collect(),
             solves_mean: (!times.is_empty())
                 .then(|| run.solves.iter().flatten().sum::<usize>() as f64 / times.len() as f64),
-            inexact_solves: run.statuses.iter().flatten().filter(|s| matches!(s, SolveStatus::Inexact { .. })).count(),
+            inexact_solves: run
+                .statuses
+                .iter()
+                .flatten()
+                .filter(|s| matches!(s, SolveStatus::Inexact { .. }))
+                .count(),
         }
     }
 
