@@ -16,3 +16,18 @@ pub fn catalog() -> Catalog {
         models: || dsmpc_models::MODELS.iter().map(|m| m.name()).collect(),
     }
 }
+
+/// `dsmpc models`: every built-in model with its barriers and derived relative degrees.
+pub fn describe_models() -> String {
+    dsmpc_models::MODELS
+        .iter()
+        .map(|m| {
+            let mut s = describe_model(*m, dsmpc_models::barriers_of(m.name()));
+            if let Some(l) = dsmpc_models::lyapunov_of(m.name()) {
+                s.push_str(&format!("  formation Lyapunov function {}\n", l.name()));
+            }
+            s
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}

@@ -1,8 +1,10 @@
 //! The `dsmpc` command-line tool.
 
 use clap::{Parser, Subcommand, ValueEnum};
-use dsmpc::{load_scenario, run_dsmpc, write_metrics, write_trajectory, Metrics, OnInfeasible, RunSettings};
-use std::path::PathBuf;
+use dsmpc::{
+    load_scenario, run_controller, write_metrics, write_trajectory, Metrics, OnInfeasible, Problem, RunSettings,
+};
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -20,12 +22,45 @@ struct Cli {
 enum Command {
     /// Runs one controller on a scenario and writes metrics.json and trajectory.csv.
     Run(RunArgs),
+    /// Runs the grid of the paper's Table 1 and writes table.json and figures.
+    Table(TableArgs),
+    /// Validates a scenario file and prints what it describes.
+    Check {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+    },
+    /// Lists the built-in models with their barriers and relative degrees.
+    Models,
 }
 
+/// The controllers, as named on the command line.
 #[derive(Clone, Copy, ValueEnum)]
 enum Controller {
     /// Distributed safety-critical MPC (the paper's method).
     Dsmpc,
+    /// Distributed MPC with Euclidean distance constraints.
+    MpcDc,
+    /// Nominal consensus input filtered by a one-step DHCBF program.
+    NcDhcbf,
+    /// Centralised one-step CLF-CBF program, hard CLF constraints.
+    ClfCbf,
+    /// CLF-CBF with penalised CLF slacks.
+    ClfCbfRelaxed,
+    /// Centralised MPC (the reference optimum).
+    Centralized,
+}
+
+impl Controller {
+    fn runtime(self) -> dsmpc::Controller {
+        match self {
+            Controller::Dsmpc => dsmpc::Controller::Dsmpc,
+            Controller::MpcDc => dsmpc::Controller::MpcDc,
+            Controller::NcDhcbf => dsmpc::Controller::NcDhcbf,
+            Controller::ClfCbf => dsmpc::Controller::ClfCbf,
+            Controller::ClfCbfRelaxed => dsmpc::Controller::ClfCbfRelaxed,
+            Controller::Centralized => dsmpc::Controller::Centralized,
+        }
+    }
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -51,12 +86,21 @@ struct RunArgs {
     /// Number of steps (overrides the scenario).
     #[arg(long)]
     steps: Option<usize>,
-    /// What to do when an agent's subproblem fails.
+    /// What to do when a subproblem fails.
     #[arg(long, value_enum, default_value = "stop")]
     on_infeasible: InfeasiblePolicy,
-    /// Real-time iteration: one convex solve per agent and step.
+    /// Real-time iteration: one convex solve per program and step.
     #[arg(long)]
     rti: bool,
+    /// Output directory.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+#[derive(clap::Args)]
+struct TableArgs {
+    /// Scenario file (TOML).
+    scenario: PathBuf,
     /// Output directory.
     #[arg(long)]
     out: PathBuf,
@@ -66,6 +110,12 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run(args) => run(args),
+        Command::Table(args) => table(args),
+        Command::Check { scenario } => check(&scenario),
+        Command::Models => {
+            print!("{}", dsmpc::describe_models());
+            Ok(())
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -76,8 +126,16 @@ fn main() -> ExitCode {
     }
 }
 
+fn load(path: &Path) -> Result<Problem, String> {
+    load_scenario(path, &dsmpc::catalog()).map_err(|e| e.to_string())
+}
+
+fn output_dir(out: &Path) -> Result<(), String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))
+}
+
 fn run(args: RunArgs) -> Result<(), String> {
-    let mut problem = load_scenario(&args.scenario, &dsmpc::catalog()).map_err(|e| e.to_string())?;
+    let mut problem = load(&args.scenario)?;
     if let Some(tp) = args.tp {
         if tp < 1 {
             return Err("--tp: the horizon must be at least 1".into());
@@ -99,18 +157,10 @@ fn run(args: RunArgs) -> Result<(), String> {
         InfeasiblePolicy::Fallback => OnInfeasible::Fallback,
     };
     settings.scp.real_time = args.rti;
-    let name = match args.controller {
-        Controller::Dsmpc => "dsmpc",
-    };
-    let run = run_dsmpc(&problem, &settings);
-    let metrics = Metrics::of(
-        &problem,
-        &run,
-        name,
-        Some(problem.tuning.tp),
-        Some(problem.tuning.gamma),
-    );
-    std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
+    let controller = args.controller.runtime();
+    let run = run_controller(&problem, controller, &settings);
+    let metrics = Metrics::for_controller(&problem, &run, controller);
+    output_dir(&args.out)?;
     let io = |e: std::io::Error| format!("{}: {e}", args.out.display());
     write_metrics(&args.out.join("metrics.json"), &metrics).map_err(io)?;
     write_trajectory(&args.out.join("trajectory.csv"), &problem, &run).map_err(io)?;
@@ -118,5 +168,19 @@ fn run(args: RunArgs) -> Result<(), String> {
     if let Some(cause) = &metrics.infeasible_cause {
         println!("  cause: {cause}");
     }
+    Ok(())
+}
+
+fn table(args: TableArgs) -> Result<(), String> {
+    let problem = load(&args.scenario)?;
+    output_dir(&args.out)?;
+    let table = dsmpc::table::run_grid(&problem, &args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
+    print!("{}", table);
+    Ok(())
+}
+
+fn check(path: &Path) -> Result<(), String> {
+    let problem = load(path)?;
+    print!("{}", dsmpc::describe_problem(&problem));
     Ok(())
 }

@@ -1,4 +1,4 @@
-//! Estimated neighbour trajectories and the quantities built from them.
+//! Estimated trajectories and the quantities built from them.
 //!
 //! x_i^a(k|t+1) is the rollout of u^a(k|t+1) = u*(k+1|t) (k < Tp-1) followed by
 //! the consensus input tau = sat_U(-K sum_j w_ij y_ij) at the predicted
@@ -6,7 +6,6 @@
 //! `nominalu_revised`, `estimatedstate_revised`). Virtual leaders' estimates
 //! are their reference trajectories.
 
-use crate::agent_solver::{Plan, SolveStatus};
 use crate::problem::{Node, Problem};
 use nalgebra::{DMatrix, DVector};
 
@@ -14,6 +13,14 @@ use nalgebra::{DMatrix, DVector};
 pub fn q_norm(q: &DMatrix<f64>, y: &[f64]) -> f64 {
     let y = DVector::from_column_slice(y);
     (y.transpose() * q * &y)[(0, 0)].max(0.0).sqrt()
+}
+
+/// A leader's reference over the horizon from step t: r((t + k) delta), k = 0..=horizon.
+pub fn leader_trajectory(problem: &Problem, leader: usize, t: usize, horizon: usize) -> Vec<f64> {
+    let r = &problem.leaders[leader].reference;
+    (0..=horizon)
+        .flat_map(|k| r.at((t + k) as f64 * problem.delta))
+        .collect()
 }
 
 /// The estimates every agent shares at the end of a step.
@@ -35,35 +42,13 @@ impl Estimates {
         }
     }
 
-    /// The leaders' reference over the horizon from step t: r((t + k) delta), k = 0..=Tp.
-    pub fn leaders(&self, problem: &Problem, t: usize) -> Vec<Vec<f64>> {
-        let tp = problem.tuning.tp;
-        problem
-            .leaders
-            .iter()
-            .map(|l| {
-                (0..=tp)
-                    .flat_map(|k| l.reference.at((t + k) as f64 * problem.delta))
-                    .collect()
-            })
-            .collect()
-    }
-
-    /// Per neighbour j of agent i: a_j(k) = x_j^a(k|t) + d_ij, k = 0..=Tp.
-    pub fn targets(&self, problem: &Problem, i: usize, leaders: &[Vec<f64>]) -> Vec<Vec<f64>> {
+    /// The estimate of each neighbour of agent i, x_j^a(0..=Tp|t), in edge order.
+    pub fn neighbours(&self, problem: &Problem, i: usize, t: usize) -> Vec<Vec<f64>> {
         problem
             .in_edges(i)
-            .map(|e| {
-                let source = match e.from {
-                    Node::Agent(j) => &self.states[j],
-                    Node::Leader(l) => &leaders[l],
-                };
-                let nx = e.offset.len();
-                source
-                    .iter()
-                    .enumerate()
-                    .map(|(idx, x)| x + e.offset[idx % nx])
-                    .collect()
+            .map(|e| match e.from {
+                Node::Agent(j) => self.states[j].clone(),
+                Node::Leader(l) => leader_trajectory(problem, l, t, problem.tuning.tp),
             })
             .collect()
     }
@@ -88,62 +73,44 @@ impl Estimates {
         self.states[i] = states;
         self.inputs[i] = inputs;
     }
-
-    /// The agent's own shifted previous plan: the candidate solution of the
-    /// feasibility proof, applied when its subproblem fails in fallback mode.
-    pub fn shifted_plan(&self, i: usize, status: SolveStatus, terminal: f64) -> Plan {
-        Plan {
-            u: self.inputs[i].clone(),
-            x: self.states[i].clone(),
-            rho: 0.0,
-            terminal,
-            status,
-            solves: 0,
-            dhcbf_margin: f64::NAN,
-            compat_margin: f64::NAN,
-        }
-    }
 }
 
-/// eta_i(t) of eq. `compatibility`, with zeta of eq. `zeta` (weighted norms).
-/// Infinite (the constraint is inactive) for Tp < 2 or when every zeta is 0:
-/// the estimates are already in formation and the ratio is undefined.
-pub fn compatibility_bound(problem: &Problem, i: usize, x: &[f64], own: &[f64], targets: &[Vec<f64>]) -> f64 {
+/// eta_i(t) of eq. `compatibility`, with zeta of eq. `zeta` (weighted norms,
+/// d_ji = -d_ij). Infinite (the constraint is inactive) for Tp < 2 or when
+/// every zeta is 0: the estimates are already in formation and 0/0 is undefined.
+pub fn compatibility_bound(problem: &Problem, i: usize, x: &[f64], own: &[f64], neighbours: &[Vec<f64>]) -> f64 {
     let tp = problem.tuning.tp;
-    let q = &problem.agents[i].q;
-    let nx = x.len();
     if tp < 2 {
         return f64::INFINITY;
     }
-    let diff = |a: &[f64], b: &[f64]| -> Vec<f64> { a.iter().zip(b).map(|(x, y)| x - y).collect() };
-    let numerator: f64 = targets.iter().map(|t| q_norm(q, &diff(x, &t[..nx]))).sum();
-    let zeta: f64 = targets
-        .iter()
-        .map(|t| {
-            (1..tp)
-                .map(|k| q_norm(q, &diff(&own[k * nx..(k + 1) * nx], &t[k * nx..(k + 1) * nx])))
-                .fold(0.0, f64::max)
-        })
-        .sum();
+    let q = &problem.agents[i].q;
+    let nx = x.len();
+    let error = |a: &[f64], b: &[f64], d: &[f64]| -> f64 {
+        let y: Vec<f64> = (0..nx).map(|k| a[k] - b[k] - d[k]).collect();
+        q_norm(q, &y)
+    };
+    let (mut numerator, mut zeta) = (0.0, 0.0);
+    for (e, xj) in problem.in_edges(i).zip(neighbours) {
+        numerator += error(x, &xj[..nx], &e.offset);
+        zeta += (1..tp)
+            .map(|k| error(&own[k * nx..(k + 1) * nx], &xj[k * nx..(k + 1) * nx], &e.offset))
+            .fold(0.0, f64::max);
+    }
     if zeta <= 1e-12 {
         return f64::INFINITY;
     }
     problem.tuning.gamma * numerator / (problem.delta * (tp as f64 - 1.0) * zeta)
 }
 
-/// tau_i = sat_U(-K sum_j w_ij (x_i*(Tp|t) - x_j*(Tp|t) - d_ij)) from this step's plans.
-pub fn consensus_input(problem: &Problem, i: usize, t: usize, plans: &[Plan]) -> Vec<f64> {
+/// The consensus protocol u~_i = sat_U(-K sum_j w_ij (x_i - x_j - d_ij)) of
+/// eq. `nominalu_revised`, for given states of agent i and its neighbours.
+pub fn consensus(problem: &Problem, i: usize, x_i: &[f64], neighbours: &[Vec<f64>]) -> Vec<f64> {
     let a = &problem.agents[i];
-    let (nx, tp) = (a.nx(), problem.tuning.tp);
-    let terminal = |p: &Plan| p.x[tp * nx..(tp + 1) * nx].to_vec();
-    let xi = DVector::from_vec(terminal(&plans[i]));
+    let nx = a.nx();
+    let xi = DVector::from_column_slice(x_i);
     let mut sum = DVector::zeros(nx);
-    for e in problem.in_edges(i) {
-        let xj = match e.from {
-            Node::Agent(j) => DVector::from_vec(terminal(&plans[j])),
-            Node::Leader(l) => DVector::from_vec(problem.leaders[l].reference.at((t + tp) as f64 * problem.delta)),
-        };
-        sum += (&xi - xj - DVector::from_column_slice(&e.offset)) * e.weight;
+    for (e, xj) in problem.in_edges(i).zip(neighbours) {
+        sum += (&xi - DVector::from_column_slice(&xj[..nx]) - DVector::from_column_slice(&e.offset)) * e.weight;
     }
     let u = -(&a.k * sum);
     u.iter()

@@ -3,27 +3,39 @@
 //! subproblems solved with Clarabel, estimates, the distributed receding
 //! horizon, metrics and scenario files.
 
-mod agent_solver;
+mod controllers;
+mod convex_iteration;
+mod describe;
 mod estimate;
 mod generated;
 mod metrics;
+mod plot;
 mod problem;
+mod program;
 mod report;
 mod scenario;
 mod simulation;
 mod sparse;
-mod subproblem;
+pub mod table;
 
-pub use agent_solver::{AgentSolver, Plan, ScpSettings, SolveStatus, StepData};
+pub use controllers::{run as run_controller, Controller};
+pub use convex_iteration::{ConvexIteration, ScpSettings, Solution, SolveStatus};
+pub use describe::{describe_model, describe_problem};
 pub use dsmpc_macros::{barrier, lyapunov, model};
 pub use estimate::{q_norm, Estimates};
 pub use generated::{LyapunovFunction, SafetyBarrier, Structure, VehicleModel};
 pub use metrics::Metrics;
+pub use plot::{overview_figure, run_figure};
 pub use problem::{Agent, BarrierUse, Edge, Leader, Node, Obstacle, Problem, Reference, Shape, Tuning};
+pub use program::{Block, ConicSettings, CostEdge, Other, ProgramSpec, SafetyForm, StepInput, TerminalGroup};
 pub use report::{write_metrics, write_trajectory};
 pub use scenario::{load as load_scenario, parse as parse_scenario, Catalog, ScenarioError};
-pub use simulation::{node_state, run_dsmpc, Fallback, OnInfeasible, Outcome, Run, RunSettings};
-pub use subproblem::{ConicSettings, Layout};
+pub use simulation::{node_state, Fallback, OnInfeasible, Outcome, Run, RunSettings};
+
+/// Runs DSMPC (the paper's method) on `problem`.
+pub fn run_dsmpc(problem: &Problem, settings: &RunSettings) -> Run {
+    run_controller(problem, Controller::Dsmpc, settings)
+}
 
 #[doc(hidden)]
 pub mod __private {

@@ -1,7 +1,8 @@
 //! Table 1's columns, computed from the true simulated trajectories
 //! (definitions in `scenarios/paper-3v.md`).
 
-use crate::agent_solver::SolveStatus;
+use crate::controllers::Controller;
+use crate::convex_iteration::SolveStatus;
 use crate::estimate::q_norm;
 use crate::problem::{Node, Problem};
 use crate::simulation::{node_state, Outcome, Run};
@@ -154,6 +155,13 @@ impl Metrics {
                 .filter(|s| matches!(s, SolveStatus::Inexact { .. }))
                 .count(),
         }
+    }
+
+    /// Metrics of a run of `controller`, with tp and gamma where they apply.
+    pub fn for_controller(problem: &Problem, run: &Run, controller: Controller) -> Metrics {
+        let tp = controller.has_horizon().then_some(problem.tuning.tp);
+        let gamma = controller.has_gamma().then_some(problem.tuning.gamma);
+        Metrics::of(problem, run, controller.name(), tp, gamma)
     }
 
     /// The one-line summary printed by `dsmpc run`.

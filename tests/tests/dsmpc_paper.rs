@@ -120,7 +120,7 @@ fn paper_3v_tp2_infeasibility_is_genuine() {
 fn the_barrier_constraint_is_active_at_some_steps() {
     let p = scenario("paper-3v-b.toml");
     let run = run_dsmpc(&p, &RunSettings::default());
-    let active = run.dhcbf_margins.iter().flatten().filter(|m| m.abs() < 1e-6).count();
+    let active = run.safety_margins.iter().flatten().filter(|m| m.abs() < 1e-6).count();
     assert!(active > 0, "psi_m >= 0 never binds");
 }
 

@@ -1,0 +1,129 @@
+//! Centralised MPC (eq. `optimization`): all agents in one program with the
+//! true coupling, the reference optimum that DSMPC approximates.
+//!
+//!   min sum_i [sum_k sum_j ||x_i(k) - x_j(k) - d_ij||_Q^2 + ||u_i(k)||_R^2 + rho_i^2]
+//!   s.t. dynamics, bounds, psi_m(x_i(k), u_i(k)) >= 0 (the DHCBF form of
+//!        eq. `safetycst`, as DSMPC), and for every agent the terminal set of
+//!        eq. `terminal` as DSMPC's DCLF: sum_j v(x_i(Tp) - x_j(Tp) - d_ij) <= beta_i + rho_i,
+//!
+//! with the neighbours' predicted states as variables instead of estimates,
+//! and no compatibility constraint. beta_i follows eq. `vrho` with the
+//! terminal value the previous solution reached. The initial guess is the
+//! previous solution shifted by one step, its last input repeated. When the
+//! program fails, fallback mode applies that shifted plan.
+
+use crate::controllers::clf_cbf::other;
+use crate::convex_iteration::ConvexIteration;
+use crate::estimate::leader_trajectory;
+use crate::problem::Problem;
+use crate::program::{Block, CostEdge, ProgramSpec, SafetyForm, StepInput, TerminalGroup};
+use crate::simulation::{Fallback, OnInfeasible, Outcome, Run, RunSettings, StepRecord};
+use std::time::Instant;
+
+fn program(problem: &Problem) -> ProgramSpec {
+    let blocks = problem
+        .agents
+        .iter()
+        .map(|a| Block {
+            agent: a.clone(),
+            safety: SafetyForm::Dhcbf,
+            compatibility: false,
+        })
+        .collect();
+    let cost_edges = problem
+        .edges
+        .iter()
+        .map(|e| CostEdge {
+            block: e.to,
+            other: other(e.from),
+            offset: e.offset.clone(),
+        })
+        .collect();
+    let terminal = (0..problem.agents.len())
+        .map(|i| TerminalGroup {
+            block: i,
+            edges: problem.in_edges(i).map(|e| (other(e.from), e.offset.clone())).collect(),
+            slack: Some(1.0),
+        })
+        .collect();
+    ProgramSpec {
+        tp: problem.tuning.tp,
+        blocks,
+        cost_edges,
+        terminal,
+    }
+}
+
+/// u(1..Tp-1) followed by u(Tp-1) again.
+fn shift(u: &[f64], nu: usize) -> Vec<f64> {
+    let mut s = u[nu..].to_vec();
+    s.extend_from_slice(&u[u.len() - nu..]);
+    s
+}
+
+pub fn run(problem: &Problem, settings: &RunSettings) -> Run {
+    let (tp, lambda) = (problem.tuning.tp, problem.tuning.lambda);
+    let n = problem.agents.len();
+    let mut solver = ConvexIteration::new(program(problem), settings.scp.clone());
+    let mut run = Run::start(problem);
+    let mut guess: Vec<Vec<f64>> = problem.agents.iter().map(|a| vec![0.0; tp * a.nu()]).collect();
+    let mut v_prev: Option<Vec<f64>> = None;
+    for t in 0..problem.steps {
+        let states = run.current().to_vec();
+        let mut input = StepInput {
+            x0: states.clone(),
+            u_guess: guess.clone(),
+            targets: (0..problem.leaders.len())
+                .map(|l| leader_trajectory(problem, l, t, tp))
+                .collect(),
+            u_ref: guess.iter().map(|g| vec![0.0; g.len()]).collect(),
+            beta: vec![0.0; n],
+            ..StepInput::default()
+        };
+        input.beta = match &v_prev {
+            Some(v) => v.iter().map(|v| lambda * v).collect(),
+            None => {
+                let still: Vec<Vec<f64>> = states.iter().map(|x| x.repeat(tp + 1)).collect();
+                (0..n)
+                    .map(|g| lambda.powi(tp as i32) * solver.terminal_value(g, &still, &input))
+                    .collect()
+            }
+        };
+        let start = Instant::now();
+        let solution = solver.solve(&input);
+        let time = start.elapsed().as_secs_f64();
+        let plan = if solution.status.is_usable() {
+            v_prev = Some(solution.terminal.clone());
+            solution.u.clone()
+        } else {
+            let cause = solution.status.describe();
+            if settings.on_infeasible == OnInfeasible::Stop {
+                run.outcome = Outcome::Infeasible {
+                    step: t,
+                    agent: "all (centralised)".into(),
+                    cause,
+                };
+                return run;
+            }
+            run.fallbacks.push(Fallback {
+                step: t,
+                agent: "all (centralised)".into(),
+                cause,
+            });
+            guess.clone()
+        };
+        let nu = |i: usize| problem.agents[i].nu();
+        guess = (0..n).map(|i| shift(&plan[i], nu(i))).collect();
+        let record = StepRecord {
+            inputs: (0..n).map(|i| plan[i][..nu(i)].to_vec()).collect(),
+            solve_times: vec![time],
+            statuses: vec![solution.status.clone()],
+            solves: vec![solution.solves],
+            etas: Vec::new(),
+            safety_margins: solution.safety_margin.clone(),
+            compat_margins: Vec::new(),
+        };
+        run.apply(problem, record);
+    }
+    run
+}

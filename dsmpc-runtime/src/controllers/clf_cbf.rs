@@ -1,0 +1,127 @@
+//! CLF-CBF (Ames et al., ref `7040372`): one centralised one-step program over
+//! all agents' inputs,
+//!   min sum_i ||u_i||_R^2 (+ w sum_e s_e^2)
+//!   s.t. v(y_ij(t+1)) <= lambda v(y_ij(t)) (+ s_e)  for every edge (CLF decrease),
+//!        psi_m(x_i, u_i) >= 0 for every agent and barrier (DHCBF),  u in U,  x+ in X.
+//!
+//! The hard variant is the paper's; the relaxed one adds a slack s_e >= 0 per
+//! edge costed `SLACK_WEIGHT` s_e^2 and is reported as its own row.
+//! Departures from the source: the continuous-time CLF and CBF conditions
+//! become their discrete-time forms with the same v, lambda and psi chain as
+//! DSMPC; the coupling between u_i and u_j enters through y_ij(t+1) =
+//! f(x_i, u_i) - f(x_j, u_j) - d_ij exactly as a rotated cone. When the program
+//! is infeasible, fallback mode applies zero inputs (clipped to U).
+
+use crate::convex_iteration::ConvexIteration;
+use crate::estimate::leader_trajectory;
+use crate::problem::{Node, Problem};
+use crate::program::{Block, ProgramSpec, SafetyForm, StepInput, TerminalGroup};
+use crate::simulation::{node_state, Fallback, OnInfeasible, Outcome, Run, RunSettings, StepRecord};
+use std::time::Instant;
+
+/// Weight of each CLF slack squared in the relaxed variant (as rho^2 in DSMPC).
+pub const SLACK_WEIGHT: f64 = 1.0;
+
+/// The program: every agent a block; leaders are targets in leader order.
+pub fn one_step_program(problem: &Problem, slack: Option<f64>) -> ProgramSpec {
+    let blocks = problem
+        .agents
+        .iter()
+        .map(|a| Block {
+            agent: a.clone(),
+            safety: SafetyForm::Dhcbf,
+            compatibility: false,
+        })
+        .collect();
+    let terminal = problem
+        .edges
+        .iter()
+        .map(|e| TerminalGroup {
+            block: e.to,
+            edges: vec![(other(e.from), e.offset.clone())],
+            slack,
+        })
+        .collect();
+    ProgramSpec {
+        tp: 1,
+        blocks,
+        cost_edges: Vec::new(),
+        terminal,
+    }
+}
+
+/// A graph node as the other end of a coupling term.
+pub fn other(node: Node) -> crate::program::Other {
+    match node {
+        Node::Agent(j) => crate::program::Other::Block(j),
+        Node::Leader(l) => crate::program::Other::Target(l),
+    }
+}
+
+pub fn run(problem: &Problem, slack: Option<f64>, settings: &RunSettings) -> Run {
+    let mut solver = ConvexIteration::new(one_step_program(problem, slack), settings.scp.clone());
+    let lambda = problem.tuning.lambda;
+    let mut run = Run::start(problem);
+    let mut previous: Vec<Vec<f64>> = problem.agents.iter().map(|a| vec![0.0; a.nu()]).collect();
+    for t in 0..problem.steps {
+        let states = run.current().to_vec();
+        let beta = problem
+            .edges
+            .iter()
+            .map(|e| {
+                let a = &problem.agents[e.to];
+                let xj = node_state(problem, &run, e.from, t);
+                let y: Vec<f64> = (0..a.nx()).map(|k| states[e.to][k] - xj[k] - e.offset[k]).collect();
+                lambda * a.lyapunov.value(&y, &a.lyapunov_params)
+            })
+            .collect();
+        let input = StepInput {
+            x0: states.clone(),
+            u_guess: previous.clone(),
+            targets: (0..problem.leaders.len())
+                .map(|l| leader_trajectory(problem, l, t, 1))
+                .collect(),
+            u_ref: problem.agents.iter().map(|a| vec![0.0; a.nu()]).collect(),
+            beta,
+            ..StepInput::default()
+        };
+        let start = Instant::now();
+        let solution = solver.solve(&input);
+        let time = start.elapsed().as_secs_f64();
+        let inputs = if solution.status.is_usable() {
+            solution.u.clone()
+        } else {
+            let cause = solution.status.describe();
+            if settings.on_infeasible == OnInfeasible::Stop {
+                run.outcome = Outcome::Infeasible {
+                    step: t,
+                    agent: "all (centralised)".into(),
+                    cause,
+                };
+                return run;
+            }
+            run.fallbacks.push(Fallback {
+                step: t,
+                agent: "all (centralised)".into(),
+                cause,
+            });
+            problem
+                .agents
+                .iter()
+                .map(|a| (0..a.nu()).map(|k| 0.0_f64.clamp(a.u_min[k], a.u_max[k])).collect())
+                .collect()
+        };
+        previous = inputs.clone();
+        let record = StepRecord {
+            inputs,
+            solve_times: vec![time],
+            statuses: vec![solution.status.clone()],
+            solves: vec![solution.solves],
+            etas: Vec::new(),
+            safety_margins: solution.safety_margin.clone(),
+            compat_margins: Vec::new(),
+        };
+        run.apply(problem, record);
+    }
+    run
+}

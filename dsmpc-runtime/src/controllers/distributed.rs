@@ -1,0 +1,151 @@
+//! DSMPC (Algorithm `alg1`) and MPC-DC: the distributed receding horizon in
+//! synchronous rounds.
+//!
+//! At step t every agent solves its own program (eq. `DSMPC`) from the
+//! estimates shared at the end of step t-1 (Jacobi style, in parallel with
+//! rayon: agents share nothing while solving, so results do not depend on
+//! the thread count). Then each applies u*(0|t) to the true model and builds
+//! its new estimate (`estimate.rs`).
+//!
+//! MPC-DC (Ravanshadi et al., ref `2023centralized`) is the same loop with the
+//! same estimates, cost and terminal constraint, but safety as distance
+//! constraints h(x(k)) >= 0 on the predicted states k = 1..Tp instead of the
+//! DHCBF rows. Departure from the source: its compatibility cones are kept
+//! (the same estimate machinery as DSMPC), so the two differ only in safety.
+
+use crate::convex_iteration::{ConvexIteration, Solution};
+use crate::estimate::{compatibility_bound, consensus, Estimates};
+use crate::problem::{Node, Problem};
+use crate::program::{Block, CostEdge, Other, ProgramSpec, SafetyForm, StepInput, TerminalGroup};
+use crate::simulation::{Fallback, OnInfeasible, Outcome, Run, RunSettings, StepRecord};
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// Weight of rho^2 in the terminal cost (eq. `terminalcost`).
+const RHO_WEIGHT: f64 = 1.0;
+
+/// Agent i's program: its neighbours are targets 0.. in edge order.
+fn agent_program(problem: &Problem, i: usize, safety: SafetyForm) -> ProgramSpec {
+    let edges: Vec<(Other, Vec<f64>)> = problem
+        .in_edges(i)
+        .enumerate()
+        .map(|(t, e)| (Other::Target(t), e.offset.clone()))
+        .collect();
+    ProgramSpec {
+        tp: problem.tuning.tp,
+        blocks: vec![Block {
+            agent: problem.agents[i].clone(),
+            safety,
+            compatibility: true,
+        }],
+        cost_edges: edges
+            .iter()
+            .map(|(o, d)| CostEdge {
+                block: 0,
+                other: *o,
+                offset: d.clone(),
+            })
+            .collect(),
+        terminal: vec![TerminalGroup {
+            block: 0,
+            edges,
+            slack: Some(RHO_WEIGHT),
+        }],
+    }
+}
+
+pub fn run(problem: &Problem, safety: SafetyForm, settings: &RunSettings) -> Run {
+    let n = problem.agents.len();
+    let (tp, lambda) = (problem.tuning.tp, problem.tuning.lambda);
+    let mut solvers: Vec<ConvexIteration> = (0..n)
+        .map(|i| ConvexIteration::new(agent_program(problem, i, safety), settings.scp.clone()))
+        .collect();
+    let mut estimates = Estimates::initial(problem);
+    let mut v_prev: Vec<Option<f64>> = vec![None; n];
+    let mut run = Run::start(problem);
+    for t in 0..problem.steps {
+        let states = run.current().to_vec();
+        let inputs: Vec<StepInput> = (0..n)
+            .map(|i| {
+                let targets = estimates.neighbours(problem, i, t);
+                let eta = compatibility_bound(problem, i, &states[i], &estimates.states[i], &targets);
+                let mut input = StepInput {
+                    x0: vec![states[i].clone()],
+                    u_guess: vec![estimates.inputs[i].clone()],
+                    targets,
+                    estimates: vec![estimates.states[i].clone()],
+                    eta: vec![eta],
+                    u_ref: vec![vec![0.0; tp * problem.agents[i].nu()]],
+                    beta: vec![0.0],
+                };
+                // eq. vrho: lambda^Tp v(y(Tp|0)) at t = 0, lambda v(y(Tp|t-1)) after.
+                input.beta[0] = match v_prev[i] {
+                    Some(v) => lambda * v,
+                    None => lambda.powi(tp as i32) * solvers[i].terminal_value(0, &input.estimates, &input),
+                };
+                input
+            })
+            .collect();
+        let results: Vec<(Solution, f64)> = solvers
+            .par_iter_mut()
+            .zip(&inputs)
+            .map(|(solver, input)| {
+                let start = Instant::now();
+                let solution = solver.solve(input);
+                (solution, start.elapsed().as_secs_f64())
+            })
+            .collect();
+
+        // Each agent's plan: its solution, or (fallback mode) its shifted previous plan.
+        let mut plans: Vec<(Vec<f64>, Vec<f64>, f64)> = Vec::with_capacity(n);
+        for (i, (solution, _)) in results.iter().enumerate() {
+            if solution.status.is_usable() {
+                plans.push((solution.u[0].clone(), solution.x[0].clone(), solution.terminal[0]));
+                continue;
+            }
+            let agent = problem.agents[i].name.clone();
+            let cause = solution.status.describe();
+            if settings.on_infeasible == OnInfeasible::Stop {
+                run.outcome = Outcome::Infeasible { step: t, agent, cause };
+                return run;
+            }
+            run.fallbacks.push(Fallback { step: t, agent, cause });
+            let own = &inputs[i].estimates;
+            let terminal = solvers[i].terminal_value(0, own, &inputs[i]);
+            plans.push((estimates.inputs[i].clone(), estimates.states[i].clone(), terminal));
+        }
+
+        // tau_i at the predicted terminal states x*(Tp|t) of this step (eq. unp_revised).
+        let taus: Vec<Vec<f64>> = (0..n)
+            .map(|i| {
+                let nx = problem.agents[i].nx();
+                let terminal_of = |x: &[f64]| x[tp * nx..(tp + 1) * nx].to_vec();
+                let others: Vec<Vec<f64>> = problem
+                    .in_edges(i)
+                    .map(|e| match e.from {
+                        Node::Agent(j) => terminal_of(&plans[j].1),
+                        Node::Leader(l) => problem.leaders[l].reference.at((t + tp) as f64 * problem.delta),
+                    })
+                    .collect();
+                consensus(problem, i, &terminal_of(&plans[i].1), &others)
+            })
+            .collect();
+        let nu = |i: usize| problem.agents[i].nu();
+        let record = StepRecord {
+            inputs: (0..n).map(|i| plans[i].0[..nu(i)].to_vec()).collect(),
+            solve_times: results.iter().map(|r| r.1).collect(),
+            statuses: results.iter().map(|r| r.0.status.clone()).collect(),
+            solves: results.iter().map(|r| r.0.solves).collect(),
+            etas: inputs.iter().map(|x| x.eta[0]).collect(),
+            safety_margins: results.iter().map(|r| r.0.safety_margin[0]).collect(),
+            compat_margins: results.iter().map(|r| r.0.compat_margin[0]).collect(),
+        };
+        run.apply(problem, record);
+        let next = run.current().to_vec();
+        for i in 0..n {
+            estimates.update(problem, i, &next[i], &plans[i].0, &taus[i]);
+            v_prev[i] = Some(plans[i].2);
+        }
+    }
+    run
+}

@@ -1,0 +1,87 @@
+//! NC-DHCBF (Wang, Ames, Egerstedt, ref `7857061`; "NC-CBF" in Table 1): each
+//! agent filters the nominal consensus input through a one-step program
+//!   min ||u - u_nom||_R^2  s.t.  psi_m(x, u) >= 0,  u in U,  x+ in X,
+//! with u_nom = sat_U(-K sum_j w_ij y_ij) from the neighbours' current states.
+//!
+//! Departures from the source: the continuous-time CBF-QP becomes the
+//! discrete-time DHCBF condition of the same psi chain as DSMPC (as the paper
+//! compares), solved by the same convex iteration since psi_m is nonlinear
+//! in u; the next state is kept inside the state bounds. When the filter is
+//! infeasible, fallback mode applies u_nom clipped to U.
+
+use crate::convex_iteration::ConvexIteration;
+use crate::estimate::consensus;
+use crate::problem::Problem;
+use crate::program::{Block, ProgramSpec, SafetyForm, StepInput};
+use crate::simulation::{neighbour_states, Fallback, OnInfeasible, Outcome, Run, RunSettings, StepRecord};
+use rayon::prelude::*;
+use std::time::Instant;
+
+pub fn run(problem: &Problem, settings: &RunSettings) -> Run {
+    let n = problem.agents.len();
+    let mut solvers: Vec<ConvexIteration> = problem
+        .agents
+        .iter()
+        .map(|a| {
+            let block = Block {
+                agent: a.clone(),
+                safety: SafetyForm::Dhcbf,
+                compatibility: false,
+            };
+            let spec = ProgramSpec {
+                tp: 1,
+                blocks: vec![block],
+                cost_edges: Vec::new(),
+                terminal: Vec::new(),
+            };
+            ConvexIteration::new(spec, settings.scp.clone())
+        })
+        .collect();
+    let mut run = Run::start(problem);
+    for t in 0..problem.steps {
+        let states = run.current().to_vec();
+        let nominal: Vec<Vec<f64>> = (0..n)
+            .map(|i| consensus(problem, i, &states[i], &neighbour_states(problem, &run, i, t)))
+            .collect();
+        let results: Vec<_> = solvers
+            .par_iter_mut()
+            .enumerate()
+            .map(|(i, solver)| {
+                let input = StepInput {
+                    x0: vec![states[i].clone()],
+                    u_guess: vec![nominal[i].clone()],
+                    u_ref: vec![nominal[i].clone()],
+                    ..StepInput::default()
+                };
+                let start = Instant::now();
+                let solution = solver.solve(&input);
+                (solution, start.elapsed().as_secs_f64())
+            })
+            .collect();
+        let mut inputs = Vec::with_capacity(n);
+        for (i, (solution, _)) in results.iter().enumerate() {
+            if solution.status.is_usable() {
+                inputs.push(solution.u[0].clone());
+                continue;
+            }
+            let (agent, cause) = (problem.agents[i].name.clone(), solution.status.describe());
+            if settings.on_infeasible == OnInfeasible::Stop {
+                run.outcome = Outcome::Infeasible { step: t, agent, cause };
+                return run;
+            }
+            run.fallbacks.push(Fallback { step: t, agent, cause });
+            inputs.push(nominal[i].clone());
+        }
+        let record = StepRecord {
+            inputs,
+            solve_times: results.iter().map(|r| r.1).collect(),
+            statuses: results.iter().map(|r| r.0.status.clone()).collect(),
+            solves: results.iter().map(|r| r.0.solves).collect(),
+            etas: Vec::new(),
+            safety_margins: results.iter().map(|r| r.0.safety_margin[0]).collect(),
+            compat_margins: Vec::new(),
+        };
+        run.apply(problem, record);
+    }
+    run
+}

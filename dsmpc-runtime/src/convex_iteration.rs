@@ -1,0 +1,478 @@
+//! Solving a nonlinear MPC program as a sequence of convex programs
+//! (`program.rs`) linearised at the current iterate, safeguarded by a trust
+//! region on the inputs and a merit function evaluated on the true rollout.
+//!
+//! Every iterate is the rollout of its inputs through the true model, so the
+//! constraints are checked on states the vehicles would really reach.
+
+use crate::generated::Structure;
+use crate::program::{ConicSettings, ConicStatus, Group, Other, Program, ProgramSpec, SafetyForm, StepInput};
+
+/// Settings of the convex iteration.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScpSettings {
+    /// Maximum number of convex solves per program and step.
+    pub max_iterations: usize,
+    /// Converged when the accepted input step is below this (infinity norm).
+    pub step_tolerance: f64,
+    /// A constraint violated by at most this on the rollout counts as met.
+    pub feasibility_tolerance: f64,
+    /// Penalty weight of constraint violations in the merit function.
+    pub merit_penalty: f64,
+    /// Real-time iteration: one convex solve per step (as acados' RTI).
+    pub real_time: bool,
+    pub conic: ConicSettings,
+}
+
+impl Default for ScpSettings {
+    fn default() -> Self {
+        ScpSettings {
+            max_iterations: 30,
+            step_tolerance: 1e-6,
+            feasibility_tolerance: 1e-6,
+            merit_penalty: 1e3,
+            real_time: false,
+            conic: ConicSettings::default(),
+        }
+    }
+}
+
+/// How a program ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SolveStatus {
+    /// Converged; every constraint holds on the rollout.
+    Solved,
+    /// Usable, but not exactly: `what` says which condition and `by` how much.
+    Inexact { what: String, by: f64 },
+    /// No input sequence meets the constraints of the linearised program;
+    /// `group` is the constraint group whose relaxation restores feasibility.
+    Infeasible { group: String, detail: String },
+    /// The convex iteration did not converge to a feasible point.
+    IterationLimit { violation: f64 },
+    /// The conic solver failed (numerical trouble, bad data).
+    SolverFailure(String),
+}
+
+impl SolveStatus {
+    /// Whether the plan may be applied.
+    pub fn is_usable(&self) -> bool {
+        matches!(self, SolveStatus::Solved | SolveStatus::Inexact { .. })
+    }
+
+    /// One-line description.
+    pub fn describe(&self) -> String {
+        match self {
+            SolveStatus::Solved => "solved".into(),
+            SolveStatus::Inexact { what, by } => format!("solved inexactly: {what} by {by:.3e}"),
+            SolveStatus::Infeasible { group, detail } => format!("infeasible: {group} cannot be met{detail}"),
+            SolveStatus::IterationLimit { violation } => {
+                format!("iteration limit: constraints still violated by {violation:.3e}")
+            }
+            SolveStatus::SolverFailure(m) => format!("solver failure: {m}"),
+        }
+    }
+}
+
+/// The result of one solve, per block.
+#[derive(Clone, Debug)]
+pub struct Solution {
+    /// u(0..Tp-1), flattened.
+    pub u: Vec<Vec<f64>>,
+    /// x(0..=Tp) of the rollout through the true model, flattened.
+    pub x: Vec<Vec<f64>>,
+    /// Terminal value sum_e v(...) of each terminal group.
+    pub terminal: Vec<f64>,
+    pub status: SolveStatus,
+    /// Convex solves used.
+    pub solves: usize,
+    /// Smallest safety value (psi_m or h) over the horizon, per block (infinite without barriers).
+    pub safety_margin: Vec<f64>,
+    /// Smallest eta - ||x(k) - x^a(k)||_Q, per block (infinite if inactive).
+    pub compat_margin: Vec<f64>,
+}
+
+/// Cost and constraint values of one rollout.
+struct Evaluation {
+    cost: f64,
+    /// Largest violation of any safety row, state bound, compatibility cone or hard terminal bound.
+    violations: [(Group, f64); 4],
+    terminal: Vec<f64>,
+    safety_margin: Vec<f64>,
+    compat_margin: Vec<f64>,
+}
+
+impl Evaluation {
+    fn worst(&self) -> (Group, f64) {
+        self.violations
+            .iter()
+            .copied()
+            .fold((Group::Safety, 0.0), |a, v| if v.1 > a.1 { v } else { a })
+    }
+
+    fn total_violation(&self) -> f64 {
+        self.violations.iter().map(|v| v.1).sum()
+    }
+}
+
+fn group_name(g: Group, safety: SafetyForm) -> &'static str {
+    match (g, safety) {
+        (Group::Compatibility, _) => "compatibility (eq. DSMPCcom)",
+        (Group::Safety, SafetyForm::Dhcbf) => "DHCBF (eq. DSMPCdhcbf)",
+        (Group::Safety, SafetyForm::Distance) => "distance constraints h(x) >= 0",
+        (Group::StateBounds, _) => "state bounds (eq. DSMPCux)",
+        (Group::Terminal, _) => "terminal CLF decrease",
+    }
+}
+
+/// The convex iteration of one program, with its reusable conic solver.
+pub struct ConvexIteration {
+    program: Program,
+    settings: ScpSettings,
+    /// One linearisation is exact: affine dynamics and affine safety rows.
+    exact: bool,
+}
+
+impl ConvexIteration {
+    pub fn new(spec: ProgramSpec, settings: ScpSettings) -> Self {
+        let exact = spec.blocks.iter().all(|b| {
+            b.agent.model.structure() <= Structure::Affine
+                && b.agent.barriers.iter().all(|u| match b.safety {
+                    SafetyForm::Dhcbf => u.barrier.psi_structure() <= Structure::Affine,
+                    SafetyForm::Distance => false,
+                })
+        });
+        ConvexIteration {
+            program: Program::new(spec, settings.conic.clone()),
+            settings,
+            exact,
+        }
+    }
+
+    pub fn spec(&self) -> &ProgramSpec {
+        &self.program.spec
+    }
+
+    /// Number of variables and constraint rows of the conic program.
+    pub fn size(&self) -> (usize, usize) {
+        (self.program.n(), self.program.rows())
+    }
+
+    /// x(0..=Tp) of block b from x0 under u, through the true model.
+    pub fn rollout(&self, b: usize, x0: &[f64], u: &[f64]) -> Vec<f64> {
+        let a = &self.program.spec.blocks[b].agent;
+        let (tp, nx, nu) = (self.program.spec.tp, a.nx(), a.nu());
+        let mut x = vec![0.0; (tp + 1) * nx];
+        x[..nx].copy_from_slice(x0);
+        for k in 0..tp {
+            let (done, next) = x.split_at_mut((k + 1) * nx);
+            a.model
+                .step(&done[k * nx..], &u[k * nu..(k + 1) * nu], &a.params, &mut next[..nx]);
+        }
+        x
+    }
+
+    /// State x_o(k) of the other end of a coupling term.
+    fn other_state<'a>(&self, o: Other, k: usize, nx: usize, x: &'a [Vec<f64>], input: &'a StepInput) -> &'a [f64] {
+        match o {
+            Other::Block(j) => &x[j][k * nx..(k + 1) * nx],
+            Other::Target(t) => &input.targets[t][k * nx..(k + 1) * nx],
+        }
+    }
+
+    /// sum_e v(x_b(Tp) - x_e(Tp) - d_e) of terminal group g, for trajectories x of every block.
+    pub fn terminal_value(&self, g: usize, x: &[Vec<f64>], input: &StepInput) -> f64 {
+        let spec = &self.program.spec;
+        let group = &spec.terminal[g];
+        let a = &spec.blocks[group.block].agent;
+        let (tp, nx) = (spec.tp, a.nx());
+        let xb = &x[group.block][tp * nx..(tp + 1) * nx];
+        group
+            .edges
+            .iter()
+            .map(|(o, d)| {
+                let xo = self.other_state(*o, tp, nx, x, input);
+                let y: Vec<f64> = (0..nx).map(|i| xb[i] - xo[i] - d[i]).collect();
+                a.lyapunov.value(&y, &a.lyapunov_params)
+            })
+            .sum()
+    }
+
+    fn evaluate(&self, u: &[Vec<f64>], x: &[Vec<f64>], input: &StepInput) -> Evaluation {
+        let spec = &self.program.spec;
+        let tp = spec.tp;
+        let mut cost = 0.0;
+        let (mut safety, mut bounds, mut compat, mut terminal_violation) = (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
+        let mut safety_margin = Vec::new();
+        let mut compat_margin = Vec::new();
+        for (bi, blk) in spec.blocks.iter().enumerate() {
+            let a = &blk.agent;
+            let (nx, nu) = (a.nx(), a.nu());
+            for k in 0..tp {
+                let e: Vec<f64> = (0..nu)
+                    .map(|i| u[bi][k * nu + i] - input.u_ref[bi][k * nu + i])
+                    .collect();
+                cost += crate::estimate::q_norm(&a.r, &e).powi(2);
+            }
+            let mut smallest = f64::INFINITY;
+            let mut psi = Vec::new();
+            let mut grad = vec![0.0; nx];
+            for k in 0..tp {
+                for b in &a.barriers {
+                    let value = match blk.safety {
+                        SafetyForm::Dhcbf => {
+                            psi.resize(b.barrier.relative_degree() + 1, 0.0);
+                            let (xk, uk) = (&x[bi][k * nx..(k + 1) * nx], &u[bi][k * nu..(k + 1) * nu]);
+                            b.barrier.psi(xk, uk, &a.params, &b.params, &b.phi, &mut psi);
+                            psi[psi.len() - 1]
+                        }
+                        SafetyForm::Distance => {
+                            b.barrier
+                                .h_gradient(&x[bi][(k + 1) * nx..(k + 2) * nx], &b.params, &mut grad)
+                        }
+                    };
+                    smallest = smallest.min(value);
+                }
+            }
+            safety = safety.max(-smallest);
+            safety_margin.push(smallest);
+            for k in 1..=tp {
+                for i in 0..nx {
+                    let v = x[bi][k * nx + i];
+                    bounds = bounds.max(v - a.x_max[i]).max(a.x_min[i] - v);
+                }
+            }
+            let mut slack = f64::INFINITY;
+            if blk.compatibility && input.eta[bi].is_finite() {
+                for k in 1..tp {
+                    let e: Vec<f64> = (0..nx)
+                        .map(|i| x[bi][k * nx + i] - input.estimates[bi][k * nx + i])
+                        .collect();
+                    slack = slack.min(input.eta[bi] - crate::estimate::q_norm(&a.q, &e));
+                }
+            }
+            compat = compat.max(-slack);
+            compat_margin.push(slack);
+        }
+        for e in &spec.cost_edges {
+            let a = &spec.blocks[e.block].agent;
+            let nx = a.nx();
+            for k in 1..=tp {
+                let xo = self.other_state(e.other, k, nx, x, input);
+                let y: Vec<f64> = (0..nx).map(|i| x[e.block][k * nx + i] - xo[i] - e.offset[i]).collect();
+                cost += crate::estimate::q_norm(&a.q, &y).powi(2);
+            }
+        }
+        let mut terminal = Vec::new();
+        for (g, group) in spec.terminal.iter().enumerate() {
+            let v = self.terminal_value(g, x, input);
+            let excess = (v - input.beta[g]).max(0.0);
+            match group.slack {
+                Some(w) => cost += w * excess * excess,
+                None => terminal_violation = terminal_violation.max(excess),
+            }
+            terminal.push(v);
+        }
+        Evaluation {
+            cost,
+            violations: [
+                (Group::Safety, safety.max(0.0)),
+                (Group::StateBounds, bounds.max(0.0)),
+                (Group::Compatibility, compat.max(0.0)),
+                (Group::Terminal, terminal_violation),
+            ],
+            terminal,
+            safety_margin,
+            compat_margin,
+        }
+    }
+
+    fn merit(&self, e: &Evaluation) -> f64 {
+        e.cost + self.settings.merit_penalty * e.total_violation()
+    }
+
+    /// Trust regions that contain each block's whole input box.
+    fn full_radius(&self) -> Vec<f64> {
+        let width = |b: &crate::program::Block| {
+            b.agent
+                .u_max
+                .iter()
+                .zip(&b.agent.u_min)
+                .map(|(h, l)| h - l)
+                .fold(0.0, f64::max)
+        };
+        self.program.spec.blocks.iter().map(width).collect()
+    }
+
+    fn clamp(&self, b: usize, u: &[f64]) -> Vec<f64> {
+        let a = &self.program.spec.blocks[b].agent;
+        let nu = a.nu();
+        u.iter()
+            .enumerate()
+            .map(|(i, v)| v.clamp(a.u_min[i % nu], a.u_max[i % nu]))
+            .collect()
+    }
+
+    /// Solves the program for one step.
+    pub fn solve(&mut self, input: &StepInput) -> Solution {
+        let nb = self.program.spec.blocks.len();
+        let mut ubar: Vec<Vec<f64>> = (0..nb).map(|b| self.clamp(b, &input.u_guess[b])).collect();
+        let mut xbar: Vec<Vec<f64>> = (0..nb).map(|b| self.rollout(b, &input.x0[b], &ubar[b])).collect();
+        let mut current = self.evaluate(&ubar, &xbar, input);
+        let full = self.full_radius();
+        let mut scale = 1.0;
+        let mut z = vec![0.0; self.program.n()];
+        let mut solves = 0;
+        let mut converged = false;
+        let mut last_step = f64::INFINITY;
+        let mut failure = None;
+        while solves < self.settings.max_iterations {
+            let radius: Vec<f64> = full.iter().map(|r| r * scale).collect();
+            self.program.assemble(&ubar, &xbar, input, &radius);
+            solves += 1;
+            match self.program.solve(&mut z) {
+                ConicStatus::Solved => {}
+                ConicStatus::Infeasible if scale < 1.0 => {
+                    scale = 1.0;
+                    continue;
+                }
+                ConicStatus::Infeasible => {
+                    let (group, detail) = self.diagnose(&ubar, &xbar, input);
+                    failure = Some(SolveStatus::Infeasible { group, detail });
+                    break;
+                }
+                ConicStatus::IterationLimit => {
+                    failure = Some(SolveStatus::SolverFailure("conic solver iteration limit".into()));
+                    break;
+                }
+                ConicStatus::Failed(why) => {
+                    failure = Some(SolveStatus::SolverFailure(format!("conic solver: {why}")));
+                    break;
+                }
+            }
+            let u_new: Vec<Vec<f64>> = (0..nb)
+                .map(|b| self.clamp(b, &z[self.program.input_columns(b)]))
+                .collect();
+            let x_new: Vec<Vec<f64>> = (0..nb).map(|b| self.rollout(b, &input.x0[b], &u_new[b])).collect();
+            let candidate = self.evaluate(&u_new, &x_new, input);
+            let step = u_new
+                .iter()
+                .flatten()
+                .zip(ubar.iter().flatten())
+                .map(|(n, o)| (n - o).abs())
+                .fold(0.0, f64::max);
+            let (m_new, m_old) = (self.merit(&candidate), self.merit(&current));
+            if m_new <= m_old + 1e-9 * (1.0 + m_old.abs()) || self.settings.real_time {
+                ubar = u_new;
+                xbar = x_new;
+                current = candidate;
+                last_step = step;
+                scale = (2.0 * scale).min(1.0);
+                if step < self.settings.step_tolerance || self.exact || self.settings.real_time {
+                    converged = true;
+                    break;
+                }
+            } else {
+                let widest = full.iter().copied().fold(0.0, f64::max).max(f64::MIN_POSITIVE);
+                scale = 0.25 * step / widest;
+                if 0.25 * step < self.settings.step_tolerance {
+                    // The linearisation cannot improve further at this resolution.
+                    last_step = step;
+                    converged = true;
+                    break;
+                }
+            }
+        }
+        let status = failure.unwrap_or_else(|| self.classify(&current, converged, last_step, solves));
+        Solution {
+            u: ubar,
+            x: xbar,
+            terminal: current.terminal,
+            status,
+            solves,
+            safety_margin: current.safety_margin,
+            compat_margin: current.compat_margin,
+        }
+    }
+
+    fn classify(&self, e: &Evaluation, converged: bool, step: f64, solves: usize) -> SolveStatus {
+        let tol = self.settings.feasibility_tolerance;
+        let (group, by) = e.worst();
+        let name = group_name(group, self.program.spec.blocks[0].safety);
+        if by > 100.0 * tol {
+            return SolveStatus::IterationLimit { violation: by };
+        }
+        if by > tol {
+            return SolveStatus::Inexact {
+                what: format!("{name} violated on the rollout"),
+                by,
+            };
+        }
+        if !converged {
+            return SolveStatus::Inexact {
+                what: format!("not converged after {solves} convex solves; last step"),
+                by: step,
+            };
+        }
+        SolveStatus::Solved
+    }
+
+    /// Names the constraint group that makes the linearised program infeasible
+    /// (the first whose relaxation restores feasibility), with a detail.
+    fn diagnose(&mut self, ubar: &[Vec<f64>], xbar: &[Vec<f64>], input: &StepInput) -> (String, String) {
+        let full = self.full_radius();
+        let safety = self.program.spec.blocks[0].safety;
+        let mut z = vec![0.0; self.program.n()];
+        for group in [Group::Compatibility, Group::Terminal, Group::Safety, Group::StateBounds] {
+            self.program.assemble(ubar, xbar, input, &full);
+            let saved = self.program.relax(group);
+            let status = self.program.solve(&mut z);
+            self.program.restore(saved);
+            if status == ConicStatus::Solved {
+                let detail = if group == Group::Safety && safety == SafetyForm::Dhcbf {
+                    self.stage_zero_dhcbf(input)
+                } else {
+                    String::new()
+                };
+                return (group_name(group, safety).to_string(), detail);
+            }
+        }
+        ("several constraint groups together".to_string(), String::new())
+    }
+
+    /// Whether some admissible input meets psi_m(x(0), u) >= 0 for every
+    /// barrier of every block: if not, no horizon helps (the paper's Assumption
+    /// `asp1` fails at this state). Checked on a grid of the input box, vertices included.
+    fn stage_zero_dhcbf(&self, input: &StepInput) -> String {
+        let points = 21usize;
+        let mut worst_block = f64::INFINITY;
+        for (bi, blk) in self.program.spec.blocks.iter().enumerate() {
+            let a = &blk.agent;
+            let nu = a.nu();
+            let (mut best, mut u, mut psi) = (f64::NEG_INFINITY, vec![0.0; nu], Vec::new());
+            for index in 0..points.pow(nu as u32) {
+                let mut rest = index;
+                for (i, ui) in u.iter_mut().enumerate() {
+                    let s = (rest % points) as f64 / (points - 1) as f64;
+                    rest /= points;
+                    *ui = a.u_min[i] + s * (a.u_max[i] - a.u_min[i]);
+                }
+                let worst = a
+                    .barriers
+                    .iter()
+                    .map(|b| {
+                        psi.resize(b.barrier.relative_degree() + 1, 0.0);
+                        b.barrier.psi(&input.x0[bi], &u, &a.params, &b.params, &b.phi, &mut psi);
+                        psi[psi.len() - 1]
+                    })
+                    .fold(f64::INFINITY, f64::min);
+                best = best.max(worst);
+            }
+            worst_block = worst_block.min(best);
+        }
+        if worst_block < 0.0 {
+            format!(" at stage 0: no admissible input gives psi_m >= 0 (best {worst_block:.3e}; Assumption asp1 fails here)")
+        } else {
+            format!(" over the horizon: stage 0 alone is feasible (best psi_m {worst_block:.3e}), later stages are not")
+        }
+    }
+}

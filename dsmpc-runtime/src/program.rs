@@ -1,0 +1,754 @@
+//! One convex iteration of an MPC program over one or more agents, as a
+//! Clarabel conic program: min 1/2 z'Pz + q'z  s.t.  Az + s = b, s in K.
+//!
+//! Every controller of the comparison is an instance of this one program:
+//! DSMPC (one agent, neighbours as estimated targets, compatibility cones),
+//! MPC-DC (the same with distance constraints), NC-DHCBF (one step, an input
+//! reference), CLF-CBF and centralised MPC (all agents, coupled terms).
+//!
+//! z = [for each block: u(0..Tp-1), x(1..Tp); then one rho per soft terminal
+//! group]. Row blocks, in cone order:
+//! - zero cone: dynamics linearised at the iterate (eq. `DSMPCdynamics`);
+//! - nonnegative cone: input and state bounds (eq. `DSMPCux`), a trust region
+//!   on u, linearised safety rows, rho >= 0;
+//! - second-order cones: compatibility ||L(x(k) - x^a(k))|| <= eta for
+//!   k = 1..Tp-1 with L'L = Q (eq. `DSMPCcom`), and each terminal group
+//!   sum_e v(x_i(Tp) - x_e(Tp) - d_e) <= beta (+ rho) as a rotated cone,
+//!   exact because v is a convex quadratic (eq. `vrho`).
+//!
+//! The sparsity pattern is fixed at construction (structural zeros kept,
+//! presolve and equilibration off), so an iteration only overwrites values.
+
+use crate::problem::Agent;
+use crate::sparse::{Pattern, PatternBuilder, Slot};
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use nalgebra::{DMatrix, DVector};
+use std::collections::BTreeMap;
+
+/// What the safety rows of a block constrain.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SafetyForm {
+    /// psi_m(x(k), u(k)) >= 0, k = 0..Tp-1 (DHCBF, eq. `DSMPCdhcbf`).
+    Dhcbf,
+    /// h(x(k)) >= 0, k = 1..Tp (MPC-DC's distance constraints).
+    Distance,
+}
+
+/// The agent whose inputs and states are variables of the program.
+#[derive(Clone)]
+pub struct Block {
+    pub agent: Agent,
+    pub safety: SafetyForm,
+    /// Whether the compatibility cones of DSMPC apply.
+    pub compatibility: bool,
+}
+
+/// The other end of a coupling term: a variable block, or a trajectory given
+/// with each solve (an estimate or a leader's reference).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Other {
+    Block(usize),
+    Target(usize),
+}
+
+/// ||x_b(k) - x_o(k) - offset||_Q^2 for k = 1..Tp, Q of block b.
+#[derive(Clone, Debug)]
+pub struct CostEdge {
+    pub block: usize,
+    pub other: Other,
+    pub offset: Vec<f64>,
+}
+
+/// sum_e v(x_b(Tp) - x_e(Tp) - d_e) <= beta (+ rho, costed weight * rho^2).
+#[derive(Clone, Debug)]
+pub struct TerminalGroup {
+    pub block: usize,
+    pub edges: Vec<(Other, Vec<f64>)>,
+    /// `Some(weight)`: soft with slack rho >= 0 costed weight rho^2; `None`: hard.
+    pub slack: Option<f64>,
+}
+
+/// The structure of a program: fixed for its whole life.
+#[derive(Clone)]
+pub struct ProgramSpec {
+    pub tp: usize,
+    pub blocks: Vec<Block>,
+    pub cost_edges: Vec<CostEdge>,
+    pub terminal: Vec<TerminalGroup>,
+}
+
+/// What changes from one step to the next.
+#[derive(Clone, Debug, Default)]
+pub struct StepInput {
+    /// Measured state of each block.
+    pub x0: Vec<Vec<f64>>,
+    /// Initial guess u(0..Tp-1) of each block.
+    pub u_guess: Vec<Vec<f64>>,
+    /// Trajectories x(0..=Tp) referred to by `Other::Target`.
+    pub targets: Vec<Vec<f64>>,
+    /// Each block's own estimate x^a(0..=Tp) (compatibility), empty if unused.
+    pub estimates: Vec<Vec<f64>>,
+    /// Each block's compatibility bound (infinite: inactive).
+    pub eta: Vec<f64>,
+    /// Each block's input reference: the cost is ||u - u_ref||_R^2 (zeros: min-norm).
+    pub u_ref: Vec<Vec<f64>>,
+    /// Bound of each terminal group.
+    pub beta: Vec<f64>,
+}
+
+/// Clarabel settings we choose.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ConicSettings {
+    pub max_iter: u32,
+    pub tol_gap_abs: f64,
+    pub tol_gap_rel: f64,
+    pub tol_feas: f64,
+    pub iterative_refinement: bool,
+}
+
+impl Default for ConicSettings {
+    fn default() -> Self {
+        ConicSettings {
+            max_iter: 100,
+            tol_gap_abs: 1e-8,
+            tol_gap_rel: 1e-8,
+            tol_feas: 1e-8,
+            iterative_refinement: true,
+        }
+    }
+}
+
+/// Outcome of one conic solve.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ConicStatus {
+    Solved,
+    Infeasible,
+    IterationLimit,
+    /// Numerical trouble, with Clarabel's status.
+    Failed(&'static str),
+}
+
+/// Constraint groups, for diagnosing infeasibility.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Group {
+    Compatibility,
+    Safety,
+    StateBounds,
+    Terminal,
+}
+
+/// Large enough to switch a row off without making the problem badly scaled.
+pub const RELAXED: f64 = 1e4;
+
+/// Columns and rows of one block.
+struct BlockIndex {
+    u: usize,
+    x: usize,
+    nx: usize,
+    nu: usize,
+    row_dyn: usize,
+    row_x: usize,
+    row_trust: usize,
+    row_safety: usize,
+    row_compat: usize,
+    chol_q: DMatrix<f64>,
+    dyn_a: Vec<Vec<Slot>>,
+    dyn_b: Vec<Vec<Slot>>,
+    safety_x: Vec<Vec<Slot>>,
+    safety_u: Vec<Vec<Slot>>,
+}
+
+/// Rows and linear terms of one terminal group.
+struct GroupIndex {
+    row: usize,
+    /// Columns of w = [x_b(Tp); x_o(Tp) of variable others].
+    columns: Vec<usize>,
+    linear: [Vec<Slot>; 2],
+    /// v(y) = c + g'y + 1/2 y'Hy of the block's Lyapunov function.
+    lyap: (f64, DVector<f64>, DMatrix<f64>),
+}
+
+/// The conic program with its fixed pattern and reusable solver.
+pub struct Program {
+    pub spec: ProgramSpec,
+    blocks: Vec<BlockIndex>,
+    groups: Vec<GroupIndex>,
+    n: usize,
+    p: CscMatrix<f64>,
+    q: Vec<f64>,
+    a: Pattern,
+    b: Vec<f64>,
+    cones: Vec<SupportedConeT<f64>>,
+    settings: ConicSettings,
+    solver: Option<DefaultSolver<f64>>,
+}
+
+/// F with F'F = M for a symmetric positive semidefinite M.
+fn psd_factor(m: &DMatrix<f64>) -> DMatrix<f64> {
+    let eig = m.clone().symmetric_eigen();
+    let sqrt = eig.eigenvalues.map(|l| l.max(0.0).sqrt());
+    DMatrix::from_diagonal(&sqrt) * eig.eigenvectors.transpose()
+}
+
+impl Program {
+    pub fn new(spec: ProgramSpec, settings: ConicSettings) -> Self {
+        let tp = spec.tp;
+        // Columns.
+        let mut n = 0;
+        let mut cols = Vec::new();
+        for b in &spec.blocks {
+            let (nx, nu) = (b.agent.nx(), b.agent.nu());
+            cols.push((n, n + tp * nu, nx, nu));
+            n += tp * (nu + nx);
+        }
+        let mut rho_cols = Vec::new();
+        for g in &spec.terminal {
+            rho_cols.push(g.slack.map(|_| {
+                n += 1;
+                n - 1
+            }));
+        }
+        let x_col = |b: usize, k: usize, i: usize| cols[b].1 + (k - 1) * cols[b].2 + i;
+        let u_col = |b: usize, k: usize, i: usize| cols[b].0 + k * cols[b].3 + i;
+        // First column of x_o(Tp) for a variable other end.
+        let other_terminal = |o: Other| match o {
+            Other::Block(j) => Some(x_col(j, tp, 0)),
+            Other::Target(_) => None,
+        };
+
+        // Cost P (upper triangle), accumulated: coupled edges add to shared entries.
+        let mut p_map: BTreeMap<(usize, usize), f64> = BTreeMap::new();
+        // Only the upper triangle is stored: entries below it are skipped here
+        // and arrive as their mirror image from the symmetric term.
+        let mut add_p = |r: usize, c: usize, v: f64| {
+            if r <= c {
+                *p_map.entry((r, c)).or_insert(0.0) += v;
+            }
+        };
+        for (bi, b) in spec.blocks.iter().enumerate() {
+            for k in 0..tp {
+                for i in 0..b.agent.nu() {
+                    for j in 0..b.agent.nu() {
+                        add_p(u_col(bi, k, i), u_col(bi, k, j), 2.0 * b.agent.r[(i, j)]);
+                    }
+                }
+            }
+        }
+        for e in &spec.cost_edges {
+            let q = &spec.blocks[e.block].agent.q;
+            let nx = q.nrows();
+            for k in 1..=tp {
+                for i in 0..nx {
+                    for j in 0..nx {
+                        add_p(x_col(e.block, k, i), x_col(e.block, k, j), 2.0 * q[(i, j)]);
+                        if let Other::Block(o) = e.other {
+                            add_p(x_col(o, k, i), x_col(o, k, j), 2.0 * q[(i, j)]);
+                            add_p(x_col(e.block, k, i), x_col(o, k, j), -2.0 * q[(i, j)]);
+                            add_p(x_col(o, k, i), x_col(e.block, k, j), -2.0 * q[(i, j)]);
+                        }
+                    }
+                }
+            }
+        }
+        for (g, rho) in spec.terminal.iter().zip(&rho_cols) {
+            if let (Some(w), Some(c)) = (g.slack, rho) {
+                add_p(*c, *c, 2.0 * w);
+            }
+        }
+        let mut pb = PatternBuilder::default();
+        let p_entries: Vec<(Slot, f64)> = p_map.iter().map(|(&(r, c), &v)| (pb.add(r, c), v)).collect();
+        let mut p = pb.build(n, n);
+        for (s, v) in p_entries {
+            p.set(s, v);
+        }
+
+        let mut ab = PatternBuilder::default();
+        let mut constant: Vec<(Slot, f64)> = Vec::new();
+        let mut b = Vec::new();
+        let mut cones = Vec::new();
+        let mut blocks: Vec<BlockIndex> = Vec::new();
+
+        // Zero cone: dynamics x(k+1) - A_k x(k) - B_k u(k) = c_k of every block.
+        let mut row = 0;
+        for (bi, blk) in spec.blocks.iter().enumerate() {
+            let (nx, nu) = (blk.agent.nx(), blk.agent.nu());
+            let row_dyn = row;
+            let (mut dyn_a, mut dyn_b) = (Vec::new(), Vec::new());
+            for k in 0..tp {
+                let r = row_dyn + k * nx;
+                for i in 0..nx {
+                    constant.push((ab.add(r + i, x_col(bi, k + 1, i)), 1.0));
+                }
+                // Column-major like the generated Jacobians: entry (i, j) at j * nx + i.
+                let sa = if k > 0 {
+                    (0..nx)
+                        .flat_map(|j| (0..nx).map(move |i| (i, j)))
+                        .map(|(i, j)| ab.add(r + i, x_col(bi, k, j)))
+                        .collect()
+                } else {
+                    Vec::new()
+                };
+                let sb = (0..nu)
+                    .flat_map(|j| (0..nx).map(move |i| (i, j)))
+                    .map(|(i, j)| ab.add(r + i, u_col(bi, k, j)))
+                    .collect();
+                dyn_a.push(sa);
+                dyn_b.push(sb);
+            }
+            row += tp * nx;
+            blocks.push(BlockIndex {
+                u: cols[bi].0,
+                x: cols[bi].1,
+                nx,
+                nu,
+                row_dyn,
+                row_x: 0,
+                row_trust: 0,
+                row_safety: 0,
+                row_compat: 0,
+                chol_q: blk
+                    .agent
+                    .q
+                    .clone()
+                    .cholesky()
+                    .map_or_else(|| DMatrix::identity(nx, nx), |c| c.l().transpose()),
+                dyn_a,
+                dyn_b,
+                safety_x: Vec::new(),
+                safety_u: Vec::new(),
+            });
+        }
+        b.resize(row, 0.0);
+        cones.push(SupportedConeT::ZeroConeT(row));
+
+        // Nonnegative cone.
+        let row_nonneg = row;
+        for (bi, blk) in spec.blocks.iter().enumerate() {
+            let a = &blk.agent;
+            let (nx, nu) = (a.nx(), a.nu());
+            for k in 0..tp {
+                for i in 0..nu {
+                    constant.push((ab.add(row, u_col(bi, k, i)), 1.0));
+                    constant.push((ab.add(row + 1, u_col(bi, k, i)), -1.0));
+                    b.extend([a.u_max[i], -a.u_min[i]]);
+                    row += 2;
+                }
+            }
+            blocks[bi].row_x = row;
+            for k in 1..=tp {
+                for i in 0..nx {
+                    constant.push((ab.add(row, x_col(bi, k, i)), 1.0));
+                    constant.push((ab.add(row + 1, x_col(bi, k, i)), -1.0));
+                    b.extend([a.x_max[i], -a.x_min[i]]);
+                    row += 2;
+                }
+            }
+            blocks[bi].row_trust = row;
+            for k in 0..tp {
+                for i in 0..nu {
+                    constant.push((ab.add(row, u_col(bi, k, i)), 1.0));
+                    constant.push((ab.add(row + 1, u_col(bi, k, i)), -1.0));
+                    b.extend([RELAXED, RELAXED]);
+                    row += 2;
+                }
+            }
+            blocks[bi].row_safety = row;
+            for k in 0..tp {
+                for _ in &a.barriers {
+                    // DHCBF stage k: x(k) (a variable for k > 0) and u(k); distance: x(k + 1).
+                    let sx = match blk.safety {
+                        SafetyForm::Dhcbf if k == 0 => Vec::new(),
+                        SafetyForm::Dhcbf => (0..nx).map(|i| ab.add(row, x_col(bi, k, i))).collect(),
+                        SafetyForm::Distance => (0..nx).map(|i| ab.add(row, x_col(bi, k + 1, i))).collect(),
+                    };
+                    let su = match blk.safety {
+                        SafetyForm::Dhcbf => (0..nu).map(|i| ab.add(row, u_col(bi, k, i))).collect(),
+                        SafetyForm::Distance => Vec::new(),
+                    };
+                    blocks[bi].safety_x.push(sx);
+                    blocks[bi].safety_u.push(su);
+                    b.push(0.0);
+                    row += 1;
+                }
+            }
+        }
+        for c in rho_cols.iter().flatten() {
+            constant.push((ab.add(row, *c), -1.0));
+            b.push(0.0);
+            row += 1;
+        }
+        if row > row_nonneg {
+            cones.push(SupportedConeT::NonnegativeConeT(row - row_nonneg));
+        }
+
+        // Compatibility cones: [eta; L x(k) - L x^a(k)], k = 1..Tp-1.
+        for (bi, blk) in spec.blocks.iter().enumerate() {
+            blocks[bi].row_compat = row;
+            if !blk.compatibility {
+                continue;
+            }
+            let nx = blk.agent.nx();
+            for k in 1..tp {
+                b.push(RELAXED);
+                for i in 0..nx {
+                    for j in i..nx {
+                        constant.push((ab.add(row + 1 + i, x_col(bi, k, j)), -blocks[bi].chol_q[(i, j)]));
+                    }
+                    b.push(0.0);
+                }
+                row += nx + 1;
+                cones.push(SupportedConeT::SecondOrderConeT(nx + 1));
+            }
+        }
+
+        // Terminal groups: [(1 + t)/2; (1 - t)/2; F w], t = beta + rho - q_w'w - c0.
+        let mut groups = Vec::new();
+        for (g, rho) in spec.terminal.iter().zip(&rho_cols) {
+            let a = &spec.blocks[g.block].agent;
+            let nx = a.nx();
+            let mut starts = vec![x_col(g.block, tp, 0)];
+            for (o, _) in &g.edges {
+                if let Some(c) = other_terminal(*o) {
+                    if !starts.contains(&c) {
+                        starts.push(c);
+                    }
+                }
+            }
+            let columns: Vec<usize> = starts.iter().flat_map(|s| *s..*s + nx).collect();
+            let (mut grad, mut hess) = (vec![0.0; nx], vec![0.0; nx * nx]);
+            let c = a
+                .lyapunov
+                .derivatives(&vec![0.0; nx], &a.lyapunov_params, &mut grad, &mut hess);
+            let h = DMatrix::from_column_slice(nx, nx, &hess);
+            // P_w = sum_e S_e' H S_e with S_e w = x_b - x_o (x_o = 0 for targets).
+            let mut pw = DMatrix::zeros(columns.len(), columns.len());
+            for (o, _) in &g.edges {
+                let mut s = DMatrix::zeros(nx, columns.len());
+                s.view_mut((0, 0), (nx, nx)).copy_from(&DMatrix::identity(nx, nx));
+                if let Some(c) = other_terminal(*o) {
+                    let at = starts.iter().position(|x| *x == c).unwrap_or(0) * nx;
+                    s.view_mut((0, at), (nx, nx)).copy_from(&(-DMatrix::identity(nx, nx)));
+                }
+                pw += s.transpose() * &h * &s;
+            }
+            let f = psd_factor(&(pw * 0.5));
+            let linear = [
+                columns.iter().map(|&c| ab.add(row, c)).collect(),
+                columns.iter().map(|&c| ab.add(row + 1, c)).collect(),
+            ];
+            if let Some(rc) = rho {
+                constant.push((ab.add(row, *rc), -0.5));
+                constant.push((ab.add(row + 1, *rc), 0.5));
+            }
+            for i in 0..columns.len() {
+                for (j, &c) in columns.iter().enumerate() {
+                    constant.push((ab.add(row + 2 + i, c), -f[(i, j)]));
+                }
+            }
+            b.extend(std::iter::repeat(0.0).take(columns.len() + 2));
+            cones.push(SupportedConeT::SecondOrderConeT(columns.len() + 2));
+            groups.push(GroupIndex {
+                row,
+                columns,
+                linear,
+                lyap: (c, DVector::from_vec(grad), h),
+            });
+            row += groups.last().map_or(0, |g: &GroupIndex| g.columns.len() + 2);
+        }
+
+        let mut a = ab.build(row, n);
+        for (s, v) in constant {
+            a.set(s, v);
+        }
+        Program {
+            spec,
+            blocks,
+            groups,
+            n,
+            p: p.matrix,
+            q: vec![0.0; n],
+            a,
+            b,
+            cones,
+            settings,
+            solver: None,
+        }
+    }
+
+    /// Number of variables.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Number of constraint rows.
+    pub fn rows(&self) -> usize {
+        self.b.len()
+    }
+
+    /// Columns of u(0..Tp-1) of block `b` in the solution vector.
+    pub fn input_columns(&self, b: usize) -> std::ops::Range<usize> {
+        let blk = &self.blocks[b];
+        blk.u..blk.u + self.spec.tp * blk.nu
+    }
+
+    /// Writes the program linearised at (ubar, xbar) of every block, with the
+    /// trust region |u - ubar| <= radius[b].
+    pub fn assemble(&mut self, ubar: &[Vec<f64>], xbar: &[Vec<f64>], input: &StepInput, radius: &[f64]) {
+        let tp = self.spec.tp;
+        for bi in 0..self.blocks.len() {
+            self.assemble_block(bi, &ubar[bi], &xbar[bi], input, radius[bi]);
+        }
+        // Cost linear terms: -2 R u_ref, and the offsets and targets of cost edges.
+        self.q.iter_mut().for_each(|v| *v = 0.0);
+        for (bi, blk) in self.spec.blocks.iter().enumerate() {
+            let (u0, nu) = (self.blocks[bi].u, self.blocks[bi].nu);
+            let r = &blk.agent.r;
+            for k in 0..tp {
+                for i in 0..nu {
+                    let v: f64 = (0..nu).map(|j| r[(i, j)] * input.u_ref[bi][k * nu + j]).sum();
+                    self.q[u0 + k * nu + i] -= 2.0 * v;
+                }
+            }
+        }
+        for e in &self.spec.cost_edges {
+            let q = &self.spec.blocks[e.block].agent.q;
+            let (xb, nx) = (self.blocks[e.block].x, self.blocks[e.block].nx);
+            for k in 1..=tp {
+                // c = offset (+ target for a given trajectory): the term is ||x_b - x_o - c||_Q^2.
+                let c: Vec<f64> = match e.other {
+                    Other::Target(t) => (0..nx).map(|i| e.offset[i] + input.targets[t][k * nx + i]).collect(),
+                    Other::Block(_) => e.offset.clone(),
+                };
+                for i in 0..nx {
+                    let qc: f64 = (0..nx).map(|j| q[(i, j)] * c[j]).sum();
+                    self.q[xb + (k - 1) * nx + i] -= 2.0 * qc;
+                    if let Other::Block(o) = e.other {
+                        self.q[self.blocks[o].x + (k - 1) * nx + i] += 2.0 * qc;
+                    }
+                }
+            }
+        }
+        for gi in 0..self.groups.len() {
+            self.assemble_terminal(gi, input);
+        }
+    }
+
+    fn assemble_block(&mut self, bi: usize, ubar: &[f64], xbar: &[f64], input: &StepInput, radius: f64) {
+        let tp = self.spec.tp;
+        let blk = &self.spec.blocks[bi];
+        let a = &blk.agent;
+        let idx = &self.blocks[bi];
+        let (nx, nu) = (idx.nx, idx.nu);
+        let (mut fx, mut am, mut bm) = (vec![0.0; nx], vec![0.0; nx * nx], vec![0.0; nx * nu]);
+        let (mut gx, mut gu) = (vec![0.0; nx], vec![0.0; nu]);
+        for k in 0..tp {
+            let (xk, uk) = (&xbar[k * nx..(k + 1) * nx], &ubar[k * nu..(k + 1) * nu]);
+            a.model.linearize(xk, uk, &a.params, &mut fx, &mut am, &mut bm);
+            let r = idx.row_dyn + k * nx;
+            for i in 0..nx {
+                let mut c = fx[i];
+                if k > 0 {
+                    c -= (0..nx).map(|j| am[j * nx + i] * xk[j]).sum::<f64>();
+                }
+                c -= (0..nu).map(|j| bm[j * nx + i] * uk[j]).sum::<f64>();
+                self.b[r + i] = c;
+            }
+            for (s, v) in idx.dyn_a[k].iter().zip(&am) {
+                self.a.set(*s, -v);
+            }
+            for (s, v) in idx.dyn_b[k].iter().zip(&bm) {
+                self.a.set(*s, -v);
+            }
+            for (j, bu) in a.barriers.iter().enumerate() {
+                let row = k * a.barriers.len() + j;
+                // value + gx (x - xbar) + gu (u - ubar) >= 0, at the point the row constrains.
+                let (value, at_x) = match blk.safety {
+                    SafetyForm::Dhcbf => (
+                        bu.barrier
+                            .psi_m_gradient(xk, uk, &a.params, &bu.params, &bu.phi, &mut gx, &mut gu),
+                        xk,
+                    ),
+                    SafetyForm::Distance => {
+                        let next = &xbar[(k + 1) * nx..(k + 2) * nx];
+                        gu.iter_mut().for_each(|g| *g = 0.0);
+                        (bu.barrier.h_gradient(next, &bu.params, &mut gx), next)
+                    }
+                };
+                let mut c = value - gu.iter().zip(uk).map(|(g, u)| g * u).sum::<f64>();
+                if !idx.safety_x[row].is_empty() {
+                    c -= gx.iter().zip(at_x).map(|(g, x)| g * x).sum::<f64>();
+                    for (s, g) in idx.safety_x[row].iter().zip(&gx) {
+                        self.a.set(*s, -g);
+                    }
+                }
+                for (s, g) in idx.safety_u[row].iter().zip(&gu) {
+                    self.a.set(*s, -g);
+                }
+                self.b[idx.row_safety + row] = c;
+            }
+        }
+        for (i, u) in ubar.iter().enumerate() {
+            self.b[idx.row_trust + 2 * i] = u + radius;
+            self.b[idx.row_trust + 2 * i + 1] = radius - u;
+        }
+        if blk.compatibility {
+            let eta = if input.eta[bi].is_finite() {
+                input.eta[bi]
+            } else {
+                RELAXED
+            };
+            let est = &input.estimates[bi];
+            for k in 1..tp {
+                let row = idx.row_compat + (k - 1) * (nx + 1);
+                self.b[row] = eta;
+                for i in 0..nx {
+                    self.b[row + 1 + i] = -(i..nx).map(|j| idx.chol_q[(i, j)] * est[k * nx + j]).sum::<f64>();
+                }
+            }
+        }
+    }
+
+    /// sum_e v(S_e w - c_e) = 1/2 w'P_w w + q_w'w + c0 with c_e the offset (plus target).
+    fn assemble_terminal(&mut self, gi: usize, input: &StepInput) {
+        let tp = self.spec.tp;
+        let g = &self.spec.terminal[gi];
+        let gidx = &self.groups[gi];
+        let nx = self.blocks[g.block].nx;
+        let (c, grad, h) = &gidx.lyap;
+        let mut q_w = DVector::<f64>::zeros(gidx.columns.len());
+        let mut c0 = 0.0;
+        for (o, offset) in &g.edges {
+            let mut ce = DVector::from_column_slice(offset);
+            let mut at = None;
+            match o {
+                Other::Target(t) => ce += DVector::from_column_slice(&input.targets[*t][tp * nx..(tp + 1) * nx]),
+                Other::Block(j) => {
+                    let col = self.blocks[*j].x + (tp - 1) * nx;
+                    at = gidx.columns.iter().position(|x| *x == col);
+                }
+            }
+            // S_e'(g - H c_e): +block part, -other part.
+            let lin = grad - h * &ce;
+            for i in 0..nx {
+                q_w[i] += lin[i];
+                if let Some(p) = at {
+                    q_w[p + i] -= lin[i];
+                }
+            }
+            c0 += c - grad.dot(&ce) + 0.5 * (ce.transpose() * h * &ce)[(0, 0)];
+        }
+        for (i, s) in gidx.linear[0].iter().enumerate() {
+            self.a.set(*s, 0.5 * q_w[i]);
+        }
+        for (i, s) in gidx.linear[1].iter().enumerate() {
+            self.a.set(*s, -0.5 * q_w[i]);
+        }
+        let beta = input.beta[gi];
+        self.b[gidx.row] = 0.5 * (1.0 + beta - c0);
+        self.b[gidx.row + 1] = 0.5 * (1.0 - beta + c0);
+    }
+
+    /// Switches a group of rows off; returns the right-hand side to restore.
+    pub fn relax(&mut self, group: Group) -> Vec<f64> {
+        let saved = self.b.clone();
+        let tp = self.spec.tp;
+        for (bi, blk) in self.spec.blocks.iter().enumerate() {
+            let idx = &self.blocks[bi];
+            match group {
+                Group::Compatibility if blk.compatibility => {
+                    for k in 1..tp {
+                        self.b[idx.row_compat + (k - 1) * (idx.nx + 1)] = RELAXED;
+                    }
+                }
+                Group::Safety => {
+                    for r in 0..tp * blk.agent.barriers.len() {
+                        self.b[idx.row_safety + r] += RELAXED;
+                    }
+                }
+                Group::StateBounds => {
+                    for r in idx.row_x..idx.row_trust {
+                        self.b[r] += RELAXED;
+                    }
+                }
+                _ => {}
+            }
+        }
+        if group == Group::Terminal {
+            for g in &self.groups {
+                // t = beta + RELAXED: the rotated cone then holds for any reasonable w.
+                self.b[g.row] += 0.5 * RELAXED;
+                self.b[g.row + 1] -= 0.5 * RELAXED;
+            }
+        }
+        saved
+    }
+
+    /// Restores the right-hand side saved by [`Program::relax`].
+    pub fn restore(&mut self, saved: Vec<f64>) {
+        self.b = saved;
+    }
+
+    /// Solves the current program into `z`.
+    pub fn solve(&mut self, z: &mut [f64]) -> ConicStatus {
+        let reused = self.solver.is_some();
+        let status = self.solve_once(z);
+        if reused && matches!(status, ConicStatus::Failed(_)) {
+            // A solver set up for earlier data can lose accuracy on very
+            // different values; one fresh setup is cheap next to a failed step.
+            self.solver = None;
+            return self.solve_once(z);
+        }
+        status
+    }
+
+    fn solve_once(&mut self, z: &mut [f64]) -> ConicStatus {
+        let solver = match &mut self.solver {
+            Some(solver) => {
+                let updated = solver
+                    .update_q(&self.q)
+                    .and_then(|_| solver.update_A(&self.a.matrix.nzval))
+                    .and_then(|_| solver.update_b(&self.b));
+                if updated.is_err() {
+                    return ConicStatus::Failed("data update rejected");
+                }
+                solver
+            }
+            None => {
+                let settings = DefaultSettings {
+                    verbose: false,
+                    presolve_enable: false,
+                    input_sparse_dropzeros: false,
+                    // Scaling computed from the first instance would be reused for
+                    // every later one, whose values differ (zero rows become
+                    // nonzero): measured on paper-3v Tp = 2, that fails where an
+                    // unscaled solve succeeds.
+                    equilibrate_enable: false,
+                    max_iter: self.settings.max_iter,
+                    tol_gap_abs: self.settings.tol_gap_abs,
+                    tol_gap_rel: self.settings.tol_gap_rel,
+                    tol_feas: self.settings.tol_feas,
+                    iterative_refinement_enable: self.settings.iterative_refinement,
+                    ..DefaultSettings::default()
+                };
+                match DefaultSolver::new(&self.p, &self.q, &self.a.matrix, &self.b, &self.cones, settings) {
+                    Ok(s) => self.solver.insert(s),
+                    Err(_) => return ConicStatus::Failed("setup rejected the data"),
+                }
+            }
+        };
+        solver.solve();
+        let status = match solver.solution.status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => ConicStatus::Solved,
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => ConicStatus::Infeasible,
+            SolverStatus::MaxIterations | SolverStatus::MaxTime => ConicStatus::IterationLimit,
+            SolverStatus::NumericalError => ConicStatus::Failed("numerical error"),
+            SolverStatus::InsufficientProgress => ConicStatus::Failed("insufficient progress"),
+            _ => ConicStatus::Failed("unexpected status"),
+        };
+        if status == ConicStatus::Solved {
+            z.copy_from_slice(&solver.solution.x);
+        }
+        status
+    }
+}

@@ -1,0 +1,163 @@
+//! `dsmpc table`: the grid of the paper's Table 1 on one scenario, with a
+//! figure per run and the overview figure of Fig. 4 (a)-(e).
+
+use crate::controllers::{run as run_controller, Controller};
+use crate::metrics::Metrics;
+use crate::plot::{overview_figure, run_figure};
+use crate::problem::Problem;
+use crate::simulation::{Run, RunSettings};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::fmt;
+use std::io;
+use std::path::Path;
+
+/// One row of the grid: a controller, with Tp and gamma where they apply.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Row {
+    pub controller: Controller,
+    pub tp: Option<usize>,
+    pub gamma: Option<f64>,
+}
+
+/// The rows of Table 1 (plus the relaxed CLF-CBF and centralised MPC).
+pub fn grid() -> Vec<Row> {
+    let row = |controller, tp, gamma| Row { controller, tp, gamma };
+    let mut rows: Vec<Row> = [(2, 0.1), (3, 0.1), (5, 0.1), (5, 0.4), (5, 0.8)]
+        .into_iter()
+        .map(|(tp, g)| row(Controller::Dsmpc, Some(tp), Some(g)))
+        .collect();
+    rows.extend([15, 20, 30].map(|tp| row(Controller::MpcDc, Some(tp), None)));
+    rows.push(row(Controller::NcDhcbf, None, None));
+    rows.push(row(Controller::ClfCbf, None, None));
+    rows.push(row(Controller::ClfCbfRelaxed, None, None));
+    rows.push(row(Controller::Centralized, Some(5), None));
+    rows
+}
+
+/// The panels of Fig. 4: NC-CBF, MPC-DC Tp 20, DSMPC (3, 0.1), (5, 0.1), (5, 0.8).
+const FIG4: [(Controller, Option<usize>, Option<f64>); 5] = [
+    (Controller::NcDhcbf, None, None),
+    (Controller::MpcDc, Some(20), None),
+    (Controller::Dsmpc, Some(3), Some(0.1)),
+    (Controller::Dsmpc, Some(5), Some(0.1)),
+    (Controller::Dsmpc, Some(5), Some(0.8)),
+];
+
+/// The metrics of every row, printed as the paper's table.
+pub struct Table {
+    pub rows: Vec<Metrics>,
+}
+
+impl Row {
+    /// The problem with this row's Tp and gamma.
+    pub fn problem(&self, base: &Problem) -> Problem {
+        let mut p = base.clone();
+        if let Some(tp) = self.tp {
+            p.tuning.tp = tp;
+        }
+        if let Some(g) = self.gamma {
+            p.tuning.gamma = g;
+        }
+        p
+    }
+
+    /// A file-name stem, e.g. `dsmpc-tp5-g0.1`.
+    pub fn stem(&self) -> String {
+        let mut s = self.controller.name().to_string();
+        if let Some(tp) = self.tp {
+            s.push_str(&format!("-tp{tp}"));
+        }
+        if let Some(g) = self.gamma {
+            s.push_str(&format!("-g{g}"));
+        }
+        s
+    }
+
+    /// The figure title, saying where an infeasible run stopped.
+    fn title(&self, m: &Metrics) -> String {
+        let mut s = self.controller.name().to_uppercase();
+        if let Some(tp) = self.tp {
+            s.push_str(&format!(" Tp={tp}"));
+        }
+        if let Some(g) = self.gamma {
+            s.push_str(&format!(" gamma={g}"));
+        }
+        if let Some(step) = m.infeasible_step {
+            s.push_str(&format!(" (infeasible at step {step})"));
+        }
+        s
+    }
+}
+
+/// Runs every row, writes `table.json`, one SVG per run and `overview.svg`.
+pub fn run_grid(base: &Problem, out: &Path) -> io::Result<Table> {
+    let rows = grid();
+    let bar = ProgressBar::new(rows.len() as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} {msg} ({elapsed})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let settings = RunSettings::default();
+    let mut runs: Vec<(Row, Problem, Run, String)> = Vec::new();
+    let mut metrics = Vec::new();
+    for row in rows {
+        bar.set_message(row.stem());
+        let problem = row.problem(base);
+        let run = run_controller(&problem, row.controller, &settings);
+        let m = Metrics::for_controller(&problem, &run, row.controller);
+        let figure = out.join(format!("{}.svg", row.stem()));
+        run_figure(&figure, &problem, &run, &row.title(&m)).map_err(|e| io::Error::other(e.to_string()))?;
+        let title = row.title(&m);
+        metrics.push(m);
+        runs.push((row, problem, run, title));
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let json = serde_json::to_string_pretty(&metrics).map_err(io::Error::other)?;
+    std::fs::write(out.join("table.json"), json + "\n")?;
+    let panels: Vec<(&Problem, &Run, String)> = FIG4
+        .iter()
+        .zip(["(a)", "(b)", "(c)", "(d)", "(e)"])
+        .filter_map(|((c, tp, g), label)| {
+            runs.iter()
+                .find(|(r, _, _, _)| r.controller == *c && r.tp == *tp && r.gamma == *g)
+                .map(|(_, p, run, title)| (p, run, format!("{label} {title}")))
+        })
+        .collect();
+    overview_figure(&out.join("overview.svg"), &panels).map_err(|e| io::Error::other(e.to_string()))?;
+    Ok(Table { rows: metrics })
+}
+
+impl fmt::Display for Table {
+    fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        writeln!(
+            f,
+            "{:<16} {:<16} {:>3} {:>5} {:>20} {:>8} {:>6} {:>8}",
+            "controller", "status", "Tp", "gamma", "act (s)", "min d", "max r", "cost"
+        )?;
+        let opt = |v: Option<f64>, digits: usize| v.map_or("-".to_string(), |v| format!("{v:.digits$}"));
+        for m in &self.rows {
+            let status = match m.infeasible_step {
+                Some(s) => format!("infeas. @{s}"),
+                None => m.status.clone(),
+            };
+            let act = match (m.act_mean_s, m.act_std_s) {
+                (Some(a), Some(s)) => format!("{a:.6}+-{s:.6}"),
+                _ => "-".into(),
+            };
+            writeln!(
+                f,
+                "{:<16} {:<16} {:>3} {:>5} {:>20} {:>8} {:>6} {:>8}",
+                m.controller,
+                status,
+                m.tp.map_or("-".into(), |t| t.to_string()),
+                m.gamma.map_or("-".into(), |g| g.to_string()),
+                act,
+                opt(m.min_d, 3),
+                opt(m.max_r, 3),
+                opt(m.cost, 1)
+            )?;
+        }
+        Ok(())
+    }
+}
