@@ -691,18 +691,26 @@ impl Program {
 
     /// Solves the current program into `z`.
     pub fn solve(&mut self, z: &mut [f64]) -> ConicStatus {
+        // A solver set up (and equilibrated) for earlier data can lose accuracy
+        // on very different values: then set up afresh for these values, and
+        // as a last resort without equilibration. Measured: paper-3v Tp = 2
+        // needs the fresh setup at step 2; centralised MPC without barriers
+        // needs equilibration at step 22.
         let reused = self.solver.is_some();
-        let status = self.solve_once(z);
+        let mut status = self.solve_once(z, true);
         if reused && matches!(status, ConicStatus::Failed(_)) {
-            // A solver set up for earlier data can lose accuracy on very
-            // different values; one fresh setup is cheap next to a failed step.
             self.solver = None;
-            return self.solve_once(z);
+            status = self.solve_once(z, true);
+        }
+        if matches!(status, ConicStatus::Failed(_)) {
+            self.solver = None;
+            status = self.solve_once(z, false);
+            self.solver = None;
         }
         status
     }
 
-    fn solve_once(&mut self, z: &mut [f64]) -> ConicStatus {
+    fn solve_once(&mut self, z: &mut [f64], equilibrate: bool) -> ConicStatus {
         let solver = match &mut self.solver {
             Some(solver) => {
                 let updated = solver
@@ -719,11 +727,7 @@ impl Program {
                     verbose: false,
                     presolve_enable: false,
                     input_sparse_dropzeros: false,
-                    // Scaling computed from the first instance would be reused for
-                    // every later one, whose values differ (zero rows become
-                    // nonzero): measured on paper-3v Tp = 2, that fails where an
-                    // unscaled solve succeeds.
-                    equilibrate_enable: false,
+                    equilibrate_enable: equilibrate,
                     max_iter: self.settings.max_iter,
                     tol_gap_abs: self.settings.tol_gap_abs,
                     tol_gap_rel: self.settings.tol_gap_rel,

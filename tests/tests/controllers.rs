@@ -1,0 +1,138 @@
+//! Every controller of the comparison on paper-3v: it runs, its metrics come
+//! from the true trajectories, and the rows the paper reports as infeasible
+//! are infeasible for a stated reason.
+
+mod common;
+
+use common::*;
+use dsmpc::{run_controller, Controller, Metrics, Outcome, Problem, Run, RunSettings, Shape};
+
+fn run(p: &Problem, c: Controller) -> (Run, Metrics) {
+    let run = run_controller(p, c, &RunSettings::default());
+    let m = Metrics::for_controller(p, &run, c);
+    (run, m)
+}
+
+/// min d straight from the recorded states.
+fn min_distance(p: &Problem, run: &Run) -> f64 {
+    let mut d = f64::INFINITY;
+    for states in &run.states {
+        for (i, a) in p.agents.iter().enumerate() {
+            let pos: Vec<f64> = a.position_indices().iter().map(|&k| states[i][k]).collect();
+            for o in &p.obstacles {
+                d = d.min(o.shape.distance(&pos));
+            }
+        }
+    }
+    d
+}
+
+fn moved(mut p: Problem, dx: f64) -> Problem {
+    for o in &mut p.obstacles {
+        if let Shape::Circle { center, .. } = &mut o.shape {
+            center[0] += dx;
+        }
+    }
+    for a in &mut p.agents {
+        for b in &mut a.barriers {
+            b.params[0] += dx;
+        }
+    }
+    p
+}
+
+#[test]
+fn every_controller_runs_and_its_metrics_match_its_trajectory() {
+    let mut p = scenario("paper-3v.toml");
+    p.steps = 120;
+    for c in Controller::ALL {
+        let mut q = p.clone();
+        if c == Controller::MpcDc {
+            q.tuning.tp = 15;
+        }
+        let (run, m) = run(&q, c);
+        assert_eq!(m.controller, c.name());
+        assert_eq!(m.steps, run.steps());
+        if run.steps() > 0 {
+            assert!(
+                (m.min_d.unwrap() - min_distance(&q, &run)).abs() < 1e-12,
+                "{}",
+                c.name()
+            );
+            assert!(m.min_d.unwrap() >= -1e-6, "{} collides: {:?}", c.name(), m.min_d);
+            assert!(bound_violation(&q, &run) <= 1e-6, "{}", c.name());
+            assert!(m.act_mean_s.unwrap() > 0.0);
+        }
+        assert_eq!(m.status == "solved", run.outcome == Outcome::Completed, "{}", c.name());
+    }
+}
+
+#[test]
+fn moving_the_obstacle_changes_min_d_for_every_controller_that_moves() {
+    let mut p = scenario("paper-3v.toml");
+    p.steps = 60;
+    for c in [Controller::Dsmpc, Controller::NcDhcbf, Controller::Centralized] {
+        let (_, a) = run(&p, c);
+        let (_, b) = run(&moved(p.clone(), 0.7), c);
+        assert!(
+            (a.min_d.unwrap() - b.min_d.unwrap()).abs() > 1e-3,
+            "{}: {:?} vs {:?}",
+            c.name(),
+            a.min_d,
+            b.min_d
+        );
+    }
+}
+
+#[test]
+fn a_collision_is_reported_as_negative_min_d() {
+    let mut p = scenario("paper-3v.toml");
+    for a in &mut p.agents {
+        a.barriers.clear();
+    }
+    for c in [Controller::NcDhcbf, Controller::Centralized] {
+        let (_, m) = run(&p, c);
+        assert!(
+            m.min_d.unwrap() < -0.05,
+            "{}: {:?} {:?} {}",
+            c.name(),
+            m.min_d,
+            m.status,
+            m.infeasible_cause.clone().unwrap_or_default()
+        );
+    }
+}
+
+#[test]
+fn hard_clf_cbf_is_infeasible_at_the_start_and_says_why() {
+    let (run, m) = run(&scenario("paper-3v.toml"), Controller::ClfCbf);
+    assert_eq!(m.status, "infeasible");
+    assert_eq!(m.infeasible_step, Some(0));
+    let Outcome::Infeasible { cause, .. } = run.outcome else {
+        unreachable!()
+    };
+    assert!(cause.contains("CLF"), "{cause}");
+}
+
+#[test]
+fn mpc_dc_needs_a_long_horizon() {
+    // Distance constraints see the obstacle only Tp steps ahead, too late to
+    // brake with |u| <= 0.5 at Tp = 5 (relative degree 2).
+    let mut p = scenario("paper-3v-b.toml");
+    p.tuning.tp = 5;
+    let (_, m) = run(&p, Controller::MpcDc);
+    assert_eq!(m.status, "infeasible");
+    assert!(m.infeasible_cause.unwrap().contains("distance"));
+}
+
+#[test]
+fn the_grid_has_every_row_of_table_1() {
+    let rows = dsmpc::table::grid();
+    let count = |c: Controller| rows.iter().filter(|r| r.controller == c).count();
+    assert_eq!(count(Controller::Dsmpc), 5);
+    assert_eq!(count(Controller::MpcDc), 3);
+    assert_eq!(rows.len(), 12);
+    assert!(rows
+        .iter()
+        .any(|r| r.controller == Controller::Centralized && r.tp == Some(5)));
+}
