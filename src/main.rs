@@ -31,6 +31,54 @@ enum Command {
     },
     /// Lists the built-in models with their barriers and relative degrees.
     Models,
+    /// Writes a generated scenario.
+    Gen {
+        #[command(subcommand)]
+        kind: GenKind,
+    },
+    /// Measures a DSMPC run: step, solve and round times, memory.
+    Bench(BenchArgs),
+}
+
+#[derive(Subcommand)]
+enum GenKind {
+    /// A grid formation following a leader through an obstacle field.
+    Swarm {
+        #[arg(long, default_value_t = 100)]
+        agents: usize,
+        #[arg(long, default_value_t = 10)]
+        obstacles: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, default_value_t = 5)]
+        tp: usize,
+        #[arg(long, default_value_t = 300)]
+        steps: usize,
+        /// Output scenario file.
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+#[derive(clap::Args)]
+struct BenchArgs {
+    /// Scenario to measure; without it, a generated swarm of `--agents` agents.
+    scenario: Option<PathBuf>,
+    #[arg(long, default_value_t = 100)]
+    agents: usize,
+    /// Obstacles of the generated swarm (default: one per ten agents).
+    #[arg(long)]
+    obstacles: Option<usize>,
+    #[arg(long, default_value_t = 50)]
+    steps: usize,
+    #[arg(long, default_value_t = 5)]
+    tp: usize,
+    /// Real-time iteration: one convex solve per agent and step.
+    #[arg(long)]
+    rti: bool,
+    /// Also write the figures as JSON.
+    #[arg(long)]
+    json: Option<PathBuf>,
 }
 
 /// The controllers, as named on the command line.
@@ -116,6 +164,27 @@ fn main() -> ExitCode {
             print!("{}", dsmpc::describe_models());
             Ok(())
         }
+        Command::Gen {
+            kind:
+                GenKind::Swarm {
+                    agents,
+                    obstacles,
+                    seed,
+                    tp,
+                    steps,
+                    out,
+                },
+        } => {
+            let spec = dsmpc::generate::SwarmSpec {
+                agents,
+                obstacles,
+                seed,
+                tp,
+                steps,
+            };
+            std::fs::write(&out, dsmpc::generate::swarm(&spec)).map_err(|e| format!("{}: {e}", out.display()))
+        }
+        Command::Bench(args) => bench(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -182,5 +251,34 @@ fn table(args: TableArgs) -> Result<(), String> {
 fn check(path: &Path) -> Result<(), String> {
     let problem = load(path)?;
     print!("{}", dsmpc::describe_problem(&problem));
+    Ok(())
+}
+
+fn bench(args: BenchArgs) -> Result<(), String> {
+    let mut problem = match &args.scenario {
+        Some(path) => load(path)?,
+        None => {
+            let obstacles = args.obstacles.unwrap_or(args.agents / 10);
+            let spec = dsmpc::generate::SwarmSpec {
+                agents: args.agents,
+                obstacles,
+                seed: 1,
+                tp: args.tp,
+                steps: args.steps,
+            };
+            dsmpc::parse_scenario(&dsmpc::generate::swarm(&spec), "generated swarm", &dsmpc::catalog())
+                .map_err(|e| e.to_string())?
+        }
+    };
+    problem.tuning.tp = args.tp;
+    problem.steps = args.steps;
+    let mut settings = RunSettings::default();
+    settings.scp.real_time = args.rti;
+    let report = dsmpc::bench::bench(&problem, &settings);
+    print!("{report}");
+    if let Some(path) = &args.json {
+        let json = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
+        std::fs::write(path, json + "\n").map_err(|e| format!("{}: {e}", path.display()))?;
+    }
     Ok(())
 }

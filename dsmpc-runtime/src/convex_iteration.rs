@@ -7,6 +7,7 @@
 
 use crate::generated::Structure;
 use crate::program::{ConicSettings, ConicStatus, Group, Other, Program, ProgramSpec, SafetyForm, StepInput};
+use std::time::Instant;
 
 /// Settings of the convex iteration.
 #[derive(Clone, Debug, PartialEq)]
@@ -85,6 +86,11 @@ pub struct Solution {
     pub status: SolveStatus,
     /// Convex solves used.
     pub solves: usize,
+    /// Wall time inside the conic solver, and assembling its data (s).
+    pub solver_seconds: f64,
+    pub assembly_seconds: f64,
+    /// Wall time of each conic solve (s), for benchmarks.
+    pub solve_seconds: Vec<f64>,
     /// Smallest safety value (psi_m or h) over the horizon, per block (infinite without barriers).
     pub safety_margin: Vec<f64>,
     /// Smallest eta - ||x(k) - x^a(k)||_Q, per block (infinite if inactive).
@@ -216,18 +222,23 @@ impl ConvexIteration {
             let mut smallest = f64::INFINITY;
             let mut psi = Vec::new();
             let mut grad = vec![0.0; nx];
+            let position = a.position_indices();
+            let mut scratch = Vec::new();
             for k in 0..tp {
                 for b in &a.barriers {
+                    let stage = if blk.safety == SafetyForm::Dhcbf { k } else { k + 1 };
+                    let neighbour = b.neighbour.map(|t| &input.targets[t][stage * nx..(stage + 1) * nx]);
+                    let params = b.params_at(&position, neighbour, &mut scratch);
                     let value = match blk.safety {
                         SafetyForm::Dhcbf => {
                             psi.resize(b.barrier.relative_degree() + 1, 0.0);
                             let (xk, uk) = (&x[bi][k * nx..(k + 1) * nx], &u[bi][k * nu..(k + 1) * nu]);
-                            b.barrier.psi(xk, uk, &a.params, &b.params, &b.phi, &mut psi);
+                            b.barrier.psi(xk, uk, &a.params, params, &b.phi, &mut psi);
                             psi[psi.len() - 1]
                         }
                         SafetyForm::Distance => {
                             b.barrier
-                                .h_gradient(&x[bi][(k + 1) * nx..(k + 2) * nx], &b.params, &mut grad)
+                                .h_gradient(&x[bi][(k + 1) * nx..(k + 2) * nx], params, &mut grad)
                         }
                     };
                     smallest = smallest.min(value);
@@ -325,11 +336,19 @@ impl ConvexIteration {
         let mut converged = false;
         let mut last_step = f64::INFINITY;
         let mut failure = None;
+        let (mut solver_seconds, mut assembly_seconds, mut solve_seconds) = (0.0, 0.0, Vec::new());
         while solves < self.settings.max_iterations {
             let radius: Vec<f64> = full.iter().map(|r| r * scale).collect();
+            let assembly = Instant::now();
             self.program.assemble(&ubar, &xbar, input, &radius);
+            let solving = Instant::now();
+            assembly_seconds += (solving - assembly).as_secs_f64();
+            let status = self.program.solve(&mut z);
+            let elapsed = solving.elapsed().as_secs_f64();
+            solve_seconds.push(elapsed);
+            solver_seconds += elapsed;
             solves += 1;
-            match self.program.solve(&mut z) {
+            match status {
                 ConicStatus::Solved => {}
                 ConicStatus::Infeasible if scale < 1.0 => {
                     scale = 1.0;
@@ -361,13 +380,18 @@ impl ConvexIteration {
                 .map(|(n, o)| (n - o).abs())
                 .fold(0.0, f64::max);
             let (m_new, m_old) = (self.merit(&candidate), self.merit(&current));
-            if m_new <= m_old + 1e-9 * (1.0 + m_old.abs()) || self.settings.real_time {
+            // Real-time iteration: the first step is taken as it is; more
+            // solves follow only while the rollout violates a constraint.
+            let rti_step = self.settings.real_time && solves == 1;
+            if m_new <= m_old + 1e-9 * (1.0 + m_old.abs()) || rti_step {
                 ubar = u_new;
                 xbar = x_new;
                 current = candidate;
                 last_step = step;
                 scale = (2.0 * scale).min(1.0);
-                if step < self.settings.step_tolerance || self.exact || self.settings.real_time {
+                let rti_done =
+                    self.settings.real_time && current.total_violation() <= self.settings.feasibility_tolerance;
+                if step < self.settings.step_tolerance || self.exact || rti_done {
                     converged = true;
                     break;
                 }
@@ -389,6 +413,9 @@ impl ConvexIteration {
             terminal: current.terminal,
             status,
             solves,
+            solver_seconds,
+            assembly_seconds,
+            solve_seconds,
             safety_margin: current.safety_margin,
             compat_margin: current.compat_margin,
         }
@@ -456,12 +483,16 @@ impl ConvexIteration {
                     rest /= points;
                     *ui = a.u_min[i] + s * (a.u_max[i] - a.u_min[i]);
                 }
+                let position = a.position_indices();
+                let mut scratch = Vec::new();
                 let worst = a
                     .barriers
                     .iter()
                     .map(|b| {
                         psi.resize(b.barrier.relative_degree() + 1, 0.0);
-                        b.barrier.psi(&input.x0[bi], &u, &a.params, &b.params, &b.phi, &mut psi);
+                        let neighbour = b.neighbour.map(|t| &input.targets[t][..a.nx()]);
+                        let params = b.params_at(&position, neighbour, &mut scratch).to_vec();
+                        b.barrier.psi(&input.x0[bi], &u, &a.params, &params, &b.phi, &mut psi);
                         psi[psi.len() - 1]
                     })
                     .fold(f64::INFINITY, f64::min);

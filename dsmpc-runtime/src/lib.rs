@@ -3,10 +3,12 @@
 //! subproblems solved with Clarabel, estimates, the distributed receding
 //! horizon, metrics and scenario files.
 
+pub mod bench;
 mod controllers;
 mod convex_iteration;
 mod describe;
 mod estimate;
+pub mod generate;
 mod generated;
 mod metrics;
 mod plot;

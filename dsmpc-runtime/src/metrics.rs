@@ -27,6 +27,9 @@ pub struct Metrics {
     pub act_std_s: Option<f64>,
     /// Minimum over agents and steps of the signed distance to an obstacle.
     pub min_d: Option<f64>,
+    /// Minimum over steps and avoidance pairs of the distance between two
+    /// agents minus the required distance (negative: the agents collided).
+    pub min_agent_d: Option<f64>,
     /// Maximum distance between agents joined by an edge.
     pub max_r: Option<f64>,
     /// sum over steps and agents of sum_j ||y_ij||_Q^2 + ||u_i||_R^2 (leader edges included).
@@ -102,6 +105,25 @@ impl Metrics {
                 }
             }
         }
+        let mut min_agent_d: Option<f64> = None;
+        for states in &run.states {
+            for (i, a) in problem.agents.iter().enumerate() {
+                let edges: Vec<&crate::problem::Edge> = problem.in_edges(i).collect();
+                for b in a.barriers.iter().filter(|b| b.neighbour.is_some()) {
+                    let Some(Node::Agent(j)) = b.neighbour.map(|e| edges[e].from) else {
+                        continue;
+                    };
+                    let idx = a.position_indices();
+                    let gap = idx
+                        .iter()
+                        .map(|&k| (states[i][k] - states[j][k]).powi(2))
+                        .sum::<f64>()
+                        .sqrt();
+                    let d = gap - b.params[b.params.len() - 1];
+                    min_agent_d = Some(min_agent_d.map_or(d, |m| m.min(d)));
+                }
+            }
+        }
         let mut cost = 0.0;
         for t in 0..run.steps() {
             for (i, y) in edge_errors(problem, run, t) {
@@ -136,6 +158,7 @@ impl Metrics {
             act_mean_s,
             act_std_s,
             min_d,
+            min_agent_d,
             max_r,
             cost: Some(cost),
             converged_step: if run.outcome == Outcome::Completed {

@@ -27,6 +27,33 @@ pub struct BarrierUse {
     pub params: Vec<f64>,
     /// phi_1..phi_m.
     pub phi: Vec<f64>,
+    /// Inter-agent avoidance (the paper's Remark after eq. `nominalu_revised`):
+    /// the index of the in-edge whose source's position fills the first
+    /// parameters at every stage (its estimate in DSMPC, its state in a run).
+    pub neighbour: Option<usize>,
+}
+
+impl BarrierUse {
+    /// The parameters at a stage: `params`, with the neighbour's position
+    /// (taken from its state `neighbour_state`) in front for avoidance barriers.
+    pub fn params_at<'a>(
+        &'a self,
+        position: &[usize],
+        neighbour_state: Option<&[f64]>,
+        out: &'a mut Vec<f64>,
+    ) -> &'a [f64] {
+        match (self.neighbour, neighbour_state) {
+            (Some(_), Some(x)) => {
+                out.clear();
+                out.extend(self.params.iter().copied());
+                for (slot, &k) in out.iter_mut().zip(position) {
+                    *slot = x[k];
+                }
+                out
+            }
+            _ => &self.params,
+        }
+    }
 }
 
 /// One controlled agent.
@@ -59,6 +86,14 @@ impl Agent {
 
     pub fn nu(&self) -> usize {
         self.u_min.len()
+    }
+
+    /// The agent without its inter-agent avoidance barriers (for controllers
+    /// that do not exchange estimates).
+    pub fn without_neighbour_barriers(&self) -> Agent {
+        let mut a = self.clone();
+        a.barriers.retain(|b| b.neighbour.is_none());
+        a
     }
 
     /// Indices of the position states (`px`, `py`, and `pz` if present).

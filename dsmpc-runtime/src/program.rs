@@ -542,6 +542,7 @@ impl Program {
         let (nx, nu) = (idx.nx, idx.nu);
         let (mut fx, mut am, mut bm) = (vec![0.0; nx], vec![0.0; nx * nx], vec![0.0; nx * nu]);
         let (mut gx, mut gu) = (vec![0.0; nx], vec![0.0; nu]);
+        let position = a.position_indices();
         for k in 0..tp {
             let (xk, uk) = (&xbar[k * nx..(k + 1) * nx], &ubar[k * nu..(k + 1) * nu]);
             a.model.linearize(xk, uk, &a.params, &mut fx, &mut am, &mut bm);
@@ -562,17 +563,22 @@ impl Program {
             }
             for (j, bu) in a.barriers.iter().enumerate() {
                 let row = k * a.barriers.len() + j;
+                // Avoidance barriers see the neighbour where it is expected at the constrained stage.
+                let stage = if blk.safety == SafetyForm::Dhcbf { k } else { k + 1 };
+                let neighbour = bu.neighbour.map(|t| &input.targets[t][stage * nx..(stage + 1) * nx]);
+                let mut scratch = Vec::new();
+                let params = bu.params_at(&position, neighbour, &mut scratch);
                 // value + gx (x - xbar) + gu (u - ubar) >= 0, at the point the row constrains.
                 let (value, at_x) = match blk.safety {
                     SafetyForm::Dhcbf => (
                         bu.barrier
-                            .psi_m_gradient(xk, uk, &a.params, &bu.params, &bu.phi, &mut gx, &mut gu),
+                            .psi_m_gradient(xk, uk, &a.params, params, &bu.phi, &mut gx, &mut gu),
                         xk,
                     ),
                     SafetyForm::Distance => {
                         let next = &xbar[(k + 1) * nx..(k + 2) * nx];
                         gu.iter_mut().for_each(|g| *g = 0.0);
-                        (bu.barrier.h_gradient(next, &bu.params, &mut gx), next)
+                        (bu.barrier.h_gradient(next, params, &mut gx), next)
                     }
                 };
                 let mut c = value - gu.iter().zip(uk).map(|(g, u)| g * u).sum::<f64>();

@@ -46,6 +46,17 @@ struct ScenarioFile {
     edges: Vec<Spanned<EdgeSpec>>,
     #[serde(default)]
     obstacles: Vec<Spanned<ObstacleSpec>>,
+    avoidance: Option<Spanned<AvoidanceSpec>>,
+}
+
+/// Inter-agent avoidance between every agent and the agents it receives from.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct AvoidanceSpec {
+    /// Minimum distance between the two positions.
+    distance: Spanned<f64>,
+    /// Class-K gain of every level of the psi chain, in (0, 1].
+    phi: Spanned<f64>,
 }
 
 #[derive(Deserialize)]
@@ -323,6 +334,9 @@ impl Context<'_> {
                     ),
                 );
             }
+        }
+        if let Some(avoidance) = &spec.avoidance {
+            self.avoidance(avoidance, &mut agents, &edges)?;
         }
         let obstacles = self.obstacles(&spec.obstacles)?;
         let name = spec.name.map_or_else(|| self.file.to_string(), |n| n.into_inner());
@@ -633,6 +647,7 @@ impl Context<'_> {
                 );
             }
             uses.push(BarrierUse {
+                neighbour: None,
                 label: o.name.get_ref().clone(),
                 barrier,
                 params: bparams,
@@ -669,6 +684,73 @@ impl Context<'_> {
                 ),
             })
             .collect()
+    }
+
+    /// Adds an `agent_distance` barrier for every edge between agents, fed at
+    /// every stage with the sending agent's position.
+    fn avoidance(&self, spec: &Spanned<AvoidanceSpec>, agents: &mut [Agent], edges: &[Edge]) -> Result<()> {
+        let a = spec.get_ref();
+        let distance = self.finite(&a.distance, "avoidance.distance")?;
+        if distance <= 0.0 {
+            return self.error(
+                a.distance.span(),
+                "avoidance.distance",
+                format!("must be positive, found {distance}"),
+            );
+        }
+        let phi = self.finite(&a.phi, "avoidance.phi")?;
+        if !(phi > 0.0 && phi <= 1.0) {
+            return self.error(a.phi.span(), "avoidance.phi", format!("must be in (0, 1], found {phi}"));
+        }
+        for i in 0..agents.len() {
+            let model = agents[i].model;
+            let Some(barrier) = (self.catalog.barrier)(model.name(), "agent_distance") else {
+                return self.error(
+                    spec.span(),
+                    "avoidance",
+                    format!("model `{}` has no barrier `agent_distance`", model.name()),
+                );
+            };
+            let position = agents[i].position_indices();
+            let incoming: Vec<(usize, usize)> = edges
+                .iter()
+                .filter(|e| e.to == i)
+                .enumerate()
+                .filter_map(|(k, e)| match e.from {
+                    Node::Agent(j) => Some((k, j)),
+                    Node::Leader(_) => None,
+                })
+                .collect();
+            for (k, j) in incoming {
+                let mut params = vec![0.0; position.len()];
+                params.push(distance);
+                let gap: f64 = position
+                    .iter()
+                    .map(|&p| (agents[i].x0[p] - agents[j].x0[p]).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                if gap < distance {
+                    return self.error(
+                        a.distance.span(),
+                        "avoidance.distance",
+                        format!(
+                            "agents `{}` and `{}` start {gap:.3} apart, closer than {distance}",
+                            agents[i].name, agents[j].name
+                        ),
+                    );
+                }
+                let label = format!("agent_{}", agents[j].name);
+                let phi = vec![phi; barrier.relative_degree()];
+                agents[i].barriers.push(BarrierUse {
+                    label,
+                    barrier,
+                    params,
+                    phi,
+                    neighbour: Some(k),
+                });
+            }
+        }
+        Ok(())
     }
 
     fn leader(&self, l: &Spanned<LeaderSpec>) -> Result<Leader> {

@@ -1,8 +1,9 @@
 //! What a closed-loop run records, and the step every controller ends with:
 //! apply one input per agent to the true model.
 
-use crate::convex_iteration::{ScpSettings, SolveStatus};
+use crate::convex_iteration::{ScpSettings, Solution, SolveStatus};
 use crate::problem::{Node, Problem};
+use std::time::Instant;
 
 /// What to do when a subproblem fails.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -65,6 +66,8 @@ pub struct Run {
     pub safety_margins: Vec<Vec<f64>>,
     /// Smallest compatibility slack of each agent's plan (0: active).
     pub compat_margins: Vec<Vec<f64>>,
+    /// Where the time of each step went.
+    pub timings: Vec<Timing>,
     pub fallbacks: Vec<Fallback>,
     pub outcome: Outcome,
 }
@@ -78,6 +81,50 @@ pub struct StepRecord {
     pub etas: Vec<f64>,
     pub safety_margins: Vec<f64>,
     pub compat_margins: Vec<f64>,
+    pub timing: Timing,
+}
+
+/// Where the time of one step went (s).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Timing {
+    /// The whole round: every program, the inputs applied and the estimates built.
+    pub round: f64,
+    /// Inside the conic solver, summed over programs.
+    pub solver: f64,
+    /// Assembling the conic programs, summed over programs.
+    pub assembly: f64,
+    /// Every conic solve of the step.
+    pub conic_solves: Vec<f64>,
+}
+
+impl StepRecord {
+    /// The record of a step whose programs gave `solutions` (with their wall times).
+    pub fn new(inputs: Vec<Vec<f64>>, solutions: &[(Solution, f64)], etas: Vec<f64>, round_start: Instant) -> Self {
+        StepRecord {
+            inputs,
+            solve_times: solutions.iter().map(|s| s.1).collect(),
+            statuses: solutions.iter().map(|s| s.0.status.clone()).collect(),
+            solves: solutions.iter().map(|s| s.0.solves).collect(),
+            etas,
+            safety_margins: solutions
+                .iter()
+                .flat_map(|s| s.0.safety_margin.iter().copied())
+                .collect(),
+            compat_margins: solutions
+                .iter()
+                .flat_map(|s| s.0.compat_margin.iter().copied())
+                .collect(),
+            timing: Timing {
+                round: round_start.elapsed().as_secs_f64(),
+                solver: solutions.iter().map(|s| s.0.solver_seconds).sum(),
+                assembly: solutions.iter().map(|s| s.0.assembly_seconds).sum(),
+                conic_solves: solutions
+                    .iter()
+                    .flat_map(|s| s.0.solve_seconds.iter().copied())
+                    .collect(),
+            },
+        }
+    }
 }
 
 impl Run {
@@ -93,6 +140,7 @@ impl Run {
             etas: Vec::new(),
             safety_margins: Vec::new(),
             compat_margins: Vec::new(),
+            timings: Vec::new(),
             fallbacks: Vec::new(),
             outcome: Outcome::Completed,
         }
@@ -118,12 +166,20 @@ impl Run {
             let mut next = vec![0.0; a.nx()];
             a.model.step(&states[i], u, &a.params, &mut next);
             next_states.push(next);
+            let neighbours: Vec<Vec<f64>> = problem
+                .in_edges(i)
+                .map(|e| node_state_at(problem, &states, e.from, self.steps()))
+                .collect();
+            let position = a.position_indices();
+            let mut scratch = Vec::new();
             values.push(
                 a.barriers
                     .iter()
                     .map(|b| {
                         let mut psi = vec![0.0; b.barrier.relative_degree() + 1];
-                        b.barrier.psi(&states[i], u, &a.params, &b.params, &b.phi, &mut psi);
+                        let params =
+                            b.params_at(&position, b.neighbour.map(|e| neighbours[e].as_slice()), &mut scratch);
+                        b.barrier.psi(&states[i], u, &a.params, params, &b.phi, &mut psi);
                         psi
                     })
                     .collect(),
@@ -138,13 +194,19 @@ impl Run {
         self.etas.push(step.etas);
         self.safety_margins.push(step.safety_margins);
         self.compat_margins.push(step.compat_margins);
+        self.timings.push(step.timing);
     }
 }
 
 /// The state of a graph node at step t: an agent's recorded state, or a leader's reference.
 pub fn node_state(problem: &Problem, run: &Run, node: Node, t: usize) -> Vec<f64> {
+    node_state_at(problem, &run.states[t], node, t)
+}
+
+/// The state of a graph node at step t, given the agents' states then.
+fn node_state_at(problem: &Problem, states: &[Vec<f64>], node: Node, t: usize) -> Vec<f64> {
     match node {
-        Node::Agent(j) => run.states[t][j].clone(),
+        Node::Agent(j) => states[j].clone(),
         Node::Leader(l) => problem.leaders[l].reference.at(t as f64 * problem.delta),
     }
 }

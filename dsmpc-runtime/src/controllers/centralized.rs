@@ -11,6 +11,8 @@
 //! terminal value the previous solution reached. The initial guess is the
 //! previous solution shifted by one step, its last input repeated. When the
 //! program fails, fallback mode applies that shifted plan.
+//! Inter-agent avoidance barriers (fed by exchanged estimates) are a DSMPC
+//! and MPC-DC feature; this controller leaves them out.
 
 use crate::controllers::clf_cbf::other;
 use crate::convex_iteration::ConvexIteration;
@@ -25,7 +27,7 @@ fn program(problem: &Problem) -> ProgramSpec {
         .agents
         .iter()
         .map(|a| Block {
-            agent: a.clone(),
+            agent: a.without_neighbour_barriers(),
             safety: SafetyForm::Dhcbf,
             compatibility: false,
         })
@@ -69,6 +71,7 @@ pub fn run(problem: &Problem, settings: &RunSettings) -> Run {
     let mut guess: Vec<Vec<f64>> = problem.agents.iter().map(|a| vec![0.0; tp * a.nu()]).collect();
     let mut v_prev: Option<Vec<f64>> = None;
     for t in 0..problem.steps {
+        let round_start = Instant::now();
         let states = run.current().to_vec();
         let mut input = StepInput {
             x0: states.clone(),
@@ -114,15 +117,8 @@ pub fn run(problem: &Problem, settings: &RunSettings) -> Run {
         };
         let nu = |i: usize| problem.agents[i].nu();
         guess = (0..n).map(|i| shift(&plan[i], nu(i))).collect();
-        let record = StepRecord {
-            inputs: (0..n).map(|i| plan[i][..nu(i)].to_vec()).collect(),
-            solve_times: vec![time],
-            statuses: vec![solution.status.clone()],
-            solves: vec![solution.solves],
-            etas: Vec::new(),
-            safety_margins: solution.safety_margin.clone(),
-            compat_margins: Vec::new(),
-        };
+        let inputs = (0..n).map(|i| plan[i][..nu(i)].to_vec()).collect();
+        let record = StepRecord::new(inputs, &[(solution, time)], Vec::new(), round_start);
         run.apply(problem, record);
     }
     run

@@ -11,6 +11,8 @@
 //! DSMPC; the coupling between u_i and u_j enters through y_ij(t+1) =
 //! f(x_i, u_i) - f(x_j, u_j) - d_ij exactly as a rotated cone. When the program
 //! is infeasible, fallback mode applies zero inputs (clipped to U).
+//! Inter-agent avoidance barriers (fed by exchanged estimates) are a DSMPC
+//! and MPC-DC feature; this controller leaves them out.
 
 use crate::convex_iteration::ConvexIteration;
 use crate::estimate::leader_trajectory;
@@ -28,7 +30,7 @@ pub fn one_step_program(problem: &Problem, slack: Option<f64>) -> ProgramSpec {
         .agents
         .iter()
         .map(|a| Block {
-            agent: a.clone(),
+            agent: a.without_neighbour_barriers(),
             safety: SafetyForm::Dhcbf,
             compatibility: false,
         })
@@ -64,6 +66,7 @@ pub fn run(problem: &Problem, slack: Option<f64>, settings: &RunSettings) -> Run
     let mut run = Run::start(problem);
     let mut previous: Vec<Vec<f64>> = problem.agents.iter().map(|a| vec![0.0; a.nu()]).collect();
     for t in 0..problem.steps {
+        let round_start = Instant::now();
         let states = run.current().to_vec();
         let beta = problem
             .edges
@@ -112,15 +115,7 @@ pub fn run(problem: &Problem, slack: Option<f64>, settings: &RunSettings) -> Run
                 .collect()
         };
         previous = inputs.clone();
-        let record = StepRecord {
-            inputs,
-            solve_times: vec![time],
-            statuses: vec![solution.status.clone()],
-            solves: vec![solution.solves],
-            etas: Vec::new(),
-            safety_margins: solution.safety_margin.clone(),
-            compat_margins: Vec::new(),
-        };
+        let record = StepRecord::new(inputs, &[(solution, time)], Vec::new(), round_start);
         run.apply(problem, record);
     }
     run

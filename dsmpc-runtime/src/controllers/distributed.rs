@@ -64,6 +64,7 @@ pub fn run(problem: &Problem, safety: SafetyForm, settings: &RunSettings) -> Run
     let mut v_prev: Vec<Option<f64>> = vec![None; n];
     let mut run = Run::start(problem);
     for t in 0..problem.steps {
+        let round_start = Instant::now();
         let states = run.current().to_vec();
         let inputs: Vec<StepInput> = (0..n)
             .map(|i| {
@@ -131,15 +132,13 @@ pub fn run(problem: &Problem, safety: SafetyForm, settings: &RunSettings) -> Run
             })
             .collect();
         let nu = |i: usize| problem.agents[i].nu();
-        let record = StepRecord {
-            inputs: (0..n).map(|i| plans[i].0[..nu(i)].to_vec()).collect(),
-            solve_times: results.iter().map(|r| r.1).collect(),
-            statuses: results.iter().map(|r| r.0.status.clone()).collect(),
-            solves: results.iter().map(|r| r.0.solves).collect(),
-            etas: inputs.iter().map(|x| x.eta[0]).collect(),
-            safety_margins: results.iter().map(|r| r.0.safety_margin[0]).collect(),
-            compat_margins: results.iter().map(|r| r.0.compat_margin[0]).collect(),
-        };
+        let inputs_now = (0..n).map(|i| plans[i].0[..nu(i)].to_vec()).collect();
+        let record = StepRecord::new(
+            inputs_now,
+            &results,
+            inputs.iter().map(|x| x.eta[0]).collect(),
+            round_start,
+        );
         run.apply(problem, record);
         let next = run.current().to_vec();
         for i in 0..n {

@@ -8,6 +8,8 @@
 //! compares), solved by the same convex iteration since psi_m is nonlinear
 //! in u; the next state is kept inside the state bounds. When the filter is
 //! infeasible, fallback mode applies u_nom clipped to U.
+//! Inter-agent avoidance barriers (fed by exchanged estimates) are a DSMPC
+//! and MPC-DC feature; this controller leaves them out.
 
 use crate::convex_iteration::ConvexIteration;
 use crate::estimate::consensus;
@@ -24,7 +26,7 @@ pub fn run(problem: &Problem, settings: &RunSettings) -> Run {
         .iter()
         .map(|a| {
             let block = Block {
-                agent: a.clone(),
+                agent: a.without_neighbour_barriers(),
                 safety: SafetyForm::Dhcbf,
                 compatibility: false,
             };
@@ -39,6 +41,7 @@ pub fn run(problem: &Problem, settings: &RunSettings) -> Run {
         .collect();
     let mut run = Run::start(problem);
     for t in 0..problem.steps {
+        let round_start = Instant::now();
         let states = run.current().to_vec();
         let nominal: Vec<Vec<f64>> = (0..n)
             .map(|i| consensus(problem, i, &states[i], &neighbour_states(problem, &run, i, t)))
@@ -72,15 +75,7 @@ pub fn run(problem: &Problem, settings: &RunSettings) -> Run {
             run.fallbacks.push(Fallback { step: t, agent, cause });
             inputs.push(nominal[i].clone());
         }
-        let record = StepRecord {
-            inputs,
-            solve_times: results.iter().map(|r| r.1).collect(),
-            statuses: results.iter().map(|r| r.0.status.clone()).collect(),
-            solves: results.iter().map(|r| r.0.solves).collect(),
-            etas: Vec::new(),
-            safety_margins: results.iter().map(|r| r.0.safety_margin[0]).collect(),
-            compat_margins: Vec::new(),
-        };
+        let record = StepRecord::new(inputs, &results, Vec::new(), round_start);
         run.apply(problem, record);
     }
     run
