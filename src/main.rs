@@ -73,9 +73,8 @@ struct BenchArgs {
     steps: usize,
     #[arg(long, default_value_t = 5)]
     tp: usize,
-    /// Real-time iteration: one convex solve per agent and step.
-    #[arg(long)]
-    rti: bool,
+    #[command(flatten)]
+    solver: SolverArgs,
     /// Also write the figures as JSON.
     #[arg(long)]
     json: Option<PathBuf>,
@@ -137,12 +136,45 @@ struct RunArgs {
     /// What to do when a subproblem fails.
     #[arg(long, value_enum, default_value = "stop")]
     on_infeasible: InfeasiblePolicy,
-    /// Real-time iteration: one convex solve per program and step.
-    #[arg(long)]
-    rti: bool,
+    #[command(flatten)]
+    solver: SolverArgs,
     /// Output directory.
     #[arg(long)]
     out: PathBuf,
+}
+
+/// How the programs are solved.
+#[derive(clap::Args)]
+struct SolverArgs {
+    /// Real-time iteration: one convex solve per program and step (more only
+    /// while the rollout violates a constraint).
+    #[arg(long)]
+    rti: bool,
+    /// The measured fast solver settings (tolerances 1e-5, no iterative refinement).
+    #[arg(long)]
+    fast: bool,
+    /// Clarabel's gap and feasibility tolerances (default 1e-8).
+    #[arg(long)]
+    tolerance: Option<f64>,
+    /// Turn Clarabel's iterative refinement off.
+    #[arg(long)]
+    no_refinement: bool,
+}
+
+impl SolverArgs {
+    fn apply(&self, settings: &mut RunSettings) {
+        settings.scp.real_time = self.rti;
+        if self.fast {
+            settings.scp.conic = dsmpc::ConicSettings::fast();
+        }
+        if let Some(tol) = self.tolerance {
+            let conic = &mut settings.scp.conic;
+            (conic.tol_gap_abs, conic.tol_gap_rel, conic.tol_feas) = (tol, tol, tol);
+        }
+        if self.no_refinement {
+            settings.scp.conic.iterative_refinement = false;
+        }
+    }
 }
 
 #[derive(clap::Args)]
@@ -225,7 +257,7 @@ fn run(args: RunArgs) -> Result<(), String> {
         InfeasiblePolicy::Stop => OnInfeasible::Stop,
         InfeasiblePolicy::Fallback => OnInfeasible::Fallback,
     };
-    settings.scp.real_time = args.rti;
+    args.solver.apply(&mut settings);
     let controller = args.controller.runtime();
     let run = run_controller(&problem, controller, &settings);
     let metrics = Metrics::for_controller(&problem, &run, controller);
@@ -273,7 +305,7 @@ fn bench(args: BenchArgs) -> Result<(), String> {
     problem.tuning.tp = args.tp;
     problem.steps = args.steps;
     let mut settings = RunSettings::default();
-    settings.scp.real_time = args.rti;
+    args.solver.apply(&mut settings);
     let report = dsmpc::bench::bench(&problem, &settings);
     print!("{report}");
     if let Some(path) = &args.json {

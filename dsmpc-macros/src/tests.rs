@@ -137,13 +137,16 @@ proptest! {
         let id = t.build(&mut g);
         let d = derivative(&mut g, &[id], var)[0];
         let exact = g.eval(&[d], &x)[0];
-        let h = 1e-6;
-        let (mut lo, mut hi) = (x.clone(), x.clone());
-        lo[var as usize] -= h;
-        hi[var as usize] += h;
-        let fd = (t.eval(&hi) - t.eval(&lo)) / (2.0 * h);
-        // Skip points where the function is numerically singular (tanh^-3 near 0).
-        prop_assume!(fd.is_finite() && exact.is_finite() && fd.abs() < 1e6);
+        let central = |h: f64| {
+            let (mut lo, mut hi) = (x.clone(), x.clone());
+            lo[var as usize] -= h;
+            hi[var as usize] += h;
+            (t.eval(&hi) - t.eval(&lo)) / (2.0 * h)
+        };
+        let (fd, coarse) = (central(1e-6), central(2e-6));
+        // Only where the difference quotient itself has converged: near
+        // singular points (1 / tanh(x) at 0) it says nothing about the derivative.
+        prop_assume!(fd.is_finite() && exact.is_finite() && close(fd, coarse, 1e-7, 1e-7));
         prop_assert!(close(exact, fd, 1e-5, 1e-6), "exact {exact}, finite difference {fd} for {t:?}");
     }
 }

@@ -8,6 +8,7 @@
 
 use crate::problem::{Node, Problem};
 use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
 
 /// sqrt(y'Qy).
 pub fn q_norm(q: &DMatrix<f64>, y: &[f64]) -> f64 {
@@ -53,25 +54,34 @@ impl Estimates {
             .collect()
     }
 
-    /// The new estimate of agent i after applying its plan: shift, append tau, roll out from x(t+1).
-    pub fn update(&mut self, problem: &Problem, i: usize, x_next: &[f64], u_plan: &[f64], tau: &[f64]) {
-        let a = &problem.agents[i];
-        let (nx, nu) = (a.nx(), a.nu());
+    /// Every agent's new estimate after applying its plan (in parallel):
+    /// shift, append tau, roll out from x(t+1).
+    pub fn update_all(&mut self, problem: &Problem, x_next: &[Vec<f64>], u_plans: &[&[f64]], taus: &[Vec<f64>]) {
         let tp = problem.tuning.tp;
-        let inputs: Vec<f64> = u_plan[nu..].iter().chain(tau).copied().collect();
-        let mut states = vec![0.0; (tp + 1) * nx];
-        states[..nx].copy_from_slice(x_next);
-        for k in 0..tp {
-            let (done, next) = states.split_at_mut((k + 1) * nx);
-            a.model.step(
-                &done[k * nx..],
-                &inputs[k * nu..(k + 1) * nu],
-                &a.params,
-                &mut next[..nx],
-            );
+        let new: Vec<(Vec<f64>, Vec<f64>)> = (0..problem.agents.len())
+            .into_par_iter()
+            .map(|i| {
+                let a = &problem.agents[i];
+                let (nx, nu) = (a.nx(), a.nu());
+                let inputs: Vec<f64> = u_plans[i][nu..].iter().chain(&taus[i]).copied().collect();
+                let mut states = vec![0.0; (tp + 1) * nx];
+                states[..nx].copy_from_slice(&x_next[i]);
+                for k in 0..tp {
+                    let (done, next) = states.split_at_mut((k + 1) * nx);
+                    a.model.step(
+                        &done[k * nx..],
+                        &inputs[k * nu..(k + 1) * nu],
+                        &a.params,
+                        &mut next[..nx],
+                    );
+                }
+                (states, inputs)
+            })
+            .collect();
+        for (i, (states, inputs)) in new.into_iter().enumerate() {
+            self.states[i] = states;
+            self.inputs[i] = inputs;
         }
-        self.states[i] = states;
-        self.inputs[i] = inputs;
     }
 }
 

@@ -207,11 +207,42 @@ pub struct Problem {
     pub leaders: Vec<Leader>,
     pub edges: Vec<Edge>,
     pub obstacles: Vec<Obstacle>,
+    /// Indices into `edges` of the edges into each agent, in edge order.
+    incoming: Vec<Vec<usize>>,
 }
 
 impl Problem {
-    /// Edges into agent `i`: its neighbours N_i.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        name: String,
+        delta: f64,
+        steps: usize,
+        tuning: Tuning,
+        agents: Vec<Agent>,
+        leaders: Vec<Leader>,
+        edges: Vec<Edge>,
+        obstacles: Vec<Obstacle>,
+    ) -> Problem {
+        let mut incoming = vec![Vec::new(); agents.len()];
+        for (k, e) in edges.iter().enumerate() {
+            incoming[e.to].push(k);
+        }
+        Problem {
+            name,
+            delta,
+            steps,
+            tuning,
+            agents,
+            leaders,
+            edges,
+            obstacles,
+            incoming,
+        }
+    }
+
+    /// Edges into agent `i`: its neighbours N_i (indexed once, so a swarm's
+    /// rounds stay linear in the number of agents).
     pub fn in_edges(&self, i: usize) -> impl Iterator<Item = &Edge> {
-        self.edges.iter().filter(move |e| e.to == i)
+        self.incoming[i].iter().map(move |&k| &self.edges[k])
     }
 }

@@ -108,6 +108,7 @@ pub struct ConicSettings {
 }
 
 impl Default for ConicSettings {
+    /// Tight: Clarabel's default tolerances (1e-8) with iterative refinement.
     fn default() -> Self {
         ConicSettings {
             max_iter: 100,
@@ -115,6 +116,22 @@ impl Default for ConicSettings {
             tol_gap_rel: 1e-8,
             tol_feas: 1e-8,
             iterative_refinement: true,
+        }
+    }
+}
+
+impl ConicSettings {
+    /// Chosen by measurement on paper-3v and paper-3v-b (Tp = 5): tolerances
+    /// 1e-5 without iterative refinement cut the solve time by 2.4x
+    /// (317 -> 132 us) and change cost by < 0.02 %, min d and max r by < 1e-3
+    /// (BENCHMARKS.md; tested). Refinement off at 1e-8 stalls ("insufficient progress").
+    pub fn fast() -> Self {
+        ConicSettings {
+            max_iter: 100,
+            tol_gap_abs: 1e-5,
+            tol_gap_rel: 1e-5,
+            tol_feas: 1e-5,
+            iterative_refinement: false,
         }
     }
 }

@@ -340,16 +340,16 @@ impl Context<'_> {
         }
         let obstacles = self.obstacles(&spec.obstacles)?;
         let name = spec.name.map_or_else(|| self.file.to_string(), |n| n.into_inner());
-        Ok(Problem {
+        Ok(Problem::new(
             name,
             delta,
-            steps: steps as usize,
+            steps as usize,
             tuning,
             agents,
             leaders,
             edges,
             obstacles,
-        })
+        ))
     }
 
     fn tuning(&self, c: &ControllerSpec) -> Result<Tuning> {

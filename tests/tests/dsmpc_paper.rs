@@ -207,3 +207,46 @@ fn results_do_not_depend_on_the_thread_count() {
     assert_eq!(one.states, two.states);
     assert_eq!(one.inputs, two.inputs);
 }
+
+/// The fast solver settings (tolerances 1e-5, no iterative refinement) and
+/// real-time iteration keep the closed loop within stated tolerances of the
+/// tight converged run: cost within 0.5 %, min d within 2e-3, max r within 2e-2.
+#[test]
+fn fast_settings_and_real_time_iteration_stay_close_to_the_tight_run() {
+    for name in ["paper-3v.toml", "paper-3v-b.toml"] {
+        let p = scenario(name);
+        let tight = Metrics::of(&p, &run_dsmpc(&p, &RunSettings::default()), "dsmpc", None, None);
+        for rti in [false, true] {
+            let mut settings = RunSettings::default();
+            settings.scp.conic = dsmpc::ConicSettings::fast();
+            settings.scp.real_time = rti;
+            let run = run_dsmpc(&p, &settings);
+            assert_eq!(run.outcome, Outcome::Completed, "{name} rti={rti}");
+            assert!(
+                min_invariant_psi(&run) >= -1e-6,
+                "{name} rti={rti}: {}",
+                min_invariant_psi(&run)
+            );
+            let m = Metrics::of(&p, &run, "dsmpc", None, None);
+            let label = format!("{name} rti={rti}");
+            assert!(
+                (m.cost.unwrap() / tight.cost.unwrap() - 1.0).abs() < 5e-3,
+                "{label}: cost {:?} vs {:?}",
+                m.cost,
+                tight.cost
+            );
+            assert!(
+                (m.min_d.unwrap() - tight.min_d.unwrap()).abs() < 2e-3,
+                "{label}: min d {:?} vs {:?}",
+                m.min_d,
+                tight.min_d
+            );
+            assert!(
+                (m.max_r.unwrap() - tight.max_r.unwrap()).abs() < 2e-2,
+                "{label}: max r {:?} vs {:?}",
+                m.max_r,
+                tight.max_r
+            );
+        }
+    }
+}

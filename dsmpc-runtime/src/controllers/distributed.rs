@@ -54,19 +54,49 @@ fn agent_program(problem: &Problem, i: usize, safety: SafetyForm) -> ProgramSpec
     }
 }
 
-pub fn run(problem: &Problem, safety: SafetyForm, settings: &RunSettings) -> Run {
-    let n = problem.agents.len();
-    let (tp, lambda) = (problem.tuning.tp, problem.tuning.lambda);
-    let mut solvers: Vec<ConvexIteration> = (0..n)
-        .map(|i| ConvexIteration::new(agent_program(problem, i, safety), settings.scp.clone()))
-        .collect();
-    let mut estimates = Estimates::initial(problem);
-    let mut v_prev: Vec<Option<f64>> = vec![None; n];
-    let mut run = Run::start(problem);
-    for t in 0..problem.steps {
+/// The distributed loop, one synchronous round at a time.
+pub struct Distributed<'p> {
+    problem: &'p Problem,
+    settings: RunSettings,
+    solvers: Vec<ConvexIteration>,
+    estimates: Estimates,
+    v_prev: Vec<Option<f64>>,
+    /// Everything recorded so far.
+    pub run: Run,
+}
+
+impl<'p> Distributed<'p> {
+    /// Sets up every agent's program (once) at the initial states.
+    pub fn new(problem: &'p Problem, safety: SafetyForm, settings: &RunSettings) -> Self {
+        let solvers = (0..problem.agents.len())
+            .map(|i| ConvexIteration::new(agent_program(problem, i, safety), settings.scp.clone()))
+            .collect();
+        Distributed {
+            problem,
+            settings: settings.clone(),
+            solvers,
+            estimates: Estimates::initial(problem),
+            v_prev: vec![None; problem.agents.len()],
+            run: Run::start(problem),
+        }
+    }
+
+    /// One round: every agent solves, applies u*(0|t) and shares its new
+    /// estimate. Returns false once the run has stopped.
+    pub fn step(&mut self) -> bool {
+        if self.run.outcome != Outcome::Completed {
+            return false;
+        }
+        let (problem, settings) = (self.problem, &self.settings);
+        let n = problem.agents.len();
+        let (tp, lambda) = (problem.tuning.tp, problem.tuning.lambda);
+        let t = self.run.steps();
+        let (solvers, estimates, v_prev, run) =
+            (&mut self.solvers, &mut self.estimates, &mut self.v_prev, &mut self.run);
         let round_start = Instant::now();
         let states = run.current().to_vec();
         let inputs: Vec<StepInput> = (0..n)
+            .into_par_iter()
             .map(|i| {
                 let targets = estimates.neighbours(problem, i, t);
                 let eta = compatibility_bound(problem, i, &states[i], &estimates.states[i], &targets);
@@ -108,7 +138,7 @@ pub fn run(problem: &Problem, safety: SafetyForm, settings: &RunSettings) -> Run
             let cause = solution.status.describe();
             if settings.on_infeasible == OnInfeasible::Stop {
                 run.outcome = Outcome::Infeasible { step: t, agent, cause };
-                return run;
+                return false;
             }
             run.fallbacks.push(Fallback { step: t, agent, cause });
             let own = &inputs[i].estimates;
@@ -118,6 +148,7 @@ pub fn run(problem: &Problem, safety: SafetyForm, settings: &RunSettings) -> Run
 
         // tau_i at the predicted terminal states x*(Tp|t) of this step (eq. unp_revised).
         let taus: Vec<Vec<f64>> = (0..n)
+            .into_par_iter()
             .map(|i| {
                 let nx = problem.agents[i].nx();
                 let terminal_of = |x: &[f64]| x[tp * nx..(tp + 1) * nx].to_vec();
@@ -141,10 +172,25 @@ pub fn run(problem: &Problem, safety: SafetyForm, settings: &RunSettings) -> Run
         );
         run.apply(problem, record);
         let next = run.current().to_vec();
-        for i in 0..n {
-            estimates.update(problem, i, &next[i], &plans[i].0, &taus[i]);
-            v_prev[i] = Some(plans[i].2);
+        estimates.update_all(
+            problem,
+            &next,
+            &plans.iter().map(|p| p.0.as_slice()).collect::<Vec<_>>(),
+            &taus,
+        );
+        for (v, plan) in v_prev.iter_mut().zip(&plans) {
+            *v = Some(plan.2);
+        }
+        true
+    }
+}
+
+pub fn run(problem: &Problem, safety: SafetyForm, settings: &RunSettings) -> Run {
+    let mut d = Distributed::new(problem, safety, settings);
+    for _ in 0..problem.steps {
+        if !d.step() {
+            break;
         }
     }
-    run
+    d.run
 }

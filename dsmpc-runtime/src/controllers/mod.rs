@@ -4,7 +4,7 @@
 
 mod centralized;
 mod clf_cbf;
-mod distributed;
+pub mod distributed;
 mod nc_dhcbf;
 
 use crate::problem::Problem;

@@ -1,0 +1,87 @@
+//! criterion benchmarks: generated functions, one convex solve, one agent
+//! step, one round of N = 3, 100 and 1000 agents.
+//!
+//! `cargo bench --bench dsmpc`; `dsmpc bench` prints the end-to-end figures.
+
+use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
+use dsmpc::models::barriers::paper_vehicle::circle;
+use dsmpc::models::paper_vehicle;
+use dsmpc::{Distributed, Problem, RunSettings, SafetyForm};
+use std::hint::black_box;
+use std::path::Path;
+
+fn paper_3v() -> Problem {
+    dsmpc::load_scenario(
+        Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/paper-3v.toml")),
+        &dsmpc::catalog(),
+    )
+    .expect("paper-3v loads")
+}
+
+fn swarm(agents: usize) -> Problem {
+    let spec = dsmpc::generate::SwarmSpec {
+        agents,
+        obstacles: agents / 10,
+        seed: 1,
+        tp: 5,
+        steps: 10,
+    };
+    dsmpc::parse_scenario(&dsmpc::generate::swarm(&spec), "swarm", &dsmpc::catalog()).expect("swarm loads")
+}
+
+fn generated(c: &mut Criterion) {
+    let (x, u, p) = ([-1.0, -0.5, 0.6, 0.2], [0.3, -0.1], [0.1, -3.0]);
+    let (mut fx, mut a, mut b) = ([0.0; 4], [0.0; 16], [0.0; 8]);
+    c.bench_function("paper_vehicle f + Jacobians", |bench| {
+        bench.iter(|| paper_vehicle::Model::linearize_into(black_box(&x), black_box(&u), &p, &mut fx, &mut a, &mut b))
+    });
+    let (o, phi) = ([0.0, -0.4, 0.5], [0.9, 0.9]);
+    let (mut gx, mut gu) = ([0.0; 4], [0.0; 2]);
+    c.bench_function("circle psi_m + gradient", |bench| {
+        bench
+            .iter(|| circle::Barrier::psi_m_gradient_into(black_box(&x), black_box(&u), &p, &o, &phi, &mut gx, &mut gu))
+    });
+}
+
+/// A loop that has run a few rounds, so solvers exist and estimates are warm.
+fn warmed<'p>(problem: &'p Problem, settings: &RunSettings) -> Distributed<'p> {
+    let mut d = Distributed::new(problem, SafetyForm::Dhcbf, settings);
+    for _ in 0..3 {
+        d.step();
+    }
+    d
+}
+
+fn solves(c: &mut Criterion) {
+    let problem = paper_3v();
+    let mut rti = RunSettings::default();
+    rti.scp.real_time = true;
+    c.bench_function(
+        "paper-3v round, real-time iteration (one convex solve per agent)",
+        |bench| bench.iter_batched(|| warmed(&problem, &rti), |mut d| d.step(), BatchSize::LargeInput),
+    );
+    c.bench_function("paper-3v round, converged", |bench| {
+        bench.iter_batched(
+            || warmed(&problem, &RunSettings::default()),
+            |mut d| d.step(),
+            BatchSize::LargeInput,
+        )
+    });
+}
+
+fn rounds(c: &mut Criterion) {
+    let mut group = c.benchmark_group("round, real-time iteration");
+    group.sample_size(10);
+    let mut rti = RunSettings::default();
+    rti.scp.real_time = true;
+    for n in [3, 100, 1000] {
+        let problem = swarm(n);
+        group.bench_function(format!("{n} agents"), |bench| {
+            bench.iter_batched(|| warmed(&problem, &rti), |mut d| d.step(), BatchSize::LargeInput)
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, generated, solves, rounds);
+criterion_main!(benches);
