@@ -103,6 +103,10 @@ fn generate(model: &mut ModelSpec, model_path: &Path, module: &Module, h: Id, m:
     let h_structure = format_ident!("{}", classify(g, &[h], 0..nx as u32).variant_name());
     let psi_structure = format_ident!("{}", classify(g, &[psi_m], 0..(nx + nu) as u32).variant_name());
     let smooth = g.is_smooth(&chain);
+    // Structural sparsity of the gradients, for the runtime's fixed pattern.
+    let psi_pattern: Vec<bool> = grad_psi.iter().map(|&id| !g.is_zero(id)).collect();
+    let h_pattern: Vec<bool> = grad_h.iter().map(|&id| !g.is_zero(id)).collect();
+    let n_xu = nx + nu;
 
     let var = |v: u32| -> TokenStream {
         let slot = |name: &str, i: u32| {
@@ -176,6 +180,10 @@ fn generate(model: &mut ModelSpec, model_path: &Path, module: &Module, h: Id, m:
             pub const SMOOTH: bool = #smooth;
             /// Number of `let` bindings in the generated straight-line code.
             pub const GENERATED_LETS: usize = #generated_lets;
+            /// Entries of d psi_m / d(x, u) that are not identically zero.
+            pub const PSI_GRADIENT_PATTERN: [bool; #n_xu] = [#(#psi_pattern),*];
+            /// Entries of dh/dx that are not identically zero.
+            pub const H_GRADIENT_PATTERN: [bool; #nx] = [#(#h_pattern),*];
 
             /// psi_0 = h, ..., psi_m into `out` (m + 1 values); `phi[l - 1]` is the gain of level l.
             #[inline]
@@ -235,6 +243,7 @@ fn generate(model: &mut ModelSpec, model_path: &Path, module: &Module, h: Id, m:
             fn param_names(&self) -> &'static [&'static str] { &Self::PARAM_NAMES }
             fn relative_degree(&self) -> usize { Self::RELATIVE_DEGREE }
             fn psi_structure(&self) -> #rt::Structure { Self::PSI_STRUCTURE }
+            fn gradient_pattern(&self) -> (&'static [bool], &'static [bool]) { (&Self::PSI_GRADIENT_PATTERN, &Self::H_GRADIENT_PATTERN) }
             fn psi(&self, x: &[f64], u: &[f64], mp: &[f64], p: &[f64], phi: &[f64], out: &mut [f64]) {
                 Self::psi_into(x, u, mp, p, phi, out)
             }

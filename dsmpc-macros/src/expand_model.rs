@@ -67,6 +67,11 @@ fn generate(module: &Module, spec: &mut ModelSpec) -> TokenStream {
     let mut lin_outputs = f.clone();
     lin_outputs.extend(col_major(&dfdx, nx));
     lin_outputs.extend(col_major(&dfdu, nu));
+    // Structural sparsity, known at compile time: the runtime declares only these entries.
+    let pattern = |ids: Vec<crate::ir::Id>| -> Vec<bool> { ids.iter().map(|&id| !spec.graph.is_zero(id)).collect() };
+    let dfdx_pattern = pattern(col_major(&dfdx, nx));
+    let dfdu_pattern = pattern(col_major(&dfdu, nu));
+    let (n_xx, n_xu) = (nx * nx, nx * nu);
     let var = |v: u32| model_var(spec, v);
     let f_block = emit(&spec.graph, &f, &var);
     let lin_block = emit(&spec.graph, &lin_outputs, &var);
@@ -109,6 +114,10 @@ fn generate(module: &Module, spec: &mut ModelSpec) -> TokenStream {
             pub const SMOOTH: bool = #smooth;
             /// Number of `let` bindings in the generated straight-line code.
             pub const GENERATED_LETS: usize = #generated_lets;
+            /// Entries of df/dx (column-major) that are not identically zero.
+            pub const DFDX_PATTERN: [bool; #n_xx] = [#(#dfdx_pattern),*];
+            /// Entries of df/du (column-major) that are not identically zero.
+            pub const DFDU_PATTERN: [bool; #n_xu] = [#(#dfdu_pattern),*];
 
             /// x+ = f(x, u, p) into `out`.
             #[inline]
@@ -153,6 +162,7 @@ fn generate(module: &Module, spec: &mut ModelSpec) -> TokenStream {
             fn input_names(&self) -> &'static [&'static str] { &Self::INPUT_NAMES }
             fn param_names(&self) -> &'static [&'static str] { &Self::PARAM_NAMES }
             fn structure(&self) -> #rt::Structure { Self::DYNAMICS_STRUCTURE }
+            fn jacobian_pattern(&self) -> (&'static [bool], &'static [bool]) { (&Self::DFDX_PATTERN, &Self::DFDU_PATTERN) }
             fn step(&self, x: &[f64], u: &[f64], p: &[f64], out: &mut [f64]) { Self::f_into(x, u, p, out) }
             fn linearize(&self, x: &[f64], u: &[f64], p: &[f64], fx: &mut [f64], dfdx: &mut [f64], dfdu: &mut [f64]) {
                 Self::linearize_into(x, u, p, fx, dfdx, dfdu)

@@ -32,6 +32,9 @@ pub trait VehicleModel: Send + Sync {
     fn param_names(&self) -> &'static [&'static str];
     /// Structure of f in (x, u).
     fn structure(&self) -> Structure;
+    /// Entries of df/dx and df/du (column-major) that are not identically
+    /// zero: the runtime's sparsity pattern.
+    fn jacobian_pattern(&self) -> (&'static [bool], &'static [bool]);
     /// Number of states.
     fn nx(&self) -> usize {
         self.state_names().len()
@@ -62,6 +65,8 @@ pub trait SafetyBarrier: Send + Sync {
     fn relative_degree(&self) -> usize;
     /// Structure of psi_m in (x, u).
     fn psi_structure(&self) -> Structure;
+    /// Entries of d psi_m / d(x, u) and of dh/dx that are not identically zero.
+    fn gradient_pattern(&self) -> (&'static [bool], &'static [bool]);
     /// psi_0 = h, ..., psi_m into `out` (m + 1 values).
     fn psi(&self, x: &[f64], u: &[f64], mp: &[f64], p: &[f64], phi: &[f64], out: &mut [f64]);
     /// psi_m with its gradients in x and u.

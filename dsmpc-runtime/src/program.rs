@@ -9,8 +9,8 @@
 //! z = [for each block: u(0..Tp-1), x(1..Tp); then one rho per soft terminal
 //! group]. Row blocks, in cone order:
 //! - zero cone: dynamics linearised at the iterate (eq. `DSMPCdynamics`);
-//! - nonnegative cone: input and state bounds (eq. `DSMPCux`), a trust region
-//!   on u, linearised safety rows, rho >= 0;
+//! - nonnegative cone: input bounds tightened to a trust region around the
+//!   iterate, state bounds (eq. `DSMPCux`), linearised safety rows, rho >= 0;
 //! - second-order cones: compatibility ||L(x(k) - x^a(k))|| <= eta for
 //!   k = 1..Tp-1 with L'L = Q (eq. `DSMPCcom`), and each terminal group
 //!   sum_e v(x_i(Tp) - x_e(Tp) - d_e) <= beta (+ rho) as a rotated cone,
@@ -166,14 +166,16 @@ struct BlockIndex {
     nu: usize,
     row_dyn: usize,
     row_x: usize,
-    row_trust: usize,
+    row_u: usize,
     row_safety: usize,
     row_compat: usize,
     chol_q: DMatrix<f64>,
-    dyn_a: Vec<Vec<Slot>>,
-    dyn_b: Vec<Vec<Slot>>,
-    safety_x: Vec<Vec<Slot>>,
-    safety_u: Vec<Vec<Slot>>,
+    /// Slots of the structurally nonzero entries, with their index in the
+    /// generated (column-major) Jacobian or gradient.
+    dyn_a: Vec<Vec<(usize, Slot)>>,
+    dyn_b: Vec<Vec<(usize, Slot)>>,
+    safety_x: Vec<Vec<(usize, Slot)>>,
+    safety_u: Vec<Vec<(usize, Slot)>>,
 }
 
 /// Rows and linear terms of one terminal group.
@@ -292,23 +294,25 @@ impl Program {
             let (nx, nu) = (blk.agent.nx(), blk.agent.nu());
             let row_dyn = row;
             let (mut dyn_a, mut dyn_b) = (Vec::new(), Vec::new());
+            let (pattern_a, pattern_b) = blk.agent.model.jacobian_pattern();
             for k in 0..tp {
                 let r = row_dyn + k * nx;
                 for i in 0..nx {
                     constant.push((ab.add(r + i, x_col(bi, k + 1, i)), 1.0));
                 }
-                // Column-major like the generated Jacobians: entry (i, j) at j * nx + i.
+                // Column-major like the generated Jacobians: entry (i, j) at j * nx + i;
+                // only entries the generated code says can be nonzero.
                 let sa = if k > 0 {
-                    (0..nx)
-                        .flat_map(|j| (0..nx).map(move |i| (i, j)))
-                        .map(|(i, j)| ab.add(r + i, x_col(bi, k, j)))
+                    (0..nx * nx)
+                        .filter(|&e| pattern_a[e])
+                        .map(|e| (e, ab.add(r + e % nx, x_col(bi, k, e / nx))))
                         .collect()
                 } else {
                     Vec::new()
                 };
-                let sb = (0..nu)
-                    .flat_map(|j| (0..nx).map(move |i| (i, j)))
-                    .map(|(i, j)| ab.add(r + i, u_col(bi, k, j)))
+                let sb = (0..nx * nu)
+                    .filter(|&e| pattern_b[e])
+                    .map(|e| (e, ab.add(r + e % nx, u_col(bi, k, e / nx))))
                     .collect();
                 dyn_a.push(sa);
                 dyn_b.push(sb);
@@ -321,7 +325,7 @@ impl Program {
                 nu,
                 row_dyn,
                 row_x: 0,
-                row_trust: 0,
+                row_u: 0,
                 row_safety: 0,
                 row_compat: 0,
                 chol_q: blk
@@ -344,6 +348,8 @@ impl Program {
         for (bi, blk) in spec.blocks.iter().enumerate() {
             let a = &blk.agent;
             let (nx, nu) = (a.nx(), a.nu());
+            // Input bounds, tightened to the trust region around the iterate at each solve.
+            blocks[bi].row_u = row;
             for k in 0..tp {
                 for i in 0..nu {
                     constant.push((ab.add(row, u_col(bi, k, i)), 1.0));
@@ -361,26 +367,29 @@ impl Program {
                     row += 2;
                 }
             }
-            blocks[bi].row_trust = row;
-            for k in 0..tp {
-                for i in 0..nu {
-                    constant.push((ab.add(row, u_col(bi, k, i)), 1.0));
-                    constant.push((ab.add(row + 1, u_col(bi, k, i)), -1.0));
-                    b.extend([RELAXED, RELAXED]);
-                    row += 2;
-                }
-            }
             blocks[bi].row_safety = row;
             for k in 0..tp {
-                for _ in &a.barriers {
+                for bu in &a.barriers {
                     // DHCBF stage k: x(k) (a variable for k > 0) and u(k); distance: x(k + 1).
+                    let (psi_pattern, h_pattern) = bu.barrier.gradient_pattern();
+                    let entries =
+                        |pattern: &[bool], n: usize| -> Vec<usize> { (0..n).filter(|&i| pattern[i]).collect() };
                     let sx = match blk.safety {
                         SafetyForm::Dhcbf if k == 0 => Vec::new(),
-                        SafetyForm::Dhcbf => (0..nx).map(|i| ab.add(row, x_col(bi, k, i))).collect(),
-                        SafetyForm::Distance => (0..nx).map(|i| ab.add(row, x_col(bi, k + 1, i))).collect(),
+                        SafetyForm::Dhcbf => entries(psi_pattern, nx)
+                            .into_iter()
+                            .map(|i| (i, ab.add(row, x_col(bi, k, i))))
+                            .collect(),
+                        SafetyForm::Distance => entries(h_pattern, nx)
+                            .into_iter()
+                            .map(|i| (i, ab.add(row, x_col(bi, k + 1, i))))
+                            .collect(),
                     };
                     let su = match blk.safety {
-                        SafetyForm::Dhcbf => (0..nu).map(|i| ab.add(row, u_col(bi, k, i))).collect(),
+                        SafetyForm::Dhcbf => entries(&psi_pattern[nx..], nu)
+                            .into_iter()
+                            .map(|i| (i, ab.add(row, u_col(bi, k, i))))
+                            .collect(),
                         SafetyForm::Distance => Vec::new(),
                     };
                     blocks[bi].safety_x.push(sx);
@@ -572,11 +581,11 @@ impl Program {
                 c -= (0..nu).map(|j| bm[j * nx + i] * uk[j]).sum::<f64>();
                 self.b[r + i] = c;
             }
-            for (s, v) in idx.dyn_a[k].iter().zip(&am) {
-                self.a.set(*s, -v);
+            for &(e, s) in &idx.dyn_a[k] {
+                self.a.set(s, -am[e]);
             }
-            for (s, v) in idx.dyn_b[k].iter().zip(&bm) {
-                self.a.set(*s, -v);
+            for &(e, s) in &idx.dyn_b[k] {
+                self.a.set(s, -bm[e]);
             }
             for (j, bu) in a.barriers.iter().enumerate() {
                 let row = k * a.barriers.len() + j;
@@ -599,21 +608,23 @@ impl Program {
                     }
                 };
                 let mut c = value - gu.iter().zip(uk).map(|(g, u)| g * u).sum::<f64>();
-                if !idx.safety_x[row].is_empty() {
+                // x(0) is data, not a variable: no state terms at DHCBF stage 0.
+                if k > 0 || blk.safety == SafetyForm::Distance {
                     c -= gx.iter().zip(at_x).map(|(g, x)| g * x).sum::<f64>();
-                    for (s, g) in idx.safety_x[row].iter().zip(&gx) {
-                        self.a.set(*s, -g);
+                    for &(e, s) in &idx.safety_x[row] {
+                        self.a.set(s, -gx[e]);
                     }
                 }
-                for (s, g) in idx.safety_u[row].iter().zip(&gu) {
-                    self.a.set(*s, -g);
+                for &(e, s) in &idx.safety_u[row] {
+                    self.a.set(s, -gu[e]);
                 }
                 self.b[idx.row_safety + row] = c;
             }
         }
         for (i, u) in ubar.iter().enumerate() {
-            self.b[idx.row_trust + 2 * i] = u + radius;
-            self.b[idx.row_trust + 2 * i + 1] = radius - u;
+            let j = i % nu;
+            self.b[idx.row_u + 2 * i] = (u + radius).min(a.u_max[j]);
+            self.b[idx.row_u + 2 * i + 1] = (radius - u).min(-a.u_min[j]);
         }
         if blk.compatibility {
             let eta = if input.eta[bi].is_finite() {
@@ -690,7 +701,7 @@ impl Program {
                     }
                 }
                 Group::StateBounds => {
-                    for r in idx.row_x..idx.row_trust {
+                    for r in idx.row_x..idx.row_safety {
                         self.b[r] += RELAXED;
                     }
                 }
