@@ -47,20 +47,27 @@ fn generated(c: &mut Criterion) {
 fn warmed<'p>(problem: &'p Problem, settings: &RunSettings) -> Distributed<'p> {
     let mut d = Distributed::new(problem, SafetyForm::Dhcbf, settings);
     for _ in 0..3 {
-        d.step();
+        assert!(d.step(), "the run stopped while warming up: {:?}", d.run.outcome);
     }
     d
 }
 
+/// Real-time iteration with the measured fast solver settings.
+fn fast_rti() -> RunSettings {
+    let mut s = RunSettings::default();
+    s.scp.real_time = true;
+    s.scp.conic = dsmpc::ConicSettings::fast();
+    s
+}
+
 fn solves(c: &mut Criterion) {
     let problem = paper_3v();
-    let mut rti = RunSettings::default();
-    rti.scp.real_time = true;
+    let rti = fast_rti();
     c.bench_function(
         "paper-3v round, real-time iteration (one convex solve per agent)",
         |bench| bench.iter_batched(|| warmed(&problem, &rti), |mut d| d.step(), BatchSize::LargeInput),
     );
-    c.bench_function("paper-3v round, converged", |bench| {
+    c.bench_function("paper-3v round, converged, tight settings", |bench| {
         bench.iter_batched(
             || warmed(&problem, &RunSettings::default()),
             |mut d| d.step(),
@@ -70,10 +77,9 @@ fn solves(c: &mut Criterion) {
 }
 
 fn rounds(c: &mut Criterion) {
-    let mut group = c.benchmark_group("round, real-time iteration");
+    let mut group = c.benchmark_group("round, real-time iteration, fast settings");
     group.sample_size(10);
-    let mut rti = RunSettings::default();
-    rti.scp.real_time = true;
+    let rti = fast_rti();
     for n in [3, 100, 1000] {
         let problem = swarm(n);
         group.bench_function(format!("{n} agents"), |bench| {

@@ -58,6 +58,14 @@ enum GenKind {
         #[arg(long)]
         out: PathBuf,
     },
+    /// A random but valid scenario (2-20 agents, random graph, formation, obstacles, phi, Tp, gamma).
+    Random {
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Output scenario file.
+        #[arg(long)]
+        out: PathBuf,
+    },
 }
 
 #[derive(clap::Args)]
@@ -216,6 +224,9 @@ fn main() -> ExitCode {
             };
             std::fs::write(&out, dsmpc::generate::swarm(&spec)).map_err(|e| format!("{}: {e}", out.display()))
         }
+        Command::Gen {
+            kind: GenKind::Random { seed, out },
+        } => std::fs::write(&out, dsmpc::generate::random(seed)).map_err(|e| format!("{}: {e}", out.display())),
         Command::Bench(args) => bench(args),
     };
     match result {

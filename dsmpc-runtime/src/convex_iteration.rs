@@ -6,6 +6,7 @@
 //! constraints are checked on states the vehicles would really reach.
 
 use crate::generated::Structure;
+use crate::problem::Agent;
 use crate::program::{ConicSettings, ConicStatus, Group, Other, Program, ProgramSpec, SafetyForm, StepInput};
 use std::time::Instant;
 
@@ -468,42 +469,62 @@ impl ConvexIteration {
 
     /// Whether some admissible input meets psi_m(x(0), u) >= 0 for every
     /// barrier of every block: if not, no horizon helps (the paper's Assumption
-    /// `asp1` fails at this state). Checked on a grid of the input box, vertices included.
+    /// `asp1` fails at this state).
     fn stage_zero_dhcbf(&self, input: &StepInput) -> String {
-        let points = 21usize;
-        let mut worst_block = f64::INFINITY;
-        for (bi, blk) in self.program.spec.blocks.iter().enumerate() {
-            let a = &blk.agent;
-            let nu = a.nu();
-            let (mut best, mut u, mut psi) = (f64::NEG_INFINITY, vec![0.0; nu], Vec::new());
-            for index in 0..points.pow(nu as u32) {
-                let mut rest = index;
-                for (i, ui) in u.iter_mut().enumerate() {
-                    let s = (rest % points) as f64 / (points - 1) as f64;
-                    rest /= points;
-                    *ui = a.u_min[i] + s * (a.u_max[i] - a.u_min[i]);
-                }
-                let position = a.position_indices();
-                let mut scratch = Vec::new();
-                let worst = a
-                    .barriers
-                    .iter()
-                    .map(|b| {
-                        psi.resize(b.barrier.relative_degree() + 1, 0.0);
-                        let neighbour = b.neighbour.map(|t| &input.targets[t][..a.nx()]);
-                        let params = b.params_at(&position, neighbour, &mut scratch).to_vec();
-                        b.barrier.psi(&input.x0[bi], &u, &a.params, &params, &b.phi, &mut psi);
-                        psi[psi.len() - 1]
-                    })
-                    .fold(f64::INFINITY, f64::min);
-                best = best.max(worst);
-            }
-            worst_block = worst_block.min(best);
-        }
+        let worst_block = (0..self.program.spec.blocks.len())
+            .map(|b| safest_input(&self.program.spec.blocks[b].agent, &input.x0[b], &input.targets, None).1)
+            .fold(f64::INFINITY, f64::min);
         if worst_block < 0.0 {
             format!(" at stage 0: no admissible input gives psi_m >= 0 (best {worst_block:.3e}; Assumption asp1 fails here)")
         } else {
             format!(" over the horizon: stage 0 alone is feasible (best psi_m {worst_block:.3e}), later stages are not")
         }
     }
+}
+
+/// The smallest psi_m(x, u) over an agent's barriers (neighbours at `targets`' stage 0).
+pub fn stage_zero_margin(a: &Agent, x: &[f64], u: &[f64], targets: &[Vec<f64>]) -> f64 {
+    let position = a.position_indices();
+    let (mut scratch, mut psi) = (Vec::new(), Vec::new());
+    a.barriers
+        .iter()
+        .map(|b| {
+            psi.resize(b.barrier.relative_degree() + 1, 0.0);
+            let neighbour = b.neighbour.map(|t| &targets[t][..a.nx()]);
+            let params = b.params_at(&position, neighbour, &mut scratch).to_vec();
+            b.barrier.psi(x, u, &a.params, &params, &b.phi, &mut psi);
+            psi[psi.len() - 1]
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// On a grid of the input box (21 points per input, vertices included): the
+/// admissible input closest to `prefer` among those meeting psi_m >= 0 at
+/// stage 0, or, if none does, the one with the largest smallest psi_m.
+/// Returns it with its smallest psi_m.
+pub fn safest_input(a: &Agent, x: &[f64], targets: &[Vec<f64>], prefer: Option<&[f64]>) -> (Vec<f64>, f64) {
+    let points = 21usize;
+    let nu = a.nu();
+    let mut u = vec![0.0; nu];
+    let mut best: (Vec<f64>, f64, f64) = (vec![0.0; nu], f64::NEG_INFINITY, f64::INFINITY);
+    for index in 0..points.pow(nu as u32) {
+        let mut rest = index;
+        for (i, ui) in u.iter_mut().enumerate() {
+            let s = (rest % points) as f64 / (points - 1) as f64;
+            rest /= points;
+            *ui = a.u_min[i] + s * (a.u_max[i] - a.u_min[i]);
+        }
+        let margin = stage_zero_margin(a, x, &u, targets);
+        let distance = prefer.map_or(0.0, |p| u.iter().zip(p).map(|(a, b)| (a - b).powi(2)).sum());
+        let better = match (margin >= 0.0, best.1 >= 0.0) {
+            (true, true) => distance < best.2,
+            (true, false) => true,
+            (false, true) => false,
+            (false, false) => margin > best.1,
+        };
+        if better {
+            best = (u.clone(), margin, distance);
+        }
+    }
+    (best.0, best.1)
 }

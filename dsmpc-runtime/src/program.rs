@@ -781,6 +781,12 @@ impl Program {
             SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => ConicStatus::Infeasible,
             SolverStatus::MaxIterations | SolverStatus::MaxTime => ConicStatus::IterationLimit,
             SolverStatus::NumericalError => ConicStatus::Failed("numerical error"),
+            // The iterate is kept when it is finite: the convex iteration checks
+            // every constraint on the true rollout anyway, so an imprecise
+            // solve is judged by what it does, not by its certificate.
+            SolverStatus::InsufficientProgress if solver.solution.x.iter().all(|v| v.is_finite()) => {
+                ConicStatus::Solved
+            }
             SolverStatus::InsufficientProgress => ConicStatus::Failed("insufficient progress"),
             _ => ConicStatus::Failed("unexpected status"),
         };

@@ -1,7 +1,7 @@
 //! Run outputs: `metrics.json` and `trajectory.csv`.
 
 use crate::metrics::Metrics;
-use crate::problem::Problem;
+use crate::problem::{Node, Problem};
 use crate::simulation::Run;
 use std::fmt::Write as _;
 use std::io;
@@ -13,42 +13,99 @@ pub fn write_metrics(path: &Path, metrics: &Metrics) -> io::Result<()> {
     std::fs::write(path, json + "\n")
 }
 
-/// Writes one row per step and agent: state, applied input and every barrier's
-/// psi_0..psi_m at that step. The final state (no input) is the last row of each agent.
+/// Writes one row per step and agent: state, applied input and psi_0..psi_m
+/// of every barrier. Obstacle barriers have a column group per obstacle
+/// (empty for agents that do not avoid it); inter-agent avoidance barriers
+/// have groups `avoid<k>` with the neighbour's name. The final state (no
+/// input) is the last row of each agent.
 pub fn write_trajectory(path: &Path, problem: &Problem, run: &Run) -> io::Result<()> {
-    let mut out = String::from("step,agent");
     let first = &problem.agents[0];
-    for s in first.model.state_names() {
-        write!(out, ",{s}").ok();
-    }
-    for u in first.model.input_names() {
-        write!(out, ",{u}").ok();
-    }
-    let widest = problem.agents.iter().max_by_key(|a| a.barriers.len()).unwrap_or(first);
-    for b in &widest.barriers {
-        for l in 0..=b.barrier.relative_degree() {
-            write!(out, ",{}_psi{l}", b.label).ok();
+    let level_count = |label: &str| {
+        problem
+            .agents
+            .iter()
+            .flat_map(|a| &a.barriers)
+            .find(|b| b.label == label)
+            .map_or(0, |b| b.barrier.relative_degree() + 1)
+    };
+    let obstacles: Vec<(String, usize)> = problem
+        .obstacles
+        .iter()
+        .map(|o| (o.name.clone(), level_count(&o.name)))
+        .filter(|(_, n)| *n > 0)
+        .collect();
+    let avoid_levels: Vec<usize> = {
+        let mut levels = Vec::new();
+        for a in &problem.agents {
+            for (k, b) in a.barriers.iter().filter(|b| b.neighbour.is_some()).enumerate() {
+                if levels.len() <= k {
+                    levels.push(0);
+                }
+                levels[k] = levels[k].max(b.barrier.relative_degree() + 1);
+            }
         }
+        levels
+    };
+    let mut out = String::from("step,agent");
+    for s in first.model.state_names().iter().chain(first.model.input_names()) {
+        let _ = write!(out, ",{s}");
+    }
+    for (name, levels) in &obstacles {
+        (0..*levels).for_each(|l| {
+            let _ = write!(out, ",{name}_psi{l}");
+        });
+    }
+    for (k, levels) in avoid_levels.iter().enumerate() {
+        let _ = write!(out, ",avoid{k}_agent");
+        (0..*levels).for_each(|l| {
+            let _ = write!(out, ",avoid{k}_psi{l}");
+        });
     }
     out.push('\n');
     for (t, states) in run.states.iter().enumerate() {
         for (i, a) in problem.agents.iter().enumerate() {
-            write!(out, "{t},{}", a.name).ok();
+            let _ = write!(out, "{t},{}", a.name);
             for v in &states[i] {
-                write!(out, ",{v}").ok();
+                let _ = write!(out, ",{v}");
             }
             match run.inputs.get(t) {
                 Some(inputs) => inputs[i].iter().for_each(|v| {
-                    write!(out, ",{v}").ok();
+                    let _ = write!(out, ",{v}");
                 }),
                 None => (0..a.nu()).for_each(|_| out.push(',')),
             }
-            if let Some(values) = run.barrier_values.get(t) {
-                for psi in &values[i] {
-                    psi.iter().for_each(|v| {
-                        write!(out, ",{v}").ok();
-                    });
+            let values = run.barrier_values.get(t).map(|v| &v[i]);
+            let cells = |out: &mut String, psi: Option<&Vec<f64>>, levels: usize| {
+                for l in 0..levels {
+                    match psi.and_then(|p| p.get(l)) {
+                        Some(v) => {
+                            let _ = write!(out, ",{v}");
+                        }
+                        None => out.push(','),
+                    }
                 }
+            };
+            for (name, levels) in &obstacles {
+                let psi = a
+                    .barriers
+                    .iter()
+                    .position(|b| &b.label == name)
+                    .and_then(|j| values.map(|v| &v[j]));
+                cells(&mut out, psi, *levels);
+            }
+            let edges: Vec<Node> = problem.in_edges(i).map(|e| e.from).collect();
+            let avoid: Vec<usize> = (0..a.barriers.len())
+                .filter(|&j| a.barriers[j].neighbour.is_some())
+                .collect();
+            for (k, levels) in avoid_levels.iter().enumerate() {
+                let name = avoid
+                    .get(k)
+                    .and_then(|&j| match a.barriers[j].neighbour.map(|e| edges[e]) {
+                        Some(Node::Agent(n)) => Some(problem.agents[n].name.as_str()),
+                        _ => None,
+                    });
+                let _ = write!(out, ",{}", name.unwrap_or(""));
+                cells(&mut out, avoid.get(k).and_then(|&j| values.map(|v| &v[j])), *levels);
             }
             out.push('\n');
         }

@@ -13,7 +13,7 @@
 //! DHCBF rows. Departure from the source: its compatibility cones are kept
 //! (the same estimate machinery as DSMPC), so the two differ only in safety.
 
-use crate::convex_iteration::{ConvexIteration, Solution};
+use crate::convex_iteration::{safest_input, stage_zero_margin, ConvexIteration, Solution};
 use crate::estimate::{compatibility_bound, consensus, Estimates};
 use crate::problem::{Node, Problem};
 use crate::program::{Block, CostEdge, Other, ProgramSpec, SafetyForm, StepInput, TerminalGroup};
@@ -52,6 +52,17 @@ fn agent_program(problem: &Problem, i: usize, safety: SafetyForm) -> ProgramSpec
             slack: Some(RHO_WEIGHT),
         }],
     }
+}
+
+/// A replacement for the fallback input `u` if it violates psi_m >= 0 at x:
+/// after several fallbacks in a row the shifted plan has run out of inputs
+/// that were checked against the DHCBF (the appended consensus inputs were
+/// not), so the input must be filtered to keep the safe set invariant.
+fn safe_first_input(a: &crate::problem::Agent, x: &[f64], u: &[f64], targets: &[Vec<f64>]) -> Option<Vec<f64>> {
+    if stage_zero_margin(a, x, u, targets) >= 0.0 {
+        return None;
+    }
+    Some(safest_input(a, x, targets, Some(u)).0)
 }
 
 /// The distributed loop, one synchronous round at a time.
@@ -140,10 +151,19 @@ impl<'p> Distributed<'p> {
                 run.outcome = Outcome::Infeasible { step: t, agent, cause };
                 return false;
             }
-            run.fallbacks.push(Fallback { step: t, agent, cause });
             let own = &inputs[i].estimates;
             let terminal = solvers[i].terminal_value(0, own, &inputs[i]);
-            plans.push((estimates.inputs[i].clone(), estimates.states[i].clone(), terminal));
+            let mut shifted = estimates.inputs[i].clone();
+            let a = &problem.agents[i];
+            let cause = match safe_first_input(a, &states[i], &shifted[..a.nu()], &inputs[i].targets) {
+                Some(u) => {
+                    shifted[..a.nu()].copy_from_slice(&u);
+                    format!("{cause}; the shifted plan's input violates psi_m >= 0, applied the safest admissible input instead")
+                }
+                None => cause,
+            };
+            run.fallbacks.push(Fallback { step: t, agent, cause });
+            plans.push((shifted, estimates.states[i].clone(), terminal));
         }
 
         // tau_i at the predicted terminal states x*(Tp|t) of this step (eq. unp_revised).
