@@ -228,7 +228,9 @@ impl ConvexIteration {
             for k in 0..tp {
                 for b in &a.barriers {
                     let stage = if blk.safety == SafetyForm::Dhcbf { k } else { k + 1 };
-                    let neighbour = b.neighbour.map(|t| &input.targets[t][stage * nx..(stage + 1) * nx]);
+                    let neighbour = b
+                        .neighbour
+                        .map(|n| &input.targets[n.slot][stage * nx..(stage + 1) * nx]);
                     let params = b.params_at(&position, neighbour, &mut scratch);
                     let value = match blk.safety {
                         SafetyForm::Dhcbf => {
@@ -475,22 +477,33 @@ impl ConvexIteration {
             .map(|b| safest_input(&self.program.spec.blocks[b].agent, &input.x0[b], &input.targets, None).1)
             .fold(f64::INFINITY, f64::min);
         if worst_block < 0.0 {
-            format!(" at stage 0: no admissible input gives psi_m >= 0 (best {worst_block:.3e}; Assumption asp1 fails here)")
+            format!(" at stage 0: no admissible input gives psi_m >= 0 with the next state in bounds (best {worst_block:.3e}; Assumption asp1 fails here)")
         } else {
             format!(" over the horizon: stage 0 alone is feasible (best psi_m {worst_block:.3e}), later stages are not")
         }
     }
 }
 
-/// The smallest psi_m(x, u) over an agent's barriers (neighbours at `targets`' stage 0).
+/// The smallest of psi_m(x, u) over an agent's barriers (neighbours at
+/// `targets`' stage 0) and of the state-bound slacks of f(x, u).
 pub fn stage_zero_margin(a: &Agent, x: &[f64], u: &[f64], targets: &[Vec<f64>]) -> f64 {
+    let mut next = vec![0.0; a.nx()];
+    a.model.step(x, u, &a.params, &mut next);
+    let bounds = (0..a.nx())
+        .map(|k| (a.x_max[k] - next[k]).min(next[k] - a.x_min[k]))
+        .fold(f64::INFINITY, f64::min);
+    barrier_margin(a, x, u, targets).min(bounds)
+}
+
+/// The smallest psi_m(x, u) over an agent's barriers (neighbours at `targets`' stage 0).
+fn barrier_margin(a: &Agent, x: &[f64], u: &[f64], targets: &[Vec<f64>]) -> f64 {
     let position = a.position_indices();
     let (mut scratch, mut psi) = (Vec::new(), Vec::new());
     a.barriers
         .iter()
         .map(|b| {
             psi.resize(b.barrier.relative_degree() + 1, 0.0);
-            let neighbour = b.neighbour.map(|t| &targets[t][..a.nx()]);
+            let neighbour = b.neighbour.map(|n| &targets[n.slot][..a.nx()]);
             let params = b.params_at(&position, neighbour, &mut scratch).to_vec();
             b.barrier.psi(x, u, &a.params, &params, &b.phi, &mut psi);
             psi[psi.len() - 1]
@@ -499,9 +512,9 @@ pub fn stage_zero_margin(a: &Agent, x: &[f64], u: &[f64], targets: &[Vec<f64>]) 
 }
 
 /// On a grid of the input box (21 points per input, vertices included): the
-/// admissible input closest to `prefer` among those meeting psi_m >= 0 at
-/// stage 0, or, if none does, the one with the largest smallest psi_m.
-/// Returns it with its smallest psi_m.
+/// admissible input closest to `prefer` among those meeting psi_m >= 0 with
+/// the next state in bounds, or, if none does, the one with the largest
+/// margin ([`stage_zero_margin`]). Returns it with its margin.
 pub fn safest_input(a: &Agent, x: &[f64], targets: &[Vec<f64>], prefer: Option<&[f64]>) -> (Vec<f64>, f64) {
     let points = 21usize;
     let nu = a.nu();

@@ -29,7 +29,7 @@ pub use estimate::{q_norm, Estimates};
 pub use generated::{LyapunovFunction, SafetyBarrier, Structure, VehicleModel};
 pub use metrics::Metrics;
 pub use plot::{overview_figure, run_figure};
-pub use problem::{Agent, BarrierUse, Edge, Leader, Node, Obstacle, Problem, Reference, Shape, Tuning};
+pub use problem::{Agent, BarrierUse, Edge, Leader, Neighbour, Node, Obstacle, Problem, Reference, Shape, Tuning};
 pub use program::{Block, ConicSettings, CostEdge, Other, ProgramSpec, SafetyForm, StepInput, TerminalGroup};
 pub use report::{write_metrics, write_trajectory};
 pub use scenario::{load as load_scenario, parse as parse_scenario, Catalog, ScenarioError};

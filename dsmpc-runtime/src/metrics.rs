@@ -108,18 +108,15 @@ impl Metrics {
         let mut min_agent_d: Option<f64> = None;
         for states in &run.states {
             for (i, a) in problem.agents.iter().enumerate() {
-                let edges: Vec<&crate::problem::Edge> = problem.in_edges(i).collect();
-                for b in a.barriers.iter().filter(|b| b.neighbour.is_some()) {
-                    let Some(Node::Agent(j)) = b.neighbour.map(|e| edges[e].from) else {
-                        continue;
-                    };
+                for n in a.barriers.iter().filter_map(|b| b.neighbour) {
+                    let j = n.agent;
                     let idx = a.position_indices();
                     let gap = idx
                         .iter()
                         .map(|&k| (states[i][k] - states[j][k]).powi(2))
                         .sum::<f64>()
                         .sqrt();
-                    let d = gap - b.params[b.params.len() - 1];
+                    let d = gap - n.distance;
                     min_agent_d = Some(min_agent_d.map_or(d, |m| m.min(d)));
                 }
             }

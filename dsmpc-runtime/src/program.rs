@@ -591,7 +591,9 @@ impl Program {
                 let row = k * a.barriers.len() + j;
                 // Avoidance barriers see the neighbour where it is expected at the constrained stage.
                 let stage = if blk.safety == SafetyForm::Dhcbf { k } else { k + 1 };
-                let neighbour = bu.neighbour.map(|t| &input.targets[t][stage * nx..(stage + 1) * nx]);
+                let neighbour = bu
+                    .neighbour
+                    .map(|n| &input.targets[n.slot][stage * nx..(stage + 1) * nx]);
                 let mut scratch = Vec::new();
                 let params = bu.params_at(&position, neighbour, &mut scratch);
                 // value + gx (x - xbar) + gu (u - ubar) >= 0, at the point the row constrains.

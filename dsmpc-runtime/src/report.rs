@@ -1,7 +1,7 @@
 //! Run outputs: `metrics.json` and `trajectory.csv`.
 
 use crate::metrics::Metrics;
-use crate::problem::{Node, Problem};
+use crate::problem::Problem;
 use crate::simulation::Run;
 use std::fmt::Write as _;
 use std::io;
@@ -93,17 +93,13 @@ pub fn write_trajectory(path: &Path, problem: &Problem, run: &Run) -> io::Result
                     .and_then(|j| values.map(|v| &v[j]));
                 cells(&mut out, psi, *levels);
             }
-            let edges: Vec<Node> = problem.in_edges(i).map(|e| e.from).collect();
             let avoid: Vec<usize> = (0..a.barriers.len())
                 .filter(|&j| a.barriers[j].neighbour.is_some())
                 .collect();
             for (k, levels) in avoid_levels.iter().enumerate() {
                 let name = avoid
                     .get(k)
-                    .and_then(|&j| match a.barriers[j].neighbour.map(|e| edges[e]) {
-                        Some(Node::Agent(n)) => Some(problem.agents[n].name.as_str()),
-                        _ => None,
-                    });
+                    .and_then(|&j| a.barriers[j].neighbour.map(|n| problem.agents[n.agent].name.as_str()));
                 let _ = write!(out, ",{}", name.unwrap_or(""));
                 cells(&mut out, avoid.get(k).and_then(|&j| values.map(|v| &v[j])), *levels);
             }

@@ -4,7 +4,7 @@
 //! format is documented in README.md ("Scenario files").
 
 use crate::generated::{LyapunovFunction, SafetyBarrier, VehicleModel};
-use crate::problem::{Agent, BarrierUse, Edge, Leader, Node, Obstacle, Problem, Reference, Shape, Tuning};
+use crate::problem::{Agent, BarrierUse, Edge, Leader, Neighbour, Node, Obstacle, Problem, Reference, Shape, Tuning};
 use nalgebra::DMatrix;
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -686,8 +686,8 @@ impl Context<'_> {
             .collect()
     }
 
-    /// Adds an `agent_distance` barrier for every edge between agents, fed at
-    /// every stage with the sending agent's position.
+    /// Adds an `agent_distance` barrier, fed at every stage with the other
+    /// agent's position, to both agents of every edge between agents.
     fn avoidance(&self, spec: &Spanned<AvoidanceSpec>, agents: &mut [Agent], edges: &[Edge]) -> Result<()> {
         let a = spec.get_ref();
         let distance = self.finite(&a.distance, "avoidance.distance")?;
@@ -712,18 +712,42 @@ impl Context<'_> {
                 );
             };
             let position = agents[i].position_indices();
-            let incoming: Vec<(usize, usize)> = edges
+            // Avoid every agent joined by an edge in either direction: both
+            // ends of a pair take part, the in-edges' sources first (their
+            // estimates are targets already), then the agents i only avoids.
+            let mut others: Vec<usize> = edges
                 .iter()
                 .filter(|e| e.to == i)
-                .enumerate()
-                .filter_map(|(k, e)| match e.from {
-                    Node::Agent(j) => Some((k, j)),
+                .filter_map(|e| match e.from {
+                    Node::Agent(j) => Some(j),
                     Node::Leader(_) => None,
                 })
                 .collect();
-            for (k, j) in incoming {
+            let in_degree = edges.iter().filter(|e| e.to == i).count();
+            let slots: Vec<usize> = edges
+                .iter()
+                .filter(|e| e.to == i)
+                .enumerate()
+                .filter_map(|(k, e)| matches!(e.from, Node::Agent(_)).then_some(k))
+                .collect();
+            let mut pairs: Vec<(usize, usize)> = others.iter().copied().zip(slots).collect();
+            let mut extra = 0;
+            for e in edges {
+                if e.from == Node::Agent(i) && !others.contains(&e.to) {
+                    others.push(e.to);
+                    pairs.push((e.to, in_degree + extra));
+                    extra += 1;
+                }
+            }
+            for (j, slot) in pairs {
+                // The barrier sees the other agent where it is expected at each
+                // stage and treats it as still over the m steps its psi chain
+                // looks ahead: keep the distance plus m steps of the other's
+                // largest motion (measured: with less, random scenarios
+                // collide, `tests/tests/battery.rs`).
                 let mut params = vec![0.0; position.len()];
-                params.push(distance);
+                let m = barrier.relative_degree() as f64;
+                params.push(distance + m * agents[j].max_step_displacement());
                 let gap: f64 = position
                     .iter()
                     .map(|&p| (agents[i].x0[p] - agents[j].x0[p]).powi(2))
@@ -746,7 +770,11 @@ impl Context<'_> {
                     barrier,
                     params,
                     phi,
-                    neighbour: Some(k),
+                    neighbour: Some(Neighbour {
+                        agent: j,
+                        slot,
+                        distance,
+                    }),
                 });
             }
         }

@@ -166,10 +166,6 @@ impl Run {
             let mut next = vec![0.0; a.nx()];
             a.model.step(&states[i], u, &a.params, &mut next);
             next_states.push(next);
-            let neighbours: Vec<Vec<f64>> = problem
-                .in_edges(i)
-                .map(|e| node_state_at(problem, &states, e.from, self.steps()))
-                .collect();
             let position = a.position_indices();
             let mut scratch = Vec::new();
             values.push(
@@ -177,8 +173,8 @@ impl Run {
                     .iter()
                     .map(|b| {
                         let mut psi = vec![0.0; b.barrier.relative_degree() + 1];
-                        let params =
-                            b.params_at(&position, b.neighbour.map(|e| neighbours[e].as_slice()), &mut scratch);
+                        let neighbour = b.neighbour.map(|n| states[n.agent].as_slice());
+                        let params = b.params_at(&position, neighbour, &mut scratch);
                         b.barrier.psi(&states[i], u, &a.params, params, &b.phi, &mut psi);
                         psi
                     })

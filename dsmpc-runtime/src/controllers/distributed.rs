@@ -54,7 +54,8 @@ fn agent_program(problem: &Problem, i: usize, safety: SafetyForm) -> ProgramSpec
     }
 }
 
-/// A replacement for the fallback input `u` if it violates psi_m >= 0 at x:
+/// A replacement for the fallback input `u` if it violates psi_m >= 0 at x
+/// or leaves the state bounds:
 /// after several fallbacks in a row the shifted plan has run out of inputs
 /// that were checked against the DHCBF (the appended consensus inputs were
 /// not), so the input must be filtered to keep the safe set invariant.
@@ -109,7 +110,15 @@ impl<'p> Distributed<'p> {
         let inputs: Vec<StepInput> = (0..n)
             .into_par_iter()
             .map(|i| {
-                let targets = estimates.neighbours(problem, i, t);
+                let mut targets = estimates.neighbours(problem, i, t);
+                let in_degree = targets.len();
+                // The agents i only avoids send their estimates too.
+                targets.extend(
+                    problem.agents[i]
+                        .avoided_only(in_degree)
+                        .into_iter()
+                        .map(|j| estimates.states[j].clone()),
+                );
                 let eta = compatibility_bound(problem, i, &states[i], &estimates.states[i], &targets);
                 let mut input = StepInput {
                     x0: vec![states[i].clone()],
@@ -158,7 +167,7 @@ impl<'p> Distributed<'p> {
             let cause = match safe_first_input(a, &states[i], &shifted[..a.nu()], &inputs[i].targets) {
                 Some(u) => {
                     shifted[..a.nu()].copy_from_slice(&u);
-                    format!("{cause}; the shifted plan's input violates psi_m >= 0, applied the safest admissible input instead")
+                    format!("{cause}; the shifted plan's input violates psi_m >= 0 or the state bounds, applied the safest admissible input instead")
                 }
                 None => cause,
             };

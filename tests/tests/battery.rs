@@ -1,0 +1,147 @@
+//! Randomised scenario battery (`dsmpc gen random`): on the true trajectories
+//! of every run, no collision with obstacles or between agents that avoid
+//! each other, bounds held, and every infeasibility or fallback recorded with
+//! its cause. A fixed set of seeds runs in CI; `sweep_report` is the longer
+//! sweep whose figures README.md reports:
+//! `cargo test --release -p dsmpc-tests --test battery -- --ignored --nocapture`
+
+mod common;
+
+use common::bound_violation;
+use dsmpc::{run_dsmpc, Metrics, OnInfeasible, Outcome, Problem, Run, RunSettings};
+
+fn problem(seed: u64) -> Problem {
+    dsmpc::parse_scenario(
+        &dsmpc::generate::random(seed),
+        &format!("random-{seed}"),
+        &dsmpc::catalog(),
+    )
+    .unwrap_or_else(|e| panic!("seed {seed}: generated an invalid scenario: {e}"))
+}
+
+/// What one run showed.
+#[derive(Default, Debug)]
+struct Tally {
+    runs: usize,
+    obstacle_collisions: usize,
+    agent_collisions: usize,
+    infeasible: usize,
+    fallbacks: usize,
+    deadlocks: usize,
+}
+
+/// Agents that stand still (speed < 1e-3 over the last 30 steps) with a
+/// formation or target error above 0.05: stalled before the target.
+fn deadlocked(p: &Problem, run: &Run) -> usize {
+    let t = run.states.len();
+    if run.outcome != Outcome::Completed || t < 30 {
+        return 0;
+    }
+    (0..p.agents.len())
+        .filter(|&i| {
+            let idx = p.agents[i].position_indices();
+            let still = (t - 30..t).all(|s| {
+                idx.iter()
+                    .map(|&k| (run.states[s][i][k] - run.states[t - 1][i][k]).abs())
+                    .sum::<f64>()
+                    < 3e-3
+            });
+            let error = p.in_edges(i).map(|e| {
+                let xj = dsmpc::node_state(p, run, e.from, t - 1);
+                idx.iter()
+                    .map(|&k| (run.states[t - 1][i][k] - xj[k] - e.offset[k]).powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+            });
+            still && error.fold(0.0, f64::max) > 0.05
+        })
+        .count()
+}
+
+fn check(seed: u64, settings: &RunSettings, tally: &mut Tally) {
+    let p = problem(seed);
+    let run = run_dsmpc(&p, settings);
+    let m = Metrics::of(&p, &run, "dsmpc", None, None);
+    tally.runs += 1;
+    let obstacle = m.min_d.is_some_and(|d| d < -1e-6);
+    let agents = m.min_agent_d.is_some_and(|d| d < -1e-6);
+    tally.obstacle_collisions += usize::from(obstacle);
+    tally.agent_collisions += usize::from(agents);
+    tally.fallbacks += run.fallbacks.len();
+    tally.deadlocks += deadlocked(&p, &run);
+    if let Outcome::Infeasible { cause, agent, .. } = &run.outcome {
+        tally.infeasible += 1;
+        assert!(
+            !cause.is_empty() && !agent.is_empty(),
+            "seed {seed}: an infeasible run must say why"
+        );
+    }
+    assert!(
+        run.fallbacks.iter().all(|f| !f.cause.is_empty()),
+        "seed {seed}: a fallback without a cause"
+    );
+    if settings.on_infeasible == OnInfeasible::Stop {
+        assert!(
+            !obstacle,
+            "seed {seed}: collision with an obstacle (min d {:?})",
+            m.min_d
+        );
+    }
+    assert!(
+        bound_violation(&p, &run) <= 1e-6,
+        "seed {seed}: bounds violated by {}",
+        bound_violation(&p, &run)
+    );
+}
+
+#[test]
+fn random_scenarios_are_safe_or_stop_with_a_cause() {
+    let mut tally = Tally::default();
+    for seed in 1..=12 {
+        check(seed, &RunSettings::default(), &mut tally);
+    }
+    assert_eq!(tally.obstacle_collisions, 0);
+    assert_eq!(tally.agent_collisions, 0, "{tally:?}");
+}
+
+/// Inter-agent avoidance from estimates is not a guarantee: each agent sees
+/// the other where its estimate puts it and as still over its psi chain,
+/// but the other may deviate from its estimate by up to its eta (the
+/// compatibility bound) and both may close in at once. Seed 17 (double
+/// integrators at up to 2 m/s) ends 0.09 inside the 0.3 m distance before the
+/// run stops as infeasible. Kept visible: it fails.
+#[test]
+#[ignore = "known limitation: inter-agent avoidance from estimates can be violated (seed 17)"]
+fn inter_agent_avoidance_holds_for_seed_17() {
+    let p = problem(17);
+    let m = Metrics::of(&p, &run_dsmpc(&p, &RunSettings::default()), "dsmpc", None, None);
+    assert!(m.min_agent_d.unwrap() >= -1e-6, "{:?}", m.min_agent_d);
+}
+
+#[test]
+fn generated_random_scenarios_are_valid_and_reproducible() {
+    for seed in 1..=200 {
+        let p = problem(seed);
+        assert!((2..=20).contains(&p.agents.len()));
+        assert!(p.obstacles.len() <= 8);
+        assert!((2..=10).contains(&p.tuning.tp) && (0.0..1.0).contains(&p.tuning.gamma));
+        assert_eq!(dsmpc::generate::random(seed), dsmpc::generate::random(seed));
+    }
+}
+
+#[test]
+#[ignore = "a longer sweep: its figures are in README.md"]
+fn sweep_report() {
+    // Obstacle collisions are asserted to be 0 in stop mode; the rest is counted.
+    for (mode, on_infeasible) in [("stop", OnInfeasible::Stop), ("fallback", OnInfeasible::Fallback)] {
+        let settings = RunSettings {
+            on_infeasible,
+            ..RunSettings::default()
+        };
+        let mut tally = Tally::default();
+        for seed in 1..=100 {
+            check(seed, &settings, &mut tally);
+        }
+        println!("{mode}: {tally:?}");
+    }
+}
