@@ -325,3 +325,266 @@ fn expansion_report() {
         );
     }
 }
+
+/// Malformed declarations give errors, never a panic of the macro.
+#[test]
+fn malformed_declarations_never_panic() {
+    let models: Vec<proc_macro2::TokenStream> = vec![
+        quote::quote!(
+            mod m {}
+        ),
+        quote::quote!(
+            mod m {
+                pub struct State;
+            }
+        ),
+        quote::quote!(
+            mod m {
+                pub struct State(f64);
+                pub struct Input {
+                    pub u: f64,
+                }
+            }
+        ),
+        quote::quote!(
+            mod m {
+                pub struct State {
+                    pub x: f64,
+                }
+                pub struct Input {
+                    pub u: f64,
+                }
+                pub fn step() -> State {
+                    State { x: 1.0 }
+                }
+            }
+        ),
+        quote::quote!(
+            mod m {
+                pub struct State {
+                    pub x: f64,
+                }
+                pub struct Input {
+                    pub u: f64,
+                }
+                pub fn step(x: &State, u: &Input) -> State {}
+            }
+        ),
+        quote::quote!(
+            mod m {
+                pub struct State {
+                    pub x: f64,
+                }
+                pub struct Input {
+                    pub u: f64,
+                }
+                pub fn step(x: &State, u: &Input) -> State {
+                    x
+                }
+            }
+        ),
+        quote::quote!(
+            mod m {
+                pub struct State {
+                    pub x: f64,
+                }
+                pub struct Input {
+                    pub u: f64,
+                }
+                pub fn step(self, u: &Input) -> State {
+                    State { x: 0.0 }
+                }
+            }
+        ),
+        quote::quote!(
+            mod m {
+                pub struct State {
+                    pub x: f64,
+                }
+                pub struct Input {
+                    pub u: f64,
+                }
+                pub fn step((a, b): (f64, f64)) -> State {
+                    State { x: a }
+                }
+            }
+        ),
+        quote::quote!(
+            mod m {
+                pub struct State {
+                    pub x: f64,
+                }
+                pub struct Input {
+                    pub u: f64,
+                }
+                pub fn step(x: State) -> State {
+                    State { x: x.x }
+                }
+            }
+        ),
+        quote::quote!(
+            mod m {
+                pub struct State {
+                    pub x: f64,
+                }
+                pub struct Input {
+                    pub u: f64,
+                }
+                pub fn step(x: &State, u: &Input) -> State {
+                    State {
+                        x: x.x.powi(99999999999),
+                    }
+                }
+            }
+        ),
+        quote::quote!(
+            mod m {
+                pub struct State {
+                    pub x: f64,
+                }
+                pub struct Input {
+                    pub u: f64,
+                }
+                pub fn step(x: &State, u: &Input) -> State {
+                    State { x: 1e999 }
+                }
+            }
+        ),
+        quote::quote!(
+            mod m {
+                pub struct State {
+                    pub x: f64,
+                }
+                pub struct Input {
+                    pub u: f64,
+                }
+                pub fn step(x: &State, u: &Input) -> State {
+                    State { x: x.x.atan2() }
+                }
+            }
+        ),
+        quote::quote!(mod m { pub struct State { pub x: f64 } pub struct Input { pub u: f64 } pub fn step(x: &State, u: &Input) -> State { let = 3.0; State { x: 1.0 } } }),
+        quote::quote!(
+            mod m {
+                pub struct State {
+                    pub x: f64,
+                }
+                pub struct Input {
+                    pub u: f64,
+                }
+                pub fn step(x: &State, u: &Input) -> State {
+                    State { x: x.x, ..*x }
+                }
+            }
+        ),
+        quote::quote!(
+            mod m {
+                pub struct State {
+                    pub x: f64,
+                }
+                pub struct Input {
+                    pub u: f64,
+                }
+                pub fn step(x: &State, u: &Input) -> State {
+                    State { 0: 1.0 }
+                }
+            }
+        ),
+        quote::quote!(
+            mod m {
+                pub struct State {
+                    pub x: f64,
+                }
+                pub struct Input {
+                    pub u: f64,
+                }
+                pub fn step(x: &State, u: &Input) -> State {
+                    State { x: u.u / 0.0 }
+                }
+            }
+        ),
+        quote::quote!(
+            mod m {
+                pub struct State {
+                    pub x: f64,
+                }
+                pub struct Input {
+                    pub u: f64,
+                }
+                pub fn step(x: &State, u: &Input) -> State {
+                    State { x: -(-(-x.x)) % 2.0 }
+                }
+            }
+        ),
+        quote::quote!(
+            mod m {
+                pub struct State {
+                    pub x: f64,
+                }
+                pub struct Input {
+                    pub u: f64,
+                }
+                pub fn step(x: &State, u: &Input) -> State {
+                    State { x: x.y.z }
+                }
+            }
+        ),
+        quote::quote!(
+            mod m {
+                pub struct State {
+                    pub x: f64,
+                }
+                pub struct Input {
+                    pub u: f64,
+                }
+                pub fn step(x: &State, u: &Input) -> State {
+                    State {
+                        x: f64::hypot(x.x, 1.0),
+                    }
+                }
+            }
+        ),
+    ];
+    for tokens in models {
+        // Tokens that are not a module at all are rejected by syn before the macro runs.
+        let Ok(item) = syn::parse2::<syn::ItemMod>(tokens.clone()) else {
+            continue;
+        };
+        let outcome = std::panic::catch_unwind(|| crate::expand_model::expand(item));
+        assert!(outcome.is_ok(), "panicked on {tokens}");
+    }
+    let model = quote::quote!(
+        mod m {
+            pub struct State {
+                pub x: f64,
+                pub v: f64,
+            }
+            pub struct Input {
+                pub u: f64,
+            }
+            pub fn step(s: &State, i: &Input) -> State {
+                State {
+                    x: s.x + 0.1 * s.v,
+                    v: s.v + 0.1 * i.u,
+                }
+            }
+        }
+    );
+    let declarations = [
+        quote::quote!(barrier (m) { #model } { mod b {} }),
+        quote::quote!(barrier (m) { #model } { mod b { pub fn h() -> f64 { 1.0 } } }),
+        quote::quote!(barrier (m) { #model } { mod b { pub fn h(x: &State) -> f64 { x.q } } }),
+        quote::quote!(barrier (m) { #model } { mod b { pub fn h(x: &State) -> f64 { 1.0 } } }),
+        quote::quote!(barrier (m) { #model } { mod b { pub struct Params { pub r: u8 } pub fn h(x: &State, p: &Params) -> f64 { x.x - p.r } } }),
+        quote::quote!(lyapunov (m) { #model } { mod l { pub fn v(y: &State) -> f64 { y.x.sin() } } }),
+        quote::quote!(lyapunov (m) { #model } { mod l { pub fn v(y: &State) -> f64 { 0.0 } } }),
+        quote::quote!(lyapunov (m) { #model } { mod l { pub fn v(y: &State, u: &Input) -> f64 { y.x * y.x } } }),
+        quote::quote!(barrier (m) { mod broken } { mod b {} }),
+        quote::quote!(barrier),
+        quote::quote!(),
+    ];
+    for tokens in declarations {
+        let outcome = std::panic::catch_unwind(|| crate::with_model::expand(tokens.clone()));
+        assert!(outcome.is_ok(), "panicked on {tokens}");
+    }
+}

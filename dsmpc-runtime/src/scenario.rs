@@ -154,7 +154,10 @@ pub fn parse(text: &str, file: &str, catalog: &Catalog) -> Result<Problem, Scena
             file: file.into(),
             line,
             field: "format".into(),
-            message: e.message().trim().replace('\n', "; "),
+            message: match e.message().trim() {
+                "" => "invalid or missing value (is the file complete?)".to_string(),
+                m => m.replace('\n', "; "),
+            },
         }
     })?;
     cx.problem(spec)
