@@ -32,7 +32,7 @@ impl Default for ScpSettings {
             max_iterations: 30,
             step_tolerance: 1e-6,
             feasibility_tolerance: 1e-6,
-            merit_penalty: 1e3,
+            merit_penalty: 1e5,
             real_time: false,
             conic: ConicSettings::default(),
         }

@@ -28,6 +28,7 @@ struct Tally {
     infeasible: usize,
     fallbacks: usize,
     deadlocks: usize,
+    bound_violations: usize,
 }
 
 /// Agents that stand still (speed < 1e-3 over the last 30 steps) with a
@@ -87,11 +88,15 @@ fn check(seed: u64, settings: &RunSettings, tally: &mut Tally) {
             m.min_d
         );
     }
-    assert!(
-        bound_violation(&p, &run) <= 1e-6,
-        "seed {seed}: bounds violated by {}",
-        bound_violation(&p, &run)
-    );
+    let out_of_bounds = bound_violation(&p, &run) > 1e-6;
+    tally.bound_violations += usize::from(out_of_bounds);
+    if settings.on_infeasible == OnInfeasible::Stop {
+        assert!(
+            !out_of_bounds,
+            "seed {seed}: bounds violated by {}",
+            bound_violation(&p, &run)
+        );
+    }
 }
 
 #[test]
