@@ -328,6 +328,11 @@ impl ConvexIteration {
 
     /// Solves the program for one step.
     pub fn solve(&mut self, input: &StepInput) -> Solution {
+        let finite = |v: &Vec<Vec<f64>>| v.iter().flatten().all(|x| x.is_finite());
+        if !(finite(&input.x0) && finite(&input.targets) && finite(&input.estimates) && finite(&input.u_guess)) {
+            let why = "non-finite data received (a state or a neighbour's estimate is NaN or infinite)";
+            return self.failure(input, SolveStatus::SolverFailure(why.into()));
+        }
         let nb = self.program.spec.blocks.len();
         let mut ubar: Vec<Vec<f64>> = (0..nb).map(|b| self.clamp(b, &input.u_guess[b])).collect();
         let mut xbar: Vec<Vec<f64>> = (0..nb).map(|b| self.rollout(b, &input.x0[b], &ubar[b])).collect();
@@ -421,6 +426,25 @@ impl ConvexIteration {
             solve_seconds,
             safety_margin: current.safety_margin,
             compat_margin: current.compat_margin,
+        }
+    }
+
+    /// A solution that applies nothing new: the guess, with a failure status.
+    pub fn failure(&self, input: &StepInput, status: SolveStatus) -> Solution {
+        let nb = self.program.spec.blocks.len();
+        Solution {
+            u: input.u_guess.clone(),
+            x: (0..nb)
+                .map(|b| self.rollout(b, &input.x0[b], &input.u_guess[b]))
+                .collect(),
+            terminal: vec![f64::NAN; self.program.spec.terminal.len()],
+            status,
+            solves: 0,
+            solver_seconds: 0.0,
+            assembly_seconds: 0.0,
+            solve_seconds: Vec::new(),
+            safety_margin: vec![f64::NAN; nb],
+            compat_margin: vec![f64::NAN; nb],
         }
     }
 

@@ -6,7 +6,7 @@
 //! `nominalu_revised`, `estimatedstate_revised`). Virtual leaders' estimates
 //! are their reference trajectories.
 
-use crate::problem::{Node, Problem};
+use crate::problem::Problem;
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 
@@ -41,17 +41,6 @@ impl Estimates {
             states: problem.agents.iter().map(|a| a.x0.repeat(tp + 1)).collect(),
             inputs: problem.agents.iter().map(|a| vec![0.0; tp * a.nu()]).collect(),
         }
-    }
-
-    /// The estimate of each neighbour of agent i, x_j^a(0..=Tp|t), in edge order.
-    pub fn neighbours(&self, problem: &Problem, i: usize, t: usize) -> Vec<Vec<f64>> {
-        problem
-            .in_edges(i)
-            .map(|e| match e.from {
-                Node::Agent(j) => self.states[j].clone(),
-                Node::Leader(l) => leader_trajectory(problem, l, t, problem.tuning.tp),
-            })
-            .collect()
     }
 
     /// Every agent's new estimate after applying its plan (in parallel):

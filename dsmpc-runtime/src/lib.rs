@@ -33,7 +33,7 @@ pub use problem::{Agent, BarrierUse, Edge, Leader, Neighbour, Node, Obstacle, Pr
 pub use program::{Block, ConicSettings, CostEdge, Other, ProgramSpec, SafetyForm, StepInput, TerminalGroup};
 pub use report::{write_metrics, write_trajectory};
 pub use scenario::{load as load_scenario, parse as parse_scenario, Catalog, ScenarioError};
-pub use simulation::{node_state, Fallback, OnInfeasible, Outcome, Run, RunSettings};
+pub use simulation::{node_state, Fallback, Fault, FaultKind, OnInfeasible, Outcome, Run, RunSettings};
 
 /// Runs DSMPC (the paper's method) on `problem`.
 pub fn run_dsmpc(problem: &Problem, settings: &RunSettings) -> Run {

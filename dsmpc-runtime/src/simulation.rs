@@ -21,6 +21,29 @@ pub enum OnInfeasible {
 pub struct RunSettings {
     pub on_infeasible: OnInfeasible,
     pub scp: ScpSettings,
+    /// Faults injected into DSMPC and MPC-DC runs (robustness tests).
+    pub faults: Vec<Fault>,
+    /// Rounds by which every shared estimate arrives late (0: on time).
+    pub estimate_delay: usize,
+}
+
+/// A fault injected at one step for one agent.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Fault {
+    pub step: usize,
+    pub agent: usize,
+    pub kind: FaultKind,
+}
+
+/// What goes wrong.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FaultKind {
+    /// The agent's convex iteration hits its limit.
+    IterationLimit,
+    /// The first neighbour estimate the agent receives is NaN.
+    NanEstimate,
+    /// The agent receives no neighbour estimate this round.
+    MissingEstimate,
 }
 
 /// One recorded fallback.

@@ -13,12 +13,15 @@
 //! DHCBF rows. Departure from the source: its compatibility cones are kept
 //! (the same estimate machinery as DSMPC), so the two differ only in safety.
 
-use crate::convex_iteration::{safest_input, stage_zero_margin, ConvexIteration, Solution};
+use crate::convex_iteration::{safest_input, stage_zero_margin, ConvexIteration, Solution, SolveStatus};
+use crate::estimate::leader_trajectory;
 use crate::estimate::{compatibility_bound, consensus, Estimates};
 use crate::problem::{Node, Problem};
 use crate::program::{Block, CostEdge, Other, ProgramSpec, SafetyForm, StepInput, TerminalGroup};
+use crate::simulation::FaultKind;
 use crate::simulation::{Fallback, OnInfeasible, Outcome, Run, RunSettings, StepRecord};
 use rayon::prelude::*;
+use std::collections::VecDeque;
 use std::time::Instant;
 
 /// Weight of rho^2 in the terminal cost (eq. `terminalcost`).
@@ -54,6 +57,31 @@ fn agent_program(problem: &Problem, i: usize, safety: SafetyForm) -> ProgramSpec
     }
 }
 
+/// Agent j's estimate as the others receive it: `delay` rounds old (or the
+/// oldest kept), advanced by its age (its last state held at the end).
+fn delayed(history: &VecDeque<Estimates>, delay: usize, j: usize, nx: usize) -> Vec<f64> {
+    let age = delay.min(history.len() - 1);
+    let x = &history[age].states[j];
+    let len = x.len() / nx;
+    (0..len)
+        .flat_map(|k| {
+            let src = (k + age).min(len - 1);
+            x[src * nx..(src + 1) * nx].iter().copied()
+        })
+        .collect()
+}
+
+/// The estimates agent i receives at step t from its in-edges, in edge order.
+fn received(problem: &Problem, history: &VecDeque<Estimates>, delay: usize, i: usize, t: usize) -> Vec<Vec<f64>> {
+    problem
+        .in_edges(i)
+        .map(|e| match e.from {
+            Node::Agent(j) => delayed(history, delay, j, problem.agents[j].nx()),
+            Node::Leader(l) => leader_trajectory(problem, l, t, problem.tuning.tp),
+        })
+        .collect()
+}
+
 /// A replacement for the fallback input `u` if it violates psi_m >= 0 at x
 /// or leaves the state bounds:
 /// after several fallbacks in a row the shifted plan has run out of inputs
@@ -72,6 +100,8 @@ pub struct Distributed<'p> {
     settings: RunSettings,
     solvers: Vec<ConvexIteration>,
     estimates: Estimates,
+    /// The last estimate sets, newest first, for delayed communication.
+    history: VecDeque<Estimates>,
     v_prev: Vec<Option<f64>>,
     /// Everything recorded so far.
     pub run: Run,
@@ -88,6 +118,7 @@ impl<'p> Distributed<'p> {
             settings: settings.clone(),
             solvers,
             estimates: Estimates::initial(problem),
+            history: VecDeque::from([Estimates::initial(problem)]),
             v_prev: vec![None; problem.agents.len()],
             run: Run::start(problem),
         }
@@ -103,21 +134,26 @@ impl<'p> Distributed<'p> {
         let n = problem.agents.len();
         let (tp, lambda) = (problem.tuning.tp, problem.tuning.lambda);
         let t = self.run.steps();
-        let (solvers, estimates, v_prev, run) =
-            (&mut self.solvers, &mut self.estimates, &mut self.v_prev, &mut self.run);
+        let (solvers, estimates, v_prev, run, history) = (
+            &mut self.solvers,
+            &mut self.estimates,
+            &mut self.v_prev,
+            &mut self.run,
+            &mut self.history,
+        );
         let round_start = Instant::now();
         let states = run.current().to_vec();
         let inputs: Vec<StepInput> = (0..n)
             .into_par_iter()
             .map(|i| {
-                let mut targets = estimates.neighbours(problem, i, t);
+                let mut targets = received(problem, history, settings.estimate_delay, i, t);
                 let in_degree = targets.len();
                 // The agents i only avoids send their estimates too.
                 targets.extend(
                     problem.agents[i]
                         .avoided_only(in_degree)
                         .into_iter()
-                        .map(|j| estimates.states[j].clone()),
+                        .map(|j| delayed(history, settings.estimate_delay, j, problem.agents[j].nx())),
                 );
                 let eta = compatibility_bound(problem, i, &states[i], &estimates.states[i], &targets);
                 let mut input = StepInput {
@@ -140,9 +176,31 @@ impl<'p> Distributed<'p> {
         let results: Vec<(Solution, f64)> = solvers
             .par_iter_mut()
             .zip(&inputs)
-            .map(|(solver, input)| {
+            .enumerate()
+            .map(|(i, (solver, input))| {
                 let start = Instant::now();
-                let solution = solver.solve(input);
+                let fault = settings
+                    .faults
+                    .iter()
+                    .find(|f| f.step == t && f.agent == i)
+                    .map(|f| f.kind);
+                let solution = match fault {
+                    None => solver.solve(input),
+                    Some(FaultKind::IterationLimit) => {
+                        solver.failure(input, SolveStatus::IterationLimit { violation: f64::NAN })
+                    }
+                    Some(FaultKind::NanEstimate) => {
+                        let mut corrupted = input.clone();
+                        if let Some(first) = corrupted.targets.first_mut() {
+                            first.iter_mut().for_each(|v| *v = f64::NAN);
+                        }
+                        solver.solve(&corrupted)
+                    }
+                    Some(FaultKind::MissingEstimate) => {
+                        let why = "no estimate received from the neighbours this round";
+                        solver.failure(input, SolveStatus::SolverFailure(why.into()))
+                    }
+                };
                 (solution, start.elapsed().as_secs_f64())
             })
             .collect();
@@ -207,6 +265,8 @@ impl<'p> Distributed<'p> {
             &plans.iter().map(|p| p.0.as_slice()).collect::<Vec<_>>(),
             &taus,
         );
+        history.push_front(estimates.clone());
+        history.truncate(settings.estimate_delay + 1);
         for (v, plan) in v_prev.iter_mut().zip(&plans) {
             *v = Some(plan.2);
         }
