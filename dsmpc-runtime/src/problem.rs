@@ -269,6 +269,10 @@ pub struct Problem {
 }
 
 impl Problem {
+    /// A problem from validated parts: every vector of the right length,
+    /// every number finite, agents with `px` and `py` states. The scenario
+    /// loader checks all of that for user input; code building a problem by
+    /// hand must, or the runtime's slice indexing panics.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         name: String,

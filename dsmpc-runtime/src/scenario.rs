@@ -416,6 +416,16 @@ impl Context<'_> {
         };
         let states = model.state_names();
         let inputs = model.input_names();
+        if !(states.contains(&"px") && states.contains(&"py")) {
+            return self.error(
+                model_name.span(),
+                who("model"),
+                format!(
+                    "model `{}` has no position states `px` and `py`, which the metrics and figures need",
+                    model.name()
+                ),
+            );
+        }
 
         let params = self.model_params(a, defaults, model, delta, &who("params"), spanned.span())?;
         let Some(x0) = &a.x0 else {
