@@ -63,10 +63,9 @@ fn fast_rti() -> RunSettings {
 fn solves(c: &mut Criterion) {
     let problem = paper_3v();
     let rti = fast_rti();
-    c.bench_function(
-        "paper-3v round, real-time iteration (one convex solve per agent)",
-        |bench| bench.iter_batched(|| warmed(&problem, &rti), |mut d| d.step(), BatchSize::LargeInput),
-    );
+    c.bench_function("paper-3v round, real-time iteration, fast settings", |bench| {
+        bench.iter_batched(|| warmed(&problem, &rti), |mut d| d.step(), BatchSize::LargeInput)
+    });
     c.bench_function("paper-3v round, converged, tight settings", |bench| {
         bench.iter_batched(
             || warmed(&problem, &RunSettings::default()),
