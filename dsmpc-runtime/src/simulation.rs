@@ -5,6 +5,9 @@ use crate::convex_iteration::{ScpSettings, Solution, SolveStatus};
 use crate::problem::{Node, Problem};
 use std::time::Instant;
 
+/// The agent named in failures of a program over all agents.
+pub const CENTRALISED: &str = "all (centralised)";
+
 /// What to do when a subproblem fails.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum OnInfeasible {
@@ -167,6 +170,18 @@ impl Run {
             fallbacks: Vec::new(),
             outcome: Outcome::Completed,
         }
+    }
+
+    /// Records a failed program of `agent` at `step`: stops the run (returns
+    /// false) or, in fallback mode, records the fallback (returns true).
+    pub fn failed(&mut self, settings: &RunSettings, step: usize, agent: &str, cause: String) -> bool {
+        let agent = agent.to_string();
+        if settings.on_infeasible == OnInfeasible::Stop {
+            self.outcome = Outcome::Infeasible { step, agent, cause };
+            return false;
+        }
+        self.fallbacks.push(Fallback { step, agent, cause });
+        true
     }
 
     /// Number of steps applied.

@@ -91,7 +91,6 @@ fn paper_3v_short_horizons_report_infeasibility_with_agent_step_and_group() {
 /// input box (vertices included) meets psi_m >= 0 at both stages.
 #[test]
 fn paper_3v_tp2_infeasibility_is_genuine() {
-    use dsmpc::{SafetyBarrier, VehicleModel};
     let p = with(scenario("paper-3v.toml"), 2, 0.1);
     let run = run_dsmpc(&p, &RunSettings::default());
     let a = &p.agents[1];

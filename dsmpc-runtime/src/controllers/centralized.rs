@@ -19,7 +19,7 @@ use crate::convex_iteration::ConvexIteration;
 use crate::estimate::leader_trajectory;
 use crate::problem::Problem;
 use crate::program::{Block, CostEdge, ProgramSpec, SafetyForm, StepInput, TerminalGroup};
-use crate::simulation::{Fallback, OnInfeasible, Outcome, Run, RunSettings, StepRecord};
+use crate::simulation::{Run, RunSettings, StepRecord, CENTRALISED};
 use std::time::Instant;
 
 fn program(problem: &Problem) -> ProgramSpec {
@@ -99,20 +99,9 @@ pub fn run(problem: &Problem, settings: &RunSettings) -> Run {
             v_prev = Some(solution.terminal.clone());
             solution.u.clone()
         } else {
-            let cause = solution.status.describe();
-            if settings.on_infeasible == OnInfeasible::Stop {
-                run.outcome = Outcome::Infeasible {
-                    step: t,
-                    agent: "all (centralised)".into(),
-                    cause,
-                };
+            if !run.failed(settings, t, CENTRALISED, solution.status.describe()) {
                 return run;
             }
-            run.fallbacks.push(Fallback {
-                step: t,
-                agent: "all (centralised)".into(),
-                cause,
-            });
             guess.clone()
         };
         let nu = |i: usize| problem.agents[i].nu();

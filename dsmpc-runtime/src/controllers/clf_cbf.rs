@@ -18,7 +18,7 @@ use crate::convex_iteration::ConvexIteration;
 use crate::estimate::leader_trajectory;
 use crate::problem::{Node, Problem};
 use crate::program::{Block, ProgramSpec, SafetyForm, StepInput, TerminalGroup};
-use crate::simulation::{node_state, Fallback, OnInfeasible, Outcome, Run, RunSettings, StepRecord};
+use crate::simulation::{node_state, Run, RunSettings, StepRecord, CENTRALISED};
 use std::time::Instant;
 
 /// Weight of each CLF slack squared in the relaxed variant (as rho^2 in DSMPC).
@@ -94,20 +94,9 @@ pub fn run(problem: &Problem, slack: Option<f64>, settings: &RunSettings) -> Run
         let inputs = if solution.status.is_usable() {
             solution.u.clone()
         } else {
-            let cause = solution.status.describe();
-            if settings.on_infeasible == OnInfeasible::Stop {
-                run.outcome = Outcome::Infeasible {
-                    step: t,
-                    agent: "all (centralised)".into(),
-                    cause,
-                };
+            if !run.failed(settings, t, CENTRALISED, solution.status.describe()) {
                 return run;
             }
-            run.fallbacks.push(Fallback {
-                step: t,
-                agent: "all (centralised)".into(),
-                cause,
-            });
             problem
                 .agents
                 .iter()

@@ -15,7 +15,7 @@ use crate::convex_iteration::ConvexIteration;
 use crate::estimate::consensus;
 use crate::problem::Problem;
 use crate::program::{Block, ProgramSpec, SafetyForm, StepInput};
-use crate::simulation::{neighbour_states, Fallback, OnInfeasible, Outcome, Run, RunSettings, StepRecord};
+use crate::simulation::{neighbour_states, Run, RunSettings, StepRecord};
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -67,12 +67,9 @@ pub fn run(problem: &Problem, settings: &RunSettings) -> Run {
                 inputs.push(solution.u[0].clone());
                 continue;
             }
-            let (agent, cause) = (problem.agents[i].name.clone(), solution.status.describe());
-            if settings.on_infeasible == OnInfeasible::Stop {
-                run.outcome = Outcome::Infeasible { step: t, agent, cause };
+            if !run.failed(settings, t, &problem.agents[i].name, solution.status.describe()) {
                 return run;
             }
-            run.fallbacks.push(Fallback { step: t, agent, cause });
             inputs.push(nominal[i].clone());
         }
         let record = StepRecord::new(inputs, &results, Vec::new(), round_start);
