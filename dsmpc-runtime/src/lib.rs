@@ -1,7 +1,8 @@
 //! Runtime of dsmpc: the traits that generated code implements and, on top of
-//! them, the distributed safety-critical MPC machinery: per-agent conic
-//! subproblems solved with Clarabel, estimates, the distributed receding
-//! horizon, metrics and scenario files.
+//! them, the distributed safety-critical MPC machinery: one conic program
+//! shape solved with Clarabel by a convex iteration, estimates, the
+//! distributed receding horizon and the paper's baselines, metrics, scenario
+//! files, generated scenarios, tables, figures and benchmarks.
 
 pub mod bench;
 mod controllers;
