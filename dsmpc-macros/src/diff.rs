@@ -162,11 +162,10 @@ mod tests {
     #[test]
     fn derivative_of_a_constant_in_var_is_the_zero_node() {
         let mut g = Graph::new();
-        let (x, y) = (g.var(0), g.var(1));
+        let x = g.var(0);
         let e = g.unary(Unary::Exp, x);
         let f = g.mul(e, x);
         let d = derivative(&mut g, &[f], 1)[0];
         assert!(g.is_zero(d));
-        let _ = y;
     }
 }

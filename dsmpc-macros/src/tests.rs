@@ -173,8 +173,9 @@ pub fn model(tokens: proc_macro2::TokenStream) -> ModelSpec {
     spec.unwrap()
 }
 
-fn paper_vehicle() -> ModelSpec {
-    model(quote::quote! {
+/// The paper's vehicle (eq. ex1) as a declaration.
+fn paper_vehicle_tokens() -> proc_macro2::TokenStream {
+    quote::quote! {
         mod paper_vehicle {
             pub struct State { pub px: f64, pub py: f64, pub vx: f64, pub vy: f64 }
             pub struct Input { pub ux: f64, pub uy: f64 }
@@ -188,7 +189,11 @@ fn paper_vehicle() -> ModelSpec {
                 }
             }
         }
-    })
+    }
+}
+
+fn paper_vehicle() -> ModelSpec {
+    model(paper_vehicle_tokens())
 }
 
 #[test]
@@ -235,36 +240,7 @@ fn psi_levels_below_m_are_input_free_and_match_the_recursion() {
 #[ignore = "a report, not a check"]
 fn expansion_report() {
     for (name, decl, m) in [
-        (
-            "paper_vehicle (4 states, m = 2)",
-            quote::quote!(
-                mod a {
-                    pub struct State {
-                        pub px: f64,
-                        pub py: f64,
-                        pub vx: f64,
-                        pub vy: f64,
-                    }
-                    pub struct Input {
-                        pub ux: f64,
-                        pub uy: f64,
-                    }
-                    pub struct Params {
-                        pub delta: f64,
-                        pub a: f64,
-                    }
-                    pub fn step(x: &State, u: &Input, p: &Params) -> State {
-                        State {
-                            px: x.px + p.delta * x.vx,
-                            py: x.py + p.delta * x.vy,
-                            vx: x.vx + p.delta * (p.a * x.vx.powi(3) + u.ux),
-                            vy: x.vy + p.delta * (p.a * x.vy.powi(3) + u.uy),
-                        }
-                    }
-                }
-            ),
-            2usize,
-        ),
+        ("paper_vehicle (4 states, m = 2)", paper_vehicle_tokens(), 2usize),
         (
             "6-state nonlinear jerk chain (m = 3)",
             quote::quote!(
@@ -329,6 +305,8 @@ fn expansion_report() {
 /// Malformed declarations give errors, never a panic of the macro.
 #[test]
 fn malformed_declarations_never_panic() {
+    // A model module with valid `State { x }` and `Input { u }` around `items`.
+    let with_records = |items: proc_macro2::TokenStream| quote::quote!(mod m { pub struct State { pub x: f64 } pub struct Input { pub u: f64 } #items });
     let models: Vec<proc_macro2::TokenStream> = vec![
         quote::quote!(
             mod m {}
@@ -346,204 +324,84 @@ fn malformed_declarations_never_panic() {
                 }
             }
         ),
-        quote::quote!(
-            mod m {
-                pub struct State {
-                    pub x: f64,
-                }
-                pub struct Input {
-                    pub u: f64,
-                }
+        with_records(quote::quote! {
                 pub fn step() -> State {
                     State { x: 1.0 }
                 }
-            }
-        ),
-        quote::quote!(
-            mod m {
-                pub struct State {
-                    pub x: f64,
-                }
-                pub struct Input {
-                    pub u: f64,
-                }
+        }),
+        with_records(quote::quote! {
                 pub fn step(x: &State, u: &Input) -> State {}
-            }
-        ),
-        quote::quote!(
-            mod m {
-                pub struct State {
-                    pub x: f64,
-                }
-                pub struct Input {
-                    pub u: f64,
-                }
+        }),
+        with_records(quote::quote! {
                 pub fn step(x: &State, u: &Input) -> State {
                     x
                 }
-            }
-        ),
-        quote::quote!(
-            mod m {
-                pub struct State {
-                    pub x: f64,
-                }
-                pub struct Input {
-                    pub u: f64,
-                }
+        }),
+        with_records(quote::quote! {
                 pub fn step(self, u: &Input) -> State {
                     State { x: 0.0 }
                 }
-            }
-        ),
-        quote::quote!(
-            mod m {
-                pub struct State {
-                    pub x: f64,
-                }
-                pub struct Input {
-                    pub u: f64,
-                }
+        }),
+        with_records(quote::quote! {
                 pub fn step((a, b): (f64, f64)) -> State {
                     State { x: a }
                 }
-            }
-        ),
-        quote::quote!(
-            mod m {
-                pub struct State {
-                    pub x: f64,
-                }
-                pub struct Input {
-                    pub u: f64,
-                }
+        }),
+        with_records(quote::quote! {
                 pub fn step(x: State) -> State {
                     State { x: x.x }
                 }
-            }
-        ),
-        quote::quote!(
-            mod m {
-                pub struct State {
-                    pub x: f64,
-                }
-                pub struct Input {
-                    pub u: f64,
-                }
+        }),
+        with_records(quote::quote! {
                 pub fn step(x: &State, u: &Input) -> State {
                     State {
                         x: x.x.powi(99999999999),
                     }
                 }
-            }
-        ),
-        quote::quote!(
-            mod m {
-                pub struct State {
-                    pub x: f64,
-                }
-                pub struct Input {
-                    pub u: f64,
-                }
+        }),
+        with_records(quote::quote! {
                 pub fn step(x: &State, u: &Input) -> State {
                     State { x: 1e999 }
                 }
-            }
-        ),
-        quote::quote!(
-            mod m {
-                pub struct State {
-                    pub x: f64,
-                }
-                pub struct Input {
-                    pub u: f64,
-                }
+        }),
+        with_records(quote::quote! {
                 pub fn step(x: &State, u: &Input) -> State {
                     State { x: x.x.atan2() }
                 }
-            }
-        ),
+        }),
         quote::quote!(mod m { pub struct State { pub x: f64 } pub struct Input { pub u: f64 } pub fn step(x: &State, u: &Input) -> State { let = 3.0; State { x: 1.0 } } }),
-        quote::quote!(
-            mod m {
-                pub struct State {
-                    pub x: f64,
-                }
-                pub struct Input {
-                    pub u: f64,
-                }
+        with_records(quote::quote! {
                 pub fn step(x: &State, u: &Input) -> State {
                     State { x: x.x, ..*x }
                 }
-            }
-        ),
-        quote::quote!(
-            mod m {
-                pub struct State {
-                    pub x: f64,
-                }
-                pub struct Input {
-                    pub u: f64,
-                }
+        }),
+        with_records(quote::quote! {
                 pub fn step(x: &State, u: &Input) -> State {
                     State { 0: 1.0 }
                 }
-            }
-        ),
-        quote::quote!(
-            mod m {
-                pub struct State {
-                    pub x: f64,
-                }
-                pub struct Input {
-                    pub u: f64,
-                }
+        }),
+        with_records(quote::quote! {
                 pub fn step(x: &State, u: &Input) -> State {
                     State { x: u.u / 0.0 }
                 }
-            }
-        ),
-        quote::quote!(
-            mod m {
-                pub struct State {
-                    pub x: f64,
-                }
-                pub struct Input {
-                    pub u: f64,
-                }
+        }),
+        with_records(quote::quote! {
                 pub fn step(x: &State, u: &Input) -> State {
                     State { x: -(-(-x.x)) % 2.0 }
                 }
-            }
-        ),
-        quote::quote!(
-            mod m {
-                pub struct State {
-                    pub x: f64,
-                }
-                pub struct Input {
-                    pub u: f64,
-                }
+        }),
+        with_records(quote::quote! {
                 pub fn step(x: &State, u: &Input) -> State {
                     State { x: x.y.z }
                 }
-            }
-        ),
-        quote::quote!(
-            mod m {
-                pub struct State {
-                    pub x: f64,
-                }
-                pub struct Input {
-                    pub u: f64,
-                }
+        }),
+        with_records(quote::quote! {
                 pub fn step(x: &State, u: &Input) -> State {
                     State {
                         x: f64::hypot(x.x, 1.0),
                     }
                 }
-            }
-        ),
+        }),
     ];
     for tokens in models {
         // Tokens that are not a module at all are rejected by syn before the macro runs.

@@ -44,6 +44,19 @@ pub struct Block {
     pub compatibility: bool,
 }
 
+impl Block {
+    /// A block of a controller that exchanges no estimates (NC-DHCBF, CLF-CBF,
+    /// centralised MPC): DHCBF safety, no compatibility cones, and no
+    /// inter-agent avoidance barriers (they are fed by estimates).
+    pub fn without_estimates(agent: &Agent) -> Block {
+        Block {
+            agent: agent.without_neighbour_barriers(),
+            safety: SafetyForm::Dhcbf,
+            compatibility: false,
+        }
+    }
+}
+
 /// The other end of a coupling term: a variable block, or a trajectory given
 /// with each solve (an estimate or a leader's reference).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -18,20 +18,12 @@ use crate::controllers::clf_cbf::other;
 use crate::convex_iteration::ConvexIteration;
 use crate::estimate::leader_trajectory;
 use crate::problem::Problem;
-use crate::program::{Block, CostEdge, ProgramSpec, SafetyForm, StepInput, TerminalGroup};
+use crate::program::{Block, CostEdge, ProgramSpec, StepInput, TerminalGroup};
 use crate::simulation::{Run, RunSettings, StepRecord, CENTRALISED};
 use std::time::Instant;
 
 fn program(problem: &Problem) -> ProgramSpec {
-    let blocks = problem
-        .agents
-        .iter()
-        .map(|a| Block {
-            agent: a.without_neighbour_barriers(),
-            safety: SafetyForm::Dhcbf,
-            compatibility: false,
-        })
-        .collect();
+    let blocks = problem.agents.iter().map(Block::without_estimates).collect();
     let cost_edges = problem
         .edges
         .iter()

@@ -17,7 +17,7 @@
 use crate::convex_iteration::ConvexIteration;
 use crate::estimate::leader_trajectory;
 use crate::problem::{Node, Problem};
-use crate::program::{Block, ProgramSpec, SafetyForm, StepInput, TerminalGroup};
+use crate::program::{Block, ProgramSpec, StepInput, TerminalGroup};
 use crate::simulation::{node_state, Run, RunSettings, StepRecord, CENTRALISED};
 use std::time::Instant;
 
@@ -26,15 +26,7 @@ pub const SLACK_WEIGHT: f64 = 1.0;
 
 /// The program: every agent a block; leaders are targets in leader order.
 pub fn one_step_program(problem: &Problem, slack: Option<f64>) -> ProgramSpec {
-    let blocks = problem
-        .agents
-        .iter()
-        .map(|a| Block {
-            agent: a.without_neighbour_barriers(),
-            safety: SafetyForm::Dhcbf,
-            compatibility: false,
-        })
-        .collect();
+    let blocks = problem.agents.iter().map(Block::without_estimates).collect();
     let terminal = problem
         .edges
         .iter()

@@ -14,7 +14,7 @@
 use crate::convex_iteration::ConvexIteration;
 use crate::estimate::consensus;
 use crate::problem::Problem;
-use crate::program::{Block, ProgramSpec, SafetyForm, StepInput};
+use crate::program::{Block, ProgramSpec, StepInput};
 use crate::simulation::{neighbour_states, Run, RunSettings, StepRecord};
 use rayon::prelude::*;
 use std::time::Instant;
@@ -25,11 +25,7 @@ pub fn run(problem: &Problem, settings: &RunSettings) -> Run {
         .agents
         .iter()
         .map(|a| {
-            let block = Block {
-                agent: a.without_neighbour_barriers(),
-                safety: SafetyForm::Dhcbf,
-                compatibility: false,
-            };
+            let block = Block::without_estimates(a);
             let spec = ProgramSpec {
                 tp: 1,
                 blocks: vec![block],
