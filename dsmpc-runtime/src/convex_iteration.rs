@@ -5,8 +5,8 @@
 //! Every iterate is the rollout of its inputs through the true model, so the
 //! constraints are checked on states the vehicles would really reach.
 
+use crate::fallback::{safest_input, StageZero};
 use crate::generated::Structure;
-use crate::problem::Agent;
 use crate::program::{ConicSettings, ConicStatus, Group, Other, Program, ProgramSpec, SafetyForm, StepInput};
 use std::time::Instant;
 
@@ -102,7 +102,9 @@ pub struct Solution {
 struct Evaluation {
     cost: f64,
     /// Largest violation of any safety row, state bound, compatibility cone or hard terminal bound.
-    violations: [(Group, f64); 4],
+    violations: [(Group, f64); 5],
+    /// Smallest inter-agent guard value h over every block (`guard.rs`).
+    guard: f64,
     terminal: Vec<f64>,
     safety_margin: Vec<f64>,
     compat_margin: Vec<f64>,
@@ -126,6 +128,7 @@ fn group_name(g: Group, safety: SafetyForm) -> &'static str {
         (Group::Compatibility, _) => "compatibility (eq. DSMPCcom)",
         (Group::Safety, SafetyForm::Dhcbf) => "DHCBF (eq. DSMPCdhcbf)",
         (Group::Safety, SafetyForm::Distance) => "distance constraints h(x) >= 0",
+        (Group::Guard, _) => "inter-agent guard (the other agent's reach from its estimate)",
         (Group::StateBounds, _) => "state bounds (eq. DSMPCux)",
         (Group::Terminal, _) => "terminal CLF decrease",
     }
@@ -211,6 +214,7 @@ impl ConvexIteration {
         let (mut safety, mut bounds, mut compat, mut terminal_violation) = (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
         let mut safety_margin = Vec::new();
         let mut compat_margin = Vec::new();
+        let (mut guard_margin, mut guard_violation) = (f64::INFINITY, 0.0_f64);
         for (bi, blk) in spec.blocks.iter().enumerate() {
             let a = &blk.agent;
             let (nx, nu) = (a.nx(), a.nu());
@@ -220,7 +224,8 @@ impl ConvexIteration {
                     .collect();
                 cost += crate::estimate::q_norm(&a.r, &e).powi(2);
             }
-            let mut smallest = f64::INFINITY;
+            // Hard rows (obstacles) and soft ones (avoidance, `program.rs`).
+            let (mut smallest, mut soft) = (f64::INFINITY, f64::INFINITY);
             let mut psi = Vec::new();
             let mut grad = vec![0.0; nx];
             let position = a.position_indices();
@@ -232,23 +237,35 @@ impl ConvexIteration {
                         .neighbour
                         .map(|n| &input.targets[n.slot][stage * nx..(stage + 1) * nx]);
                     let params = b.params_at(&position, neighbour, &mut scratch);
-                    let value = match blk.safety {
-                        SafetyForm::Dhcbf => {
+                    let value = match (blk.safety, b.neighbour) {
+                        (SafetyForm::Dhcbf, Some(n)) if crate::moving_chain::applies(b, k, tp) => {
+                            let other = &input.targets[n.slot];
+                            crate::moving_chain::value(b, &position, &x[bi], other, k, nx, |_, _, _| {})
+                        }
+                        (SafetyForm::Dhcbf, _) => {
                             psi.resize(b.barrier.relative_degree() + 1, 0.0);
                             let (xk, uk) = (&x[bi][k * nx..(k + 1) * nx], &u[bi][k * nu..(k + 1) * nu]);
                             b.barrier.psi(xk, uk, &a.params, params, &b.phi, &mut psi);
                             psi[psi.len() - 1]
                         }
-                        SafetyForm::Distance => {
+                        (SafetyForm::Distance, _) => {
                             b.barrier
                                 .h_gradient(&x[bi][(k + 1) * nx..(k + 2) * nx], params, &mut grad)
                         }
                     };
-                    smallest = smallest.min(value);
+                    if b.neighbour.is_some() {
+                        soft = soft.min(value);
+                    } else {
+                        smallest = smallest.min(value);
+                    }
                 }
             }
+            cost += crate::program::AVOIDANCE_WEIGHT * (-soft).max(0.0);
+            let guard = crate::guard::smallest_margin(a, tp, &x[bi], &input.targets, input.reaches(bi));
+            guard_margin = guard_margin.min(guard);
             safety = safety.max(-smallest);
-            safety_margin.push(smallest);
+            guard_violation = guard_violation.max(-guard);
+            safety_margin.push(smallest.min(soft));
             for k in 1..=tp {
                 for i in 0..nx {
                     let v = x[bi][k * nx + i];
@@ -290,10 +307,12 @@ impl ConvexIteration {
             cost,
             violations: [
                 (Group::Safety, safety.max(0.0)),
+                (Group::Guard, guard_violation),
                 (Group::StateBounds, bounds.max(0.0)),
                 (Group::Compatibility, compat.max(0.0)),
                 (Group::Terminal, terminal_violation),
             ],
+            guard: guard_margin,
             terminal,
             safety_margin,
             compat_margin,
@@ -452,7 +471,8 @@ impl ConvexIteration {
         let tol = self.settings.feasibility_tolerance;
         let (group, by) = e.worst();
         let name = group_name(group, self.program.spec.blocks[0].safety);
-        if by > 100.0 * tol {
+        // The guard is what makes avoidance a guarantee: no tolerance.
+        if by > 100.0 * tol || e.guard < 0.0 {
             return SolveStatus::IterationLimit { violation: by };
         }
         if by > tol {
@@ -476,13 +496,19 @@ impl ConvexIteration {
         let full = self.full_radius();
         let safety = self.program.spec.blocks[0].safety;
         let mut z = vec![0.0; self.program.n()];
-        for group in [Group::Compatibility, Group::Terminal, Group::Safety, Group::StateBounds] {
+        for group in [
+            Group::Compatibility,
+            Group::Terminal,
+            Group::Safety,
+            Group::Guard,
+            Group::StateBounds,
+        ] {
             self.program.assemble(ubar, xbar, input, &full);
             let saved = self.program.relax(group);
             let status = self.program.solve(&mut z);
             self.program.restore(saved);
             if status == ConicStatus::Solved {
-                let detail = if group == Group::Safety && safety == SafetyForm::Dhcbf {
+                let detail = if group == Group::Guard || (group == Group::Safety && safety == SafetyForm::Dhcbf) {
                     self.stage_zero_dhcbf(input)
                 } else {
                     String::new()
@@ -497,71 +523,26 @@ impl ConvexIteration {
     /// barrier of every block: if not, no horizon helps (the paper's Assumption
     /// `asp1` fails at this state).
     fn stage_zero_dhcbf(&self, input: &StepInput) -> String {
-        let worst_block = (0..self.program.spec.blocks.len())
-            .map(|b| safest_input(&self.program.spec.blocks[b].agent, &input.x0[b], &input.targets, None).1)
-            .fold(f64::INFINITY, f64::min);
-        if worst_block < 0.0 {
-            format!(" at stage 0: no admissible input gives psi_m >= 0 with the next state in bounds (best {worst_block:.3e}; Assumption asp1 fails here)")
-        } else {
-            format!(" over the horizon: stage 0 alone is feasible (best psi_m {worst_block:.3e}), later stages are not")
+        let tp = self.program.spec.tp;
+        let worst = (0..self.program.spec.blocks.len())
+            .map(|b| {
+                let a = &self.program.spec.blocks[b].agent;
+                safest_input(a, &input.x0[b], &input.targets, input.reaches(b), tp, None).1
+            })
+            .fold(None, |w: Option<StageZero>, s| match w {
+                Some(w) if w.margin() <= s.margin() => Some(w),
+                _ => Some(s),
+            });
+        match worst {
+            Some(s) if !s.is_safe() => format!(
+                " at stage 0: no admissible input gives psi_m >= 0 and h >= 0 at the stage it decides with the next state in bounds (best: psi_m {:.3e}, h and bounds {:.3e}; Assumption asp1 fails here)",
+                s.psi, s.hard
+            ),
+            Some(s) => format!(
+                " over the horizon: stage 0 alone is feasible (best psi_m {:.3e}), later stages are not",
+                s.psi
+            ),
+            None => String::new(),
         }
     }
-}
-
-/// The smallest of psi_m(x, u) over an agent's barriers (neighbours at
-/// `targets`' stage 0) and of the state-bound slacks of f(x, u).
-pub fn stage_zero_margin(a: &Agent, x: &[f64], u: &[f64], targets: &[Vec<f64>]) -> f64 {
-    let mut next = vec![0.0; a.nx()];
-    a.model.step(x, u, &a.params, &mut next);
-    let bounds = (0..a.nx())
-        .map(|k| (a.x_max[k] - next[k]).min(next[k] - a.x_min[k]))
-        .fold(f64::INFINITY, f64::min);
-    barrier_margin(a, x, u, targets).min(bounds)
-}
-
-/// The smallest psi_m(x, u) over an agent's barriers (neighbours at `targets`' stage 0).
-fn barrier_margin(a: &Agent, x: &[f64], u: &[f64], targets: &[Vec<f64>]) -> f64 {
-    let position = a.position_indices();
-    let (mut scratch, mut psi) = (Vec::new(), Vec::new());
-    a.barriers
-        .iter()
-        .map(|b| {
-            psi.resize(b.barrier.relative_degree() + 1, 0.0);
-            let neighbour = b.neighbour.map(|n| &targets[n.slot][..a.nx()]);
-            let params = b.params_at(&position, neighbour, &mut scratch).to_vec();
-            b.barrier.psi(x, u, &a.params, &params, &b.phi, &mut psi);
-            psi[psi.len() - 1]
-        })
-        .fold(f64::INFINITY, f64::min)
-}
-
-/// On a grid of the input box (21 points per input, vertices included): the
-/// admissible input closest to `prefer` among those meeting psi_m >= 0 with
-/// the next state in bounds, or, if none does, the one with the largest
-/// margin ([`stage_zero_margin`]). Returns it with its margin.
-pub fn safest_input(a: &Agent, x: &[f64], targets: &[Vec<f64>], prefer: Option<&[f64]>) -> (Vec<f64>, f64) {
-    let points = 21usize;
-    let nu = a.nu();
-    let mut u = vec![0.0; nu];
-    let mut best: (Vec<f64>, f64, f64) = (vec![0.0; nu], f64::NEG_INFINITY, f64::INFINITY);
-    for index in 0..points.pow(nu as u32) {
-        let mut rest = index;
-        for (i, ui) in u.iter_mut().enumerate() {
-            let s = (rest % points) as f64 / (points - 1) as f64;
-            rest /= points;
-            *ui = a.u_min[i] + s * (a.u_max[i] - a.u_min[i]);
-        }
-        let margin = stage_zero_margin(a, x, &u, targets);
-        let distance = prefer.map_or(0.0, |p| u.iter().zip(p).map(|(a, b)| (a - b).powi(2)).sum());
-        let better = match (margin >= 0.0, best.1 >= 0.0) {
-            (true, true) => distance < best.2,
-            (true, false) => true,
-            (false, true) => false,
-            (false, false) => margin > best.1,
-        };
-        if better {
-            best = (u.clone(), margin, distance);
-        }
-    }
-    (best.0, best.1)
 }

@@ -29,7 +29,8 @@ pub struct BarrierUse {
     pub phi: Vec<f64>,
     /// Inter-agent avoidance (the paper's Remark after eq. `nominalu_revised`):
     /// the other agent, whose position fills the first parameters at every
-    /// stage (its estimate in DSMPC, its state in a run).
+    /// stage (its estimate in DSMPC, its state in a run); the last parameter
+    /// is the distance (the guard of `guard.rs` replaces both).
     pub neighbour: Option<Neighbour>,
 }
 
@@ -40,41 +41,9 @@ pub struct Neighbour {
     /// Index of its trajectory among the agent's targets: the in-edges' sources
     /// first, then the agents it only avoids (they exchange estimates for it).
     pub slot: usize,
-    /// The distance the two must keep; the barrier's own distance parameter is
-    /// larger by how far the other can move in one step (see `scenario.rs`).
+    /// The distance the two must keep (the barrier's last parameter; its
+    /// guard keeps more, `guard.rs`).
     pub distance: f64,
-}
-
-impl Agent {
-    /// The farthest the position can move in one step, over the vertices of
-    /// the state and input boxes (exact for the built-in models, whose position
-    /// update is monotone in each state and input).
-    pub fn max_step_displacement(&self) -> f64 {
-        let (nx, nu) = (self.nx(), self.nu());
-        let position = self.position_indices();
-        let (mut x, mut u, mut next) = (vec![0.0; nx], vec![0.0; nu], vec![0.0; nx]);
-        let mut widest: f64 = 0.0;
-        for corner in 0u64..(1u64 << (nx + nu).min(20)) {
-            for k in 0..nx {
-                x[k] = if corner >> k & 1 == 1 {
-                    self.x_max[k]
-                } else {
-                    self.x_min[k]
-                };
-            }
-            for k in 0..nu {
-                u[k] = if corner >> (nx + k) & 1 == 1 {
-                    self.u_max[k]
-                } else {
-                    self.u_min[k]
-                };
-            }
-            self.model.step(&x, &u, &self.params, &mut next);
-            let d = position.iter().map(|&p| (next[p] - x[p]).powi(2)).sum::<f64>().sqrt();
-            widest = widest.max(d);
-        }
-        widest
-    }
 }
 
 impl BarrierUse {

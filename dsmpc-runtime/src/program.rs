@@ -10,11 +10,19 @@
 //! group]. Row blocks, in cone order:
 //! - zero cone: dynamics linearised at the iterate (eq. `DSMPCdynamics`);
 //! - nonnegative cone: input bounds tightened to a trust region around the
-//!   iterate, state bounds (eq. `DSMPCux`), linearised safety rows, rho >= 0;
+//!   iterate, state bounds (eq. `DSMPCux`), linearised safety rows, one
+//!   inter-agent guard row per avoidance barrier (`guard.rs`), rho >= 0,
+//!   sigma >= 0;
 //! - second-order cones: compatibility ||L(x(k) - x^a(k))|| <= eta for
 //!   k = 1..Tp-1 with L'L = Q (eq. `DSMPCcom`), and each terminal group
 //!   sum_e v(x_i(Tp) - x_e(Tp) - d_e) <= beta (+ rho) as a rotated cone,
 //!   exact because v is a convex quadratic (eq. `vrho`).
+//!
+//! The safety rows of avoidance barriers are soft: each block with any has
+//! one slack sigma >= 0 (costed [`AVOIDANCE_WEIGHT`] sigma) added to all of
+//! them. They constrain where the others are predicted to be, which their
+//! own plans contradict often enough to make the program infeasible though
+//! nothing is unsafe yet; the hard guarantee is the guard row.
 //!
 //! The sparsity pattern is fixed at construction (structural zeros kept,
 //! presolve and equilibration off), so an iteration only overwrites values.
@@ -108,6 +116,17 @@ pub struct StepInput {
     pub u_ref: Vec<Vec<f64>>,
     /// Bound of each terminal group.
     pub beta: Vec<f64>,
+    /// Each block's neighbours' reaches at its guards (`guard.rs`), one per
+    /// avoidance barrier in barrier order; missing ones mean the neighbour
+    /// follows its estimate exactly.
+    pub reach: Vec<Vec<crate::guard::Reach>>,
+}
+
+impl StepInput {
+    /// Block `b`'s neighbours' reaches (empty if none were given).
+    pub fn reaches(&self, b: usize) -> &[crate::guard::Reach] {
+        self.reach.get(b).map_or(&[], |d| d.as_slice())
+    }
 }
 
 /// Clarabel settings we choose.
@@ -164,9 +183,16 @@ pub enum ConicStatus {
 pub enum Group {
     Compatibility,
     Safety,
+    /// The inter-agent guards (`guard.rs`).
+    Guard,
     StateBounds,
     Terminal,
 }
+
+/// Cost per unit of the largest violation of an avoidance barrier's safety
+/// rows. Measured on battery seeds 1-40: 1e2 lets agents close in until
+/// their guards fail (25 infeasible runs), 1e4 and 1e6 give 14 each.
+pub const AVOIDANCE_WEIGHT: f64 = 1e4;
 
 /// Large enough to switch a row off without making the problem badly scaled.
 pub const RELAXED: f64 = 1e4;
@@ -181,14 +207,27 @@ struct BlockIndex {
     row_x: usize,
     row_u: usize,
     row_safety: usize,
+    row_guard: usize,
     row_compat: usize,
     chol_q: DMatrix<f64>,
     /// Slots of the structurally nonzero entries, with their index in the
     /// generated (column-major) Jacobian or gradient.
     dyn_a: Vec<Vec<(usize, Slot)>>,
     dyn_b: Vec<Vec<(usize, Slot)>>,
-    safety_x: Vec<Vec<(usize, Slot)>>,
+    /// (stage, entry, slot): most rows constrain one stage, an avoidance
+    /// barrier's chain along the predictions (`moving_chain.rs`) several.
+    safety_x: Vec<Vec<(usize, usize, Slot)>>,
     safety_u: Vec<Vec<(usize, Slot)>>,
+    guards: Vec<GuardIndex>,
+}
+
+/// The guard row of one avoidance barrier: h(x(stage)) >= 0 at the guard distance.
+struct GuardIndex {
+    /// Index among the avoidance barriers (into `StepInput::guard_distance`).
+    order: usize,
+    barrier: usize,
+    stage: usize,
+    x: Vec<(usize, Slot)>,
 }
 
 /// Rows and linear terms of one terminal group.
@@ -206,6 +245,8 @@ pub struct Program {
     pub spec: ProgramSpec,
     blocks: Vec<BlockIndex>,
     groups: Vec<GroupIndex>,
+    /// Columns of the avoidance slacks sigma.
+    sigma: Vec<usize>,
     n: usize,
     p: CscMatrix<f64>,
     q: Vec<f64>,
@@ -237,6 +278,13 @@ impl Program {
         let mut rho_cols = Vec::new();
         for g in &spec.terminal {
             rho_cols.push(g.slack.map(|_| {
+                n += 1;
+                n - 1
+            }));
+        }
+        let mut sigma_cols = Vec::new();
+        for b in &spec.blocks {
+            sigma_cols.push(b.agent.barriers.iter().any(|u| u.neighbour.is_some()).then(|| {
                 n += 1;
                 n - 1
             }));
@@ -340,6 +388,7 @@ impl Program {
                 row_x: 0,
                 row_u: 0,
                 row_safety: 0,
+                row_guard: 0,
                 row_compat: 0,
                 chol_q: blk
                     .agent
@@ -351,6 +400,7 @@ impl Program {
                 dyn_b,
                 safety_x: Vec::new(),
                 safety_u: Vec::new(),
+                guards: Vec::new(),
             });
         }
         b.resize(row, 0.0);
@@ -387,18 +437,21 @@ impl Program {
                     let (psi_pattern, h_pattern) = bu.barrier.gradient_pattern();
                     let entries =
                         |pattern: &[bool], n: usize| -> Vec<usize> { (0..n).filter(|&i| pattern[i]).collect() };
-                    let sx = match blk.safety {
-                        SafetyForm::Dhcbf if k == 0 => Vec::new(),
-                        SafetyForm::Dhcbf => entries(psi_pattern, nx)
-                            .into_iter()
-                            .map(|i| (i, ab.add(row, x_col(bi, k, i))))
-                            .collect(),
-                        SafetyForm::Distance => entries(h_pattern, nx)
-                            .into_iter()
-                            .map(|i| (i, ab.add(row, x_col(bi, k + 1, i))))
-                            .collect(),
+                    let moving = blk.safety == SafetyForm::Dhcbf && crate::moving_chain::applies(bu, k, tp);
+                    let (stages, pattern) = match blk.safety {
+                        _ if moving => (k..=k + bu.barrier.relative_degree(), h_pattern),
+                        SafetyForm::Dhcbf => (k..=k, psi_pattern),
+                        SafetyForm::Distance => (k + 1..=k + 1, h_pattern),
                     };
+                    let mut sx = Vec::new();
+                    // x(0) is data, not a variable.
+                    for stage in stages.filter(|&s| s > 0) {
+                        for i in entries(pattern, nx) {
+                            sx.push((stage, i, ab.add(row, x_col(bi, stage, i))));
+                        }
+                    }
                     let su = match blk.safety {
+                        _ if moving => Vec::new(),
                         SafetyForm::Dhcbf => entries(&psi_pattern[nx..], nu)
                             .into_iter()
                             .map(|i| (i, ab.add(row, u_col(bi, k, i))))
@@ -407,12 +460,34 @@ impl Program {
                     };
                     blocks[bi].safety_x.push(sx);
                     blocks[bi].safety_u.push(su);
+                    if let (Some(_), Some(c)) = (bu.neighbour, sigma_cols[bi]) {
+                        constant.push((ab.add(row, c), -1.0));
+                    }
                     b.push(0.0);
                     row += 1;
                 }
             }
+            blocks[bi].row_guard = row;
+            // The loader rejects avoidance with Tp below the relative degree.
+            for (order, j) in crate::guard::guarded(a, tp) {
+                let bu = &a.barriers[j];
+                let stage = crate::guard::stage(bu);
+                let h_pattern = bu.barrier.gradient_pattern().1;
+                let x = (0..nx)
+                    .filter(|&i| h_pattern[i])
+                    .map(|i| (i, ab.add(row, x_col(bi, stage, i))))
+                    .collect();
+                blocks[bi].guards.push(GuardIndex {
+                    order,
+                    barrier: j,
+                    stage,
+                    x,
+                });
+                b.push(0.0);
+                row += 1;
+            }
         }
-        for c in rho_cols.iter().flatten() {
+        for c in rho_cols.iter().chain(&sigma_cols).flatten() {
             constant.push((ab.add(row, *c), -1.0));
             b.push(0.0);
             row += 1;
@@ -504,6 +579,7 @@ impl Program {
             spec,
             blocks,
             groups,
+            sigma: sigma_cols.into_iter().flatten().collect(),
             n,
             p: p.matrix,
             q: vec![0.0; n],
@@ -540,6 +616,9 @@ impl Program {
         }
         // Cost linear terms: -2 R u_ref, and the offsets and targets of cost edges.
         self.q.iter_mut().for_each(|v| *v = 0.0);
+        for &c in &self.sigma {
+            self.q[c] = AVOIDANCE_WEIGHT;
+        }
         for (bi, blk) in self.spec.blocks.iter().enumerate() {
             let (u0, nu) = (self.blocks[bi].u, self.blocks[bi].nu);
             let r = &blk.agent.r;
@@ -602,6 +681,28 @@ impl Program {
             }
             for (j, bu) in a.barriers.iter().enumerate() {
                 let row = k * a.barriers.len() + j;
+                if let (Some(n), true) = (
+                    bu.neighbour,
+                    blk.safety == SafetyForm::Dhcbf && crate::moving_chain::applies(bu, k, tp),
+                ) {
+                    // sum_l c_l (h_l + g_l (x(k+l) - xbar(k+l))) >= 0; x(0) is data.
+                    let mut known = 0.0;
+                    let slots = &idx.safety_x[row];
+                    let matrix = &mut self.a;
+                    let other = &input.targets[n.slot];
+                    let value = crate::moving_chain::value(bu, &position, xbar, other, k, nx, |l, c, g| {
+                        let stage = k + l;
+                        if stage > 0 {
+                            let at = &xbar[stage * nx..(stage + 1) * nx];
+                            known += c * g.iter().zip(at).map(|(g, x)| g * x).sum::<f64>();
+                        }
+                        for &(_, e, slot) in slots.iter().filter(|s| s.0 == stage) {
+                            matrix.set(slot, -c * g[e]);
+                        }
+                    });
+                    self.b[idx.row_safety + row] = value - known;
+                    continue;
+                }
                 // Avoidance barriers see the neighbour where it is expected at the constrained stage.
                 let stage = if blk.safety == SafetyForm::Dhcbf { k } else { k + 1 };
                 let neighbour = bu
@@ -626,7 +727,7 @@ impl Program {
                 // x(0) is data, not a variable: no state terms at DHCBF stage 0.
                 if k > 0 || blk.safety == SafetyForm::Distance {
                     c -= gx.iter().zip(at_x).map(|(g, x)| g * x).sum::<f64>();
-                    for &(e, s) in &idx.safety_x[row] {
+                    for &(_, e, s) in &idx.safety_x[row] {
                         self.a.set(s, -gx[e]);
                     }
                 }
@@ -634,6 +735,19 @@ impl Program {
                     self.a.set(s, -gu[e]);
                 }
                 self.b[idx.row_safety + row] = c;
+            }
+        }
+        let mut scratch = Vec::new();
+        for (g, guard) in idx.guards.iter().enumerate() {
+            let bu = &a.barriers[guard.barrier];
+            let at = &xbar[guard.stage * nx..(guard.stage + 1) * nx];
+            let (other, distance) = crate::guard::target(input.reaches(bi), guard.order, bu, &input.targets, nx);
+            let params = crate::guard::params(bu, &position, other, distance + crate::guard::BACKOFF, &mut scratch);
+            // h + gx (x - xbar) >= 0 at the guarded stage.
+            let value = bu.barrier.h_gradient(at, params, &mut gx);
+            self.b[idx.row_guard + g] = value - gx.iter().zip(at).map(|(g, x)| g * x).sum::<f64>();
+            for &(e, s) in &guard.x {
+                self.a.set(s, -gx[e]);
             }
         }
         for (i, u) in ubar.iter().enumerate() {
@@ -711,8 +825,13 @@ impl Program {
                     }
                 }
                 Group::Safety => {
-                    for r in 0..tp * blk.agent.barriers.len() {
-                        self.b[idx.row_safety + r] += RELAXED;
+                    for r in idx.row_safety..idx.row_guard {
+                        self.b[r] += RELAXED;
+                    }
+                }
+                Group::Guard => {
+                    for r in 0..idx.guards.len() {
+                        self.b[idx.row_guard + r] += RELAXED;
                     }
                 }
                 Group::StateBounds => {

@@ -339,7 +339,7 @@ impl Context<'_> {
             }
         }
         if let Some(avoidance) = &spec.avoidance {
-            self.avoidance(avoidance, &mut agents, &edges)?;
+            self.avoidance(avoidance, &mut agents, &edges, tuning.tp)?;
         }
         let obstacles = self.obstacles(&spec.obstacles)?;
         let name = spec.name.map_or_else(|| self.file.to_string(), |n| n.into_inner());
@@ -701,7 +701,7 @@ impl Context<'_> {
 
     /// Adds an `agent_distance` barrier, fed at every stage with the other
     /// agent's position, to both agents of every edge between agents.
-    fn avoidance(&self, spec: &Spanned<AvoidanceSpec>, agents: &mut [Agent], edges: &[Edge]) -> Result<()> {
+    fn avoidance(&self, spec: &Spanned<AvoidanceSpec>, agents: &mut [Agent], edges: &[Edge], tp: usize) -> Result<()> {
         let a = spec.get_ref();
         let distance = self.finite(&a.distance, "avoidance.distance")?;
         if distance <= 0.0 {
@@ -724,6 +724,18 @@ impl Context<'_> {
                     format!("model `{}` has no barrier `agent_distance`", model.name()),
                 );
             };
+            if barrier.relative_degree() > tp {
+                return self.error(
+                    spec.span(),
+                    "avoidance",
+                    format!(
+                        "the inter-agent guard of model `{}` constrains stage {} of the horizon, but tp is {tp}: use tp >= {}",
+                        model.name(),
+                        barrier.relative_degree(),
+                        barrier.relative_degree()
+                    ),
+                );
+            }
             let position = agents[i].position_indices();
             // Avoid every agent joined by an edge in either direction: both
             // ends of a pair take part, the in-edges' sources first (their
@@ -753,28 +765,21 @@ impl Context<'_> {
                 }
             }
             for (j, slot) in pairs {
-                // The barrier sees the other agent where it is expected at each
-                // stage and treats it as still over the m steps its psi chain
-                // looks ahead: keep the distance plus m steps of the other's
-                // largest motion (measured: with less, random scenarios
-                // collide, `tests/tests/battery.rs`).
+                // The other's position is filled in at every stage; its psi
+                // chain follows the other's estimate (`moving_chain.rs`), and
+                // the guard (`guard.rs`) covers where it really goes.
                 let mut params = vec![0.0; position.len()];
-                let m = barrier.relative_degree() as f64;
-                params.push(distance + m * agents[j].max_step_displacement());
-                let gap: f64 = position
-                    .iter()
-                    .map(|&p| (agents[i].x0[p] - agents[j].x0[p]).powi(2))
-                    .sum::<f64>()
-                    .sqrt();
-                if gap < distance {
-                    return self.error(
-                        a.distance.span(),
-                        "avoidance.distance",
-                        format!(
-                            "agents `{}` and `{}` start {gap:.3} apart, closer than {distance}",
-                            agents[i].name, agents[j].name
-                        ),
-                    );
+                params.push(distance);
+                let m_j =
+                    (self.catalog.barrier)(agents[j].model.name(), "agent_distance").map_or(1, |b| b.relative_degree());
+                if let Some((k, gap)) = early_gap(&agents[i], barrier.relative_degree(), &agents[j], m_j, distance) {
+                    let (ni, nj) = (&agents[i].name, &agents[j].name);
+                    let message = if k == 0 {
+                        format!("agents `{ni}` and `{nj}` start {gap:.3} apart, closer than {distance}")
+                    } else {
+                        format!("agents `{ni}` and `{nj}` will be {gap:.3} apart at step {k} whatever their inputs, closer than {distance}")
+                    };
+                    return self.error(a.distance.span(), "avoidance.distance", message);
                 }
                 let label = format!("agent_{}", agents[j].name);
                 let phi = vec![phi; barrier.relative_degree()];
@@ -969,4 +974,25 @@ impl Context<'_> {
         }
         Ok(out)
     }
+}
+
+/// The first step k, with the gap, at which agents a and b (position
+/// relative degrees m_a, m_b) are closer than `distance`, among the steps
+/// k < min(m_a, m_b) that their inputs cannot change any more: no controller
+/// can avoid those, and the inter-agent guards cover every later step.
+fn early_gap(a: &Agent, m_a: usize, b: &Agent, m_b: usize, distance: f64) -> Option<(usize, f64)> {
+    let position = a.position_indices();
+    let (mut xa, mut xb) = (a.x0.clone(), b.x0.clone());
+    for k in 0..m_a.min(m_b) {
+        let gap = position.iter().map(|&p| (xa[p] - xb[p]).powi(2)).sum::<f64>().sqrt();
+        if gap < distance {
+            return Some((k, gap));
+        }
+        for (x, agent) in [(&mut xa, a), (&mut xb, b)] {
+            let mut next = vec![0.0; x.len()];
+            agent.model.step(x, &agent.u_min, &agent.params, &mut next);
+            *x = next;
+        }
+    }
+    None
 }

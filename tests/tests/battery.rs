@@ -87,6 +87,11 @@ fn check(seed: u64, settings: &RunSettings, tally: &mut Tally) {
             "seed {seed}: collision with an obstacle (min d {:?})",
             m.min_d
         );
+        assert!(
+            !agents,
+            "seed {seed}: collision between agents (min agent d {:?})",
+            m.min_agent_d
+        );
     }
     let out_of_bounds = bound_violation(&p, &run) > 1e-6;
     tally.bound_violations += usize::from(out_of_bounds);
@@ -109,20 +114,6 @@ fn random_scenarios_are_safe_or_stop_with_a_cause() {
     assert_eq!(tally.agent_collisions, 0, "{tally:?}");
 }
 
-/// Inter-agent avoidance from estimates is not a guarantee: each agent sees
-/// the other where its estimate puts it and as still over its psi chain,
-/// but the other may deviate from its estimate by up to its eta (the
-/// compatibility bound) and both may close in at once. Seed 17 (double
-/// integrators at up to 2 m/s) ends 0.09 inside the 0.3 m distance before the
-/// run stops as infeasible. Kept visible: it fails.
-#[test]
-#[ignore = "known limitation: inter-agent avoidance from estimates can be violated (seed 17)"]
-fn inter_agent_avoidance_holds_for_seed_17() {
-    let p = problem(17);
-    let m = Metrics::of(&p, &run_dsmpc(&p, &RunSettings::default()), "dsmpc", None, None);
-    assert!(m.min_agent_d.unwrap() >= -1e-6, "{:?}", m.min_agent_d);
-}
-
 #[test]
 fn generated_random_scenarios_are_valid_and_reproducible() {
     for seed in 1..=200 {
@@ -137,7 +128,7 @@ fn generated_random_scenarios_are_valid_and_reproducible() {
 #[test]
 #[ignore = "a longer sweep: its figures are in README.md"]
 fn sweep_report() {
-    // Obstacle collisions are asserted to be 0 in stop mode; the rest is counted.
+    // Collisions are asserted to be 0 in stop mode; the rest is counted.
     for (mode, on_infeasible) in [("stop", OnInfeasible::Stop), ("fallback", OnInfeasible::Fallback)] {
         let settings = RunSettings {
             on_infeasible,

@@ -13,9 +13,11 @@
 //! DHCBF rows. Departure from the source: its compatibility cones are kept
 //! (the same estimate machinery as DSMPC), so the two differ only in safety.
 
-use crate::convex_iteration::{safest_input, stage_zero_margin, ConvexIteration, Solution, SolveStatus};
+use crate::convex_iteration::{ConvexIteration, Solution, SolveStatus};
 use crate::estimate::leader_trajectory;
 use crate::estimate::{compatibility_bound, consensus, Estimates};
+use crate::fallback::{safest_input, stage_zero};
+use crate::guard::Reach;
 use crate::problem::{Node, Problem};
 use crate::program::{Block, CostEdge, Other, ProgramSpec, SafetyForm, StepInput, TerminalGroup};
 use crate::simulation::FaultKind;
@@ -82,16 +84,33 @@ fn received(problem: &Problem, history: &VecDeque<Estimates>, delay: usize, i: u
         .collect()
 }
 
-/// A replacement for the fallback input `u` if it violates psi_m >= 0 at x
-/// or leaves the state bounds:
-/// after several fallbacks in a row the shifted plan has run out of inputs
+/// A replacement for the fallback input `u` if it violates psi_m >= 0 at x,
+/// h >= 0 at the stage it decides (the guards for other agents) or the
+/// state bounds (`fallback.rs`): after several fallbacks in a row the shifted plan has run out of inputs
 /// that were checked against the DHCBF (the appended consensus inputs were
 /// not), so the input must be filtered to keep the safe set invariant.
-fn safe_first_input(a: &crate::problem::Agent, x: &[f64], u: &[f64], targets: &[Vec<f64>]) -> Option<Vec<f64>> {
-    if stage_zero_margin(a, x, u, targets) >= 0.0 {
+fn safe_first_input(a: &crate::problem::Agent, x: &[f64], u: &[f64], input: &StepInput, tp: usize) -> Option<Vec<f64>> {
+    let (targets, reaches) = (&input.targets, input.reaches(0));
+    if stage_zero(a, x, u, targets, reaches, tp).is_safe() {
         return None;
     }
-    Some(safest_input(a, x, targets, Some(u)).0)
+    Some(safest_input(a, x, targets, reaches, tp, Some(u)).0)
+}
+
+/// The reaches of agent i's neighbours at its guards (`guard.rs`), from
+/// the states their estimates were rolled out from, `age` rounds ago.
+fn neighbour_reaches(problem: &Problem, history: &VecDeque<Estimates>, delay: usize, i: usize) -> Vec<Reach> {
+    let age = delay.min(history.len() - 1);
+    problem.agents[i]
+        .barriers
+        .iter()
+        .filter_map(|b| b.neighbour.map(|n| (b, n)))
+        .map(|(b, n)| {
+            let other = &problem.agents[n.agent];
+            let start = &history[age].states[n.agent][..other.nx()];
+            crate::guard::of_neighbour(b, other, start, age)
+        })
+        .collect()
 }
 
 /// The distributed loop, one synchronous round at a time.
@@ -156,6 +175,7 @@ impl<'p> Distributed<'p> {
                         .map(|j| delayed(history, settings.estimate_delay, j, problem.agents[j].nx())),
                 );
                 let eta = compatibility_bound(problem, i, &states[i], &estimates.states[i], &targets);
+                let reach = neighbour_reaches(problem, history, settings.estimate_delay, i);
                 let mut input = StepInput {
                     x0: vec![states[i].clone()],
                     u_guess: vec![estimates.inputs[i].clone()],
@@ -164,6 +184,7 @@ impl<'p> Distributed<'p> {
                     eta: vec![eta],
                     u_ref: vec![vec![0.0; tp * problem.agents[i].nu()]],
                     beta: vec![0.0],
+                    reach: vec![reach],
                 };
                 // eq. vrho: lambda^Tp v(y(Tp|0)) at t = 0, lambda v(y(Tp|t-1)) after.
                 input.beta[0] = match v_prev[i] {
@@ -222,10 +243,10 @@ impl<'p> Distributed<'p> {
             let terminal = solvers[i].terminal_value(0, own, &inputs[i]);
             let mut shifted = estimates.inputs[i].clone();
             let a = &problem.agents[i];
-            let cause = match safe_first_input(a, &states[i], &shifted[..a.nu()], &inputs[i].targets) {
+            let cause = match safe_first_input(a, &states[i], &shifted[..a.nu()], &inputs[i], tp) {
                 Some(u) => {
                     shifted[..a.nu()].copy_from_slice(&u);
-                    format!("{cause}; the shifted plan's input violates psi_m >= 0 or the state bounds, applied the safest admissible input instead")
+                    format!("{cause}; the shifted plan's input violates psi_m >= 0, h >= 0 at the stage it decides or the state bounds, applied the safest admissible input instead")
                 }
                 None => cause,
             };

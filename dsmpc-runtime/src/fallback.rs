@@ -1,0 +1,132 @@
+//! What a first input does at the current state, and the safest one on a
+//! grid: the filter of fallback inputs and the test of Assumption `asp1`.
+//!
+//! Two kinds of margin, ranked in this order: `hard`, whose violation is a
+//! collision or a bound violation in the next steps whatever comes later
+//! (the next state's bounds; h at the first stage u(0) decides, for every
+//! barrier, against the others' reach for avoidance, `guard.rs`), and `psi`,
+//! the DHCBF condition psi_m(x, u) >= 0 that keeps the safe set invariant.
+//! When no input meets both, keeping out of collision now comes first.
+
+use crate::guard::Reach;
+use crate::problem::Agent;
+
+/// The margins of one input at one state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StageZero {
+    /// Smallest of the next state's bound slacks and of h at each barrier's
+    /// decided stage (avoidance barriers: their guards).
+    pub hard: f64,
+    /// Smallest psi_m(x, u) over the barriers (neighbours along their
+    /// estimates, `moving_chain.rs`).
+    pub psi: f64,
+}
+
+impl StageZero {
+    /// Both margins met.
+    pub fn is_safe(&self) -> bool {
+        self.hard >= 0.0 && self.psi >= 0.0
+    }
+
+    /// The smaller margin.
+    pub fn margin(&self) -> f64 {
+        self.hard.min(self.psi)
+    }
+}
+
+/// The margins of input u at state x, u held for the steps the barriers
+/// look ahead; `targets` are the others' estimates (by slot) and `reaches`
+/// their reaches at the guards.
+pub fn stage_zero(a: &Agent, x: &[f64], u: &[f64], targets: &[Vec<f64>], reaches: &[Reach], tp: usize) -> StageZero {
+    let (nx, position) = (a.nx(), a.position_indices());
+    let steps = a
+        .barriers
+        .iter()
+        .map(|b| b.barrier.relative_degree())
+        .max()
+        .unwrap_or(1)
+        .max(tp)
+        .max(1);
+    let mut held = x.to_vec();
+    held.resize((steps + 1) * nx, 0.0);
+    for k in 0..steps {
+        let (done, next) = held.split_at_mut((k + 1) * nx);
+        a.model.step(&done[k * nx..], u, &a.params, &mut next[..nx]);
+    }
+    let next = &held[nx..2 * nx];
+    let mut hard = (0..nx)
+        .map(|k| (a.x_max[k] - next[k]).min(next[k] - a.x_min[k]))
+        .fold(f64::INFINITY, f64::min);
+    hard = hard.min(crate::guard::smallest_margin(a, steps.min(tp), &held, targets, reaches));
+    let (mut scratch, mut grad, mut levels) = (Vec::new(), vec![0.0; nx], Vec::new());
+    let mut psi = f64::INFINITY;
+    for b in &a.barriers {
+        let m = b.barrier.relative_degree();
+        let value = match b.neighbour {
+            Some(n) if crate::moving_chain::applies(b, 0, steps.min(tp)) => {
+                crate::moving_chain::value(b, &position, &held, &targets[n.slot], 0, nx, |_, _, _| {})
+            }
+            _ => {
+                levels.resize(m + 1, 0.0);
+                let neighbour = b.neighbour.map(|n| &targets[n.slot][..nx]);
+                let params = b.params_at(&position, neighbour, &mut scratch).to_vec();
+                b.barrier.psi(x, u, &a.params, &params, &b.phi, &mut levels);
+                if b.neighbour.is_none() {
+                    for k in m..=steps {
+                        let xk = &held[k * nx..(k + 1) * nx];
+                        hard = hard.min(b.barrier.h_gradient(xk, &params, &mut grad));
+                    }
+                }
+                levels[m]
+            }
+        };
+        psi = psi.min(value);
+    }
+    StageZero { hard, psi }
+}
+
+/// On a grid of the input box (21 points per input, vertices included): the
+/// input closest to `prefer` among the safe ones ([`StageZero::is_safe`]);
+/// if there is none, the one with the largest psi margin among those with a
+/// hard margin, and failing that the one with the largest hard margin.
+pub fn safest_input(
+    a: &Agent,
+    x: &[f64],
+    targets: &[Vec<f64>],
+    reaches: &[Reach],
+    tp: usize,
+    prefer: Option<&[f64]>,
+) -> (Vec<f64>, StageZero) {
+    let points = 21usize;
+    let nu = a.nu();
+    let mut u = vec![0.0; nu];
+    let rank = |s: &StageZero, distance: f64| -> (u8, f64) {
+        match (s.hard >= 0.0, s.psi >= 0.0) {
+            (true, true) => (2, -distance),
+            (true, false) => (1, s.psi),
+            _ => (0, s.hard),
+        }
+    };
+    let mut best: Option<(Vec<f64>, StageZero, (u8, f64))> = None;
+    for index in 0..points.pow(nu as u32) {
+        let mut rest = index;
+        for (i, ui) in u.iter_mut().enumerate() {
+            let s = (rest % points) as f64 / (points - 1) as f64;
+            rest /= points;
+            *ui = a.u_min[i] + s * (a.u_max[i] - a.u_min[i]);
+        }
+        let margins = stage_zero(a, x, &u, targets, reaches, tp);
+        let distance = prefer.map_or(0.0, |p| u.iter().zip(p).map(|(a, b)| (a - b).powi(2)).sum());
+        let r = rank(&margins, distance);
+        if best
+            .as_ref()
+            .is_none_or(|b| r.0 > b.2 .0 || (r.0 == b.2 .0 && r.1 > b.2 .1))
+        {
+            best = Some((u.clone(), margins, r));
+        }
+    }
+    match best {
+        Some((u, margins, _)) => (u, margins),
+        None => (u, stage_zero(a, x, &vec![0.0; nu], targets, reaches, tp)),
+    }
+}
