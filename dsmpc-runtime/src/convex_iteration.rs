@@ -5,6 +5,7 @@
 //! Every iterate is the rollout of its inputs through the true model, so the
 //! constraints are checked on states the vehicles would really reach.
 
+use crate::estimate::q_norm_of;
 use crate::fallback::{safest_input, StageZero};
 use crate::generated::Structure;
 use crate::program::{ConicSettings, ConicStatus, Group, Other, Program, ProgramSpec, SafetyForm, StepInput};
@@ -134,8 +135,18 @@ fn group_name(g: Group, safety: SafetyForm) -> &'static str {
     }
 }
 
+/// Buffers the evaluation of a rollout reuses.
+#[derive(Default)]
+struct EvalWork {
+    psi: Vec<f64>,
+    grad: Vec<f64>,
+    params: Vec<f64>,
+    chain: crate::moving_chain::Buffers,
+}
+
 /// The convex iteration of one program, with its reusable conic solver.
 pub struct ConvexIteration {
+    work: EvalWork,
     program: Program,
     settings: ScpSettings,
     /// One linearisation is exact: affine dynamics and affine safety rows.
@@ -152,6 +163,7 @@ impl ConvexIteration {
                 })
         });
         ConvexIteration {
+            work: EvalWork::default(),
             program: Program::new(spec, settings.conic.clone()),
             settings,
             exact,
@@ -196,18 +208,32 @@ impl ConvexIteration {
         let a = &spec.blocks[group.block].agent;
         let (tp, nx) = (spec.tp, a.nx());
         let xb = &x[group.block][tp * nx..(tp + 1) * nx];
-        group
-            .edges
-            .iter()
-            .map(|(o, d)| {
-                let xo = self.other_state(*o, tp, nx, x, input);
-                let y: Vec<f64> = (0..nx).map(|i| xb[i] - xo[i] - d[i]).collect();
-                a.lyapunov.value(&y, &a.lyapunov_params)
-            })
-            .sum()
+        // Models of up to 16 states evaluate without allocating.
+        let (mut stack, mut heap) = ([0.0; 16], Vec::new());
+        let y: &mut [f64] = if nx <= stack.len() {
+            &mut stack[..nx]
+        } else {
+            heap.resize(nx, 0.0);
+            &mut heap
+        };
+        let mut total = 0.0;
+        for (o, d) in &group.edges {
+            let xo = self.other_state(*o, tp, nx, x, input);
+            for (i, yi) in y.iter_mut().enumerate() {
+                *yi = xb[i] - xo[i] - d[i];
+            }
+            total += a.lyapunov.value(y, &a.lyapunov_params);
+        }
+        total
     }
 
-    fn evaluate(&self, u: &[Vec<f64>], x: &[Vec<f64>], input: &StepInput) -> Evaluation {
+    fn evaluate(&self, work: &mut EvalWork, u: &[Vec<f64>], x: &[Vec<f64>], input: &StepInput) -> Evaluation {
+        let EvalWork {
+            psi,
+            grad,
+            params: scratch,
+            chain,
+        } = work;
         let spec = &self.program.spec;
         let tp = spec.tp;
         let mut cost = 0.0;
@@ -219,38 +245,33 @@ impl ConvexIteration {
             let a = &blk.agent;
             let (nx, nu) = (a.nx(), a.nu());
             for k in 0..tp {
-                let e: Vec<f64> = (0..nu)
-                    .map(|i| u[bi][k * nu + i] - input.u_ref[bi][k * nu + i])
-                    .collect();
-                cost += crate::estimate::q_norm(&a.r, &e).powi(2);
+                let e = |i: usize| u[bi][k * nu + i] - input.u_ref[bi][k * nu + i];
+                cost += q_norm_of(&a.r, e).powi(2);
             }
             // Hard rows (obstacles) and soft ones (avoidance, `program.rs`).
             let (mut smallest, mut soft) = (f64::INFINITY, f64::INFINITY);
-            let mut psi = Vec::new();
-            let mut grad = vec![0.0; nx];
+            grad.resize(nx, 0.0);
             let position = a.position_indices();
-            let mut scratch = Vec::new();
             for k in 0..tp {
                 for b in &a.barriers {
                     let stage = if blk.safety == SafetyForm::Dhcbf { k } else { k + 1 };
                     let neighbour = b
                         .neighbour
                         .map(|n| &input.targets[n.slot][stage * nx..(stage + 1) * nx]);
-                    let params = b.params_at(&position, neighbour, &mut scratch);
+                    let params = b.params_at(&position, neighbour, scratch);
                     let value = match (blk.safety, b.neighbour) {
                         (SafetyForm::Dhcbf, Some(n)) if crate::moving_chain::applies(b, k, tp) => {
                             let other = &input.targets[n.slot];
-                            crate::moving_chain::value(b, &position, &x[bi], other, k, nx, |_, _, _| {})
+                            crate::moving_chain::value(b, &position, &x[bi], other, k, nx, chain, |_, _, _| {})
                         }
                         (SafetyForm::Dhcbf, _) => {
                             psi.resize(b.barrier.relative_degree() + 1, 0.0);
                             let (xk, uk) = (&x[bi][k * nx..(k + 1) * nx], &u[bi][k * nu..(k + 1) * nu]);
-                            b.barrier.psi(xk, uk, &a.params, params, &b.phi, &mut psi);
+                            b.barrier.psi(xk, uk, &a.params, params, &b.phi, psi);
                             psi[psi.len() - 1]
                         }
                         (SafetyForm::Distance, _) => {
-                            b.barrier
-                                .h_gradient(&x[bi][(k + 1) * nx..(k + 2) * nx], params, &mut grad)
+                            b.barrier.h_gradient(&x[bi][(k + 1) * nx..(k + 2) * nx], params, grad)
                         }
                     };
                     if b.neighbour.is_some() {
@@ -275,10 +296,8 @@ impl ConvexIteration {
             let mut slack = f64::INFINITY;
             if blk.compatibility && input.eta[bi].is_finite() {
                 for k in 1..tp {
-                    let e: Vec<f64> = (0..nx)
-                        .map(|i| x[bi][k * nx + i] - input.estimates[bi][k * nx + i])
-                        .collect();
-                    slack = slack.min(input.eta[bi] - crate::estimate::q_norm(&a.q, &e));
+                    let e = |i: usize| x[bi][k * nx + i] - input.estimates[bi][k * nx + i];
+                    slack = slack.min(input.eta[bi] - q_norm_of(&a.q, e));
                 }
             }
             compat = compat.max(-slack);
@@ -289,8 +308,8 @@ impl ConvexIteration {
             let nx = a.nx();
             for k in 1..=tp {
                 let xo = self.other_state(e.other, k, nx, x, input);
-                let y: Vec<f64> = (0..nx).map(|i| x[e.block][k * nx + i] - xo[i] - e.offset[i]).collect();
-                cost += crate::estimate::q_norm(&a.q, &y).powi(2);
+                let y = |i: usize| x[e.block][k * nx + i] - xo[i] - e.offset[i];
+                cost += q_norm_of(&a.q, y).powi(2);
             }
         }
         let mut terminal = Vec::new();
@@ -355,7 +374,8 @@ impl ConvexIteration {
         let nb = self.program.spec.blocks.len();
         let mut ubar: Vec<Vec<f64>> = (0..nb).map(|b| self.clamp(b, &input.u_guess[b])).collect();
         let mut xbar: Vec<Vec<f64>> = (0..nb).map(|b| self.rollout(b, &input.x0[b], &ubar[b])).collect();
-        let mut current = self.evaluate(&ubar, &xbar, input);
+        let mut work = std::mem::take(&mut self.work);
+        let mut current = self.evaluate(&mut work, &ubar, &xbar, input);
         let full = self.full_radius();
         let mut scale = 1.0;
         let mut z = vec![0.0; self.program.n()];
@@ -399,7 +419,7 @@ impl ConvexIteration {
                 .map(|b| self.clamp(b, &z[self.program.input_columns(b)]))
                 .collect();
             let x_new: Vec<Vec<f64>> = (0..nb).map(|b| self.rollout(b, &input.x0[b], &u_new[b])).collect();
-            let candidate = self.evaluate(&u_new, &x_new, input);
+            let candidate = self.evaluate(&mut work, &u_new, &x_new, input);
             let step = u_new
                 .iter()
                 .flatten()
@@ -433,6 +453,7 @@ impl ConvexIteration {
                 }
             }
         }
+        self.work = work;
         let status = failure.unwrap_or_else(|| self.classify(&current, converged, last_step, solves));
         Solution {
             u: ubar,

@@ -12,8 +12,20 @@ use rayon::prelude::*;
 
 /// sqrt(y'Qy).
 pub fn q_norm(q: &DMatrix<f64>, y: &[f64]) -> f64 {
-    let y = DVector::from_column_slice(y);
-    (y.transpose() * q * &y)[(0, 0)].max(0.0).sqrt()
+    q_norm_of(q, |i| y[i])
+}
+
+/// sqrt(y'Qy) for y_i = `y(i)`, without allocating (the hot loop's form).
+pub fn q_norm_of(q: &DMatrix<f64>, y: impl Fn(usize) -> f64) -> f64 {
+    let n = q.nrows();
+    let mut sum = 0.0;
+    for j in 0..n {
+        let yj = y(j);
+        for i in 0..n {
+            sum += y(i) * q[(i, j)] * yj;
+        }
+    }
+    sum.max(0.0).sqrt()
 }
 
 /// A leader's reference over the horizon from step t: r((t + k) delta), k = 0..=horizon.
@@ -84,10 +96,7 @@ pub fn compatibility_bound(problem: &Problem, i: usize, x: &[f64], own: &[f64], 
     }
     let q = &problem.agents[i].q;
     let nx = x.len();
-    let error = |a: &[f64], b: &[f64], d: &[f64]| -> f64 {
-        let y: Vec<f64> = (0..nx).map(|k| a[k] - b[k] - d[k]).collect();
-        q_norm(q, &y)
-    };
+    let error = |a: &[f64], b: &[f64], d: &[f64]| q_norm_of(q, |k| a[k] - b[k] - d[k]);
     let (mut numerator, mut zeta) = (0.0, 0.0);
     for (e, xj) in problem.in_edges(i).zip(neighbours) {
         numerator += error(x, &xj[..nx], &e.offset);

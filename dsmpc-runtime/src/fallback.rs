@@ -64,7 +64,8 @@ pub fn stage_zero(a: &Agent, x: &[f64], u: &[f64], targets: &[Vec<f64>], reaches
         let m = b.barrier.relative_degree();
         let value = match b.neighbour {
             Some(n) if crate::moving_chain::applies(b, 0, steps.min(tp)) => {
-                crate::moving_chain::value(b, &position, &held, &targets[n.slot], 0, nx, |_, _, _| {})
+                let buffers = &mut crate::moving_chain::Buffers::default();
+                crate::moving_chain::value(b, &position, &held, &targets[n.slot], 0, nx, buffers, |_, _, _| {})
             }
             _ => {
                 levels.resize(m + 1, 0.0);

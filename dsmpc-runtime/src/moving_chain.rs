@@ -18,17 +18,30 @@ use crate::problem::BarrierUse;
 
 /// c_0..c_m with sum_l c_l z^l = prod_l (z - (1 - phi_l)).
 pub fn coefficients(phi: &[f64]) -> Vec<f64> {
-    let mut c = vec![1.0];
-    for p in phi {
-        let a = 1.0 - p;
-        let mut next = vec![0.0; c.len() + 1];
-        for (l, v) in c.iter().enumerate() {
-            next[l + 1] += v;
-            next[l] -= a * v;
-        }
-        c = next;
-    }
+    let mut c = vec![0.0; phi.len() + 1];
+    coefficients_into(phi, &mut c);
     c
+}
+
+/// [`coefficients`] into `c` (m + 1 entries), without allocating.
+fn coefficients_into(phi: &[f64], c: &mut [f64]) {
+    c.iter_mut().for_each(|v| *v = 0.0);
+    c[0] = 1.0;
+    for (done, p) in phi.iter().enumerate() {
+        // Multiply the degree-`done` polynomial by (z - (1 - p)), highest term first.
+        for l in (0..=done + 1).rev() {
+            let shifted = if l > 0 { c[l - 1] } else { 0.0 };
+            c[l] = shifted - (1.0 - p) * c[l];
+        }
+    }
+}
+
+/// Reusable buffers of [`value`].
+#[derive(Clone, Debug, Default)]
+pub struct Buffers {
+    params: Vec<f64>,
+    grad: Vec<f64>,
+    coefficients: Vec<f64>,
 }
 
 /// Whether stage k of barrier `b` uses the chain along the predictions.
@@ -38,7 +51,8 @@ pub fn applies(b: &BarrierUse, k: usize, tp: usize) -> bool {
 
 /// psi_m(k) = sum_l c_l h(x(k+l)) for the trajectories `x` (the agent's) and
 /// `other` (the other agent's estimate), both x(0..=Tp) flattened with `nx`
-/// states; `level` receives each level's h gradient (l, grad) if given.
+/// states; `level` receives each level's (l, c_l, h gradient).
+#[allow(clippy::too_many_arguments)]
 pub fn value(
     b: &BarrierUse,
     position: &[usize],
@@ -46,15 +60,23 @@ pub fn value(
     other: &[f64],
     k: usize,
     nx: usize,
+    buffers: &mut Buffers,
     mut level: impl FnMut(usize, f64, &[f64]),
 ) -> f64 {
-    let (mut scratch, mut grad) = (Vec::new(), vec![0.0; nx]);
+    let Buffers {
+        params,
+        grad,
+        coefficients,
+    } = buffers;
+    grad.resize(nx, 0.0);
+    coefficients.resize(b.phi.len() + 1, 0.0);
+    coefficients_into(&b.phi, coefficients);
     let mut total = 0.0;
-    for (l, c) in coefficients(&b.phi).into_iter().enumerate() {
+    for (l, &c) in coefficients.iter().enumerate() {
         let s = k + l;
-        let params = b.params_at(position, Some(&other[s * nx..(s + 1) * nx]), &mut scratch);
-        let h = b.barrier.h_gradient(&x[s * nx..(s + 1) * nx], params, &mut grad);
-        level(l, c, &grad);
+        let p = b.params_at(position, Some(&other[s * nx..(s + 1) * nx]), params);
+        let h = b.barrier.h_gradient(&x[s * nx..(s + 1) * nx], p, grad);
+        level(l, c, grad);
         total += c * h;
     }
     total

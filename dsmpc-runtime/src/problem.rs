@@ -123,11 +123,30 @@ impl Agent {
     }
 
     /// Indices of the position states (`px`, `py`, and `pz` if present).
-    pub fn position_indices(&self) -> Vec<usize> {
-        ["px", "py", "pz"]
-            .iter()
-            .filter_map(|p| self.model.state_names().iter().position(|s| s == p))
-            .collect()
+    pub fn position_indices(&self) -> Positions {
+        let mut p = Positions { index: [0; 3], len: 0 };
+        for name in ["px", "py", "pz"] {
+            if let Some(i) = self.model.state_names().iter().position(|s| *s == name) {
+                p.index[p.len] = i;
+                p.len += 1;
+            }
+        }
+        p
+    }
+}
+
+/// The indices of an agent's position states, kept inline: the hot loop asks
+/// for them at every evaluation and must not allocate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Positions {
+    index: [usize; 3],
+    len: usize,
+}
+
+impl std::ops::Deref for Positions {
+    type Target = [usize];
+    fn deref(&self) -> &[usize] {
+        &self.index[..self.len]
     }
 }
 

@@ -191,7 +191,9 @@ pub enum Group {
 
 /// Cost per unit of the largest violation of an avoidance barrier's safety
 /// rows. Measured on battery seeds 1-40: 1e2 lets agents close in until
-/// their guards fail (25 infeasible runs), 1e4 and 1e6 give 14 each.
+/// their guards fail (25 infeasible runs), 1e4 and 1e6 give 14 each. (A
+/// quadratic cost instead made Clarabel report numerical errors on 19 of
+/// them; one slack per row gave 22 infeasible runs.)
 pub const AVOIDANCE_WEIGHT: f64 = 1e4;
 
 /// Large enough to switch a row off without making the problem badly scaled.
@@ -255,6 +257,19 @@ pub struct Program {
     cones: Vec<SupportedConeT<f64>>,
     settings: ConicSettings,
     solver: Option<DefaultSolver<f64>>,
+    work: Work,
+}
+
+/// Buffers the assembly reuses, so that an iteration does not allocate.
+#[derive(Default)]
+struct Work {
+    fx: Vec<f64>,
+    am: Vec<f64>,
+    bm: Vec<f64>,
+    gx: Vec<f64>,
+    gu: Vec<f64>,
+    params: Vec<f64>,
+    chain: crate::moving_chain::Buffers,
 }
 
 /// F with F'F = M for a symmetric positive semidefinite M.
@@ -588,6 +603,7 @@ impl Program {
             cones,
             settings,
             solver: None,
+            work: Work::default(),
         }
     }
 
@@ -634,12 +650,12 @@ impl Program {
             let (xb, nx) = (self.blocks[e.block].x, self.blocks[e.block].nx);
             for k in 1..=tp {
                 // c = offset (+ target for a given trajectory): the term is ||x_b - x_o - c||_Q^2.
-                let c: Vec<f64> = match e.other {
-                    Other::Target(t) => (0..nx).map(|i| e.offset[i] + input.targets[t][k * nx + i]).collect(),
-                    Other::Block(_) => e.offset.clone(),
+                let c = |j: usize| match e.other {
+                    Other::Target(t) => e.offset[j] + input.targets[t][k * nx + j],
+                    Other::Block(_) => e.offset[j],
                 };
                 for i in 0..nx {
-                    let qc: f64 = (0..nx).map(|j| q[(i, j)] * c[j]).sum();
+                    let qc: f64 = (0..nx).map(|j| q[(i, j)] * c(j)).sum();
                     self.q[xb + (k - 1) * nx + i] -= 2.0 * qc;
                     if let Other::Block(o) = e.other {
                         self.q[self.blocks[o].x + (k - 1) * nx + i] += 2.0 * qc;
@@ -658,12 +674,24 @@ impl Program {
         let a = &blk.agent;
         let idx = &self.blocks[bi];
         let (nx, nu) = (idx.nx, idx.nu);
-        let (mut fx, mut am, mut bm) = (vec![0.0; nx], vec![0.0; nx * nx], vec![0.0; nx * nu]);
-        let (mut gx, mut gu) = (vec![0.0; nx], vec![0.0; nu]);
+        let Work {
+            fx,
+            am,
+            bm,
+            gx,
+            gu,
+            params: scratch,
+            chain,
+        } = &mut self.work;
+        fx.resize(nx, 0.0);
+        am.resize(nx * nx, 0.0);
+        bm.resize(nx * nu, 0.0);
+        gx.resize(nx, 0.0);
+        gu.resize(nu, 0.0);
         let position = a.position_indices();
         for k in 0..tp {
             let (xk, uk) = (&xbar[k * nx..(k + 1) * nx], &ubar[k * nu..(k + 1) * nu]);
-            a.model.linearize(xk, uk, &a.params, &mut fx, &mut am, &mut bm);
+            a.model.linearize(xk, uk, &a.params, fx, am, bm);
             let r = idx.row_dyn + k * nx;
             for i in 0..nx {
                 let mut c = fx[i];
@@ -690,7 +718,7 @@ impl Program {
                     let slots = &idx.safety_x[row];
                     let matrix = &mut self.a;
                     let other = &input.targets[n.slot];
-                    let value = crate::moving_chain::value(bu, &position, xbar, other, k, nx, |l, c, g| {
+                    let value = crate::moving_chain::value(bu, &position, xbar, other, k, nx, chain, |l, c, g| {
                         let stage = k + l;
                         if stage > 0 {
                             let at = &xbar[stage * nx..(stage + 1) * nx];
@@ -708,19 +736,17 @@ impl Program {
                 let neighbour = bu
                     .neighbour
                     .map(|n| &input.targets[n.slot][stage * nx..(stage + 1) * nx]);
-                let mut scratch = Vec::new();
-                let params = bu.params_at(&position, neighbour, &mut scratch);
+                let params = bu.params_at(&position, neighbour, scratch);
                 // value + gx (x - xbar) + gu (u - ubar) >= 0, at the point the row constrains.
                 let (value, at_x) = match blk.safety {
                     SafetyForm::Dhcbf => (
-                        bu.barrier
-                            .psi_m_gradient(xk, uk, &a.params, params, &bu.phi, &mut gx, &mut gu),
+                        bu.barrier.psi_m_gradient(xk, uk, &a.params, params, &bu.phi, gx, gu),
                         xk,
                     ),
                     SafetyForm::Distance => {
                         let next = &xbar[(k + 1) * nx..(k + 2) * nx];
                         gu.iter_mut().for_each(|g| *g = 0.0);
-                        (bu.barrier.h_gradient(next, params, &mut gx), next)
+                        (bu.barrier.h_gradient(next, params, gx), next)
                     }
                 };
                 let mut c = value - gu.iter().zip(uk).map(|(g, u)| g * u).sum::<f64>();
@@ -737,14 +763,13 @@ impl Program {
                 self.b[idx.row_safety + row] = c;
             }
         }
-        let mut scratch = Vec::new();
         for (g, guard) in idx.guards.iter().enumerate() {
             let bu = &a.barriers[guard.barrier];
             let at = &xbar[guard.stage * nx..(guard.stage + 1) * nx];
             let (other, distance) = crate::guard::target(input.reaches(bi), guard.order, bu, &input.targets, nx);
-            let params = crate::guard::params(bu, &position, other, distance + crate::guard::BACKOFF, &mut scratch);
+            let params = crate::guard::params(bu, &position, other, distance + crate::guard::BACKOFF, scratch);
             // h + gx (x - xbar) >= 0 at the guarded stage.
-            let value = bu.barrier.h_gradient(at, params, &mut gx);
+            let value = bu.barrier.h_gradient(at, params, gx);
             self.b[idx.row_guard + g] = value - gx.iter().zip(at).map(|(g, x)| g * x).sum::<f64>();
             for &(e, s) in &guard.x {
                 self.a.set(s, -gx[e]);
@@ -779,27 +804,37 @@ impl Program {
         let gidx = &self.groups[gi];
         let nx = self.blocks[g.block].nx;
         let (c, grad, h) = &gidx.lyap;
-        let mut q_w = DVector::<f64>::zeros(gidx.columns.len());
+        let Work { fx: q_w, gx: ce, .. } = &mut self.work;
+        q_w.clear();
+        q_w.resize(gidx.columns.len(), 0.0);
+        ce.resize(nx, 0.0);
         let mut c0 = 0.0;
         for (o, offset) in &g.edges {
-            let mut ce = DVector::from_column_slice(offset);
+            ce.copy_from_slice(offset);
             let mut at = None;
             match o {
-                Other::Target(t) => ce += DVector::from_column_slice(&input.targets[*t][tp * nx..(tp + 1) * nx]),
+                Other::Target(t) => {
+                    for (c, x) in ce.iter_mut().zip(&input.targets[*t][tp * nx..(tp + 1) * nx]) {
+                        *c += x;
+                    }
+                }
                 Other::Block(j) => {
                     let col = self.blocks[*j].x + (tp - 1) * nx;
                     at = gidx.columns.iter().position(|x| *x == col);
                 }
             }
             // S_e'(g - H c_e): +block part, -other part.
-            let lin = grad - h * &ce;
+            let mut quadratic = 0.0;
             for i in 0..nx {
-                q_w[i] += lin[i];
+                let hc: f64 = (0..nx).map(|j| h[(i, j)] * ce[j]).sum();
+                let lin = grad[i] - hc;
+                q_w[i] += lin;
                 if let Some(p) = at {
-                    q_w[p + i] -= lin[i];
+                    q_w[p + i] -= lin;
                 }
+                quadratic += ce[i] * hc;
             }
-            c0 += c - grad.dot(&ce) + 0.5 * (ce.transpose() * h * &ce)[(0, 0)];
+            c0 += c - grad.iter().zip(ce.iter()).map(|(g, c)| g * c).sum::<f64>() + 0.5 * quadratic;
         }
         for (i, s) in gidx.linear[0].iter().enumerate() {
             self.a.set(*s, 0.5 * q_w[i]);

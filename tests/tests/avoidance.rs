@@ -40,7 +40,16 @@ fn chain_along_a_rollout_is_the_generated_psi_for_a_still_obstacle() {
     }
     let mut psi = vec![0.0; m + 1];
     b.barrier.psi(&x, &u[..nu], &a.params, &b.params, &b.phi, &mut psi);
-    let chain = moving_chain::value(b, &a.position_indices(), &traj, &traj, 0, nx, |_, _, _| {});
+    let chain = moving_chain::value(
+        b,
+        &a.position_indices(),
+        &traj,
+        &traj,
+        0,
+        nx,
+        &mut Default::default(),
+        |_, _, _| {},
+    );
     assert_relative_eq!(chain, psi[m], epsilon = 1e-10, max_relative = 1e-10);
 }
 
