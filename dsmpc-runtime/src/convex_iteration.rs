@@ -375,6 +375,8 @@ impl ConvexIteration {
         let mut ubar: Vec<Vec<f64>> = (0..nb).map(|b| self.clamp(b, &input.u_guess[b])).collect();
         let mut xbar: Vec<Vec<f64>> = (0..nb).map(|b| self.rollout(b, &input.x0[b], &ubar[b])).collect();
         let mut work = std::mem::take(&mut self.work);
+        // Avoidance rows hard first (`program.rs`).
+        self.program.soften_avoidance(false);
         let mut current = self.evaluate(&mut work, &ubar, &xbar, input);
         let full = self.full_radius();
         let mut scale = 1.0;
@@ -401,6 +403,8 @@ impl ConvexIteration {
                     scale = 1.0;
                     continue;
                 }
+                // Hard avoidance rows first; soft ones if that fails (`program.rs`).
+                ConicStatus::Infeasible | ConicStatus::Failed(_) if self.program.soften_avoidance(true) => continue,
                 ConicStatus::Infeasible => {
                     let (group, detail) = self.diagnose(&ubar, &xbar, input);
                     failure = Some(SolveStatus::Infeasible { group, detail });

@@ -18,11 +18,14 @@
 //!   sum_e v(x_i(Tp) - x_e(Tp) - d_e) <= beta (+ rho) as a rotated cone,
 //!   exact because v is a convex quadratic (eq. `vrho`).
 //!
-//! The safety rows of avoidance barriers are soft: each block with any has
-//! one slack sigma >= 0 (costed [`AVOIDANCE_WEIGHT`] sigma) added to all of
-//! them. They constrain where the others are predicted to be, which their
-//! own plans contradict often enough to make the program infeasible though
-//! nothing is unsafe yet; the hard guarantee is the guard row.
+//! The safety rows of avoidance barriers can be made soft: each block with
+//! any has one slack sigma >= 0 (costed [`AVOIDANCE_WEIGHT`] sigma) that
+//! [`Program::soften_avoidance`] adds to all of them. They constrain where
+//! the others are predicted to be, which their own plans contradict often
+//! enough to make the program infeasible though nothing is unsafe yet; the
+//! hard guarantee is the guard row. The convex iteration solves with hard
+//! rows first (the slack column then stands alone: soft solves cost
+//! Clarabel about 1.6x as much) and softens them only when that is infeasible.
 //!
 //! The sparsity pattern is fixed at construction (structural zeros kept,
 //! presolve and equilibration off), so an iteration only overwrites values.
@@ -249,6 +252,9 @@ pub struct Program {
     groups: Vec<GroupIndex>,
     /// Columns of the avoidance slacks sigma.
     sigma: Vec<usize>,
+    /// Entries of sigma in the avoidance rows: 0 (hard) or -1 (soft).
+    sigma_slots: Vec<Slot>,
+    avoidance_soft: bool,
     n: usize,
     p: CscMatrix<f64>,
     q: Vec<f64>,
@@ -363,6 +369,7 @@ impl Program {
         let mut b = Vec::new();
         let mut cones = Vec::new();
         let mut blocks: Vec<BlockIndex> = Vec::new();
+        let mut sigma_slots = Vec::new();
 
         // Zero cone: dynamics x(k+1) - A_k x(k) - B_k u(k) = c_k of every block.
         let mut row = 0;
@@ -476,7 +483,7 @@ impl Program {
                     blocks[bi].safety_x.push(sx);
                     blocks[bi].safety_u.push(su);
                     if let (Some(_), Some(c)) = (bu.neighbour, sigma_cols[bi]) {
-                        constant.push((ab.add(row, c), -1.0));
+                        sigma_slots.push(ab.add(row, c));
                     }
                     b.push(0.0);
                     row += 1;
@@ -595,6 +602,8 @@ impl Program {
             blocks,
             groups,
             sigma: sigma_cols.into_iter().flatten().collect(),
+            sigma_slots,
+            avoidance_soft: false,
             n,
             p: p.matrix,
             q: vec![0.0; n],
@@ -605,6 +614,20 @@ impl Program {
             solver: None,
             work: Work::default(),
         }
+    }
+
+    /// Makes the avoidance rows soft (their slack enters them) or hard.
+    /// Returns whether anything changed.
+    pub fn soften_avoidance(&mut self, soft: bool) -> bool {
+        if self.sigma_slots.is_empty() || self.avoidance_soft == soft {
+            return false;
+        }
+        self.avoidance_soft = soft;
+        let value = if soft { -1.0 } else { 0.0 };
+        for &s in &self.sigma_slots {
+            self.a.set(s, value);
+        }
+        true
     }
 
     /// Number of variables.
@@ -632,8 +655,13 @@ impl Program {
         }
         // Cost linear terms: -2 R u_ref, and the offsets and targets of cost edges.
         self.q.iter_mut().for_each(|v| *v = 0.0);
+        // In a hard program the slack stands alone, costed 1: a cost of 1e4
+        // there costs Clarabel ~1.4x the time per solve (its dual grows to
+        // the cost), and none (sigma = 0 with a zero dual, not strictly
+        // complementary) ends in numerical errors.
+        let weight = if self.avoidance_soft { AVOIDANCE_WEIGHT } else { 1.0 };
         for &c in &self.sigma {
-            self.q[c] = AVOIDANCE_WEIGHT;
+            self.q[c] = weight;
         }
         for (bi, blk) in self.spec.blocks.iter().enumerate() {
             let (u0, nu) = (self.blocks[bi].u, self.blocks[bi].nu);
