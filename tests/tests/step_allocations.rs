@@ -1,5 +1,6 @@
 //! How many heap allocations one DSMPC round makes after warm-up: a report
-//! for the performance notes (the hot loop is not allocation-free yet).
+//! for the performance notes (the hot loop is not allocation-free yet; see
+//! BENCHMARKS.md for what remains).
 //! `cargo test --release -p dsmpc-tests --test step_allocations -- --ignored --nocapture`
 
 mod common;
