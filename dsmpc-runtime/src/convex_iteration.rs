@@ -534,7 +534,7 @@ impl ConvexIteration {
             self.program.restore(saved);
             if status == ConicStatus::Solved {
                 let detail = if group == Group::Guard || (group == Group::Safety && safety == SafetyForm::Dhcbf) {
-                    self.stage_zero_dhcbf(input)
+                    self.stage_zero_dhcbf(input, group)
                 } else {
                     String::new()
                 };
@@ -547,7 +547,7 @@ impl ConvexIteration {
     /// Whether some admissible input meets psi_m(x(0), u) >= 0 for every
     /// barrier of every block: if not, no horizon helps (the paper's Assumption
     /// `asp1` fails at this state).
-    fn stage_zero_dhcbf(&self, input: &StepInput) -> String {
+    fn stage_zero_dhcbf(&self, input: &StepInput, group: Group) -> String {
         let tp = self.program.spec.tp;
         let worst = (0..self.program.spec.blocks.len())
             .map(|b| {
@@ -563,6 +563,9 @@ impl ConvexIteration {
                 " at stage 0: no admissible input gives psi_m >= 0 and h >= 0 at the stage it decides with the next state in bounds (best: psi_m {:.3e}, h and bounds {:.3e}; Assumption asp1 fails here)",
                 s.psi, s.hard
             ),
+            Some(_) if group == Group::Guard => {
+                " with the other constraints: some admissible input meets the guards alone".to_string()
+            }
             Some(s) => format!(
                 " over the horizon: stage 0 alone is feasible (best psi_m {:.3e}), later stages are not",
                 s.psi

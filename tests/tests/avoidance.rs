@@ -118,3 +118,30 @@ fn a_failing_neighbour_is_covered_by_the_others_guard() {
     let m = Metrics::of(&p, &run, "dsmpc", None, None);
     assert!(m.min_agent_d.unwrap() >= -1e-6, "{:?}", m.min_agent_d);
 }
+
+/// Estimates that arrive one or two rounds late: the guard's ball covers
+/// the extra rounds, so no two agents come closer than their distance (with
+/// `--nocapture` it prints what degrades against no delay).
+#[test]
+fn stale_estimates_are_covered_by_the_guard() {
+    for delay in [0, 1, 2] {
+        for seed in [3, 5, 17] {
+            let p = random(seed);
+            let settings = RunSettings {
+                estimate_delay: delay,
+                ..RunSettings::default()
+            };
+            let run = run_dsmpc(&p, &settings);
+            let m = Metrics::of(&p, &run, "dsmpc", None, None);
+            println!(
+                "delay {delay}, seed {seed}: {:?}, {} steps, min agent d {:?}",
+                run.outcome, m.steps, m.min_agent_d
+            );
+            assert!(
+                m.min_agent_d.unwrap() >= -1e-6,
+                "delay {delay}, seed {seed}: {:?}",
+                m.min_agent_d
+            );
+        }
+    }
+}
