@@ -167,6 +167,10 @@ struct SolverArgs {
     /// Turn Clarabel's iterative refinement off.
     #[arg(long)]
     no_refinement: bool,
+    /// Turn Clarabel's equilibration off (faster on swarms; a failing solve
+    /// is retried equilibrated; see BENCHMARKS.md for its closed-loop effect).
+    #[arg(long)]
+    no_equilibration: bool,
 }
 
 impl SolverArgs {
@@ -181,6 +185,9 @@ impl SolverArgs {
         }
         if self.no_refinement {
             settings.scp.conic.iterative_refinement = false;
+        }
+        if self.no_equilibration {
+            settings.scp.conic.equilibrate = false;
         }
     }
 }

@@ -140,6 +140,9 @@ pub struct ConicSettings {
     pub tol_gap_rel: f64,
     pub tol_feas: f64,
     pub iterative_refinement: bool,
+    /// Clarabel's Ruiz equilibration of the data at setup (the other choice
+    /// is tried when a solve fails).
+    pub equilibrate: bool,
 }
 
 impl Default for ConicSettings {
@@ -151,6 +154,7 @@ impl Default for ConicSettings {
             tol_gap_rel: 1e-8,
             tol_feas: 1e-8,
             iterative_refinement: true,
+            equilibrate: true,
         }
     }
 }
@@ -160,6 +164,9 @@ impl ConicSettings {
     /// 1e-5 without iterative refinement cut the solve time by 2.4x
     /// (317 -> 132 us) and change cost by < 0.02 %, min d and max r by < 1e-3
     /// (BENCHMARKS.md; tested). Refinement off at 1e-8 stalls ("insufficient progress").
+    /// Equilibration stays on: off, a 1000-agent swarm's solves take 168
+    /// instead of 220-229 us, but paper-3v-b's max r moves by 0.024, outside
+    /// the tested 0.02 (`--no-equilibration` offers it).
     pub fn fast() -> Self {
         ConicSettings {
             max_iter: 100,
@@ -167,6 +174,7 @@ impl ConicSettings {
             tol_gap_rel: 1e-5,
             tol_feas: 1e-5,
             iterative_refinement: false,
+            equilibrate: true,
         }
     }
 }
@@ -924,18 +932,19 @@ impl Program {
     pub fn solve(&mut self, z: &mut [f64]) -> ConicStatus {
         // A solver set up (and equilibrated) for earlier data can lose accuracy
         // on very different values: then set up afresh for these values, and
-        // as a last resort without equilibration. Measured: paper-3v Tp = 2
-        // needs the fresh setup at step 2; centralised MPC without barriers
-        // needs equilibration at step 22.
+        // as a last resort with the other equilibration choice. Measured:
+        // paper-3v Tp = 2 needs the fresh setup at step 2; centralised MPC
+        // without barriers needs equilibration at step 22.
+        let preferred = self.settings.equilibrate;
         let reused = self.solver.is_some();
-        let mut status = self.solve_once(z, true);
+        let mut status = self.solve_once(z, preferred);
         if reused && matches!(status, ConicStatus::Failed(_)) {
             self.solver = None;
-            status = self.solve_once(z, true);
+            status = self.solve_once(z, preferred);
         }
         if matches!(status, ConicStatus::Failed(_)) {
             self.solver = None;
-            status = self.solve_once(z, false);
+            status = self.solve_once(z, !preferred);
             self.solver = None;
         }
         status
