@@ -6,8 +6,9 @@
 //! constraints are checked on states the vehicles would really reach.
 
 use crate::estimate::q_norm_of;
-use crate::fallback::{safest_input, StageZero};
+use crate::fallback::safest_input;
 use crate::generated::Structure;
+use crate::moving_chain::Buffers;
 use crate::program::{ConicSettings, ConicStatus, Group, Other, Program, ProgramSpec, SafetyForm, StepInput};
 use std::time::Instant;
 
@@ -135,18 +136,10 @@ fn group_name(g: Group, safety: SafetyForm) -> &'static str {
     }
 }
 
-/// Buffers the evaluation of a rollout reuses.
-#[derive(Default)]
-struct EvalWork {
-    psi: Vec<f64>,
-    grad: Vec<f64>,
-    params: Vec<f64>,
-    chain: crate::moving_chain::Buffers,
-}
-
 /// The convex iteration of one program, with its reusable conic solver.
 pub struct ConvexIteration {
-    work: EvalWork,
+    /// Buffers the evaluation of a rollout reuses.
+    work: Buffers,
     program: Program,
     settings: ScpSettings,
     /// One linearisation is exact: affine dynamics and affine safety rows.
@@ -163,7 +156,7 @@ impl ConvexIteration {
                 })
         });
         ConvexIteration {
-            work: EvalWork::default(),
+            work: Buffers::default(),
             program: Program::new(spec, settings.conic.clone()),
             settings,
             exact,
@@ -227,13 +220,7 @@ impl ConvexIteration {
         total
     }
 
-    fn evaluate(&self, work: &mut EvalWork, u: &[Vec<f64>], x: &[Vec<f64>], input: &StepInput) -> Evaluation {
-        let EvalWork {
-            psi,
-            grad,
-            params: scratch,
-            chain,
-        } = work;
+    fn evaluate(&self, work: &mut Buffers, u: &[Vec<f64>], x: &[Vec<f64>], input: &StepInput) -> Evaluation {
         let spec = &self.program.spec;
         let tp = spec.tp;
         let mut cost = 0.0;
@@ -250,28 +237,23 @@ impl ConvexIteration {
             }
             // Hard rows (obstacles) and soft ones (avoidance, `program.rs`).
             let (mut smallest, mut soft) = (f64::INFINITY, f64::INFINITY);
-            grad.resize(nx, 0.0);
             let position = a.position_indices();
             for k in 0..tp {
                 for b in &a.barriers {
-                    let stage = if blk.safety == SafetyForm::Dhcbf { k } else { k + 1 };
-                    let neighbour = b
-                        .neighbour
-                        .map(|n| &input.targets[n.slot][stage * nx..(stage + 1) * nx]);
-                    let params = b.params_at(&position, neighbour, scratch);
-                    let value = match (blk.safety, b.neighbour) {
-                        (SafetyForm::Dhcbf, Some(n)) if crate::moving_chain::applies(b, k, tp) => {
-                            let other = &input.targets[n.slot];
-                            crate::moving_chain::value(b, &position, &x[bi], other, k, nx, chain, |_, _, _| {})
+                    let value = match blk.safety {
+                        SafetyForm::Dhcbf => {
+                            let uk = &u[bi][k * nu..];
+                            crate::moving_chain::psi_m_at(b, a, &x[bi], uk, k, &input.targets, tp, work)
                         }
-                        (SafetyForm::Dhcbf, _) => {
-                            psi.resize(b.barrier.relative_degree() + 1, 0.0);
-                            let (xk, uk) = (&x[bi][k * nx..(k + 1) * nx], &u[bi][k * nu..(k + 1) * nu]);
-                            b.barrier.psi(xk, uk, &a.params, params, &b.phi, psi);
-                            psi[psi.len() - 1]
-                        }
-                        (SafetyForm::Distance, _) => {
-                            b.barrier.h_gradient(&x[bi][(k + 1) * nx..(k + 2) * nx], params, grad)
+                        SafetyForm::Distance => {
+                            let stage = k + 1;
+                            let neighbour = b
+                                .neighbour
+                                .map(|n| &input.targets[n.slot][stage * nx..(stage + 1) * nx]);
+                            let params = b.params_at(&position, neighbour, &mut work.params);
+                            work.grad.resize(nx, 0.0);
+                            b.barrier
+                                .h_gradient(&x[bi][stage * nx..(stage + 1) * nx], params, &mut work.grad)
                         }
                     };
                     if b.neighbour.is_some() {
@@ -282,7 +264,7 @@ impl ConvexIteration {
                 }
             }
             cost += crate::program::AVOIDANCE_WEIGHT * (-soft).max(0.0);
-            let guard = crate::guard::smallest_margin(a, tp, &x[bi], &input.targets, input.reaches(bi));
+            let guard = crate::guard::smallest_margin(a, tp, &x[bi], &input.targets, input.reaches(bi), work);
             guard_margin = guard_margin.min(guard);
             safety = safety.max(-smallest);
             guard_violation = guard_violation.max(-guard);
@@ -554,10 +536,7 @@ impl ConvexIteration {
                 let a = &self.program.spec.blocks[b].agent;
                 safest_input(a, &input.x0[b], &input.targets, input.reaches(b), tp, None).1
             })
-            .fold(None, |w: Option<StageZero>, s| match w {
-                Some(w) if w.margin() <= s.margin() => Some(w),
-                _ => Some(s),
-            });
+            .min_by(|a, b| a.margin().total_cmp(&b.margin()));
         match worst {
             Some(s) if !s.is_safe() => format!(
                 " at stage 0: no admissible input gives psi_m >= 0 and h >= 0 at the stage it decides with the next state in bounds (best: psi_m {:.3e}, h and bounds {:.3e}; Assumption asp1 fails here)",

@@ -3,19 +3,21 @@
 //!
 //! Two kinds of margin, ranked in this order: `hard`, whose violation is a
 //! collision or a bound violation in the next steps whatever comes later
-//! (the next state's bounds; h at the first stage u(0) decides, for every
-//! barrier, against the others' reach for avoidance, `guard.rs`), and `psi`,
+//! (the next state's bounds; h of every obstacle barrier from the first
+//! stage u(0) decides to the end of the horizon with u held; the guards
+//! against the others' reach, `guard.rs`), and `psi`,
 //! the DHCBF condition psi_m(x, u) >= 0 that keeps the safe set invariant.
 //! When no input meets both, keeping out of collision now comes first.
 
 use crate::guard::Reach;
+use crate::moving_chain::Buffers;
 use crate::problem::Agent;
 
 /// The margins of one input at one state.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StageZero {
-    /// Smallest of the next state's bound slacks and of h at each barrier's
-    /// decided stage (avoidance barriers: their guards).
+    /// Smallest of the next state's bound slacks, of h of each obstacle
+    /// barrier over the held-input rollout and of the guards.
     pub hard: f64,
     /// Smallest psi_m(x, u) over the barriers (neighbours along their
     /// estimates, `moving_chain.rs`).
@@ -38,7 +40,7 @@ impl StageZero {
 /// look ahead; `targets` are the others' estimates (by slot) and `reaches`
 /// their reaches at the guards.
 pub fn stage_zero(a: &Agent, x: &[f64], u: &[f64], targets: &[Vec<f64>], reaches: &[Reach], tp: usize) -> StageZero {
-    let (nx, position) = (a.nx(), a.position_indices());
+    let nx = a.nx();
     let steps = a
         .barriers
         .iter()
@@ -57,31 +59,36 @@ pub fn stage_zero(a: &Agent, x: &[f64], u: &[f64], targets: &[Vec<f64>], reaches
     let mut hard = (0..nx)
         .map(|k| (a.x_max[k] - next[k]).min(next[k] - a.x_min[k]))
         .fold(f64::INFINITY, f64::min);
-    hard = hard.min(crate::guard::smallest_margin(a, steps.min(tp), &held, targets, reaches));
-    let (mut scratch, mut grad, mut levels) = (Vec::new(), vec![0.0; nx], Vec::new());
+    let buffers = &mut Buffers::default();
+    hard = hard.min(crate::guard::smallest_margin(
+        a,
+        steps.min(tp),
+        &held,
+        targets,
+        reaches,
+        buffers,
+    ));
     let mut psi = f64::INFINITY;
     for b in &a.barriers {
-        let m = b.barrier.relative_degree();
-        let value = match b.neighbour {
-            Some(n) if crate::moving_chain::applies(b, 0, steps.min(tp)) => {
-                let buffers = &mut crate::moving_chain::Buffers::default();
-                crate::moving_chain::value(b, &position, &held, &targets[n.slot], 0, nx, buffers, |_, _, _| {})
+        psi = psi.min(crate::moving_chain::psi_m_at(
+            b,
+            a,
+            &held,
+            u,
+            0,
+            targets,
+            steps.min(tp),
+            buffers,
+        ));
+        if b.neighbour.is_none() {
+            let m = b.barrier.relative_degree();
+            for k in m..=steps {
+                let xk = &held[k * nx..(k + 1) * nx];
+                let grad = &mut buffers.grad;
+                grad.resize(nx, 0.0);
+                hard = hard.min(b.barrier.h_gradient(xk, &b.params, grad));
             }
-            _ => {
-                levels.resize(m + 1, 0.0);
-                let neighbour = b.neighbour.map(|n| &targets[n.slot][..nx]);
-                let params = b.params_at(&position, neighbour, &mut scratch).to_vec();
-                b.barrier.psi(x, u, &a.params, &params, &b.phi, &mut levels);
-                if b.neighbour.is_none() {
-                    for k in m..=steps {
-                        let xk = &held[k * nx..(k + 1) * nx];
-                        hard = hard.min(b.barrier.h_gradient(xk, &params, &mut grad));
-                    }
-                }
-                levels[m]
-            }
-        };
-        psi = psi.min(value);
+        }
     }
     StageZero { hard, psi }
 }
@@ -119,10 +126,7 @@ pub fn safest_input(
         let margins = stage_zero(a, x, &u, targets, reaches, tp);
         let distance = prefer.map_or(0.0, |p| u.iter().zip(p).map(|(a, b)| (a - b).powi(2)).sum());
         let r = rank(&margins, distance);
-        if best
-            .as_ref()
-            .is_none_or(|b| r.0 > b.2 .0 || (r.0 == b.2 .0 && r.1 > b.2 .1))
-        {
+        if best.as_ref().is_none_or(|b| r > b.2) {
             best = Some((u.clone(), margins, r));
         }
     }

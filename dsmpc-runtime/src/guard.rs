@@ -24,6 +24,7 @@
 //! iteration also checks the guard on the true rollout and refuses a plan
 //! that violates it.
 
+use crate::moving_chain::Buffers;
 use crate::problem::{Agent, BarrierUse};
 
 /// The conic program asks this much more distance (m) than the guard, so a
@@ -160,16 +161,26 @@ pub fn target<'a>(
 /// The smallest guard value h over an agent's guarded barriers, for its
 /// trajectory `x` = x(0..=tp), the others' trajectories `targets` (by
 /// slot) and their reaches ([`target`]).
-pub fn smallest_margin(a: &Agent, tp: usize, x: &[f64], targets: &[Vec<f64>], reaches: &[Reach]) -> f64 {
+pub fn smallest_margin(
+    a: &Agent,
+    tp: usize,
+    x: &[f64],
+    targets: &[Vec<f64>],
+    reaches: &[Reach],
+    buffers: &mut Buffers,
+) -> f64 {
     let (nx, position) = (a.nx(), a.position_indices());
-    let (mut scratch, mut grad) = (Vec::new(), vec![0.0; nx]);
+    let Buffers {
+        params: scratch, grad, ..
+    } = buffers;
+    grad.resize(nx, 0.0);
     let mut smallest = f64::INFINITY;
     for (order, j) in guarded(a, tp) {
         let b = &a.barriers[j];
         let s = stage(b);
         let (other, distance) = target(reaches, order, b, targets, nx);
-        let p = params(b, &position, other, distance, &mut scratch);
-        smallest = smallest.min(b.barrier.h_gradient(&x[s * nx..(s + 1) * nx], p, &mut grad));
+        let p = params(b, &position, other, distance, scratch);
+        smallest = smallest.min(b.barrier.h_gradient(&x[s * nx..(s + 1) * nx], p, grad));
     }
     smallest
 }

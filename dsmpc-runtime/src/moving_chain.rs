@@ -14,7 +14,7 @@
 //! k with k + m <= Tp, whose states are all predicted; the last m - 1 stages
 //! keep the generated chain.
 
-use crate::problem::BarrierUse;
+use crate::problem::{Agent, BarrierUse};
 
 /// c_0..c_m with sum_l c_l z^l = prod_l (z - (1 - phi_l)).
 pub fn coefficients(phi: &[f64]) -> Vec<f64> {
@@ -36,12 +36,13 @@ fn coefficients_into(phi: &[f64], c: &mut [f64]) {
     }
 }
 
-/// Reusable buffers of [`value`].
+/// Reusable buffers of the barrier evaluations here and in `guard.rs`.
 #[derive(Clone, Debug, Default)]
 pub struct Buffers {
-    params: Vec<f64>,
-    grad: Vec<f64>,
+    pub(crate) params: Vec<f64>,
+    pub(crate) grad: Vec<f64>,
     coefficients: Vec<f64>,
+    levels: Vec<f64>,
 }
 
 /// Whether stage k of barrier `b` uses the chain along the predictions.
@@ -67,6 +68,7 @@ pub fn value(
         params,
         grad,
         coefficients,
+        ..
     } = buffers;
     grad.resize(nx, 0.0);
     coefficients.resize(b.phi.len() + 1, 0.0);
@@ -80,4 +82,34 @@ pub fn value(
         total += c * h;
     }
     total
+}
+
+/// psi_m of barrier `b` of agent `a` at stage k of its trajectory `x`
+/// (x(0..), flattened) under inputs `u` (from u(k) on): along the predictions
+/// for an avoidance barrier where that applies, otherwise the generated
+/// psi_m with the other (if any) at its stage-k estimate in `targets`.
+#[allow(clippy::too_many_arguments)]
+pub fn psi_m_at(
+    b: &BarrierUse,
+    a: &Agent,
+    x: &[f64],
+    u: &[f64],
+    k: usize,
+    targets: &[Vec<f64>],
+    tp: usize,
+    buffers: &mut Buffers,
+) -> f64 {
+    let (nx, position) = (a.nx(), a.position_indices());
+    match b.neighbour {
+        Some(n) if applies(b, k, tp) => value(b, &position, x, &targets[n.slot], k, nx, buffers, |_, _, _| {}),
+        _ => {
+            let Buffers { params, levels, .. } = buffers;
+            levels.resize(b.barrier.relative_degree() + 1, 0.0);
+            let neighbour = b.neighbour.map(|n| &targets[n.slot][k * nx..(k + 1) * nx]);
+            let p = b.params_at(&position, neighbour, params);
+            b.barrier
+                .psi(&x[k * nx..(k + 1) * nx], &u[..a.nu()], &a.params, p, &b.phi, levels);
+            levels[levels.len() - 1]
+        }
+    }
 }
