@@ -55,9 +55,6 @@ pub fn swarm(spec: &SwarmSpec) -> String {
     let offset = |i: usize| ((i % cols) as f64 * SPACING, -((i / cols) as f64) * SPACING);
     let width = (cols - 1) as f64 * SPACING;
     let depth = (rows - 1) as f64 * SPACING;
-    let (x_lo, x_hi) = (-depth - 2.0, TRAVEL + width + 2.0);
-    let (y_lo, y_hi) = (-depth - 3.0, width.max(1.0) + 3.0);
-    let bound = x_lo.abs().max(x_hi).max(y_lo.abs()).max(y_hi) + 2.0;
 
     let mut s = String::new();
     let _ = writeln!(
@@ -73,9 +70,7 @@ pub fn swarm(spec: &SwarmSpec) -> String {
     let _ = writeln!(s, "[controller]\ntp = {}\ngamma = 0.1\nlambda = 0.9\n", spec.tp);
     let _ = writeln!(
         s,
-        "[defaults]\nmodel = \"paper_vehicle\"\nparams = {{ a = -3.0 }}\nstate_min = [{b0}, {b0}, -2.0, -2.0]\nstate_max = [{b1}, {b1}, 2.0, 2.0]\ninput_min = [-0.5, -0.5]\ninput_max = [0.5, 0.5]\nq = [1.0, 1.0, 1.0, 1.0]\nr = [1.0, 1.0]\nk = [[1.0, 0.0, 1.5, 0.0], [0.0, 1.0, 0.0, 1.5]]\nphi = 0.5\n",
-        b0 = -bound,
-        b1 = bound
+        "[defaults]\nmodel = \"paper_vehicle\"\nparams = {{ a = -3.0 }}\nstate_min = [-inf, -inf, -2.0, -2.0]\nstate_max = [inf, inf, 2.0, 2.0]\ninput_min = [-0.5, -0.5]\ninput_max = [0.5, 0.5]\nq = [1.0, 1.0, 1.0, 1.0]\nr = [1.0, 1.0]\nk = [[1.0, 0.0, 1.5, 0.0], [0.0, 1.0, 0.0, 1.5]]\nphi = 0.5\n"
     );
     let _ = writeln!(s, "[avoidance]\ndistance = {MIN_DISTANCE}\nphi = 0.5\n");
 

@@ -452,12 +452,16 @@ impl Program {
                 }
             }
             blocks[bi].row_x = row;
+            // An infinite side bounds nothing: it gets no row.
             for k in 1..=tp {
                 for i in 0..nx {
-                    constant.push((ab.add(row, x_col(bi, k, i)), 1.0));
-                    constant.push((ab.add(row + 1, x_col(bi, k, i)), -1.0));
-                    b.extend([a.x_max[i], -a.x_min[i]]);
-                    row += 2;
+                    for (sign, bound) in [(1.0, a.x_max[i]), (-1.0, -a.x_min[i])] {
+                        if bound.is_finite() {
+                            constant.push((ab.add(row, x_col(bi, k, i)), sign));
+                            b.push(bound);
+                            row += 1;
+                        }
+                    }
                 }
             }
             blocks[bi].row_safety = row;

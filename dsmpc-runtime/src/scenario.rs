@@ -204,6 +204,16 @@ impl Context<'_> {
 
     /// A vector with one finite value per name.
     fn vector(&self, v: &Spanned<Vec<f64>>, field: &str, names: &[&str]) -> Result<Vec<f64>> {
+        self.values(v, field, names, false)
+    }
+
+    /// State bounds: a side may be `inf` (`-inf` below), a state without
+    /// that bound, which then costs its programs no constraint row.
+    fn state_bound(&self, v: &Spanned<Vec<f64>>, field: &str, names: &[&str]) -> Result<Vec<f64>> {
+        self.values(v, field, names, true)
+    }
+
+    fn values(&self, v: &Spanned<Vec<f64>>, field: &str, names: &[&str], infinite: bool) -> Result<Vec<f64>> {
         let values = v.get_ref();
         if values.len() != names.len() {
             return self.error(
@@ -217,11 +227,20 @@ impl Context<'_> {
                 ),
             );
         }
-        if let Some((i, x)) = values.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+        if let Some((i, x)) = values
+            .iter()
+            .enumerate()
+            .find(|(_, x)| x.is_nan() || (!infinite && x.is_infinite()))
+        {
+            let expected = if infinite {
+                "a number (or inf: no bound)"
+            } else {
+                "finite"
+            };
             return self.error(
                 v.span(),
                 field,
-                format!("value {} ({}) must be finite, found {x}", i + 1, names[i]),
+                format!("value {} ({}) must be {expected}, found {x}", i + 1, names[i]),
             );
         }
         Ok(values.clone())
@@ -432,16 +451,18 @@ impl Context<'_> {
             return self.error(spanned.span(), who("x0"), "every agent needs its initial state `x0`");
         };
         let x0 = self.vector(x0, &who("x0"), states)?;
-        let bound = |own, default, field: &str, names: &[&str]| -> Result<Vec<f64>> {
+        // Inputs stay bounded: the trust region and the guard's reach need their box.
+        let bound = |own, default, field: &str, names: &[&str], state: bool| -> Result<Vec<f64>> {
             match pick(own, default) {
+                Some(v) if state => self.state_bound(&v, &who(field), names),
                 Some(v) => self.vector(&v, &who(field), names),
                 None => self.error(spanned.span(), who(field), "missing (give it here or in `[defaults]`)"),
             }
         };
-        let x_min = bound(&a.state_min, &defaults.state_min, "state_min", states)?;
-        let x_max = bound(&a.state_max, &defaults.state_max, "state_max", states)?;
-        let u_min = bound(&a.input_min, &defaults.input_min, "input_min", inputs)?;
-        let u_max = bound(&a.input_max, &defaults.input_max, "input_max", inputs)?;
+        let x_min = bound(&a.state_min, &defaults.state_min, "state_min", states, true)?;
+        let x_max = bound(&a.state_max, &defaults.state_max, "state_max", states, true)?;
+        let u_min = bound(&a.input_min, &defaults.input_min, "input_min", inputs, false)?;
+        let u_max = bound(&a.input_max, &defaults.input_max, "input_max", inputs, false)?;
         for (lo, hi, names, field) in [
             (&x_min, &x_max, states, "state_min"),
             (&u_min, &u_max, inputs, "input_min"),
