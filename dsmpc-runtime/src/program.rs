@@ -28,7 +28,15 @@
 //! Clarabel about 1.6x as much) and softens them only when that is infeasible.
 //!
 //! The sparsity pattern is fixed at construction (structural zeros kept,
-//! presolve and equilibration off), so an iteration only overwrites values.
+//! presolve off), so an iteration only overwrites values.
+//!
+//! Clarabel solves for the step z - zbar from the linearisation point zbar,
+//! and the terminal cones are centred there too, so that none of its data
+//! grows with the distance from the origin: otherwise its stopping tests
+//! (relative to the size of the data and the cost, whose constant part is
+//! dropped) loosen far from the origin and tighten near it, and the same
+//! formation 1 km away moved by up to 9e-3 m (tested in
+//! `tests/tests/dsmpc_paper.rs`).
 
 use crate::problem::Agent;
 use crate::sparse::{Pattern, PatternBuilder, Slot};
@@ -251,6 +259,9 @@ struct GroupIndex {
     linear: [Vec<Slot>; 2],
     /// v(y) = c + g'y + 1/2 y'Hy of the block's Lyapunov function.
     lyap: (f64, DVector<f64>, DMatrix<f64>),
+    /// The group's sum of v as a quadratic in w: Hessian P_w, and F with F'F = P_w / 2.
+    hessian: DMatrix<f64>,
+    factor: DMatrix<f64>,
 }
 
 /// The conic program with its fixed pattern and reusable solver.
@@ -271,6 +282,8 @@ pub struct Program {
     cones: Vec<SupportedConeT<f64>>,
     settings: ConicSettings,
     solver: Option<DefaultSolver<f64>>,
+    /// The linearisation point as a z: Clarabel solves for the step z - origin.
+    origin: Vec<f64>,
     work: Work,
 }
 
@@ -284,6 +297,9 @@ struct Work {
     gu: Vec<f64>,
     params: Vec<f64>,
     chain: crate::moving_chain::Buffers,
+    /// q and b of the step z - origin.
+    step_q: Vec<f64>,
+    step_b: Vec<f64>,
 }
 
 /// F with F'F = M for a symmetric positive semidefinite M.
@@ -580,7 +596,7 @@ impl Program {
                 }
                 pw += s.transpose() * &h * &s;
             }
-            let f = psd_factor(&(pw * 0.5));
+            let f = psd_factor(&(&pw * 0.5));
             let linear = [
                 columns.iter().map(|&c| ab.add(row, c)).collect(),
                 columns.iter().map(|&c| ab.add(row + 1, c)).collect(),
@@ -601,6 +617,8 @@ impl Program {
                 columns,
                 linear,
                 lyap: (c, DVector::from_vec(grad), h),
+                hessian: pw,
+                factor: f,
             });
             row += groups.last().map_or(0, |g: &GroupIndex| g.columns.len() + 2);
         }
@@ -624,6 +642,7 @@ impl Program {
             cones,
             settings,
             solver: None,
+            origin: vec![0.0; n],
             work: Work::default(),
         }
     }
@@ -662,8 +681,12 @@ impl Program {
     /// trust region |u - ubar| <= radius[b].
     pub fn assemble(&mut self, ubar: &[Vec<f64>], xbar: &[Vec<f64>], input: &StepInput, radius: &[f64]) {
         let tp = self.spec.tp;
+        self.origin.iter_mut().for_each(|v| *v = 0.0);
         for bi in 0..self.blocks.len() {
             self.assemble_block(bi, &ubar[bi], &xbar[bi], input, radius[bi]);
+            let idx = &self.blocks[bi];
+            self.origin[idx.u..idx.u + tp * idx.nu].copy_from_slice(&ubar[bi]);
+            self.origin[idx.x..idx.x + tp * idx.nx].copy_from_slice(&xbar[bi][idx.nx..]);
         }
         // Cost linear terms: -2 R u_ref, and the offsets and targets of cost edges.
         self.q.iter_mut().for_each(|v| *v = 0.0);
@@ -704,7 +727,7 @@ impl Program {
             }
         }
         for gi in 0..self.groups.len() {
-            self.assemble_terminal(gi, input);
+            self.assemble_terminal(gi, input, xbar);
         }
     }
 
@@ -722,6 +745,7 @@ impl Program {
             gu,
             params: scratch,
             chain,
+            ..
         } = &mut self.work;
         fx.resize(nx, 0.0);
         am.resize(nx * nx, 0.0);
@@ -838,16 +862,36 @@ impl Program {
     }
 
     /// sum_e v(S_e w - c_e) = 1/2 w'P_w w + q_w'w + c0 with c_e the offset (plus target).
-    fn assemble_terminal(&mut self, gi: usize, input: &StepInput) {
+    /// The terminal group's cone, centred at the linearisation point wbar of
+    /// its columns: ||F (w - wbar)||^2 <= beta - v(wbar) - grad v(wbar)'(w - wbar),
+    /// exact for quadratic v. Centred, the cone's entries stay of the order
+    /// of the formation error; written in w itself they are of the order of
+    /// |position|^2 and nearly cancel, which cost Clarabel interior-point
+    /// iterations growing with the distance from the origin (measured on a
+    /// 1000-agent swarm before centring: 7 per solve at |p| < 15 m, 11 at
+    /// |p| ~ 45 m).
+    fn assemble_terminal(&mut self, gi: usize, input: &StepInput, xbar: &[Vec<f64>]) {
         let tp = self.spec.tp;
         let g = &self.spec.terminal[gi];
         let gidx = &self.groups[gi];
         let nx = self.blocks[g.block].nx;
         let (c, grad, h) = &gidx.lyap;
-        let Work { fx: q_w, gx: ce, .. } = &mut self.work;
+        let Work {
+            fx: q_w,
+            gx: ce,
+            params: wbar,
+            ..
+        } = &mut self.work;
         q_w.clear();
         q_w.resize(gidx.columns.len(), 0.0);
         ce.resize(nx, 0.0);
+        wbar.clear();
+        for &col in &gidx.columns {
+            let (j, blk) = (self.blocks.iter().enumerate())
+                .find(|(_, b)| (b.x..b.x + tp * b.nx).contains(&col))
+                .expect("terminal columns are states");
+            wbar.push(xbar[j][blk.nx + col - blk.x]);
+        }
         let mut c0 = 0.0;
         for (o, offset) in &g.edges {
             ce.copy_from_slice(offset);
@@ -876,6 +920,16 @@ impl Program {
             }
             c0 += c - grad.iter().zip(ce.iter()).map(|(g, c)| g * c).sum::<f64>() + 0.5 * quadratic;
         }
+        // v(w) = c0 + q_w'w + 1/2 w'P_w w: its value and gradient at wbar.
+        let (pw, f) = (&gidx.hessian, &gidx.factor);
+        let mut value = c0;
+        let mut slope = 0.0;
+        for i in 0..wbar.len() {
+            let pw_w: f64 = (0..wbar.len()).map(|j| pw[(i, j)] * wbar[j]).sum();
+            value += (q_w[i] + 0.5 * pw_w) * wbar[i];
+            q_w[i] += pw_w;
+            slope += q_w[i] * wbar[i];
+        }
         for (i, s) in gidx.linear[0].iter().enumerate() {
             self.a.set(*s, 0.5 * q_w[i]);
         }
@@ -883,8 +937,11 @@ impl Program {
             self.a.set(*s, -0.5 * q_w[i]);
         }
         let beta = input.beta[gi];
-        self.b[gidx.row] = 0.5 * (1.0 + beta - c0);
-        self.b[gidx.row + 1] = 0.5 * (1.0 - beta + c0);
+        self.b[gidx.row] = 0.5 * (1.0 + beta - value + slope);
+        self.b[gidx.row + 1] = 0.5 * (1.0 - beta + value - slope);
+        for i in 0..wbar.len() {
+            self.b[gidx.row + 2 + i] = -(0..wbar.len()).map(|j| f[(i, j)] * wbar[j]).sum::<f64>();
+        }
     }
 
     /// Switches a group of rows off; returns the right-hand side to restore.
@@ -955,12 +1012,18 @@ impl Program {
     }
 
     fn solve_once(&mut self, z: &mut [f64], equilibrate: bool) -> ConicStatus {
+        let Work { step_q, step_b, .. } = &mut self.work;
+        step_q.clone_from(&self.q);
+        step_b.clone_from(&self.b);
+        crate::sparse::add_symmetric_product(&self.p, &self.origin, step_q);
+        crate::sparse::add_product(&self.a.matrix, &self.origin, -1.0, step_b);
+        let (step_q, step_b) = (&self.work.step_q, &self.work.step_b);
         let solver = match &mut self.solver {
             Some(solver) => {
                 let updated = solver
-                    .update_q(&self.q)
+                    .update_q(step_q)
                     .and_then(|_| solver.update_A(&self.a.matrix.nzval))
-                    .and_then(|_| solver.update_b(&self.b));
+                    .and_then(|_| solver.update_b(step_b));
                 if updated.is_err() {
                     return ConicStatus::Failed("data update rejected");
                 }
@@ -979,7 +1042,7 @@ impl Program {
                     iterative_refinement_enable: self.settings.iterative_refinement,
                     ..DefaultSettings::default()
                 };
-                match DefaultSolver::new(&self.p, &self.q, &self.a.matrix, &self.b, &self.cones, settings) {
+                match DefaultSolver::new(&self.p, step_q, &self.a.matrix, step_b, &self.cones, settings) {
                     Ok(s) => self.solver.insert(s),
                     Err(_) => return ConicStatus::Failed("setup rejected the data"),
                 }
@@ -1001,7 +1064,9 @@ impl Program {
             _ => ConicStatus::Failed("unexpected status"),
         };
         if status == ConicStatus::Solved {
-            z.copy_from_slice(&solver.solution.x);
+            for ((z, step), origin) in z.iter_mut().zip(&solver.solution.x).zip(&self.origin) {
+                *z = step + origin;
+            }
         }
         status
     }

@@ -68,6 +68,29 @@ impl Pattern {
     }
 }
 
+/// y += M x for a symmetric M stored as its upper triangle.
+pub fn add_symmetric_product(upper: &CscMatrix<f64>, x: &[f64], y: &mut [f64]) {
+    for col in 0..upper.n {
+        for k in upper.colptr[col]..upper.colptr[col + 1] {
+            let (row, v) = (upper.rowval[k], upper.nzval[k]);
+            y[row] += v * x[col];
+            if row != col {
+                y[col] += v * x[row];
+            }
+        }
+    }
+}
+
+/// y += scale M x.
+pub fn add_product(m: &CscMatrix<f64>, x: &[f64], scale: f64, y: &mut [f64]) {
+    for col in 0..m.n {
+        let xc = scale * x[col];
+        for k in m.colptr[col]..m.colptr[col + 1] {
+            y[m.rowval[k]] += m.nzval[k] * xc;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -82,5 +105,18 @@ mod tests {
         assert_eq!(p.matrix.colptr, vec![0, 1, 3]);
         assert_eq!(p.matrix.rowval, vec![0, 0, 1]);
         assert_eq!(p.values(), &[0.0, 2.0, 4.0]);
+    }
+
+    #[test]
+    fn products_match_the_dense_matrix() {
+        // M = [[1, 2], [2, 3]] stored as its upper triangle; N = [[0, 5], [4, 0]].
+        let upper = CscMatrix::new(2, 2, vec![0, 1, 3], vec![0, 0, 1], vec![1.0, 2.0, 3.0]);
+        let mut y = vec![1.0, 1.0];
+        add_symmetric_product(&upper, &[1.0, -1.0], &mut y);
+        assert_eq!(y, vec![0.0, 0.0]);
+        let n = CscMatrix::new(2, 2, vec![0, 1, 2], vec![1, 0], vec![4.0, 5.0]);
+        let mut y = vec![0.0, 1.0];
+        add_product(&n, &[1.0, 2.0], -1.0, &mut y);
+        assert_eq!(y, vec![-10.0, -3.0]);
     }
 }

@@ -250,3 +250,67 @@ fn fast_settings_and_real_time_iteration_stay_close_to_the_tight_run() {
         }
     }
 }
+
+/// paper-3v moved by `shift` in the plane: agents, bounds, obstacle, leader.
+fn translated(mut p: dsmpc::Problem, shift: [f64; 2]) -> dsmpc::Problem {
+    for a in &mut p.agents {
+        let position = a.position_indices();
+        for (axis, &k) in position.iter().enumerate() {
+            a.x0[k] += shift[axis];
+            a.x_min[k] += shift[axis];
+            a.x_max[k] += shift[axis];
+        }
+        for b in &mut a.barriers {
+            // circle: (cx, cy, r)
+            b.params[0] += shift[0];
+            b.params[1] += shift[1];
+        }
+    }
+    for o in &mut p.obstacles {
+        if let dsmpc::Shape::Circle { center, .. } = &mut o.shape {
+            center[0] += shift[0];
+            center[1] += shift[1];
+        }
+    }
+    for l in &mut p.leaders {
+        match &mut l.reference {
+            dsmpc::Reference::Constant(x) => {
+                x[0] += shift[0];
+                x[1] += shift[1];
+            }
+            dsmpc::Reference::Waypoints(w) => w.iter_mut().for_each(|(_, x)| {
+                x[0] += shift[0];
+                x[1] += shift[1];
+            }),
+        }
+    }
+    p
+}
+
+#[test]
+fn moving_the_whole_scene_far_from_the_origin_changes_nothing() {
+    // The programs' data, and so Clarabel's stopping tests, must not depend
+    // on where the origin is: the same problem 1 km away gives the same run.
+    let p = scenario("paper-3v.toml");
+    for fast in [false, true] {
+        let mut settings = RunSettings::default();
+        if fast {
+            settings.scp.conic = dsmpc::ConicSettings::fast();
+            settings.scp.real_time = true;
+        }
+        let here = run_dsmpc(&p, &settings);
+        let shift = [1000.0, -700.0];
+        let far = run_dsmpc(&translated(p.clone(), shift), &settings);
+        assert_eq!(far.outcome, here.outcome, "fast={fast}");
+        let mut worst: f64 = 0.0;
+        for (a, b) in here.states.iter().zip(&far.states) {
+            for (x, y) in a.iter().zip(b) {
+                worst = worst
+                    .max((x[0] + shift[0] - y[0]).abs())
+                    .max((x[1] + shift[1] - y[1]).abs());
+            }
+        }
+        eprintln!("fast={fast}: largest position difference {worst:.2e}");
+        assert!(worst < 1e-3, "fast={fast}: trajectories differ by {worst}");
+    }
+}
