@@ -239,6 +239,8 @@ struct BlockIndex {
     /// barrier's chain along the predictions (`moving_chain.rs`) several.
     safety_x: Vec<Vec<(usize, usize, Slot)>>,
     safety_u: Vec<Vec<(usize, Slot)>>,
+    /// Entries of L in the compatibility cones, with their values.
+    compat: Vec<(Slot, f64)>,
     guards: Vec<GuardIndex>,
 }
 
@@ -446,6 +448,7 @@ impl Program {
                 dyn_b,
                 safety_x: Vec::new(),
                 safety_u: Vec::new(),
+                compat: Vec::new(),
                 guards: Vec::new(),
             });
         }
@@ -557,7 +560,9 @@ impl Program {
                 b.push(RELAXED);
                 for i in 0..nx {
                     for j in i..nx {
-                        constant.push((ab.add(row + 1 + i, x_col(bi, k, j)), -blocks[bi].chol_q[(i, j)]));
+                        let slot = ab.add(row + 1 + i, x_col(bi, k, j));
+                        let value = -blocks[bi].chol_q[(i, j)];
+                        blocks[bi].compat.push((slot, value));
                     }
                     b.push(0.0);
                 }
@@ -845,17 +850,24 @@ impl Program {
             self.b[idx.row_u + 2 * i + 1] = (radius - u).min(-a.u_min[j]);
         }
         if blk.compatibility {
-            let eta = if input.eta[bi].is_finite() {
-                input.eta[bi]
-            } else {
-                RELAXED
-            };
+            // An infinite bound leaves the cone constant, [1; 0] (L zeroed): a
+            // large finite stand-in (RELAXED) instead costs Clarabel 11
+            // interior-point iterations where 7 do (measured on a swarm).
+            let eta = input.eta[bi];
+            let on = eta.is_finite();
+            for &(slot, value) in &idx.compat {
+                self.a.set(slot, if on { value } else { 0.0 });
+            }
             let est = &input.estimates[bi];
             for k in 1..tp {
                 let row = idx.row_compat + (k - 1) * (nx + 1);
-                self.b[row] = eta;
+                self.b[row] = if on { eta } else { 1.0 };
                 for i in 0..nx {
-                    self.b[row + 1 + i] = -(i..nx).map(|j| idx.chol_q[(i, j)] * est[k * nx + j]).sum::<f64>();
+                    self.b[row + 1 + i] = if on {
+                        -(i..nx).map(|j| idx.chol_q[(i, j)] * est[k * nx + j]).sum::<f64>()
+                    } else {
+                        0.0
+                    };
                 }
             }
         }
