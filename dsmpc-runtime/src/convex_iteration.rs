@@ -100,6 +100,24 @@ pub struct Solution {
     pub compat_margin: Vec<f64>,
 }
 
+impl Default for Solution {
+    /// Empty, before any solve: what [`ConvexIteration::solve_into`] fills.
+    fn default() -> Self {
+        Solution {
+            u: Vec::new(),
+            x: Vec::new(),
+            terminal: Vec::new(),
+            status: SolveStatus::SolverFailure("not solved yet".into()),
+            solves: 0,
+            solver_seconds: 0.0,
+            assembly_seconds: 0.0,
+            solve_seconds: Vec::new(),
+            safety_margin: Vec::new(),
+            compat_margin: Vec::new(),
+        }
+    }
+}
+
 /// Cost and constraint values of one rollout.
 struct Evaluation {
     cost: f64,
@@ -110,6 +128,33 @@ struct Evaluation {
     terminal: Vec<f64>,
     safety_margin: Vec<f64>,
     compat_margin: Vec<f64>,
+}
+
+impl Default for Evaluation {
+    fn default() -> Self {
+        Evaluation {
+            cost: 0.0,
+            violations: [(Group::Safety, 0.0); 5],
+            guard: f64::INFINITY,
+            terminal: Vec::new(),
+            safety_margin: Vec::new(),
+            compat_margin: Vec::new(),
+        }
+    }
+}
+
+/// The iterates of a solve and their evaluations, kept from one step to the
+/// next so that a solve after the first allocates nothing of its own.
+#[derive(Default)]
+struct Iterates {
+    ubar: Vec<Vec<f64>>,
+    xbar: Vec<Vec<f64>>,
+    u_new: Vec<Vec<f64>>,
+    x_new: Vec<Vec<f64>>,
+    z: Vec<f64>,
+    radius: Vec<f64>,
+    current: Evaluation,
+    candidate: Evaluation,
 }
 
 impl Evaluation {
@@ -140,6 +185,9 @@ fn group_name(g: Group, safety: SafetyForm) -> &'static str {
 pub struct ConvexIteration {
     /// Buffers the evaluation of a rollout reuses.
     work: Buffers,
+    iterates: Iterates,
+    /// Trust regions that contain each block's whole input box.
+    full: Vec<f64>,
     program: Program,
     settings: ScpSettings,
     /// One linearisation is exact: affine dynamics and affine safety rows.
@@ -155,8 +203,15 @@ impl ConvexIteration {
                     SafetyForm::Distance => false,
                 })
         });
+        let width = |b: &crate::program::Block| {
+            (b.agent.u_max.iter().zip(&b.agent.u_min))
+                .map(|(h, l)| h - l)
+                .fold(0.0, f64::max)
+        };
         ConvexIteration {
             work: Buffers::default(),
+            iterates: Iterates::default(),
+            full: spec.blocks.iter().map(width).collect(),
             program: Program::new(spec, settings.conic.clone()),
             settings,
             exact,
@@ -174,16 +229,22 @@ impl ConvexIteration {
 
     /// x(0..=Tp) of block b from x0 under u, through the true model.
     pub fn rollout(&self, b: usize, x0: &[f64], u: &[f64]) -> Vec<f64> {
+        let mut x = Vec::new();
+        self.rollout_into(b, x0, u, &mut x);
+        x
+    }
+
+    fn rollout_into(&self, b: usize, x0: &[f64], u: &[f64], x: &mut Vec<f64>) {
         let a = &self.program.spec.blocks[b].agent;
         let (tp, nx, nu) = (self.program.spec.tp, a.nx(), a.nu());
-        let mut x = vec![0.0; (tp + 1) * nx];
+        x.clear();
+        x.resize((tp + 1) * nx, 0.0);
         x[..nx].copy_from_slice(x0);
         for k in 0..tp {
             let (done, next) = x.split_at_mut((k + 1) * nx);
             a.model
                 .step(&done[k * nx..], &u[k * nu..(k + 1) * nu], &a.params, &mut next[..nx]);
         }
-        x
     }
 
     /// State x_o(k) of the other end of a coupling term.
@@ -220,13 +281,14 @@ impl ConvexIteration {
         total
     }
 
-    fn evaluate(&self, work: &mut Buffers, u: &[Vec<f64>], x: &[Vec<f64>], input: &StepInput) -> Evaluation {
+    fn evaluate(&self, work: &mut Buffers, u: &[Vec<f64>], x: &[Vec<f64>], input: &StepInput, out: &mut Evaluation) {
         let spec = &self.program.spec;
         let tp = spec.tp;
         let mut cost = 0.0;
         let (mut safety, mut bounds, mut compat, mut terminal_violation) = (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
-        let mut safety_margin = Vec::new();
-        let mut compat_margin = Vec::new();
+        out.safety_margin.clear();
+        out.compat_margin.clear();
+        out.terminal.clear();
         let (mut guard_margin, mut guard_violation) = (f64::INFINITY, 0.0_f64);
         for (bi, blk) in spec.blocks.iter().enumerate() {
             let a = &blk.agent;
@@ -268,7 +330,7 @@ impl ConvexIteration {
             guard_margin = guard_margin.min(guard);
             safety = safety.max(-smallest);
             guard_violation = guard_violation.max(-guard);
-            safety_margin.push(smallest.min(soft));
+            out.safety_margin.push(smallest.min(soft));
             for k in 1..=tp {
                 for i in 0..nx {
                     let v = x[bi][k * nx + i];
@@ -283,7 +345,7 @@ impl ConvexIteration {
                 }
             }
             compat = compat.max(-slack);
-            compat_margin.push(slack);
+            out.compat_margin.push(slack);
         }
         for e in &spec.cost_edges {
             let a = &spec.blocks[e.block].agent;
@@ -294,7 +356,6 @@ impl ConvexIteration {
                 cost += q_norm_of(&a.q, y).powi(2);
             }
         }
-        let mut terminal = Vec::new();
         for (g, group) in spec.terminal.iter().enumerate() {
             let v = self.terminal_value(g, x, input);
             let excess = (v - input.beta[g]).max(0.0);
@@ -302,81 +363,83 @@ impl ConvexIteration {
                 Some(w) => cost += w * excess * excess,
                 None => terminal_violation = terminal_violation.max(excess),
             }
-            terminal.push(v);
+            out.terminal.push(v);
         }
-        Evaluation {
-            cost,
-            violations: [
-                (Group::Safety, safety.max(0.0)),
-                (Group::Guard, guard_violation),
-                (Group::StateBounds, bounds.max(0.0)),
-                (Group::Compatibility, compat.max(0.0)),
-                (Group::Terminal, terminal_violation),
-            ],
-            guard: guard_margin,
-            terminal,
-            safety_margin,
-            compat_margin,
-        }
+        out.cost = cost;
+        out.violations = [
+            (Group::Safety, safety.max(0.0)),
+            (Group::Guard, guard_violation),
+            (Group::StateBounds, bounds.max(0.0)),
+            (Group::Compatibility, compat.max(0.0)),
+            (Group::Terminal, terminal_violation),
+        ];
+        out.guard = guard_margin;
     }
 
     fn merit(&self, e: &Evaluation) -> f64 {
         e.cost + self.settings.merit_penalty * e.total_violation()
     }
 
-    /// Trust regions that contain each block's whole input box.
-    fn full_radius(&self) -> Vec<f64> {
-        let width = |b: &crate::program::Block| {
-            b.agent
-                .u_max
-                .iter()
-                .zip(&b.agent.u_min)
-                .map(|(h, l)| h - l)
-                .fold(0.0, f64::max)
-        };
-        self.program.spec.blocks.iter().map(width).collect()
-    }
-
-    fn clamp(&self, b: usize, u: &[f64]) -> Vec<f64> {
+    /// u clamped into block b's input box, written to `out`.
+    fn clamp_into(&self, b: usize, u: &[f64], out: &mut Vec<f64>) {
         let a = &self.program.spec.blocks[b].agent;
         let nu = a.nu();
-        u.iter()
-            .enumerate()
-            .map(|(i, v)| v.clamp(a.u_min[i % nu], a.u_max[i % nu]))
-            .collect()
+        out.clear();
+        out.extend(
+            u.iter()
+                .enumerate()
+                .map(|(i, v)| v.clamp(a.u_min[i % nu], a.u_max[i % nu])),
+        );
     }
 
     /// Solves the program for one step.
     pub fn solve(&mut self, input: &StepInput) -> Solution {
+        let mut out = Solution::default();
+        self.solve_into(input, &mut out);
+        out
+    }
+
+    /// Solves the program for one step into `out`, reusing its vectors and
+    /// the iteration's own: after the first step nothing here allocates but
+    /// Clarabel, once per conic solve (`tests/tests/step_allocations.rs`).
+    pub fn solve_into(&mut self, input: &StepInput, out: &mut Solution) {
         let finite = |v: &Vec<Vec<f64>>| v.iter().flatten().all(|x| x.is_finite());
         if !(finite(&input.x0) && finite(&input.targets) && finite(&input.estimates) && finite(&input.u_guess)) {
             let why = "non-finite data received (a state or a neighbour's estimate is NaN or infinite)";
-            return self.failure(input, SolveStatus::SolverFailure(why.into()));
+            *out = self.failure(input, SolveStatus::SolverFailure(why.into()));
+            return;
         }
         let nb = self.program.spec.blocks.len();
-        let mut ubar: Vec<Vec<f64>> = (0..nb).map(|b| self.clamp(b, &input.u_guess[b])).collect();
-        let mut xbar: Vec<Vec<f64>> = (0..nb).map(|b| self.rollout(b, &input.x0[b], &ubar[b])).collect();
+        let mut it = std::mem::take(&mut self.iterates);
         let mut work = std::mem::take(&mut self.work);
+        for v in [&mut it.ubar, &mut it.xbar, &mut it.u_new, &mut it.x_new] {
+            v.resize_with(nb, Vec::new);
+        }
+        for b in 0..nb {
+            self.clamp_into(b, &input.u_guess[b], &mut it.ubar[b]);
+            self.rollout_into(b, &input.x0[b], &it.ubar[b], &mut it.xbar[b]);
+        }
         // Avoidance rows hard first (`program.rs`).
         self.program.soften_avoidance(false);
-        let mut current = self.evaluate(&mut work, &ubar, &xbar, input);
-        let full = self.full_radius();
+        self.evaluate(&mut work, &it.ubar, &it.xbar, input, &mut it.current);
         let mut scale = 1.0;
-        let mut z = vec![0.0; self.program.n()];
+        it.z.resize(self.program.n(), 0.0);
         let mut solves = 0;
         let mut converged = false;
         let mut last_step = f64::INFINITY;
         let mut failure = None;
-        let (mut solver_seconds, mut assembly_seconds, mut solve_seconds) = (0.0, 0.0, Vec::new());
+        let (mut solver_seconds, mut assembly_seconds) = (0.0, 0.0);
+        out.solve_seconds.clear();
         while solves < self.settings.max_iterations {
-            let radius: Vec<f64> = full.iter().map(|r| r * scale).collect();
+            it.radius.clear();
+            it.radius.extend(self.full.iter().map(|r| r * scale));
             let assembly = Instant::now();
-            self.program.assemble(&ubar, &xbar, input, &radius);
+            self.program.assemble(&it.ubar, &it.xbar, input, &it.radius);
             let solving = Instant::now();
             assembly_seconds += (solving - assembly).as_secs_f64();
-            let status = self.program.solve(&mut z);
+            let status = self.program.solve(&mut it.z);
             let elapsed = solving.elapsed().as_secs_f64();
-            solve_seconds.push(elapsed);
+            out.solve_seconds.push(elapsed);
             solver_seconds += elapsed;
             solves += 1;
             match status {
@@ -388,7 +451,7 @@ impl ConvexIteration {
                 // Hard avoidance rows first; soft ones if that fails (`program.rs`).
                 ConicStatus::Infeasible | ConicStatus::Failed(_) if self.program.soften_avoidance(true) => continue,
                 ConicStatus::Infeasible => {
-                    let (group, detail) = self.diagnose(&ubar, &xbar, input);
+                    let (group, detail) = self.diagnose(&it.ubar, &it.xbar, input);
                     failure = Some(SolveStatus::Infeasible { group, detail });
                     break;
                 }
@@ -401,35 +464,32 @@ impl ConvexIteration {
                     break;
                 }
             }
-            let u_new: Vec<Vec<f64>> = (0..nb)
-                .map(|b| self.clamp(b, &z[self.program.input_columns(b)]))
-                .collect();
-            let x_new: Vec<Vec<f64>> = (0..nb).map(|b| self.rollout(b, &input.x0[b], &u_new[b])).collect();
-            let candidate = self.evaluate(&mut work, &u_new, &x_new, input);
-            let step = u_new
-                .iter()
-                .flatten()
-                .zip(ubar.iter().flatten())
+            for b in 0..nb {
+                self.clamp_into(b, &it.z[self.program.input_columns(b)], &mut it.u_new[b]);
+                self.rollout_into(b, &input.x0[b], &it.u_new[b], &mut it.x_new[b]);
+            }
+            self.evaluate(&mut work, &it.u_new, &it.x_new, input, &mut it.candidate);
+            let step = (it.u_new.iter().flatten().zip(it.ubar.iter().flatten()))
                 .map(|(n, o)| (n - o).abs())
                 .fold(0.0, f64::max);
-            let (m_new, m_old) = (self.merit(&candidate), self.merit(&current));
+            let (m_new, m_old) = (self.merit(&it.candidate), self.merit(&it.current));
             // Real-time iteration: the first step is taken as it is; more
             // solves follow only while the rollout violates a constraint.
             let rti_step = self.settings.real_time && solves == 1;
             if m_new <= m_old + 1e-9 * (1.0 + m_old.abs()) || rti_step {
-                ubar = u_new;
-                xbar = x_new;
-                current = candidate;
+                std::mem::swap(&mut it.ubar, &mut it.u_new);
+                std::mem::swap(&mut it.xbar, &mut it.x_new);
+                std::mem::swap(&mut it.current, &mut it.candidate);
                 last_step = step;
                 scale = (2.0 * scale).min(1.0);
                 let rti_done =
-                    self.settings.real_time && current.total_violation() <= self.settings.feasibility_tolerance;
+                    self.settings.real_time && it.current.total_violation() <= self.settings.feasibility_tolerance;
                 if step < self.settings.step_tolerance || self.exact || rti_done {
                     converged = true;
                     break;
                 }
             } else {
-                let widest = full.iter().copied().fold(0.0, f64::max).max(f64::MIN_POSITIVE);
+                let widest = self.full.iter().copied().fold(0.0, f64::max).max(f64::MIN_POSITIVE);
                 scale = 0.25 * step / widest;
                 if 0.25 * step < self.settings.step_tolerance {
                     // The linearisation cannot improve further at this resolution.
@@ -440,19 +500,16 @@ impl ConvexIteration {
             }
         }
         self.work = work;
-        let status = failure.unwrap_or_else(|| self.classify(&current, converged, last_step, solves));
-        Solution {
-            u: ubar,
-            x: xbar,
-            terminal: current.terminal,
-            status,
-            solves,
-            solver_seconds,
-            assembly_seconds,
-            solve_seconds,
-            safety_margin: current.safety_margin,
-            compat_margin: current.compat_margin,
-        }
+        out.status = failure.unwrap_or_else(|| self.classify(&it.current, converged, last_step, solves));
+        out.u.clone_from(&it.ubar);
+        out.x.clone_from(&it.xbar);
+        out.terminal.clone_from(&it.current.terminal);
+        out.solves = solves;
+        out.solver_seconds = solver_seconds;
+        out.assembly_seconds = assembly_seconds;
+        out.safety_margin.clone_from(&it.current.safety_margin);
+        out.compat_margin.clone_from(&it.current.compat_margin);
+        self.iterates = it;
     }
 
     /// A solution that applies nothing new: the guess, with a failure status.
@@ -500,7 +557,6 @@ impl ConvexIteration {
     /// Names the constraint group that makes the linearised program infeasible
     /// (the first whose relaxation restores feasibility), with a detail.
     fn diagnose(&mut self, ubar: &[Vec<f64>], xbar: &[Vec<f64>], input: &StepInput) -> (String, String) {
-        let full = self.full_radius();
         let safety = self.program.spec.blocks[0].safety;
         let mut z = vec![0.0; self.program.n()];
         for group in [
@@ -510,7 +566,7 @@ impl ConvexIteration {
             Group::Guard,
             Group::StateBounds,
         ] {
-            self.program.assemble(ubar, xbar, input, &full);
+            self.program.assemble(ubar, xbar, input, &self.full);
             let saved = self.program.relax(group);
             let status = self.program.solve(&mut z);
             self.program.restore(saved);

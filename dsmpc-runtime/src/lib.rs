@@ -24,7 +24,7 @@ mod simulation;
 mod sparse;
 pub mod table;
 
-pub use controllers::distributed::Distributed;
+pub use controllers::distributed::{agent_program, Distributed};
 pub use controllers::{run as run_controller, Controller};
 pub use convex_iteration::{ConvexIteration, ScpSettings, Solution, SolveStatus};
 pub use describe::{describe_model, describe_problem};

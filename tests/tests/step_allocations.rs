@@ -1,19 +1,113 @@
-//! How many heap allocations one DSMPC round makes after warm-up: a report
-//! for the performance notes (the hot loop is not allocation-free yet; see
-//! BENCHMARKS.md for what remains).
-//! `cargo test --release -p dsmpc-tests --test step_allocations -- --ignored --nocapture`
+//! Heap allocations of the hot loop, counted with a counting allocator:
+//! one agent's step (convex iterations: assembly, conic solves, rollouts,
+//! evaluations) after warm-up allocates only what Clarabel allocates, once
+//! per conic solve; and a report of a whole DSMPC round (which also builds
+//! the step inputs, exchanges estimates and records the run).
+//! `cargo test --release -p dsmpc-tests --test step_allocations -- --include-ignored --nocapture`
 
 mod common;
 
-use dsmpc::{Distributed, RunSettings, SafetyForm};
+use dsmpc::generate::{swarm, SwarmSpec};
+use dsmpc::{agent_program, ConvexIteration, Distributed, RunSettings, SafetyForm, ScpSettings, Solution, StepInput};
 mod counting;
 
 use counting::ALLOCATIONS;
 use std::sync::atomic::Ordering;
+use std::sync::Mutex;
+
+/// The tests of this file count one global allocator: one at a time.
+static SERIAL: Mutex<()> = Mutex::new(());
+
+/// Agent i in closed loop on its own, the agents it hears from or avoids
+/// held at their initial states, through `solve_into`: allocations and conic
+/// solves over 20 steps after five warm-up steps.
+fn allocations_per_conic_solve(p: &dsmpc::Problem, i: usize, settings: ScpSettings) -> (usize, usize) {
+    let (tp, a) = (p.tuning.tp, &p.agents[i]);
+    let (nx, nu) = (a.nx(), a.nu());
+    let held = |x: &[f64]| -> Vec<f64> { (0..=tp).flat_map(|_| x.iter().copied()).collect() };
+    let start = dsmpc::Run::start(p);
+    let mut targets: Vec<Vec<f64>> = p
+        .in_edges(i)
+        .map(|e| held(&dsmpc::node_state(p, &start, e.from, 0)))
+        .collect();
+    let in_degree = targets.len();
+    targets.extend(a.avoided_only(in_degree).into_iter().map(|j| held(&p.agents[j].x0)));
+    let reach = (a.barriers.iter())
+        .filter_map(|b| b.neighbour.map(|n| (b, &p.agents[n.agent])))
+        .map(|(b, other)| dsmpc::guard::of_neighbour(b, other, &other.x0, 0))
+        .collect();
+    let mut input = StepInput {
+        x0: vec![a.x0.clone()],
+        u_guess: vec![vec![0.0; tp * nu]],
+        targets,
+        estimates: vec![held(&a.x0)],
+        eta: vec![f64::INFINITY],
+        u_ref: vec![vec![0.0; tp * nu]],
+        beta: vec![1e3],
+        reach: vec![reach],
+    };
+    let mut solver = ConvexIteration::new(agent_program(p, i, SafetyForm::Dhcbf), settings);
+    let mut out = Solution::default();
+    let (mut allocations, mut solves) = (0, 0);
+    for step in 0..25 {
+        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        solver.solve_into(&input, &mut out);
+        if step >= 5 {
+            allocations += ALLOCATIONS.load(Ordering::SeqCst) - before;
+            solves += out.solves;
+        }
+        assert!(out.status.is_usable(), "step {step}: {}", out.status.describe());
+        // Receding horizon: apply u(0), start from the shifted plan.
+        input.x0[0].copy_from_slice(&out.x[0][nx..2 * nx]);
+        let u = &mut input.u_guess[0];
+        u.copy_from_slice(&out.u[0]);
+        u.rotate_left(nu);
+    }
+    (allocations, solves)
+}
+
+#[test]
+fn an_agent_step_allocates_only_inside_clarabel() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut rti = ScpSettings::default();
+    rti.real_time = true;
+    rti.conic = dsmpc::ConicSettings::fast();
+    // paper-3v's first agent (an obstacle), and the middle agent of a
+    // generated swarm (obstacles, inter-agent avoidance with guard rows).
+    let paper = common::scenario("paper-3v.toml");
+    let spec = SwarmSpec {
+        agents: 9,
+        obstacles: 3,
+        seed: 1,
+        tp: 5,
+        steps: 30,
+    };
+    let swarm = dsmpc::parse_scenario(&swarm(&spec), "swarm", &dsmpc::catalog()).unwrap_or_else(|e| panic!("{e}"));
+    assert!(swarm.agents[4].barriers.iter().any(|b| b.neighbour.is_some()));
+    for (problem, i) in [(&paper, 0), (&swarm, 4)] {
+        for (label, settings) in [
+            ("converged", ScpSettings::default()),
+            ("real-time iteration", rti.clone()),
+        ] {
+            let (allocations, solves) = allocations_per_conic_solve(problem, i, settings);
+            println!(
+                "{}, {label}: {allocations} allocations in {solves} conic solves",
+                problem.name
+            );
+            // Clarabel 0.11 allocates once per solve() (it refills the map of
+            // its iteration sub-timers); everything of ours reuses its buffers.
+            assert_eq!(
+                allocations, solves,
+                "{label}: allocations beyond Clarabel's one per solve"
+            );
+        }
+    }
+}
 
 #[test]
 #[ignore = "a report, not a check"]
 fn allocations_per_round() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let p = common::scenario("paper-3v.toml");
     for (label, rti) in [("converged", false), ("real-time iteration", true)] {
         let mut settings = RunSettings::default();
@@ -22,12 +116,12 @@ fn allocations_per_round() {
         for _ in 0..5 {
             d.step();
         }
-        let before = ALLOCATIONS.load(Ordering::Relaxed);
+        let before = ALLOCATIONS.load(Ordering::SeqCst);
         let rounds = 20;
         for _ in 0..rounds {
             d.step();
         }
-        let per_round = (ALLOCATIONS.load(Ordering::Relaxed) - before) as f64 / rounds as f64;
+        let per_round = (ALLOCATIONS.load(Ordering::SeqCst) - before) as f64 / rounds as f64;
         println!(
             "{label}: {per_round:.0} allocations per round of 3 agents ({:.0} per agent step)",
             per_round / 3.0

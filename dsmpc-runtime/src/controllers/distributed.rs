@@ -30,7 +30,7 @@ use std::time::Instant;
 const RHO_WEIGHT: f64 = 1.0;
 
 /// Agent i's program: its neighbours are targets 0.. in edge order.
-fn agent_program(problem: &Problem, i: usize, safety: SafetyForm) -> ProgramSpec {
+pub fn agent_program(problem: &Problem, i: usize, safety: SafetyForm) -> ProgramSpec {
     let edges: Vec<(Other, Vec<f64>)> = problem
         .in_edges(i)
         .enumerate()
