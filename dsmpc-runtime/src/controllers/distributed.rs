@@ -118,6 +118,8 @@ pub struct Distributed<'p> {
     problem: &'p Problem,
     settings: RunSettings,
     solvers: Vec<ConvexIteration>,
+    /// Each agent's last solution and its wall time, overwritten in place.
+    results: Vec<(Solution, f64)>,
     estimates: Estimates,
     /// The last estimate sets, newest first, for delayed communication.
     history: VecDeque<Estimates>,
@@ -136,6 +138,7 @@ impl<'p> Distributed<'p> {
             problem,
             settings: settings.clone(),
             solvers,
+            results: vec![(Solution::default(), 0.0); problem.agents.len()],
             estimates: Estimates::initial(problem),
             history: VecDeque::from([Estimates::initial(problem)]),
             v_prev: vec![None; problem.agents.len()],
@@ -153,8 +156,9 @@ impl<'p> Distributed<'p> {
         let n = problem.agents.len();
         let (tp, lambda) = (problem.tuning.tp, problem.tuning.lambda);
         let t = self.run.steps();
-        let (solvers, estimates, v_prev, run, history) = (
+        let (solvers, results, estimates, v_prev, run, history) = (
             &mut self.solvers,
+            &mut self.results,
             &mut self.estimates,
             &mut self.v_prev,
             &mut self.run,
@@ -194,37 +198,38 @@ impl<'p> Distributed<'p> {
                 input
             })
             .collect();
-        let results: Vec<(Solution, f64)> = solvers
+        solvers
             .par_iter_mut()
+            .zip(results.par_iter_mut())
             .zip(&inputs)
             .enumerate()
-            .map(|(i, (solver, input))| {
+            .for_each(|(i, ((solver, (solution, seconds)), input))| {
                 let start = Instant::now();
                 let fault = settings
                     .faults
                     .iter()
                     .find(|f| f.step == t && f.agent == i)
                     .map(|f| f.kind);
-                let solution = match fault {
-                    None => solver.solve(input),
+                match fault {
+                    None => solver.solve_into(input, solution),
                     Some(FaultKind::IterationLimit) => {
-                        solver.failure(input, SolveStatus::IterationLimit { violation: f64::NAN })
+                        *solution = solver.failure(input, SolveStatus::IterationLimit { violation: f64::NAN })
                     }
                     Some(FaultKind::NanEstimate) => {
                         let mut corrupted = input.clone();
                         if let Some(first) = corrupted.targets.first_mut() {
                             first.iter_mut().for_each(|v| *v = f64::NAN);
                         }
-                        solver.solve(&corrupted)
+                        solver.solve_into(&corrupted, solution)
                     }
                     Some(FaultKind::MissingEstimate) => {
                         let why = "no estimate received from the neighbours this round";
-                        solver.failure(input, SolveStatus::SolverFailure(why.into()))
+                        *solution = solver.failure(input, SolveStatus::SolverFailure(why.into()))
                     }
-                };
-                (solution, start.elapsed().as_secs_f64())
-            })
-            .collect();
+                }
+                *seconds = start.elapsed().as_secs_f64();
+            });
+        let results = &*results;
 
         // Each agent's plan: its solution, or (fallback mode) its shifted previous plan.
         let mut plans: Vec<(Vec<f64>, Vec<f64>, f64)> = Vec::with_capacity(n);
