@@ -158,7 +158,7 @@ struct SolverArgs {
     /// while the rollout violates a constraint).
     #[arg(long)]
     rti: bool,
-    /// The measured fast solver settings (tolerances 1e-5, no iterative refinement).
+    /// The measured fast solver settings (tolerances 1e-4, no iterative refinement).
     #[arg(long)]
     fast: bool,
     /// Clarabel's gap and feasibility tolerances (default 1e-8).

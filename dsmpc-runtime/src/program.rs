@@ -168,19 +168,21 @@ impl Default for ConicSettings {
 }
 
 impl ConicSettings {
-    /// Chosen by measurement on paper-3v and paper-3v-b (Tp = 5): tolerances
-    /// 1e-5 without iterative refinement cut the solve time by 2.4x
-    /// (317 -> 132 us) and change cost by < 0.02 %, min d and max r by < 1e-3
-    /// (BENCHMARKS.md; tested). Refinement off at 1e-8 stalls ("insufficient progress").
-    /// Equilibration stays on: off, a 1000-agent swarm's solves take 168
-    /// instead of 220-229 us, but paper-3v-b's max r moves by 0.024, outside
-    /// the tested 0.02 (`--no-equilibration` offers it).
+    /// Chosen by measurement (BENCHMARKS.md; tested): tolerances 1e-4
+    /// without iterative refinement. Converged on paper-3v and paper-3v-b
+    /// (Tp = 5) they change cost by < 0.01 %, min d by < 1e-4 and max r by
+    /// < 1e-3 against the tight run; a 100-agent swarm's closed loop keeps
+    /// min d, the smallest agent distance and max r to 1e-4. Refinement off at
+    /// 1e-8 stalls ("insufficient progress"). Equilibration stays on: off, a
+    /// swarm's solves are about 12 % faster and real-time iteration stays as
+    /// close to the tight run (tested), but converged paper-3v-b moves by
+    /// more (cost +0.08 %, three inexact solves).
     pub fn fast() -> Self {
         ConicSettings {
             max_iter: 100,
-            tol_gap_abs: 1e-5,
-            tol_gap_rel: 1e-5,
-            tol_feas: 1e-5,
+            tol_gap_abs: 1e-4,
+            tol_gap_rel: 1e-4,
+            tol_feas: 1e-4,
             iterative_refinement: false,
             equilibrate: true,
         }

@@ -208,27 +208,25 @@ fn results_do_not_depend_on_the_thread_count() {
     assert_eq!(one.inputs, two.inputs);
 }
 
-/// The fast solver settings (tolerances 1e-5, no iterative refinement) and
-/// real-time iteration keep the closed loop within stated tolerances of the
+/// The fast solver settings (tolerances 1e-4, no iterative refinement) and
+/// real-time iteration, also without equilibration (the swarm benchmark's
+/// fastest choice), keep the closed loop within stated tolerances of the
 /// tight converged run: cost within 0.5 %, min d within 2e-3, max r within 2e-2.
 #[test]
 fn fast_settings_and_real_time_iteration_stay_close_to_the_tight_run() {
     for name in ["paper-3v.toml", "paper-3v-b.toml"] {
         let p = scenario(name);
         let tight = Metrics::of(&p, &run_dsmpc(&p, &RunSettings::default()), "dsmpc", None, None);
-        for rti in [false, true] {
+        for (rti, equilibrate) in [(false, true), (true, true), (true, false)] {
             let mut settings = RunSettings::default();
             settings.scp.conic = dsmpc::ConicSettings::fast();
+            settings.scp.conic.equilibrate = equilibrate;
             settings.scp.real_time = rti;
             let run = run_dsmpc(&p, &settings);
-            assert_eq!(run.outcome, Outcome::Completed, "{name} rti={rti}");
-            assert!(
-                min_invariant_psi(&run) >= -1e-6,
-                "{name} rti={rti}: {}",
-                min_invariant_psi(&run)
-            );
+            let label = format!("{name} rti={rti} equilibrate={equilibrate}");
+            assert_eq!(run.outcome, Outcome::Completed, "{label}");
+            assert!(min_invariant_psi(&run) >= -1e-6, "{label}: {}", min_invariant_psi(&run));
             let m = Metrics::of(&p, &run, "dsmpc", None, None);
-            let label = format!("{name} rti={rti}");
             assert!(
                 (m.cost.unwrap() / tight.cost.unwrap() - 1.0).abs() < 5e-3,
                 "{label}: cost {:?} vs {:?}",
