@@ -1,12 +1,13 @@
-//! criterion benchmarks: generated functions, one convex solve, one agent
-//! step, one round of N = 3, 100 and 1000 agents.
+//! criterion benchmarks: generated functions, one agent step (with
+//! real-time iteration: one convex solve), one round of paper-3v and of
+//! N = 3, 100 and 1000 swarm agents.
 //!
 //! `cargo bench --bench dsmpc`; `dsmpc bench` prints the end-to-end figures.
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use dsmpc::models::barriers::paper_vehicle::circle;
 use dsmpc::models::paper_vehicle;
-use dsmpc::{Distributed, Problem, RunSettings, SafetyForm};
+use dsmpc::{agent_program, ConvexIteration, Distributed, Problem, RunSettings, SafetyForm, Solution};
 use std::hint::black_box;
 use std::path::Path;
 
@@ -60,6 +61,25 @@ fn fast_rti() -> RunSettings {
     s
 }
 
+/// One agent's step on its own (`dsmpc::bench::isolated_input`): with
+/// real-time iteration it is one conic solve plus its assembly and rollouts.
+fn agent_steps(c: &mut Criterion) {
+    let problem = paper_3v();
+    let input = dsmpc::bench::isolated_input(&problem, 0);
+    for (label, settings) in [
+        ("real-time iteration, fast settings", fast_rti()),
+        ("converged, tight settings", RunSettings::default()),
+    ] {
+        let mut solver = ConvexIteration::new(agent_program(&problem, 0, SafetyForm::Dhcbf), settings.scp);
+        let mut out = Solution::default();
+        solver.solve_into(&input, &mut out);
+        assert!(out.status.is_usable(), "{}", out.status.describe());
+        c.bench_function(&format!("paper-3v agent step, {label}"), |bench| {
+            bench.iter(|| solver.solve_into(black_box(&input), &mut out))
+        });
+    }
+}
+
 fn solves(c: &mut Criterion) {
     let problem = paper_3v();
     let rti = fast_rti();
@@ -88,5 +108,5 @@ fn rounds(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, generated, solves, rounds);
+criterion_group!(benches, generated, agent_steps, solves, rounds);
 criterion_main!(benches);

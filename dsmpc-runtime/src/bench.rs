@@ -2,7 +2,8 @@
 
 use crate::controllers::{run as run_controller, Controller};
 use crate::problem::Problem;
-use crate::simulation::RunSettings;
+use crate::program::StepInput;
+use crate::simulation::{node_state, Run, RunSettings};
 use serde::Serialize;
 use std::time::Instant;
 
@@ -30,6 +31,38 @@ pub struct BenchReport {
     /// Whole run, wall time (s).
     pub wall_s: f64,
     pub status: String,
+}
+
+/// Agent i's step input with every agent it hears from or avoids held at its
+/// initial state (no compatibility bound, a loose terminal bound): one
+/// agent's step measured on its own, without a round around it.
+pub fn isolated_input(problem: &Problem, i: usize) -> StepInput {
+    let (tp, a) = (problem.tuning.tp, &problem.agents[i]);
+    let held = |x: &[f64]| -> Vec<f64> { (0..=tp).flat_map(|_| x.iter().copied()).collect() };
+    let start = Run::start(problem);
+    let mut targets: Vec<Vec<f64>> = (problem.in_edges(i))
+        .map(|e| held(&node_state(problem, &start, e.from, 0)))
+        .collect();
+    let in_degree = targets.len();
+    targets.extend(
+        a.avoided_only(in_degree)
+            .into_iter()
+            .map(|j| held(&problem.agents[j].x0)),
+    );
+    let reach = (a.barriers.iter())
+        .filter_map(|b| b.neighbour.map(|n| (b, &problem.agents[n.agent])))
+        .map(|(b, other)| crate::guard::of_neighbour(b, other, &other.x0, 0))
+        .collect();
+    StepInput {
+        x0: vec![a.x0.clone()],
+        u_guess: vec![vec![0.0; tp * a.nu()]],
+        targets,
+        estimates: vec![held(&a.x0)],
+        eta: vec![f64::INFINITY],
+        u_ref: vec![vec![0.0; tp * a.nu()]],
+        beta: vec![1e3],
+        reach: vec![reach],
+    }
 }
 
 fn percentile(sorted: &[f64], p: f64) -> f64 {

@@ -8,7 +8,7 @@
 mod common;
 
 use dsmpc::generate::{swarm, SwarmSpec};
-use dsmpc::{agent_program, ConvexIteration, Distributed, RunSettings, SafetyForm, ScpSettings, Solution, StepInput};
+use dsmpc::{agent_program, ConvexIteration, Distributed, RunSettings, SafetyForm, ScpSettings, Solution};
 mod counting;
 
 use counting::ALLOCATIONS;
@@ -22,30 +22,8 @@ static SERIAL: Mutex<()> = Mutex::new(());
 /// held at their initial states, through `solve_into`: allocations and conic
 /// solves over 20 steps after five warm-up steps.
 fn allocations_per_conic_solve(p: &dsmpc::Problem, i: usize, settings: ScpSettings) -> (usize, usize) {
-    let (tp, a) = (p.tuning.tp, &p.agents[i]);
-    let (nx, nu) = (a.nx(), a.nu());
-    let held = |x: &[f64]| -> Vec<f64> { (0..=tp).flat_map(|_| x.iter().copied()).collect() };
-    let start = dsmpc::Run::start(p);
-    let mut targets: Vec<Vec<f64>> = p
-        .in_edges(i)
-        .map(|e| held(&dsmpc::node_state(p, &start, e.from, 0)))
-        .collect();
-    let in_degree = targets.len();
-    targets.extend(a.avoided_only(in_degree).into_iter().map(|j| held(&p.agents[j].x0)));
-    let reach = (a.barriers.iter())
-        .filter_map(|b| b.neighbour.map(|n| (b, &p.agents[n.agent])))
-        .map(|(b, other)| dsmpc::guard::of_neighbour(b, other, &other.x0, 0))
-        .collect();
-    let mut input = StepInput {
-        x0: vec![a.x0.clone()],
-        u_guess: vec![vec![0.0; tp * nu]],
-        targets,
-        estimates: vec![held(&a.x0)],
-        eta: vec![f64::INFINITY],
-        u_ref: vec![vec![0.0; tp * nu]],
-        beta: vec![1e3],
-        reach: vec![reach],
-    };
+    let (nx, nu) = (p.agents[i].nx(), p.agents[i].nu());
+    let mut input = dsmpc::bench::isolated_input(p, i);
     let mut solver = ConvexIteration::new(agent_program(p, i, SafetyForm::Dhcbf), settings);
     let mut out = Solution::default();
     let (mut allocations, mut solves) = (0, 0);
