@@ -260,6 +260,8 @@ struct GroupIndex {
     row: usize,
     /// Columns of w = [x_b(Tp); x_o(Tp) of variable others].
     columns: Vec<usize>,
+    /// Where each column's value sits in the rollouts: (block, index into x(0..=Tp)).
+    rollout_entries: Vec<(usize, usize)>,
     linear: [Vec<Slot>; 2],
     /// v(y) = c + g'y + 1/2 y'Hy of the block's Lyapunov function.
     lyap: (f64, DVector<f64>, DMatrix<f64>),
@@ -304,6 +306,8 @@ struct Work {
     /// q and b of the step z - origin.
     step_q: Vec<f64>,
     step_b: Vec<f64>,
+    /// A terminal group's columns at the linearisation point.
+    wbar: Vec<f64>,
 }
 
 /// F with F'F = M for a symmetric positive semidefinite M.
@@ -573,19 +577,26 @@ impl Program {
             }
         }
 
-        // Terminal groups: [(1 + t)/2; (1 - t)/2; F w], t = beta + rho - q_w'w - c0.
+        // Terminal groups: [(1 + t)/2; (1 - t)/2; F (w - wbar)] with
+        // t = beta + rho - v(wbar) - grad v(wbar)'(w - wbar) (`assemble_terminal`).
         let mut groups = Vec::new();
         for (g, rho) in spec.terminal.iter().zip(&rho_cols) {
             let a = &spec.blocks[g.block].agent;
             let nx = a.nx();
             let mut starts = vec![x_col(g.block, tp, 0)];
+            let mut start_blocks = vec![g.block];
             for (o, _) in &g.edges {
-                if let Some(c) = other_terminal(*o) {
+                if let (Some(c), Other::Block(j)) = (other_terminal(*o), o) {
                     if !starts.contains(&c) {
                         starts.push(c);
+                        start_blocks.push(*j);
                     }
                 }
             }
+            let rollout_entries = start_blocks
+                .iter()
+                .flat_map(|&j| (0..nx).map(move |i| (j, tp * nx + i)))
+                .collect();
             let columns: Vec<usize> = starts.iter().flat_map(|s| *s..*s + nx).collect();
             let (mut grad, mut hess) = (vec![0.0; nx], vec![0.0; nx * nx]);
             let c = a
@@ -622,6 +633,7 @@ impl Program {
             groups.push(GroupIndex {
                 row,
                 columns,
+                rollout_entries,
                 linear,
                 lyap: (c, DVector::from_vec(grad), h),
                 hessian: pw,
@@ -891,21 +903,13 @@ impl Program {
         let nx = self.blocks[g.block].nx;
         let (c, grad, h) = &gidx.lyap;
         let Work {
-            fx: q_w,
-            gx: ce,
-            params: wbar,
-            ..
+            fx: q_w, gx: ce, wbar, ..
         } = &mut self.work;
         q_w.clear();
         q_w.resize(gidx.columns.len(), 0.0);
         ce.resize(nx, 0.0);
         wbar.clear();
-        for &col in &gidx.columns {
-            let (j, blk) = (self.blocks.iter().enumerate())
-                .find(|(_, b)| (b.x..b.x + tp * b.nx).contains(&col))
-                .expect("terminal columns are states");
-            wbar.push(xbar[j][blk.nx + col - blk.x]);
-        }
+        wbar.extend(gidx.rollout_entries.iter().map(|&(j, k)| xbar[j][k]));
         let mut c0 = 0.0;
         for (o, offset) in &g.edges {
             ce.copy_from_slice(offset);
