@@ -26,6 +26,7 @@ fn swarm(agents: usize) -> Problem {
         seed: 1,
         tp: 5,
         steps: 10,
+        formation: dsmpc::generate::Formation::Grid,
     };
     dsmpc::parse_scenario(&dsmpc::generate::swarm(&spec), "swarm", &dsmpc::catalog()).expect("swarm loads")
 }

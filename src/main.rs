@@ -42,10 +42,12 @@ enum Command {
 
 #[derive(Subcommand)]
 enum GenKind {
-    /// A grid formation following a leader through an obstacle field.
+    /// A grid, ring or line formation following a leader through an obstacle field.
     Swarm {
         #[arg(long, default_value_t = 100)]
         agents: usize,
+        #[arg(long, value_enum, default_value = "grid")]
+        formation: Formation,
         #[arg(long, default_value_t = 10)]
         obstacles: usize,
         #[arg(long, default_value_t = 1)]
@@ -114,6 +116,27 @@ impl Controller {
             Controller::ClfCbf => dsmpc::Controller::ClfCbf,
             Controller::ClfCbfRelaxed => dsmpc::Controller::ClfCbfRelaxed,
             Controller::Centralized => dsmpc::Controller::Centralized,
+        }
+    }
+}
+
+/// The shapes of `dsmpc gen swarm`.
+#[derive(Clone, Copy, ValueEnum)]
+enum Formation {
+    /// Rows of sqrt(N) agents along the way.
+    Grid,
+    /// A circle around the leader.
+    Ring,
+    /// A single file behind the leader.
+    Line,
+}
+
+impl Formation {
+    fn runtime(self) -> dsmpc::generate::Formation {
+        match self {
+            Formation::Grid => dsmpc::generate::Formation::Grid,
+            Formation::Ring => dsmpc::generate::Formation::Ring,
+            Formation::Line => dsmpc::generate::Formation::Line,
         }
     }
 }
@@ -215,6 +238,7 @@ fn main() -> ExitCode {
             kind:
                 GenKind::Swarm {
                     agents,
+                    formation,
                     obstacles,
                     seed,
                     tp,
@@ -228,6 +252,7 @@ fn main() -> ExitCode {
                 seed,
                 tp,
                 steps,
+                formation: formation.runtime(),
             };
             std::fs::write(&out, dsmpc::generate::swarm(&spec)).map_err(|e| format!("{}: {e}", out.display()))
         }
@@ -315,6 +340,7 @@ fn bench(args: BenchArgs) -> Result<(), String> {
                 seed: 1,
                 tp: args.tp,
                 steps: args.steps,
+                formation: dsmpc::generate::Formation::Grid,
             };
             dsmpc::parse_scenario(&dsmpc::generate::swarm(&spec), "generated swarm", &dsmpc::catalog())
                 .map_err(|e| e.to_string())?

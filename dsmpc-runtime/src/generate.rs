@@ -1,5 +1,6 @@
 //! Scenario generators: `dsmpc gen swarm` writes a valid scenario file for
-//! scale tests (a grid formation following a leader through an obstacle field).
+//! scale tests (a grid, ring or line formation following a leader through an
+//! obstacle field).
 
 use std::fmt::Write as _;
 
@@ -25,6 +26,22 @@ impl Rng {
     }
 }
 
+/// The shape of a generated formation, and who follows whom in it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Formation {
+    /// Rows of ceil(sqrt(N)) along the way: the first row follows the leader
+    /// and its left neighbour, every other agent the agents left of it, ahead
+    /// of it and ahead-right.
+    #[default]
+    Grid,
+    /// A circle around the leader: each agent follows its two neighbours on
+    /// the ring, every eighth agent the leader too.
+    Ring,
+    /// A single file along the way: each agent follows the two ahead of it
+    /// (the first two the leader too).
+    Line,
+}
+
 /// Parameters of a generated swarm.
 #[derive(Clone, Debug)]
 pub struct SwarmSpec {
@@ -33,6 +50,80 @@ pub struct SwarmSpec {
     pub seed: u64,
     pub tp: usize,
     pub steps: usize,
+    pub formation: Formation,
+}
+
+/// Agent i's offset from the leader and the agents it follows (`None`: the leader).
+fn layout(formation: Formation, n: usize) -> (Vec<(f64, f64)>, Vec<Vec<Option<usize>>>) {
+    let agent = |j: usize| Some(j);
+    match formation {
+        Formation::Grid => {
+            let cols = (n as f64).sqrt().ceil() as usize;
+            // Column c to the right, row r behind.
+            let offsets = (0..n)
+                .map(|i| ((i % cols) as f64 * SPACING, -((i / cols) as f64) * SPACING))
+                .collect();
+            let sources = (0..n)
+                .map(|i| {
+                    let (r, c) = (i / cols, i % cols);
+                    let mut from = Vec::new();
+                    if r == 0 {
+                        from.push(None);
+                    }
+                    if c > 0 {
+                        from.push(agent(i - 1));
+                    }
+                    if r > 0 {
+                        from.push(agent(i - cols));
+                        if c + 1 < cols {
+                            from.push(agent(i - cols + 1));
+                        }
+                    }
+                    from
+                })
+                .collect();
+            (offsets, sources)
+        }
+        Formation::Ring => {
+            // Neighbours on the ring SPACING apart (at least 1 m from the leader).
+            let radius = (n as f64 * SPACING / std::f64::consts::TAU).max(SPACING);
+            let offsets = (0..n)
+                .map(|i| {
+                    let a = i as f64 / n as f64 * std::f64::consts::TAU;
+                    (radius * a.cos(), radius * a.sin())
+                })
+                .collect();
+            let sources = (0..n)
+                .map(|i| {
+                    let mut from: Vec<Option<usize>> = Vec::new();
+                    if i % 8 == 0 {
+                        from.push(None);
+                    }
+                    for j in [(i + n - 1) % n, (i + 1) % n] {
+                        if j != i && !from.contains(&agent(j)) {
+                            from.push(agent(j));
+                        }
+                    }
+                    from
+                })
+                .collect();
+            (offsets, sources)
+        }
+        Formation::Line => {
+            let offsets = (0..n).map(|i| (-((i + 1) as f64) * SPACING, 0.0)).collect();
+            let sources = (0..n)
+                .map(|i| {
+                    let mut from = Vec::new();
+                    if i < 2 {
+                        from.push(None);
+                    }
+                    from.extend((i.saturating_sub(2)..i).map(agent));
+                    from
+                })
+                .collect();
+            (offsets, sources)
+        }
+    }
 }
 
 /// Grid spacing of the formation (m) and the minimum inter-agent distance.
@@ -42,19 +133,21 @@ const MIN_DISTANCE: f64 = 0.3;
 const TRAVEL: f64 = 12.0;
 const SPEED: f64 = 0.3;
 
-/// A grid formation of paper vehicles following a moving leader through a
-/// field of circular obstacles, each agent receiving from two or three
-/// nearby agents (the first row from the leader), with inter-agent avoidance
+/// A formation of paper vehicles ([`Formation`]) following a moving leader
+/// through a field of circular obstacles, each agent receiving from two or
+/// three nearby agents (some from the leader), with inter-agent avoidance
 /// between neighbours. Returns the scenario as TOML.
 pub fn swarm(spec: &SwarmSpec) -> String {
     let n = spec.agents.max(1);
-    let cols = (n as f64).sqrt().ceil() as usize;
-    let rows = n.div_ceil(cols);
     let mut rng = Rng::new(spec.seed);
-    // Formation offsets from the leader: column c to the right, row r behind.
-    let offset = |i: usize| ((i % cols) as f64 * SPACING, -((i / cols) as f64) * SPACING);
-    let width = (cols - 1) as f64 * SPACING;
-    let depth = (rows - 1) as f64 * SPACING;
+    let (offsets, sources) = layout(spec.formation, n);
+    let offset = |i: usize| offsets[i];
+    // The formation's extent: obstacles go along the way, clear of its start and end.
+    let (x_min, x_max) =
+        (offsets.iter().map(|o| o.0)).fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| (l.min(x), h.max(x)));
+    let (y_min, y_max) =
+        (offsets.iter().map(|o| o.1)).fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), y| (l.min(y), h.max(y)));
+    let width = x_max - x_min;
 
     let mut s = String::new();
     let _ = writeln!(
@@ -80,7 +173,10 @@ pub fn swarm(spec: &SwarmSpec) -> String {
     while placed.len() < spec.obstacles && attempts < 100 * spec.obstacles.max(1) {
         attempts += 1;
         let r = rng.uniform(0.2, 0.4);
-        let (cx, cy) = (rng.uniform(2.0, TRAVEL + width - 2.0), rng.uniform(-depth, width));
+        let (cx, cy) = (
+            rng.uniform(x_min + 2.0, x_max + TRAVEL - 2.0),
+            rng.uniform(y_min, y_max + width),
+        );
         let clear = placed
             .iter()
             .all(|&(x, y, q)| ((x - cx).powi(2) + (y - cy).powi(2)).sqrt() > r + q + 0.8);
@@ -119,8 +215,6 @@ pub fn swarm(spec: &SwarmSpec) -> String {
         "[[leaders]]\nname = \"L\"\nwaypoints = [{{ t = 0.0, state = [0.0, 0.0, {SPEED}, 0.0] }}, {{ t = {end:.1}, state = [{TRAVEL}, 0.0, {SPEED}, 0.0] }}, {{ t = {:.1}, state = [{TRAVEL}, 0.0, 0.0, 0.0] }}]\n",
         end + 0.1
     );
-    // Edges: the first row follows the leader (and its left neighbour); every
-    // other agent follows the agents left of it, ahead of it and ahead-right.
     let edge = |s: &mut String, from: String, to: usize, d: (f64, f64)| {
         let _ = writeln!(
             s,
@@ -128,25 +222,16 @@ pub fn swarm(spec: &SwarmSpec) -> String {
             d.0, d.1
         );
     };
-    for i in 0..n {
-        let (r, c) = (i / cols, i % cols);
+    for (i, from) in sources.iter().enumerate() {
         let (ox, oy) = offset(i);
-        let mut sources: Vec<usize> = Vec::new();
-        if c > 0 {
-            sources.push(i - 1);
-        }
-        if r > 0 {
-            sources.push(i - cols);
-            if c + 1 < cols {
-                sources.push(i - cols + 1);
+        for j in from {
+            match j {
+                None => edge(&mut s, "L".into(), i, (ox, oy)),
+                Some(j) => {
+                    let (jx, jy) = offset(*j);
+                    edge(&mut s, format!("a{j}"), i, (ox - jx, oy - jy));
+                }
             }
-        }
-        if r == 0 {
-            edge(&mut s, "L".into(), i, (ox, oy));
-        }
-        for j in sources {
-            let (jx, jy) = offset(j);
-            edge(&mut s, format!("a{j}"), i, (ox - jx, oy - jy));
         }
     }
     s

@@ -59,6 +59,7 @@ fn an_agent_step_allocates_only_inside_clarabel() {
         seed: 1,
         tp: 5,
         steps: 30,
+        formation: dsmpc::generate::Formation::Grid,
     };
     let swarm = dsmpc::parse_scenario(&swarm(&spec), "swarm", &dsmpc::catalog()).unwrap_or_else(|e| panic!("{e}"));
     assert!(swarm.agents[4].barriers.iter().any(|b| b.neighbour.is_some()));
