@@ -53,8 +53,13 @@ pub struct SwarmSpec {
     pub formation: Formation,
 }
 
-/// Agent i's offset from the leader and the agents it follows (`None`: the leader).
-fn layout(formation: Formation, n: usize) -> (Vec<(f64, f64)>, Vec<Vec<Option<usize>>>) {
+/// Each agent's offset from the leader, and whom it follows (`None`: the leader).
+struct Layout {
+    offsets: Vec<(f64, f64)>,
+    sources: Vec<Vec<Option<usize>>>,
+}
+
+fn layout(formation: Formation, n: usize) -> Layout {
     let agent = |j: usize| Some(j);
     match formation {
         Formation::Grid => {
@@ -82,7 +87,7 @@ fn layout(formation: Formation, n: usize) -> (Vec<(f64, f64)>, Vec<Vec<Option<us
                     from
                 })
                 .collect();
-            (offsets, sources)
+            Layout { offsets, sources }
         }
         Formation::Ring => {
             // Neighbours on the ring SPACING apart (at least 1 m from the leader).
@@ -107,7 +112,7 @@ fn layout(formation: Formation, n: usize) -> (Vec<(f64, f64)>, Vec<Vec<Option<us
                     from
                 })
                 .collect();
-            (offsets, sources)
+            Layout { offsets, sources }
         }
         Formation::Line => {
             let offsets = (0..n).map(|i| (-((i + 1) as f64) * SPACING, 0.0)).collect();
@@ -121,7 +126,7 @@ fn layout(formation: Formation, n: usize) -> (Vec<(f64, f64)>, Vec<Vec<Option<us
                     from
                 })
                 .collect();
-            (offsets, sources)
+            Layout { offsets, sources }
         }
     }
 }
@@ -140,7 +145,7 @@ const SPEED: f64 = 0.3;
 pub fn swarm(spec: &SwarmSpec) -> String {
     let n = spec.agents.max(1);
     let mut rng = Rng::new(spec.seed);
-    let (offsets, sources) = layout(spec.formation, n);
+    let Layout { offsets, sources } = layout(spec.formation, n);
     let offset = |i: usize| offsets[i];
     // The formation's extent: obstacles go along the way, clear of its start and end.
     let (x_min, x_max) =

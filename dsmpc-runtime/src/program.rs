@@ -628,7 +628,7 @@ impl Program {
                     constant.push((ab.add(row + 2 + i, c), -f[(i, j)]));
                 }
             }
-            b.extend(std::iter::repeat(0.0).take(columns.len() + 2));
+            b.extend(std::iter::repeat_n(0.0, columns.len() + 2));
             cones.push(SupportedConeT::SecondOrderConeT(columns.len() + 2));
             groups.push(GroupIndex {
                 row,

@@ -83,8 +83,8 @@ pub fn add_symmetric_product(upper: &CscMatrix<f64>, x: &[f64], y: &mut [f64]) {
 
 /// y += scale M x.
 pub fn add_product(m: &CscMatrix<f64>, x: &[f64], scale: f64, y: &mut [f64]) {
-    for col in 0..m.n {
-        let xc = scale * x[col];
+    for (col, &xc) in x.iter().enumerate().take(m.n) {
+        let xc = scale * xc;
         for k in m.colptr[col]..m.colptr[col + 1] {
             y[m.rowval[k]] += m.nzval[k] * xc;
         }

@@ -279,7 +279,7 @@ impl<'p> Distributed<'p> {
         let inputs_now = (0..n).map(|i| plans[i].0[..nu(i)].to_vec()).collect();
         let record = StepRecord::new(
             inputs_now,
-            &results,
+            results,
             inputs.iter().map(|x| x.eta[0]).collect(),
             round_start,
         );
