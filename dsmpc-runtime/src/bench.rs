@@ -1,10 +1,13 @@
 //! `dsmpc bench`: where the time of a DSMPC run goes, and how it scales.
 
+use crate::controllers::distributed::{neighbour_reaches, received};
 use crate::controllers::{run as run_controller, Controller};
+use crate::estimate::Estimates;
 use crate::problem::Problem;
 use crate::program::StepInput;
-use crate::simulation::{node_state, Run, RunSettings};
+use crate::simulation::RunSettings;
 use serde::Serialize;
+use std::collections::VecDeque;
 use std::time::Instant;
 
 /// The figures `dsmpc bench` prints and writes as JSON.
@@ -33,35 +36,22 @@ pub struct BenchReport {
     pub status: String,
 }
 
-/// Agent i's step input with every agent it hears from or avoids held at its
-/// initial state (no compatibility bound, a loose terminal bound): one
-/// agent's step measured on its own, without a round around it.
+/// Agent i's step input of the first round (the others' initial estimates:
+/// agents held at their initial states, leaders on their references), with
+/// no compatibility bound and a loose terminal bound: one agent's step
+/// measured on its own, without a round around it.
 pub fn isolated_input(problem: &Problem, i: usize) -> StepInput {
-    let (tp, a) = (problem.tuning.tp, &problem.agents[i]);
-    let held = |x: &[f64]| -> Vec<f64> { (0..=tp).flat_map(|_| x.iter().copied()).collect() };
-    let start = Run::start(problem);
-    let mut targets: Vec<Vec<f64>> = (problem.in_edges(i))
-        .map(|e| held(&node_state(problem, &start, e.from, 0)))
-        .collect();
-    let in_degree = targets.len();
-    targets.extend(
-        a.avoided_only(in_degree)
-            .into_iter()
-            .map(|j| held(&problem.agents[j].x0)),
-    );
-    let reach = (a.barriers.iter())
-        .filter_map(|b| b.neighbour.map(|n| (b, &problem.agents[n.agent])))
-        .map(|(b, other)| crate::guard::of_neighbour(b, other, &other.x0, 0))
-        .collect();
+    let history = VecDeque::from([Estimates::initial(problem)]);
+    let (a, initial) = (&problem.agents[i], &history[0]);
     StepInput {
         x0: vec![a.x0.clone()],
-        u_guess: vec![vec![0.0; tp * a.nu()]],
-        targets,
-        estimates: vec![held(&a.x0)],
+        u_guess: vec![initial.inputs[i].clone()],
+        targets: received(problem, &history, 0, i, 0),
+        estimates: vec![initial.states[i].clone()],
         eta: vec![f64::INFINITY],
-        u_ref: vec![vec![0.0; tp * a.nu()]],
+        u_ref: vec![vec![0.0; problem.tuning.tp * a.nu()]],
         beta: vec![1e3],
-        reach: vec![reach],
+        reach: vec![neighbour_reaches(problem, &history, 0, i)],
     }
 }
 

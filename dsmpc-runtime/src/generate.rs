@@ -148,10 +148,10 @@ pub fn swarm(spec: &SwarmSpec) -> String {
     let Layout { offsets, sources } = layout(spec.formation, n);
     let offset = |i: usize| offsets[i];
     // The formation's extent: obstacles go along the way, clear of its start and end.
-    let (x_min, x_max) =
-        (offsets.iter().map(|o| o.0)).fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| (l.min(x), h.max(x)));
-    let (y_min, y_max) =
-        (offsets.iter().map(|o| o.1)).fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), y| (l.min(y), h.max(y)));
+    let range = |coordinate: fn(&(f64, f64)) -> f64| {
+        (offsets.iter().map(coordinate)).fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)))
+    };
+    let ((x_min, x_max), (y_min, y_max)) = (range(|o| o.0), range(|o| o.1));
     let width = x_max - x_min;
 
     let mut s = String::new();

@@ -73,15 +73,29 @@ fn delayed(history: &VecDeque<Estimates>, delay: usize, j: usize, nx: usize) -> 
         .collect()
 }
 
-/// The estimates agent i receives at step t from its in-edges, in edge order.
-fn received(problem: &Problem, history: &VecDeque<Estimates>, delay: usize, i: usize, t: usize) -> Vec<Vec<f64>> {
-    problem
-        .in_edges(i)
+/// The trajectories agent i receives at step t: its in-edges' estimates in
+/// edge order, then those of the agents it only avoids (its target slots).
+pub(crate) fn received(
+    problem: &Problem,
+    history: &VecDeque<Estimates>,
+    delay: usize,
+    i: usize,
+    t: usize,
+) -> Vec<Vec<f64>> {
+    let mut targets: Vec<Vec<f64>> = (problem.in_edges(i))
         .map(|e| match e.from {
             Node::Agent(j) => delayed(history, delay, j, problem.agents[j].nx()),
             Node::Leader(l) => leader_trajectory(problem, l, t, problem.tuning.tp),
         })
-        .collect()
+        .collect();
+    let in_degree = targets.len();
+    targets.extend(
+        problem.agents[i]
+            .avoided_only(in_degree)
+            .into_iter()
+            .map(|j| delayed(history, delay, j, problem.agents[j].nx())),
+    );
+    targets
 }
 
 /// A replacement for the fallback input `u` if it violates psi_m >= 0 at x,
@@ -99,7 +113,12 @@ fn safe_first_input(a: &crate::problem::Agent, x: &[f64], u: &[f64], input: &Ste
 
 /// The reaches of agent i's neighbours at its guards (`guard.rs`), from
 /// the states their estimates were rolled out from, `age` rounds ago.
-fn neighbour_reaches(problem: &Problem, history: &VecDeque<Estimates>, delay: usize, i: usize) -> Vec<Reach> {
+pub(crate) fn neighbour_reaches(
+    problem: &Problem,
+    history: &VecDeque<Estimates>,
+    delay: usize,
+    i: usize,
+) -> Vec<Reach> {
     let age = delay.min(history.len() - 1);
     problem.agents[i]
         .barriers
@@ -169,15 +188,7 @@ impl<'p> Distributed<'p> {
         let inputs: Vec<StepInput> = (0..n)
             .into_par_iter()
             .map(|i| {
-                let mut targets = received(problem, history, settings.estimate_delay, i, t);
-                let in_degree = targets.len();
-                // The agents i only avoids send their estimates too.
-                targets.extend(
-                    problem.agents[i]
-                        .avoided_only(in_degree)
-                        .into_iter()
-                        .map(|j| delayed(history, settings.estimate_delay, j, problem.agents[j].nx())),
-                );
+                let targets = received(problem, history, settings.estimate_delay, i, t);
                 let eta = compatibility_bound(problem, i, &states[i], &estimates.states[i], &targets);
                 let reach = neighbour_reaches(problem, history, settings.estimate_delay, i);
                 let mut input = StepInput {
