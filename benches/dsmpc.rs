@@ -14,7 +14,7 @@ use std::path::Path;
 fn paper_3v() -> Problem {
     dsmpc::load_scenario(
         Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/paper-3v.toml")),
-        &dsmpc::catalog(),
+        &dsmpc::Catalog::built_in(),
     )
     .expect("paper-3v loads")
 }
@@ -28,7 +28,7 @@ fn swarm(agents: usize) -> Problem {
         steps: 10,
         formation: dsmpc::generate::Formation::Grid,
     };
-    dsmpc::parse_scenario(&dsmpc::generate::swarm(&spec), "swarm", &dsmpc::catalog()).expect("swarm loads")
+    dsmpc::parse_scenario(&dsmpc::generate::swarm(&spec), "swarm", &dsmpc::Catalog::built_in()).expect("swarm loads")
 }
 
 fn generated(c: &mut Criterion) {
@@ -57,24 +57,24 @@ fn warmed<'p>(problem: &'p Problem, settings: &RunSettings) -> Distributed<'p> {
 /// Real-time iteration with the measured fast solver settings.
 fn fast_rti() -> RunSettings {
     let mut s = RunSettings::default();
-    s.scp.real_time = true;
-    s.scp.conic = dsmpc::ConicSettings::fast();
+    s.iteration.real_time = true;
+    s.iteration.conic = dsmpc::ConicSettings::fast();
     s
 }
 
-/// One agent's step on its own (`dsmpc::bench::isolated_input`): with
+/// One agent's step on its own (`dsmpc::isolated_input`): with
 /// real-time iteration it is one conic solve plus its assembly and rollouts.
 fn agent_steps(c: &mut Criterion) {
     let problem = paper_3v();
-    let input = dsmpc::bench::isolated_input(&problem, 0);
+    let input = dsmpc::isolated_input(&problem, 0);
     for (label, settings) in [
         ("real-time iteration, fast settings", fast_rti()),
         ("converged, tight settings", RunSettings::default()),
     ] {
-        let mut solver = ConvexIteration::new(agent_program(&problem, 0, SafetyForm::Dhcbf), settings.scp);
+        let mut solver = ConvexIteration::new(agent_program(&problem, 0, SafetyForm::Dhcbf), settings.iteration);
         let mut out = Solution::default();
         solver.solve_into(&input, &mut out);
-        assert!(out.status.is_usable(), "{}", out.status.describe());
+        assert!(out.status.is_usable(), "{}", out.status);
         c.bench_function(&format!("paper-3v agent step, {label}"), |bench| {
             bench.iter(|| solver.solve_into(black_box(&input), &mut out))
         });

@@ -198,19 +198,19 @@ struct SolverArgs {
 
 impl SolverArgs {
     fn apply(&self, settings: &mut RunSettings) {
-        settings.scp.real_time = self.rti;
+        settings.iteration.real_time = self.rti;
         if self.fast {
-            settings.scp.conic = dsmpc::ConicSettings::fast();
+            settings.iteration.conic = dsmpc::ConicSettings::fast();
         }
         if let Some(tol) = self.tolerance {
-            let conic = &mut settings.scp.conic;
+            let conic = &mut settings.iteration.conic;
             (conic.tol_gap_abs, conic.tol_gap_rel, conic.tol_feas) = (tol, tol, tol);
         }
         if self.no_refinement {
-            settings.scp.conic.iterative_refinement = false;
+            settings.iteration.conic.iterative_refinement = false;
         }
         if self.no_equilibration {
-            settings.scp.conic.equilibrate = false;
+            settings.iteration.conic.equilibrate = false;
         }
     }
 }
@@ -231,7 +231,7 @@ fn main() -> ExitCode {
         Command::Table(args) => table(args),
         Command::Check { scenario } => check(&scenario),
         Command::Models => {
-            print!("{}", dsmpc::describe_models());
+            print!("{}", dsmpc::Catalog::built_in().describe());
             Ok(())
         }
         Command::Gen {
@@ -271,7 +271,7 @@ fn main() -> ExitCode {
 }
 
 fn load(path: &Path) -> Result<Problem, String> {
-    load_scenario(path, &dsmpc::catalog()).map_err(|e| e.to_string())
+    load_scenario(path, &dsmpc::Catalog::built_in()).map_err(|e| e.to_string())
 }
 
 fn output_dir(out: &Path) -> Result<(), String> {
@@ -342,8 +342,12 @@ fn bench(args: BenchArgs) -> Result<(), String> {
                 steps: args.steps,
                 formation: dsmpc::generate::Formation::Grid,
             };
-            dsmpc::parse_scenario(&dsmpc::generate::swarm(&spec), "generated swarm", &dsmpc::catalog())
-                .map_err(|e| e.to_string())?
+            dsmpc::parse_scenario(
+                &dsmpc::generate::swarm(&spec),
+                "generated swarm",
+                &dsmpc::Catalog::built_in(),
+            )
+            .map_err(|e| e.to_string())?
         }
     };
     problem.tuning.tp = args.tp;

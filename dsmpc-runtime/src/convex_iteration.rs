@@ -5,16 +5,17 @@
 //! Every iterate is the rollout of its inputs through the true model, so the
 //! constraints are checked on states the vehicles would really reach.
 
+use crate::declarations::Structure;
 use crate::estimate::q_norm_of;
 use crate::fallback::safest_input;
-use crate::generated::Structure;
 use crate::moving_chain::Buffers;
-use crate::program::{ConicSettings, ConicStatus, Group, Other, Program, ProgramSpec, SafetyForm, StepInput};
+use crate::program::{ConicSettings, Other, Program, ProgramSpec, SafetyForm, StepInput};
+use crate::status::{ConicStatus, Failure, Group, SolveStatus, StageZeroFinding};
 use std::time::Instant;
 
 /// Settings of the convex iteration.
 #[derive(Clone, Debug, PartialEq)]
-pub struct ScpSettings {
+pub struct IterationSettings {
     /// Maximum number of convex solves per program and step.
     pub max_iterations: usize,
     /// Converged when the accepted input step is below this (infinity norm).
@@ -28,51 +29,15 @@ pub struct ScpSettings {
     pub conic: ConicSettings,
 }
 
-impl Default for ScpSettings {
+impl Default for IterationSettings {
     fn default() -> Self {
-        ScpSettings {
+        IterationSettings {
             max_iterations: 30,
             step_tolerance: 1e-6,
             feasibility_tolerance: 1e-6,
             merit_penalty: 1e5,
             real_time: false,
             conic: ConicSettings::default(),
-        }
-    }
-}
-
-/// How a program ended.
-#[derive(Clone, Debug, PartialEq)]
-pub enum SolveStatus {
-    /// Converged; every constraint holds on the rollout.
-    Solved,
-    /// Usable, but not exactly: `what` says which condition and `by` how much.
-    Inexact { what: String, by: f64 },
-    /// No input sequence meets the constraints of the linearised program;
-    /// `group` is the constraint group whose relaxation restores feasibility.
-    Infeasible { group: String, detail: String },
-    /// The convex iteration did not converge to a feasible point.
-    IterationLimit { violation: f64 },
-    /// The conic solver failed (numerical trouble, bad data).
-    SolverFailure(String),
-}
-
-impl SolveStatus {
-    /// Whether the plan may be applied.
-    pub fn is_usable(&self) -> bool {
-        matches!(self, SolveStatus::Solved | SolveStatus::Inexact { .. })
-    }
-
-    /// One-line description.
-    pub fn describe(&self) -> String {
-        match self {
-            SolveStatus::Solved => "solved".into(),
-            SolveStatus::Inexact { what, by } => format!("solved inexactly: {what} by {by:.3e}"),
-            SolveStatus::Infeasible { group, detail } => format!("infeasible: {group} cannot be met{detail}"),
-            SolveStatus::IterationLimit { violation } => {
-                format!("iteration limit: constraints still violated by {violation:.3e}")
-            }
-            SolveStatus::SolverFailure(m) => format!("solver failure: {m}"),
         }
     }
 }
@@ -107,7 +72,7 @@ impl Default for Solution {
             u: Vec::new(),
             x: Vec::new(),
             terminal: Vec::new(),
-            status: SolveStatus::SolverFailure("not solved yet".into()),
+            status: SolveStatus::Failed(Failure::NotSolved),
             solves: 0,
             solver_seconds: 0.0,
             assembly_seconds: 0.0,
@@ -134,7 +99,7 @@ impl Default for Evaluation {
     fn default() -> Self {
         Evaluation {
             cost: 0.0,
-            violations: [(Group::Safety, 0.0); 5],
+            violations: [(Group::Guard, 0.0); 5],
             guard: f64::INFINITY,
             terminal: Vec::new(),
             safety_margin: Vec::new(),
@@ -162,22 +127,11 @@ impl Evaluation {
         self.violations
             .iter()
             .copied()
-            .fold((Group::Safety, 0.0), |a, v| if v.1 > a.1 { v } else { a })
+            .fold(self.violations[0], |a, v| if v.1 > a.1 { v } else { a })
     }
 
     fn total_violation(&self) -> f64 {
         self.violations.iter().map(|v| v.1).sum()
-    }
-}
-
-fn group_name(g: Group, safety: SafetyForm) -> &'static str {
-    match (g, safety) {
-        (Group::Compatibility, _) => "compatibility (eq. DSMPCcom)",
-        (Group::Safety, SafetyForm::Dhcbf) => "DHCBF (eq. DSMPCdhcbf)",
-        (Group::Safety, SafetyForm::Distance) => "distance constraints h(x) >= 0",
-        (Group::Guard, _) => "inter-agent guard (the other agent's reach from its estimate)",
-        (Group::StateBounds, _) => "state bounds (eq. DSMPCux)",
-        (Group::Terminal, _) => "terminal CLF decrease",
     }
 }
 
@@ -189,13 +143,13 @@ pub struct ConvexIteration {
     /// Trust regions that contain each block's whole input box.
     full: Vec<f64>,
     program: Program,
-    settings: ScpSettings,
+    settings: IterationSettings,
     /// One linearisation is exact: affine dynamics and affine safety rows.
     exact: bool,
 }
 
 impl ConvexIteration {
-    pub fn new(spec: ProgramSpec, settings: ScpSettings) -> Self {
+    pub fn new(spec: ProgramSpec, settings: IterationSettings) -> Self {
         let exact = spec.blocks.iter().all(|b| {
             b.agent.model.structure() <= Structure::Affine
                 && b.agent.barriers.iter().all(|u| match b.safety {
@@ -289,6 +243,7 @@ impl ConvexIteration {
         out.safety_margin.clear();
         out.compat_margin.clear();
         out.terminal.clear();
+        let safety_form = spec.blocks[0].safety;
         let (mut guard_margin, mut guard_violation) = (f64::INFINITY, 0.0_f64);
         for (bi, blk) in spec.blocks.iter().enumerate() {
             let a = &blk.agent;
@@ -367,7 +322,7 @@ impl ConvexIteration {
         }
         out.cost = cost;
         out.violations = [
-            (Group::Safety, safety.max(0.0)),
+            (Group::Safety(safety_form), safety.max(0.0)),
             (Group::Guard, guard_violation),
             (Group::StateBounds, bounds.max(0.0)),
             (Group::Compatibility, compat.max(0.0)),
@@ -405,8 +360,7 @@ impl ConvexIteration {
     pub fn solve_into(&mut self, input: &StepInput, out: &mut Solution) {
         let finite = |v: &Vec<Vec<f64>>| v.iter().flatten().all(|x| x.is_finite());
         if !(finite(&input.x0) && finite(&input.targets) && finite(&input.estimates) && finite(&input.u_guess)) {
-            let why = "non-finite data received (a state or a neighbour's estimate is NaN or infinite)";
-            *out = self.failure(input, SolveStatus::SolverFailure(why.into()));
+            *out = self.failure(input, SolveStatus::Failed(Failure::NonFiniteData));
             return;
         }
         let nb = self.program.spec.blocks.len();
@@ -451,16 +405,15 @@ impl ConvexIteration {
                 // Hard avoidance rows first; soft ones if that fails (`program.rs`).
                 ConicStatus::Infeasible | ConicStatus::Failed(_) if self.program.soften_avoidance(true) => continue,
                 ConicStatus::Infeasible => {
-                    let (group, detail) = self.diagnose(&it.ubar, &it.xbar, input);
-                    failure = Some(SolveStatus::Infeasible { group, detail });
+                    failure = Some(self.diagnose(&it.ubar, &it.xbar, input));
                     break;
                 }
                 ConicStatus::IterationLimit => {
-                    failure = Some(SolveStatus::SolverFailure("conic solver iteration limit".into()));
+                    failure = Some(SolveStatus::Failed(Failure::ConicIterationLimit));
                     break;
                 }
                 ConicStatus::Failed(why) => {
-                    failure = Some(SolveStatus::SolverFailure(format!("conic solver: {why}")));
+                    failure = Some(SolveStatus::Failed(Failure::Conic(why)));
                     break;
                 }
             }
@@ -533,36 +486,37 @@ impl ConvexIteration {
 
     fn classify(&self, e: &Evaluation, converged: bool, step: f64, solves: usize) -> SolveStatus {
         let tol = self.settings.feasibility_tolerance;
-        let (group, by) = e.worst();
-        let name = group_name(group, self.program.spec.blocks[0].safety);
-        // The guard is what makes avoidance a guarantee: no tolerance.
+        let (group, by) = match e.worst() {
+            // The guard is what makes avoidance a guarantee: no tolerance.
+            (_, by) if e.guard < 0.0 && by <= 100.0 * tol => (Group::Guard, -e.guard),
+            worst => worst,
+        };
         if by > 100.0 * tol || e.guard < 0.0 {
-            return SolveStatus::IterationLimit { violation: by };
+            return if converged || solves < self.settings.max_iterations {
+                SolveStatus::Violated { group, by }
+            } else {
+                SolveStatus::IterationLimit { group, by }
+            };
         }
         if by > tol {
-            return SolveStatus::Inexact {
-                what: format!("{name} violated on the rollout"),
-                by,
-            };
+            return SolveStatus::InexactlyFeasible { group, by };
         }
         if !converged {
-            return SolveStatus::Inexact {
-                what: format!("not converged after {solves} convex solves; last step"),
-                by: step,
-            };
+            return SolveStatus::NotConverged { solves, step };
         }
         SolveStatus::Solved
     }
 
-    /// Names the constraint group that makes the linearised program infeasible
-    /// (the first whose relaxation restores feasibility), with a detail.
-    fn diagnose(&mut self, ubar: &[Vec<f64>], xbar: &[Vec<f64>], input: &StepInput) -> (String, String) {
+    /// The constraint group that makes the linearised program infeasible
+    /// (the first whose relaxation restores feasibility), with what the
+    /// stage-zero test finds for safety groups.
+    fn diagnose(&mut self, ubar: &[Vec<f64>], xbar: &[Vec<f64>], input: &StepInput) -> SolveStatus {
         let safety = self.program.spec.blocks[0].safety;
         let mut z = vec![0.0; self.program.n()];
         for group in [
             Group::Compatibility,
             Group::Terminal,
-            Group::Safety,
+            Group::Safety(safety),
             Group::Guard,
             Group::StateBounds,
         ] {
@@ -571,21 +525,27 @@ impl ConvexIteration {
             let status = self.program.solve(&mut z);
             self.program.restore(saved);
             if status == ConicStatus::Solved {
-                let detail = if group == Group::Guard || (group == Group::Safety && safety == SafetyForm::Dhcbf) {
-                    self.stage_zero_dhcbf(input, group)
+                let stage_zero = if matches!(group, Group::Guard | Group::Safety(SafetyForm::Dhcbf)) {
+                    self.stage_zero(input, group)
                 } else {
-                    String::new()
+                    StageZeroFinding::NotTested
                 };
-                return (group_name(group, safety).to_string(), detail);
+                return SolveStatus::Infeasible {
+                    group: Some(group),
+                    stage_zero,
+                };
             }
         }
-        ("several constraint groups together".to_string(), String::new())
+        SolveStatus::Infeasible {
+            group: None,
+            stage_zero: StageZeroFinding::NotTested,
+        }
     }
 
     /// Whether some admissible input meets psi_m(x(0), u) >= 0 for every
     /// barrier of every block: if not, no horizon helps (the paper's Assumption
     /// `asp1` fails at this state).
-    fn stage_zero_dhcbf(&self, input: &StepInput, group: Group) -> String {
+    fn stage_zero(&self, input: &StepInput, group: Group) -> StageZeroFinding {
         let tp = self.program.spec.tp;
         let worst = (0..self.program.spec.blocks.len())
             .map(|b| {
@@ -594,18 +554,13 @@ impl ConvexIteration {
             })
             .min_by(|a, b| a.margin().total_cmp(&b.margin()));
         match worst {
-            Some(s) if !s.is_safe() => format!(
-                " at stage 0: no admissible input gives psi_m >= 0 and h >= 0 at the stage it decides with the next state in bounds (best: psi_m {:.3e}, h and bounds {:.3e}; Assumption asp1 fails here)",
-                s.psi, s.hard
-            ),
-            Some(_) if group == Group::Guard => {
-                " with the other constraints: some admissible input meets the guards alone".to_string()
-            }
-            Some(s) => format!(
-                " over the horizon: stage 0 alone is feasible (best psi_m {:.3e}), later stages are not",
-                s.psi
-            ),
-            None => String::new(),
+            Some(s) if !s.is_safe() => StageZeroFinding::NoSafeInput {
+                psi: s.psi,
+                hard: s.hard,
+            },
+            Some(_) if group == Group::Guard => StageZeroFinding::GuardsAloneFeasible,
+            Some(s) => StageZeroFinding::LaterStages { psi: s.psi },
+            None => StageZeroFinding::NotTested,
         }
     }
 }

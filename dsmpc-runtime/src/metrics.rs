@@ -1,27 +1,49 @@
 //! Table 1's columns, computed from the true simulated trajectories
-//! (definitions in `scenarios/paper-3v.md`).
+//! (definitions in `docs/paper-scenarios.md`).
 
 use crate::controllers::Controller;
-use crate::convex_iteration::SolveStatus;
 use crate::estimate::q_norm;
 use crate::problem::{Node, Problem};
 use crate::simulation::{node_state, Outcome, Run};
-use serde::Serialize;
+use crate::status::SolveStatus;
 
 /// Formation and target errors below this count as converged.
 pub const CONVERGENCE_TOLERANCE: f64 = 0.05;
 
+/// How a run ended, as `metrics.json` says it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize), serde(rename_all = "lowercase"))]
+pub enum RunStatus {
+    /// Every step applied.
+    Solved,
+    /// Stopped at a step whose program failed.
+    Infeasible,
+}
+
+impl std::fmt::Display for RunStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str(match self {
+            RunStatus::Solved => "solved",
+            RunStatus::Infeasible => "infeasible",
+        })
+    }
+}
+
 /// The metrics of one run; `None` is written as JSON `null`.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct Metrics {
     pub controller: String,
     pub tp: Option<usize>,
     pub gamma: Option<f64>,
-    /// "solved" or "infeasible".
-    pub status: String,
+    /// Whether the run went through all its steps.
+    pub status: RunStatus,
+    /// The step at which an infeasible run stopped.
     pub infeasible_step: Option<usize>,
+    /// The agent whose program failed there.
     pub infeasible_agent: Option<String>,
-    pub infeasible_cause: Option<String>,
+    /// How that program ended.
+    pub infeasible_cause: Option<SolveStatus>,
     /// Mean and standard deviation of one agent's subproblem wall time (s).
     pub act_mean_s: Option<f64>,
     pub act_std_s: Option<f64>,
@@ -139,16 +161,19 @@ impl Metrics {
             })
             .last();
         let (status, infeasible_step, infeasible_agent, infeasible_cause) = match &run.outcome {
-            Outcome::Completed => ("solved", None, None, None),
-            Outcome::Infeasible { step, agent, cause } => {
-                ("infeasible", Some(*step), Some(agent.clone()), Some(cause.clone()))
-            }
+            Outcome::Completed => (RunStatus::Solved, None, None, None),
+            Outcome::Infeasible { step, agent, cause } => (
+                RunStatus::Infeasible,
+                Some(*step),
+                Some(agent.clone()),
+                Some(cause.clone()),
+            ),
         };
         Metrics {
             controller: controller.to_string(),
             tp,
             gamma,
-            status: status.to_string(),
+            status,
             infeasible_step,
             infeasible_agent,
             infeasible_cause,
@@ -168,12 +193,7 @@ impl Metrics {
             fallback_steps: run.fallbacks.iter().map(|f| f.step).collect(),
             solves_mean: (!times.is_empty())
                 .then(|| run.solves.iter().flatten().sum::<usize>() as f64 / times.len() as f64),
-            inexact_solves: run
-                .statuses
-                .iter()
-                .flatten()
-                .filter(|s| matches!(s, SolveStatus::Inexact { .. }))
-                .count(),
+            inexact_solves: run.statuses.iter().flatten().filter(|s| s.is_inexact()).count(),
         }
     }
 
@@ -189,7 +209,7 @@ impl Metrics {
         let f = |v: Option<f64>, digits: usize| v.map_or("-".to_string(), |v| format!("{v:.digits$}"));
         let status = match (self.infeasible_step, &self.infeasible_agent) {
             (Some(s), Some(a)) => format!("infeasible at step {s} (agent {a})"),
-            _ => self.status.clone(),
+            _ => self.status.to_string(),
         };
         format!(
             "{} tp={} gamma={} {}: act {} +- {} s, min d {}, max r {}, cost {}, converged at step {}, {} steps, {} fallbacks",

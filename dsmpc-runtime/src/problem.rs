@@ -4,7 +4,7 @@
 //! Built from a scenario file (`scenario.rs`) or in code; every vector here
 //! has the right length and every number is finite.
 
-use crate::generated::{LyapunovFunction, SafetyBarrier, VehicleModel};
+use crate::declarations::{LyapunovFunction, SafetyBarrier, VehicleModel};
 use nalgebra::DMatrix;
 
 /// DSMPC tuning shared by all agents (paper: Tp, gamma, lambda).

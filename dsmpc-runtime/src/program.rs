@@ -40,6 +40,7 @@
 
 use crate::problem::Agent;
 use crate::sparse::{Pattern, PatternBuilder, Slot};
+use crate::status::{ConicFailure, ConicStatus, Group};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use nalgebra::{DMatrix, DVector};
@@ -187,27 +188,6 @@ impl ConicSettings {
             equilibrate: true,
         }
     }
-}
-
-/// Outcome of one conic solve.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ConicStatus {
-    Solved,
-    Infeasible,
-    IterationLimit,
-    /// Numerical trouble, with Clarabel's status.
-    Failed(&'static str),
-}
-
-/// Constraint groups, for diagnosing infeasibility.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Group {
-    Compatibility,
-    Safety,
-    /// The inter-agent guards (`guard.rs`).
-    Guard,
-    StateBounds,
-    Terminal,
 }
 
 /// Cost per unit of the largest violation of an avoidance barrier's safety
@@ -974,7 +954,7 @@ impl Program {
                         self.b[idx.row_compat + (k - 1) * (idx.nx + 1)] = RELAXED;
                     }
                 }
-                Group::Safety => {
+                Group::Safety(_) => {
                     for r in idx.row_safety..idx.row_guard {
                         self.b[r] += RELAXED;
                     }
@@ -1043,7 +1023,7 @@ impl Program {
                     .and_then(|_| solver.update_A(&self.a.matrix.nzval))
                     .and_then(|_| solver.update_b(step_b));
                 if updated.is_err() {
-                    return ConicStatus::Failed("data update rejected");
+                    return ConicStatus::Failed(ConicFailure::UpdateRejected);
                 }
                 solver
             }
@@ -1062,7 +1042,7 @@ impl Program {
                 };
                 match DefaultSolver::new(&self.p, step_q, &self.a.matrix, step_b, &self.cones, settings) {
                     Ok(s) => self.solver.insert(s),
-                    Err(_) => return ConicStatus::Failed("setup rejected the data"),
+                    Err(_) => return ConicStatus::Failed(ConicFailure::SetupRejected),
                 }
             }
         };
@@ -1071,15 +1051,15 @@ impl Program {
             SolverStatus::Solved | SolverStatus::AlmostSolved => ConicStatus::Solved,
             SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => ConicStatus::Infeasible,
             SolverStatus::MaxIterations | SolverStatus::MaxTime => ConicStatus::IterationLimit,
-            SolverStatus::NumericalError => ConicStatus::Failed("numerical error"),
+            SolverStatus::NumericalError => ConicStatus::Failed(ConicFailure::NumericalError),
             // The iterate is kept when it is finite: the convex iteration checks
             // every constraint on the true rollout anyway, so an imprecise
             // solve is judged by what it does, not by its certificate.
             SolverStatus::InsufficientProgress if solver.solution.x.iter().all(|v| v.is_finite()) => {
                 ConicStatus::Solved
             }
-            SolverStatus::InsufficientProgress => ConicStatus::Failed("insufficient progress"),
-            _ => ConicStatus::Failed("unexpected status"),
+            SolverStatus::InsufficientProgress => ConicStatus::Failed(ConicFailure::InsufficientProgress),
+            _ => ConicStatus::Failed(ConicFailure::Unexpected),
         };
         if status == ConicStatus::Solved {
             for ((z, step), origin) in z.iter_mut().zip(&solver.solution.x).zip(&self.origin) {

@@ -1,8 +1,9 @@
 //! What a closed-loop run records, and the step every controller ends with:
 //! apply one input per agent to the true model.
 
-use crate::convex_iteration::{ScpSettings, Solution, SolveStatus};
+use crate::convex_iteration::{IterationSettings, Solution};
 use crate::problem::{Node, Problem};
+use crate::status::SolveStatus;
 use std::time::Instant;
 
 /// The agent named in failures of a program over all agents.
@@ -23,7 +24,7 @@ pub enum OnInfeasible {
 #[derive(Clone, Debug, Default)]
 pub struct RunSettings {
     pub on_infeasible: OnInfeasible,
-    pub scp: ScpSettings,
+    pub iteration: IterationSettings,
     /// Faults injected into DSMPC and MPC-DC runs (robustness tests).
     pub faults: Vec<Fault>,
     /// Rounds by which every shared estimate arrives late (0: on time).
@@ -52,9 +53,26 @@ pub enum FaultKind {
 /// One recorded fallback.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Fallback {
+    /// The step at which the agent's program failed.
     pub step: usize,
+    /// The agent (or [`CENTRALISED`]).
     pub agent: String,
-    pub cause: String,
+    /// How its program ended.
+    pub cause: SolveStatus,
+    /// Whether the fallback plan's first input violated psi_m >= 0, h >= 0
+    /// at the stage it decides or the state bounds, and the safest
+    /// admissible input was applied instead (`fallback.rs`).
+    pub filtered: bool,
+}
+
+impl std::fmt::Display for Fallback {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        write!(f, "{}", self.cause)?;
+        if self.filtered {
+            f.write_str("; the shifted plan's input violates psi_m >= 0, h >= 0 at the stage it decides or the state bounds, applied the safest admissible input instead")?;
+        }
+        Ok(())
+    }
 }
 
 /// How a run ended.
@@ -64,9 +82,12 @@ pub enum Outcome {
     /// Agent `agent` (or "all" for a centralised program) could not solve at
     /// `step`; the run stopped before applying it.
     Infeasible {
+        /// The step at which the program failed.
         step: usize,
+        /// The agent whose program failed.
         agent: String,
-        cause: String,
+        /// How its program ended.
+        cause: SolveStatus,
     },
 }
 
@@ -174,13 +195,31 @@ impl Run {
 
     /// Records a failed program of `agent` at `step`: stops the run (returns
     /// false) or, in fallback mode, records the fallback (returns true).
-    pub fn failed(&mut self, settings: &RunSettings, step: usize, agent: &str, cause: String) -> bool {
-        let agent = agent.to_string();
+    pub fn failed(&mut self, settings: &RunSettings, step: usize, agent: &str, cause: &SolveStatus) -> bool {
+        self.fail(settings, step, agent, cause, false)
+    }
+
+    /// [`Run::failed`], saying whether the fallback's first input was
+    /// replaced by the safest admissible one.
+    pub fn fail(
+        &mut self,
+        settings: &RunSettings,
+        step: usize,
+        agent: &str,
+        cause: &SolveStatus,
+        filtered: bool,
+    ) -> bool {
+        let (agent, cause) = (agent.to_string(), cause.clone());
         if settings.on_infeasible == OnInfeasible::Stop {
             self.outcome = Outcome::Infeasible { step, agent, cause };
             return false;
         }
-        self.fallbacks.push(Fallback { step, agent, cause });
+        self.fallbacks.push(Fallback {
+            step,
+            agent,
+            cause,
+            filtered,
+        });
         true
     }
 

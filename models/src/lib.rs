@@ -22,5 +22,5 @@ pub mod formation;
 mod registry;
 mod vehicles;
 
-pub use registry::{barrier, barriers_of, lyapunov_of, model, MODELS};
+pub use registry::{Vehicle, BUILT_IN};
 pub use vehicles::{double_integrator, paper_vehicle, point_mass_3d, single_integrator, unicycle};

@@ -1,56 +1,38 @@
-//! Lookup of the built-in declarations by name, for scenario files and the CLI.
+//! The built-in declarations, listed once: each vehicle with its barriers
+//! and its formation Lyapunov function.
 
 use crate::{barriers, formation};
 use dsmpc_runtime::{LyapunovFunction, SafetyBarrier, VehicleModel};
 
-/// Every built-in model.
-pub static MODELS: &[&dyn VehicleModel] = &[
-    &crate::paper_vehicle::Model,
-    &crate::double_integrator::Model,
-    &crate::unicycle::Model,
-    &crate::point_mass_3d::Model,
-    &crate::single_integrator::Model,
-];
-
-/// The built-in model called `name`.
-pub fn model(name: &str) -> Option<&'static dyn VehicleModel> {
-    MODELS.iter().copied().find(|m| m.name() == name)
+/// A built-in model with the declarations made for it.
+pub struct Vehicle {
+    /// The model.
+    pub model: &'static dyn VehicleModel,
+    /// Its barriers: circle obstacle, distance to another agent, wall.
+    pub barriers: &'static [&'static dyn SafetyBarrier],
+    /// Its formation Lyapunov function.
+    pub lyapunov: &'static dyn LyapunovFunction,
 }
 
-/// The barriers declared for the model called `model`.
-pub fn barriers_of(model: &str) -> &'static [&'static dyn SafetyBarrier] {
-    macro_rules! set {
-        ($m:ident) => {
-            &[
-                &barriers::$m::circle::Barrier,
-                &barriers::$m::agent_distance::Barrier,
-                &barriers::$m::wall::Barrier,
-            ]
-        };
-    }
-    match model {
-        "paper_vehicle" => set!(paper_vehicle),
-        "double_integrator" => set!(double_integrator),
-        "unicycle" => set!(unicycle),
-        "point_mass_3d" => set!(point_mass_3d),
-        "single_integrator" => set!(single_integrator),
-        _ => &[],
-    }
+macro_rules! built_in {
+    ($($model:ident),* $(,)?) => {
+        /// Every built-in vehicle, in the order `dsmpc models` lists them.
+        pub static BUILT_IN: &[Vehicle] = &[$(Vehicle {
+            model: &crate::$model::Model,
+            barriers: &[
+                &barriers::$model::circle::Barrier,
+                &barriers::$model::agent_distance::Barrier,
+                &barriers::$model::wall::Barrier,
+            ],
+            lyapunov: &formation::$model::Lyapunov,
+        }),*];
+    };
 }
 
-/// The barrier `name` of the model called `model`.
-pub fn barrier(model: &str, name: &str) -> Option<&'static dyn SafetyBarrier> {
-    barriers_of(model).iter().copied().find(|b| b.name() == name)
-}
-
-/// The formation Lyapunov function of the model called `model`.
-pub fn lyapunov_of(model: &str) -> Option<&'static dyn LyapunovFunction> {
-    let all: [&'static dyn LyapunovFunction; 5] = [
-        &formation::paper_vehicle::Lyapunov,
-        &formation::double_integrator::Lyapunov,
-        &formation::unicycle::Lyapunov,
-        &formation::point_mass_3d::Lyapunov,
-        &formation::single_integrator::Lyapunov,
-    ];
-    all.into_iter().find(|l| l.model_name() == model)
-}
+built_in!(
+    paper_vehicle,
+    double_integrator,
+    unicycle,
+    point_mass_3d,
+    single_integrator
+);

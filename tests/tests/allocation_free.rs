@@ -1,6 +1,6 @@
 //! Generated functions never touch the heap: a counting allocator proves it.
 
-use dsmpc::models::{barriers_of, lyapunov_of, MODELS};
+use dsmpc::models::BUILT_IN;
 mod counting;
 
 use counting::ALLOCATIONS;
@@ -17,10 +17,7 @@ fn generated_functions_do_not_allocate() {
     let mut a = [0.0; 256];
     let mut b = [0.0; 256];
     let mut gu = [0.0; 16];
-    let plan: Vec<_> = MODELS
-        .iter()
-        .map(|m| (*m, barriers_of(m.name()), lyapunov_of(m.name()).unwrap()))
-        .collect();
+    let plan: Vec<_> = BUILT_IN.iter().map(|v| (v.model, v.barriers, v.lyapunov)).collect();
     let before = ALLOCATIONS.load(Ordering::SeqCst);
     for (m, bs, l) in &plan {
         let (nx, nu, np) = (m.nx(), m.nu(), m.param_names().len());

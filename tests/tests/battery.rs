@@ -14,7 +14,7 @@ fn problem(seed: u64) -> Problem {
     dsmpc::parse_scenario(
         &dsmpc::generate::random(seed),
         &format!("random-{seed}"),
-        &dsmpc::catalog(),
+        &dsmpc::Catalog::built_in(),
     )
     .unwrap_or_else(|e| panic!("seed {seed}: generated an invalid scenario: {e}"))
 }
@@ -73,12 +73,12 @@ fn check(seed: u64, settings: &RunSettings, tally: &mut Tally) {
     if let Outcome::Infeasible { cause, agent, .. } = &run.outcome {
         tally.infeasible += 1;
         assert!(
-            !cause.is_empty() && !agent.is_empty(),
+            !cause.to_string().is_empty() && !agent.is_empty(),
             "seed {seed}: an infeasible run must say why"
         );
     }
     assert!(
-        run.fallbacks.iter().all(|f| !f.cause.is_empty()),
+        run.fallbacks.iter().all(|f| !f.to_string().is_empty()),
         "seed {seed}: a fallback without a cause"
     );
     if settings.on_infeasible == OnInfeasible::Stop {

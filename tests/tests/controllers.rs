@@ -5,7 +5,7 @@
 mod common;
 
 use common::*;
-use dsmpc::{run_controller, Controller, Metrics, Outcome, Problem, Run, RunSettings, Shape};
+use dsmpc::{run_controller, Controller, Metrics, Outcome, Problem, Run, RunSettings, RunStatus, Shape};
 
 fn run(p: &Problem, c: Controller) -> (Run, Metrics) {
     let run = run_controller(p, c, &RunSettings::default());
@@ -63,7 +63,12 @@ fn every_controller_runs_and_its_metrics_match_its_trajectory() {
             assert!(bound_violation(&q, &run) <= 1e-6, "{}", c.name());
             assert!(m.act_mean_s.unwrap() > 0.0);
         }
-        assert_eq!(m.status == "solved", run.outcome == Outcome::Completed, "{}", c.name());
+        assert_eq!(
+            m.status == RunStatus::Solved,
+            run.outcome == Outcome::Completed,
+            "{}",
+            c.name()
+        );
     }
 }
 
@@ -98,7 +103,7 @@ fn a_collision_is_reported_as_negative_min_d() {
             c.name(),
             m.min_d,
             m.status,
-            m.infeasible_cause.clone().unwrap_or_default()
+            m.infeasible_cause.as_ref().map(|c| c.to_string()).unwrap_or_default()
         );
     }
 }
@@ -106,12 +111,12 @@ fn a_collision_is_reported_as_negative_min_d() {
 #[test]
 fn hard_clf_cbf_is_infeasible_at_the_start_and_says_why() {
     let (run, m) = run(&scenario("paper-3v.toml"), Controller::ClfCbf);
-    assert_eq!(m.status, "infeasible");
+    assert_eq!(m.status, RunStatus::Infeasible);
     assert_eq!(m.infeasible_step, Some(0));
     let Outcome::Infeasible { cause, .. } = run.outcome else {
         unreachable!()
     };
-    assert!(cause.contains("CLF"), "{cause}");
+    assert!(cause.to_string().contains("CLF"), "{cause}");
 }
 
 #[test]
@@ -121,8 +126,8 @@ fn mpc_dc_needs_a_long_horizon() {
     let mut p = scenario("paper-3v-b.toml");
     p.tuning.tp = 5;
     let (_, m) = run(&p, Controller::MpcDc);
-    assert_eq!(m.status, "infeasible");
-    assert!(m.infeasible_cause.unwrap().contains("distance"));
+    assert_eq!(m.status, RunStatus::Infeasible);
+    assert!(m.infeasible_cause.unwrap().to_string().contains("distance"));
 }
 
 #[test]

@@ -5,7 +5,7 @@
 mod common;
 
 use common::*;
-use dsmpc::{run_dsmpc, Metrics, OnInfeasible, Outcome, RunSettings};
+use dsmpc::{run_dsmpc, Metrics, OnInfeasible, Outcome, RunSettings, RunStatus};
 
 const TABLE_1: [(usize, f64); 5] = [(2, 0.1), (3, 0.1), (5, 0.1), (5, 0.4), (5, 0.8)];
 
@@ -79,9 +79,9 @@ fn paper_3v_short_horizons_report_infeasibility_with_agent_step_and_group() {
         };
         assert_eq!(agent, "2", "tp={tp}: the most permissive vehicle (phi = 0.9) fails");
         assert!(*step > 0 && *step < 300);
-        assert!(cause.contains("DHCBF"), "tp={tp}: {cause}");
+        assert!(cause.to_string().contains("DHCBF"), "tp={tp}: {cause}");
         let m = Metrics::of(&p, &run, "dsmpc", Some(tp), Some(0.1));
-        assert_eq!(m.status, "infeasible");
+        assert_eq!(m.status, RunStatus::Infeasible);
         assert_eq!(m.infeasible_step, Some(*step));
         assert_eq!(m.steps, *step, "metrics cover the steps before the failure");
         assert!(m.min_d.unwrap() >= -1e-6, "no collision before the failure either");
@@ -190,7 +190,7 @@ fn fallback_mode_goes_on_and_records_every_fallback() {
     assert!(run
         .fallbacks
         .iter()
-        .all(|f| f.agent == "2" && f.cause.contains("infeasible")));
+        .all(|f| f.agent == "2" && f.cause.to_string().contains("infeasible")));
     let m = Metrics::of(&p, &run, "dsmpc", Some(3), Some(0.1));
     assert_eq!(m.fallbacks, run.fallbacks.len());
     assert_eq!(m.fallback_steps.len(), run.fallbacks.len());
@@ -219,9 +219,9 @@ fn fast_settings_and_real_time_iteration_stay_close_to_the_tight_run() {
         let tight = Metrics::of(&p, &run_dsmpc(&p, &RunSettings::default()), "dsmpc", None, None);
         for (rti, equilibrate) in [(false, true), (true, true), (true, false)] {
             let mut settings = RunSettings::default();
-            settings.scp.conic = dsmpc::ConicSettings::fast();
-            settings.scp.conic.equilibrate = equilibrate;
-            settings.scp.real_time = rti;
+            settings.iteration.conic = dsmpc::ConicSettings::fast();
+            settings.iteration.conic.equilibrate = equilibrate;
+            settings.iteration.real_time = rti;
             let run = run_dsmpc(&p, &settings);
             let label = format!("{name} rti={rti} equilibrate={equilibrate}");
             assert_eq!(run.outcome, Outcome::Completed, "{label}");
@@ -293,8 +293,8 @@ fn moving_the_whole_scene_far_from_the_origin_changes_nothing() {
     for fast in [false, true] {
         let mut settings = RunSettings::default();
         if fast {
-            settings.scp.conic = dsmpc::ConicSettings::fast();
-            settings.scp.real_time = true;
+            settings.iteration.conic = dsmpc::ConicSettings::fast();
+            settings.iteration.real_time = true;
         }
         let here = run_dsmpc(&p, &settings);
         let shift = [1000.0, -700.0];

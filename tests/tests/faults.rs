@@ -33,7 +33,7 @@ fn an_injected_failure_falls_back_is_reported_and_corrupts_no_one_else() {
         assert_eq!(run.fallbacks.len(), 1, "{kind:?}: {:?}", run.fallbacks);
         let f = &run.fallbacks[0];
         assert!(
-            f.step == 40 && f.agent == "2" && f.cause.contains(says),
+            f.step == 40 && f.agent == "2" && f.cause.to_string().contains(says),
             "{kind:?}: {f:?}"
         );
         // The other agents' decisions at the fault step are exactly those of the clean run.
@@ -69,7 +69,7 @@ fn an_injected_failure_stops_the_run_by_default() {
         panic!("the run went on")
     };
     assert_eq!((step, agent.as_str()), (40, "2"));
-    assert!(cause.contains("non-finite"), "{cause}");
+    assert!(cause.to_string().contains("non-finite"), "{cause}");
 }
 
 /// Delayed estimates: safe and feasible for 1 and 2 rounds of delay; what

@@ -3,7 +3,7 @@
 //! psi chains against the recursion of eq. `psi` through the generated f.
 
 use approx::assert_relative_eq;
-use dsmpc::models::{barriers, barriers_of, lyapunov_of, MODELS};
+use dsmpc::models::{barriers, BUILT_IN};
 use dsmpc::{SafetyBarrier, Structure, VehicleModel};
 
 /// Deterministic points in [-1, 1] (xorshift), so failures reproduce.
@@ -48,7 +48,7 @@ fn relative_degrees_of_every_model_and_barrier() {
         ("single_integrator", 1),
     ];
     for (model, m) in expected {
-        let found = barriers_of(model);
+        let found = BUILT_IN.iter().find(|v| v.model.name() == model).unwrap().barriers;
         assert_eq!(found.len(), 3, "{model}");
         for b in found {
             assert_eq!(b.relative_degree(), m, "{model}/{}", b.name());
@@ -85,9 +85,9 @@ fn structure_classes() {
 #[test]
 fn model_jacobians_match_central_differences() {
     let mut pts = Points(0x9e3779b97f4a7c15);
-    for m in MODELS {
+    for m in BUILT_IN.iter().map(|v| v.model) {
         let (nx, nu) = (m.nx(), m.nu());
-        let p = model_params(*m);
+        let p = model_params(m);
         for _ in 0..20 {
             let (x, u) = (pts.vec(nx), pts.vec(nu));
             let (mut fx, mut a, mut b) = (vec![0.0; nx], vec![0.0; nx * nx], vec![0.0; nx * nu]);
@@ -147,10 +147,11 @@ fn psi_by_recursion(
 #[test]
 fn psi_chains_and_gradients_of_every_barrier() {
     let mut pts = Points(0x2545f4914f6cdd1d);
-    for m in MODELS {
+    for v in BUILT_IN {
+        let m = v.model;
         let (nx, nu) = (m.nx(), m.nu());
-        let mp = model_params(*m);
-        for b in barriers_of(m.name()) {
+        let mp = model_params(m);
+        for b in v.barriers {
             let deg = b.relative_degree();
             for _ in 0..20 {
                 let (x, u) = (pts.vec(nx), pts.vec(nu));
@@ -159,7 +160,7 @@ fn psi_chains_and_gradients_of_every_barrier() {
                 let mut psi = vec![0.0; deg + 1];
                 b.psi(&x, &u, &mp, &p, &phi, &mut psi);
                 for (l, value) in psi.iter().enumerate() {
-                    let expected = psi_by_recursion(*m, *b, &x, &u, &mp, &p, &phi, l);
+                    let expected = psi_by_recursion(m, *b, &x, &u, &mp, &p, &phi, l);
                     assert_relative_eq!(*value, expected, epsilon = 1e-12, max_relative = 1e-12);
                 }
                 // psi_l, l < m, is input-free (forward invariance relies on it).
@@ -170,8 +171,8 @@ fn psi_chains_and_gradients_of_every_barrier() {
                 let (mut gx, mut gu) = (vec![0.0; nx], vec![0.0; nu]);
                 let v = b.psi_m_gradient(&x, &u, &mp, &p, &phi, &mut gx, &mut gu);
                 assert_relative_eq!(v, psi[deg], epsilon = 1e-14);
-                let psi_m_x = |xx: &[f64]| psi_by_recursion(*m, *b, xx, &u, &mp, &p, &phi, deg);
-                let psi_m_u = |uu: &[f64]| psi_by_recursion(*m, *b, &x, uu, &mp, &p, &phi, deg);
+                let psi_m_x = |xx: &[f64]| psi_by_recursion(m, *b, xx, &u, &mp, &p, &phi, deg);
+                let psi_m_u = |uu: &[f64]| psi_by_recursion(m, *b, &x, uu, &mp, &p, &phi, deg);
                 for j in 0..nx {
                     assert_relative_eq!(gx[j], central(&psi_m_x, &x, j), epsilon = 1e-7);
                 }
@@ -192,8 +193,8 @@ fn psi_chains_and_gradients_of_every_barrier() {
 #[test]
 fn lyapunov_gradients_and_hessians() {
     let mut pts = Points(0x853c49e6748fea9b);
-    for m in MODELS {
-        let l = lyapunov_of(m.name()).expect("every model has a formation function");
+    for v in BUILT_IN {
+        let (m, l) = (v.model, v.lyapunov);
         let nx = m.nx();
         for _ in 0..10 {
             let y = pts.vec(nx);

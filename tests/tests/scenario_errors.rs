@@ -11,7 +11,7 @@ fn root() -> PathBuf {
 #[test]
 fn shipped_scenarios_load() {
     for name in ["paper-3v.toml", "paper-3v-b.toml"] {
-        let p = dsmpc::load_scenario(&root().join("../scenarios").join(name), &dsmpc::catalog()).unwrap();
+        let p = dsmpc::load_scenario(&root().join("../scenarios").join(name), &dsmpc::Catalog::built_in()).unwrap();
         assert_eq!(p.agents.len(), 3);
         assert_eq!(p.edges.len(), 4);
         assert_eq!(p.agents[0].barriers[0].barrier.relative_degree(), 2);
@@ -32,7 +32,7 @@ fn bad_scenarios_give_their_exact_message() {
             .next()
             .and_then(|l| l.strip_prefix("# expect: "))
             .unwrap_or_else(|| panic!("{}: no `# expect:` line", path.display()));
-        let error = dsmpc::load_scenario(&path, &dsmpc::catalog())
+        let error = dsmpc::load_scenario(&path, &dsmpc::Catalog::built_in())
             .err()
             .unwrap_or_else(|| panic!("{} was accepted", path.display()));
         assert_eq!(error.to_string(), format!("{}:{expected}", path.display()));

@@ -82,7 +82,7 @@ proptest! {
     #[test]
     fn mutated_scenarios_never_panic(mutations in proptest::collection::vec(mutation(), 1..4)) {
         let text = mutations.iter().fold(BASE.to_string(), |t, m| apply(&t, m));
-        let result = std::panic::catch_unwind(|| dsmpc::parse_scenario(&text, "fuzz.toml", &dsmpc::catalog()));
+        let result = std::panic::catch_unwind(|| dsmpc::parse_scenario(&text, "fuzz.toml", &dsmpc::Catalog::built_in()));
         prop_assert!(result.is_ok(), "the loader panicked on:\n{text}");
         if let Ok(Err(e)) = result {
             let message = e.to_string();

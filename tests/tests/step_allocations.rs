@@ -8,7 +8,7 @@
 mod common;
 
 use dsmpc::generate::{swarm, SwarmSpec};
-use dsmpc::{agent_program, ConvexIteration, Distributed, RunSettings, SafetyForm, ScpSettings, Solution};
+use dsmpc::{agent_program, ConvexIteration, Distributed, IterationSettings, RunSettings, SafetyForm, Solution};
 mod counting;
 
 use counting::ALLOCATIONS;
@@ -21,9 +21,9 @@ static SERIAL: Mutex<()> = Mutex::new(());
 /// Agent i in closed loop on its own, the agents it hears from or avoids
 /// held at their initial states, through `solve_into`: allocations and conic
 /// solves over 20 steps after five warm-up steps.
-fn allocations_per_conic_solve(p: &dsmpc::Problem, i: usize, settings: ScpSettings) -> (usize, usize) {
+fn allocations_per_conic_solve(p: &dsmpc::Problem, i: usize, settings: IterationSettings) -> (usize, usize) {
     let (nx, nu) = (p.agents[i].nx(), p.agents[i].nu());
-    let mut input = dsmpc::bench::isolated_input(p, i);
+    let mut input = dsmpc::isolated_input(p, i);
     let mut solver = ConvexIteration::new(agent_program(p, i, SafetyForm::Dhcbf), settings);
     let mut out = Solution::default();
     let (mut allocations, mut solves) = (0, 0);
@@ -34,7 +34,7 @@ fn allocations_per_conic_solve(p: &dsmpc::Problem, i: usize, settings: ScpSettin
             allocations += ALLOCATIONS.load(Ordering::SeqCst) - before;
             solves += out.solves;
         }
-        assert!(out.status.is_usable(), "step {step}: {}", out.status.describe());
+        assert!(out.status.is_usable(), "step {step}: {}", out.status);
         // Receding horizon: apply u(0), start from the shifted plan.
         input.x0[0].copy_from_slice(&out.x[0][nx..2 * nx]);
         let u = &mut input.u_guess[0];
@@ -47,7 +47,7 @@ fn allocations_per_conic_solve(p: &dsmpc::Problem, i: usize, settings: ScpSettin
 #[test]
 fn an_agent_step_allocates_only_inside_clarabel() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let mut rti = ScpSettings::default();
+    let mut rti = IterationSettings::default();
     rti.real_time = true;
     rti.conic = dsmpc::ConicSettings::fast();
     // paper-3v's first agent (an obstacle), and the middle agent of a
@@ -61,11 +61,12 @@ fn an_agent_step_allocates_only_inside_clarabel() {
         steps: 30,
         formation: dsmpc::generate::Formation::Grid,
     };
-    let swarm = dsmpc::parse_scenario(&swarm(&spec), "swarm", &dsmpc::catalog()).unwrap_or_else(|e| panic!("{e}"));
+    let swarm =
+        dsmpc::parse_scenario(&swarm(&spec), "swarm", &dsmpc::Catalog::built_in()).unwrap_or_else(|e| panic!("{e}"));
     assert!(swarm.agents[4].barriers.iter().any(|b| b.neighbour.is_some()));
     for (problem, i) in [(&paper, 0), (&swarm, 4)] {
         for (label, settings) in [
-            ("converged", ScpSettings::default()),
+            ("converged", IterationSettings::default()),
             ("real-time iteration", rti.clone()),
         ] {
             let (allocations, solves) = allocations_per_conic_solve(problem, i, settings);
@@ -90,7 +91,7 @@ fn allocations_per_round() {
     let p = common::scenario("paper-3v.toml");
     for (label, rti) in [("converged", false), ("real-time iteration", true)] {
         let mut settings = RunSettings::default();
-        settings.scp.real_time = rti;
+        settings.iteration.real_time = rti;
         let mut d = Distributed::new(&p, SafetyForm::Dhcbf, &settings);
         for _ in 0..5 {
             d.step();

@@ -22,7 +22,8 @@ fn generated_swarms_are_valid_scenarios() {
     for formation in [Formation::Grid, Formation::Ring, Formation::Line] {
         for (n, m, seed) in [(1, 0, 1), (2, 1, 2), (7, 3, 3), (30, 5, 4), (100, 10, 5)] {
             let text = swarm(&shaped(formation, n, m, seed, 50));
-            let p = dsmpc::parse_scenario(&text, "swarm", &dsmpc::catalog()).unwrap_or_else(|e| panic!("{e}\n{text}"));
+            let p = dsmpc::parse_scenario(&text, "swarm", &dsmpc::Catalog::built_in())
+                .unwrap_or_else(|e| panic!("{e}\n{text}"));
             let label = format!("{formation:?} n = {n}");
             assert_eq!(p.agents.len(), n, "{label}");
             assert_eq!(p.obstacles.len(), m, "{label}");
@@ -45,7 +46,12 @@ fn generated_swarms_are_valid_scenarios() {
 #[test]
 fn a_swarm_stays_apart_and_off_the_obstacles() {
     for (formation, n) in [(Formation::Grid, 9), (Formation::Ring, 12), (Formation::Line, 8)] {
-        let p = dsmpc::parse_scenario(&swarm(&shaped(formation, n, 4, 7, 150)), "swarm", &dsmpc::catalog()).unwrap();
+        let p = dsmpc::parse_scenario(
+            &swarm(&shaped(formation, n, 4, 7, 150)),
+            "swarm",
+            &dsmpc::Catalog::built_in(),
+        )
+        .unwrap();
         assert!(p
             .agents
             .iter()

@@ -58,7 +58,7 @@ fn shift(u: &[f64], nu: usize) -> Vec<f64> {
 pub fn run(problem: &Problem, settings: &RunSettings) -> Run {
     let (tp, lambda) = (problem.tuning.tp, problem.tuning.lambda);
     let n = problem.agents.len();
-    let mut solver = ConvexIteration::new(program(problem), settings.scp.clone());
+    let mut solver = ConvexIteration::new(program(problem), settings.iteration.clone());
     let mut run = Run::start(problem);
     let mut guess: Vec<Vec<f64>> = problem.agents.iter().map(|a| vec![0.0; tp * a.nu()]).collect();
     let mut v_prev: Option<Vec<f64>> = None;
@@ -91,7 +91,7 @@ pub fn run(problem: &Problem, settings: &RunSettings) -> Run {
             v_prev = Some(solution.terminal.clone());
             solution.u.clone()
         } else {
-            if !run.failed(settings, t, CENTRALISED, solution.status.describe()) {
+            if !run.failed(settings, t, CENTRALISED, &solution.status) {
                 return run;
             }
             guess.clone()

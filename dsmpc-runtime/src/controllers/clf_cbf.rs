@@ -53,7 +53,7 @@ pub fn other(node: Node) -> crate::program::Other {
 }
 
 pub fn run(problem: &Problem, slack: Option<f64>, settings: &RunSettings) -> Run {
-    let mut solver = ConvexIteration::new(one_step_program(problem, slack), settings.scp.clone());
+    let mut solver = ConvexIteration::new(one_step_program(problem, slack), settings.iteration.clone());
     let lambda = problem.tuning.lambda;
     let mut run = Run::start(problem);
     let mut previous: Vec<Vec<f64>> = problem.agents.iter().map(|a| vec![0.0; a.nu()]).collect();
@@ -86,7 +86,7 @@ pub fn run(problem: &Problem, slack: Option<f64>, settings: &RunSettings) -> Run
         let inputs = if solution.status.is_usable() {
             solution.u.clone()
         } else {
-            if !run.failed(settings, t, CENTRALISED, solution.status.describe()) {
+            if !run.failed(settings, t, CENTRALISED, &solution.status) {
                 return run;
             }
             problem

@@ -13,7 +13,7 @@
 //! DHCBF rows. Departure from the source: its compatibility cones are kept
 //! (the same estimate machinery as DSMPC), so the two differ only in safety.
 
-use crate::convex_iteration::{ConvexIteration, Solution, SolveStatus};
+use crate::convex_iteration::{ConvexIteration, Solution};
 use crate::estimate::leader_trajectory;
 use crate::estimate::{compatibility_bound, consensus, Estimates};
 use crate::fallback::{safest_input, stage_zero};
@@ -21,7 +21,8 @@ use crate::guard::Reach;
 use crate::problem::{Node, Problem};
 use crate::program::{Block, CostEdge, Other, ProgramSpec, SafetyForm, StepInput, TerminalGroup};
 use crate::simulation::FaultKind;
-use crate::simulation::{Fallback, OnInfeasible, Outcome, Run, RunSettings, StepRecord};
+use crate::simulation::{OnInfeasible, Outcome, Run, RunSettings, StepRecord};
+use crate::status::{Failure, Group, SolveStatus};
 use rayon::prelude::*;
 use std::collections::VecDeque;
 use std::time::Instant;
@@ -75,13 +76,7 @@ fn delayed(history: &VecDeque<Estimates>, delay: usize, j: usize, nx: usize) -> 
 
 /// The trajectories agent i receives at step t: its in-edges' estimates in
 /// edge order, then those of the agents it only avoids (its target slots).
-pub(crate) fn received(
-    problem: &Problem,
-    history: &VecDeque<Estimates>,
-    delay: usize,
-    i: usize,
-    t: usize,
-) -> Vec<Vec<f64>> {
+fn received(problem: &Problem, history: &VecDeque<Estimates>, delay: usize, i: usize, t: usize) -> Vec<Vec<f64>> {
     let mut targets: Vec<Vec<f64>> = (problem.in_edges(i))
         .map(|e| match e.from {
             Node::Agent(j) => delayed(history, delay, j, problem.agents[j].nx()),
@@ -113,12 +108,7 @@ fn safe_first_input(a: &crate::problem::Agent, x: &[f64], u: &[f64], input: &Ste
 
 /// The reaches of agent i's neighbours at its guards (`guard.rs`), from
 /// the states their estimates were rolled out from, `age` rounds ago.
-pub(crate) fn neighbour_reaches(
-    problem: &Problem,
-    history: &VecDeque<Estimates>,
-    delay: usize,
-    i: usize,
-) -> Vec<Reach> {
+fn neighbour_reaches(problem: &Problem, history: &VecDeque<Estimates>, delay: usize, i: usize) -> Vec<Reach> {
     let age = delay.min(history.len() - 1);
     problem.agents[i]
         .barriers
@@ -130,6 +120,25 @@ pub(crate) fn neighbour_reaches(
             crate::guard::of_neighbour(b, other, start, age)
         })
         .collect()
+}
+
+/// Agent i's step input of the first round (the others' initial estimates:
+/// agents held at their initial states, leaders on their references), with
+/// no compatibility bound and a loose terminal bound: one agent's step
+/// measured on its own, without a round around it.
+pub fn isolated_input(problem: &Problem, i: usize) -> StepInput {
+    let history = VecDeque::from([Estimates::initial(problem)]);
+    let (a, initial) = (&problem.agents[i], &history[0]);
+    StepInput {
+        x0: vec![a.x0.clone()],
+        u_guess: vec![initial.inputs[i].clone()],
+        targets: received(problem, &history, 0, i, 0),
+        estimates: vec![initial.states[i].clone()],
+        eta: vec![f64::INFINITY],
+        u_ref: vec![vec![0.0; problem.tuning.tp * a.nu()]],
+        beta: vec![1e3],
+        reach: vec![neighbour_reaches(problem, &history, 0, i)],
+    }
 }
 
 /// The distributed loop, one synchronous round at a time.
@@ -151,7 +160,7 @@ impl<'p> Distributed<'p> {
     /// Sets up every agent's program (once) at the initial states.
     pub fn new(problem: &'p Problem, safety: SafetyForm, settings: &RunSettings) -> Self {
         let solvers = (0..problem.agents.len())
-            .map(|i| ConvexIteration::new(agent_program(problem, i, safety), settings.scp.clone()))
+            .map(|i| ConvexIteration::new(agent_program(problem, i, safety), settings.iteration.clone()))
             .collect();
         Distributed {
             problem,
@@ -224,7 +233,8 @@ impl<'p> Distributed<'p> {
                 match fault {
                     None => solver.solve_into(input, solution),
                     Some(FaultKind::IterationLimit) => {
-                        *solution = solver.failure(input, SolveStatus::IterationLimit { violation: f64::NAN })
+                        let group = Group::Safety(solver.spec().blocks[0].safety);
+                        *solution = solver.failure(input, SolveStatus::IterationLimit { group, by: f64::NAN })
                     }
                     Some(FaultKind::NanEstimate) => {
                         let mut corrupted = input.clone();
@@ -234,8 +244,7 @@ impl<'p> Distributed<'p> {
                         solver.solve_into(&corrupted, solution)
                     }
                     Some(FaultKind::MissingEstimate) => {
-                        let why = "no estimate received from the neighbours this round";
-                        *solution = solver.failure(input, SolveStatus::SolverFailure(why.into()))
+                        *solution = solver.failure(input, SolveStatus::Failed(Failure::NoEstimate))
                     }
                 }
                 *seconds = start.elapsed().as_secs_f64();
@@ -249,24 +258,20 @@ impl<'p> Distributed<'p> {
                 plans.push((solution.u[0].clone(), solution.x[0].clone(), solution.terminal[0]));
                 continue;
             }
-            let agent = problem.agents[i].name.clone();
-            let cause = solution.status.describe();
+            let agent = &problem.agents[i];
             if settings.on_infeasible == OnInfeasible::Stop {
-                run.outcome = Outcome::Infeasible { step: t, agent, cause };
+                run.failed(settings, t, &agent.name, &solution.status);
                 return false;
             }
             let own = &inputs[i].estimates;
             let terminal = solvers[i].terminal_value(0, own, &inputs[i]);
             let mut shifted = estimates.inputs[i].clone();
-            let a = &problem.agents[i];
-            let cause = match safe_first_input(a, &states[i], &shifted[..a.nu()], &inputs[i], tp) {
-                Some(u) => {
-                    shifted[..a.nu()].copy_from_slice(&u);
-                    format!("{cause}; the shifted plan's input violates psi_m >= 0, h >= 0 at the stage it decides or the state bounds, applied the safest admissible input instead")
-                }
-                None => cause,
-            };
-            run.fallbacks.push(Fallback { step: t, agent, cause });
+            let nu = agent.nu();
+            let replaced = safe_first_input(agent, &states[i], &shifted[..nu], &inputs[i], tp);
+            if let Some(u) = &replaced {
+                shifted[..nu].copy_from_slice(u);
+            }
+            run.fail(settings, t, &agent.name, &solution.status, replaced.is_some());
             plans.push((shifted, estimates.states[i].clone(), terminal));
         }
 

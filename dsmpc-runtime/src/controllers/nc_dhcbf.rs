@@ -32,7 +32,7 @@ pub fn run(problem: &Problem, settings: &RunSettings) -> Run {
                 cost_edges: Vec::new(),
                 terminal: Vec::new(),
             };
-            ConvexIteration::new(spec, settings.scp.clone())
+            ConvexIteration::new(spec, settings.iteration.clone())
         })
         .collect();
     let mut run = Run::start(problem);
@@ -63,7 +63,7 @@ pub fn run(problem: &Problem, settings: &RunSettings) -> Run {
                 inputs.push(solution.u[0].clone());
                 continue;
             }
-            if !run.failed(settings, t, &problem.agents[i].name, solution.status.describe()) {
+            if !run.failed(settings, t, &problem.agents[i].name, &solution.status) {
                 return run;
             }
             inputs.push(nominal[i].clone());

@@ -10,7 +10,7 @@ pub fn scenario(name: &str) -> Problem {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../scenarios")
         .join(name);
-    dsmpc::load_scenario(&path, &dsmpc::catalog()).unwrap_or_else(|e| panic!("{e}"))
+    dsmpc::load_scenario(&path, &dsmpc::Catalog::built_in()).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// Problem with another horizon and gamma.

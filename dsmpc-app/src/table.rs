@@ -1,11 +1,11 @@
 //! `dsmpc table`: the grid of the paper's Table 1 on one scenario, with a
 //! figure per run and the overview figure of Fig. 4 (a)-(e).
 
-use crate::controllers::{run as run_controller, Controller};
-use crate::metrics::Metrics;
 use crate::plot::{overview_figure, run_figure};
-use crate::problem::Problem;
-use crate::simulation::{Run, RunSettings};
+use dsmpc_runtime::Metrics;
+use dsmpc_runtime::Problem;
+use dsmpc_runtime::{run_controller, Controller};
+use dsmpc_runtime::{Run, RunSettings};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::fmt;
 use std::io;
@@ -139,7 +139,7 @@ impl fmt::Display for Table {
         for m in &self.rows {
             let status = match m.infeasible_step {
                 Some(s) => format!("infeas. @{s}"),
-                None => m.status.clone(),
+                None => m.status.to_string(),
             };
             let act = match (m.act_mean_s, m.act_std_s) {
                 (Some(a), Some(s)) => format!("{a:.6}+-{s:.6}"),

@@ -1,7 +1,7 @@
 //! Human-readable descriptions for `dsmpc check` and `dsmpc models`.
 
-use crate::generated::{SafetyBarrier, VehicleModel};
-use crate::problem::{Node, Problem, Reference};
+use dsmpc_runtime::{Node, Problem, Reference};
+use dsmpc_runtime::{SafetyBarrier, VehicleModel};
 use std::fmt::Write as _;
 
 /// One model with its barriers: states, inputs, parameters, relative degrees.

@@ -1,13 +1,9 @@
 //! `dsmpc bench`: where the time of a DSMPC run goes, and how it scales.
 
-use crate::controllers::distributed::{neighbour_reaches, received};
-use crate::controllers::{run as run_controller, Controller};
-use crate::estimate::Estimates;
-use crate::problem::Problem;
-use crate::program::StepInput;
-use crate::simulation::RunSettings;
+use dsmpc_runtime::Problem;
+use dsmpc_runtime::RunSettings;
+use dsmpc_runtime::{run_controller, Controller};
 use serde::Serialize;
-use std::collections::VecDeque;
 use std::time::Instant;
 
 /// The figures `dsmpc bench` prints and writes as JSON.
@@ -34,25 +30,6 @@ pub struct BenchReport {
     /// Whole run, wall time (s).
     pub wall_s: f64,
     pub status: String,
-}
-
-/// Agent i's step input of the first round (the others' initial estimates:
-/// agents held at their initial states, leaders on their references), with
-/// no compatibility bound and a loose terminal bound: one agent's step
-/// measured on its own, without a round around it.
-pub fn isolated_input(problem: &Problem, i: usize) -> StepInput {
-    let history = VecDeque::from([Estimates::initial(problem)]);
-    let (a, initial) = (&problem.agents[i], &history[0]);
-    StepInput {
-        x0: vec![a.x0.clone()],
-        u_guess: vec![initial.inputs[i].clone()],
-        targets: received(problem, &history, 0, i, 0),
-        estimates: vec![initial.states[i].clone()],
-        eta: vec![f64::INFINITY],
-        u_ref: vec![vec![0.0; problem.tuning.tp * a.nu()]],
-        beta: vec![1e3],
-        reach: vec![neighbour_reaches(problem, &history, 0, i)],
-    }
 }
 
 fn percentile(sorted: &[f64], p: f64) -> f64 {
@@ -108,8 +85,8 @@ pub fn bench(problem: &Problem, settings: &RunSettings) -> BenchReport {
         assembly_share: assembly / total,
         wall_s,
         status: match &run.outcome {
-            crate::simulation::Outcome::Completed => "solved".into(),
-            crate::simulation::Outcome::Infeasible { step, agent, cause } => {
+            dsmpc_runtime::Outcome::Completed => "solved".into(),
+            dsmpc_runtime::Outcome::Infeasible { step, agent, cause } => {
                 format!("infeasible at step {step} (agent {agent}): {cause}")
             }
         },

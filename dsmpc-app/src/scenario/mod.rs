@@ -3,23 +3,14 @@
 //! Every error names the file, the line, the field and what is wrong. The
 //! format is documented in README.md ("Scenario files").
 
-use crate::generated::{LyapunovFunction, SafetyBarrier, VehicleModel};
-use crate::problem::{Agent, BarrierUse, Edge, Leader, Neighbour, Node, Obstacle, Problem, Reference, Shape, Tuning};
+use crate::Catalog;
+use dsmpc_runtime::{Agent, BarrierUse, Edge, Leader, Neighbour, Node, Obstacle, Problem, Reference, Shape, Tuning};
+use dsmpc_runtime::{SafetyBarrier, VehicleModel};
 use nalgebra::DMatrix;
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::Path;
 use toml::Spanned;
-
-/// Where the runtime finds models, barriers and Lyapunov functions by name
-/// (the facade passes `dsmpc-models`' registry).
-#[derive(Clone, Copy)]
-pub struct Catalog {
-    pub model: fn(&str) -> Option<&'static dyn VehicleModel>,
-    pub barrier: fn(&str, &str) -> Option<&'static dyn SafetyBarrier>,
-    pub lyapunov: fn(&str) -> Option<&'static dyn LyapunovFunction>,
-    pub models: fn() -> Vec<&'static str>,
-}
 
 /// A rejected scenario: file, line, field and what is wrong.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -425,8 +416,14 @@ impl Context<'_> {
         let Some(model_name) = model_name else {
             return self.error(spanned.span(), who("model"), "no model given (here or in `[defaults]`)");
         };
-        let Some(model) = (self.catalog.model)(model_name.get_ref()) else {
-            let known = (self.catalog.models)().join(", ");
+        let Some(model) = self.catalog.model(model_name.get_ref()) else {
+            let known = self
+                .catalog
+                .models()
+                .iter()
+                .map(|m| m.name())
+                .collect::<Vec<_>>()
+                .join(", ");
             return self.error(
                 model_name.span(),
                 who("model"),
@@ -508,7 +505,7 @@ impl Context<'_> {
                 )
             }
         };
-        let Some(lyapunov) = (self.catalog.lyapunov)(model.name()) else {
+        let Some(lyapunov) = self.catalog.lyapunov(model.name()) else {
             return self.error(
                 model_name.span(),
                 who("model"),
@@ -627,7 +624,7 @@ impl Context<'_> {
             if avoid.is_some_and(|a| !a.get_ref().contains(o.name.get_ref())) {
                 continue;
             }
-            let Some(barrier) = (self.catalog.barrier)(model.name(), o.barrier.get_ref()) else {
+            let Some(barrier) = self.catalog.barrier(model.name(), o.barrier.get_ref()) else {
                 return self.error(
                     o.barrier.span(),
                     format!("obstacle `{}`, field `barrier`", o.name.get_ref()),
@@ -738,7 +735,7 @@ impl Context<'_> {
         }
         for i in 0..agents.len() {
             let model = agents[i].model;
-            let Some(barrier) = (self.catalog.barrier)(model.name(), "agent_distance") else {
+            let Some(barrier) = self.catalog.barrier(model.name(), "agent_distance") else {
                 return self.error(
                     spec.span(),
                     "avoidance",
@@ -791,8 +788,10 @@ impl Context<'_> {
                 // the guard (`guard.rs`) covers where it really goes.
                 let mut params = vec![0.0; position.len()];
                 params.push(distance);
-                let m_j =
-                    (self.catalog.barrier)(agents[j].model.name(), "agent_distance").map_or(1, |b| b.relative_degree());
+                let m_j = self
+                    .catalog
+                    .barrier(agents[j].model.name(), "agent_distance")
+                    .map_or(1, |b| b.relative_degree());
                 if let Some((k, gap)) = early_gap(&agents[i], barrier.relative_degree(), &agents[j], m_j, distance) {
                     let (ni, nj) = (&agents[i].name, &agents[j].name);
                     let message = if k == 0 {

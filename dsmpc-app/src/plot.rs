@@ -3,8 +3,8 @@
 //! formation snapshots; beside it the minimum barrier value and the formation
 //! error over time.
 
-use crate::problem::{Node, Problem, Shape};
-use crate::simulation::{node_state, Run};
+use dsmpc_runtime::{node_state, Run};
+use dsmpc_runtime::{Node, Problem, Shape};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;

@@ -1,8 +1,8 @@
 //! Run outputs: `metrics.json` and `trajectory.csv`.
 
-use crate::metrics::Metrics;
-use crate::problem::Problem;
-use crate::simulation::Run;
+use dsmpc_runtime::Metrics;
+use dsmpc_runtime::Problem;
+use dsmpc_runtime::Run;
 use std::fmt::Write as _;
 use std::io;
 use std::path::Path;

@@ -1,0 +1,21 @@
+//! The application layer of dsmpc, on top of the runtime core: scenario
+//! files (TOML) and the catalogue of declarations they name, scenario
+//! generators, the paper's Table 1 grid, benchmarks, run reports and figures.
+//!
+//! The core (`dsmpc-runtime`) knows nothing of files, plots or terminals;
+//! everything here does.
+
+pub mod bench;
+mod catalog;
+mod describe;
+pub mod generate;
+mod plot;
+mod report;
+mod scenario;
+pub mod table;
+
+pub use catalog::Catalog;
+pub use describe::{describe_model, describe_problem};
+pub use plot::{overview_figure, run_figure};
+pub use report::{write_metrics, write_trajectory};
+pub use scenario::{load as load_scenario, parse as parse_scenario, ScenarioError};
