@@ -6,10 +6,10 @@
 //! constraints are checked on states the vehicles would really reach.
 
 use crate::declarations::Structure;
-use crate::estimate::q_norm_of;
 use crate::fallback::safest_input;
 use crate::moving_chain::Buffers;
-use crate::program::{ConicSettings, Other, Program, ProgramSpec, SafetyForm, StepInput};
+use crate::program::{bounds, compatibility, cost, guard, safety, terminal};
+use crate::program::{ConicSettings, Program, ProgramSpec, SafetyForm, StepInput, AVOIDANCE_WEIGHT};
 use crate::status::{ConicStatus, Failure, Group, SolveStatus, StageZeroFinding};
 use std::time::Instant;
 
@@ -201,38 +201,10 @@ impl ConvexIteration {
         }
     }
 
-    /// State x_o(k) of the other end of a coupling term.
-    fn other_state<'a>(&self, o: Other, k: usize, nx: usize, x: &'a [Vec<f64>], input: &'a StepInput) -> &'a [f64] {
-        match o {
-            Other::Block(j) => &x[j][k * nx..(k + 1) * nx],
-            Other::Target(t) => &input.targets[t][k * nx..(k + 1) * nx],
-        }
-    }
-
     /// sum_e v(x_b(Tp) - x_e(Tp) - d_e) of terminal group g, for trajectories x of every block.
     pub fn terminal_value(&self, g: usize, x: &[Vec<f64>], input: &StepInput) -> f64 {
         let spec = &self.program.spec;
-        let group = &spec.terminal[g];
-        let a = &spec.blocks[group.block].agent;
-        let (tp, nx) = (spec.tp, a.nx());
-        let xb = &x[group.block][tp * nx..(tp + 1) * nx];
-        // Models of up to 16 states evaluate without allocating.
-        let (mut stack, mut heap) = ([0.0; 16], Vec::new());
-        let y: &mut [f64] = if nx <= stack.len() {
-            &mut stack[..nx]
-        } else {
-            heap.resize(nx, 0.0);
-            &mut heap
-        };
-        let mut total = 0.0;
-        for (o, d) in &group.edges {
-            let xo = self.other_state(*o, tp, nx, x, input);
-            for (i, yi) in y.iter_mut().enumerate() {
-                *yi = xb[i] - xo[i] - d[i];
-            }
-            total += a.lyapunov.value(y, &a.lyapunov_params);
-        }
-        total
+        terminal::value(spec, &spec.terminal[g], x, input)
     }
 
     fn evaluate(&self, work: &mut Buffers, u: &[Vec<f64>], x: &[Vec<f64>], input: &StepInput, out: &mut Evaluation) {
@@ -243,76 +215,29 @@ impl ConvexIteration {
         out.safety_margin.clear();
         out.compat_margin.clear();
         out.terminal.clear();
-        let safety_form = spec.blocks[0].safety;
         let (mut guard_margin, mut guard_violation) = (f64::INFINITY, 0.0_f64);
         for (bi, blk) in spec.blocks.iter().enumerate() {
             let a = &blk.agent;
-            let (nx, nu) = (a.nx(), a.nu());
-            for k in 0..tp {
-                let e = |i: usize| u[bi][k * nu + i] - input.u_ref[bi][k * nu + i];
-                cost += q_norm_of(&a.r, e).powi(2);
-            }
-            // Hard rows (obstacles) and soft ones (avoidance, `program.rs`).
-            let (mut smallest, mut soft) = (f64::INFINITY, f64::INFINITY);
-            let position = a.position_indices();
-            for k in 0..tp {
-                for b in &a.barriers {
-                    let value = match blk.safety {
-                        SafetyForm::Dhcbf => {
-                            let uk = &u[bi][k * nu..];
-                            crate::moving_chain::psi_m_at(b, a, &x[bi], uk, k, &input.targets, tp, work)
-                        }
-                        SafetyForm::Distance => {
-                            let stage = k + 1;
-                            let neighbour = b
-                                .neighbour
-                                .map(|n| &input.targets[n.slot][stage * nx..(stage + 1) * nx]);
-                            let params = b.params_at(&position, neighbour, &mut work.params);
-                            work.grad.resize(nx, 0.0);
-                            b.barrier
-                                .h_gradient(&x[bi][stage * nx..(stage + 1) * nx], params, &mut work.grad)
-                        }
-                    };
-                    if b.neighbour.is_some() {
-                        soft = soft.min(value);
-                    } else {
-                        smallest = smallest.min(value);
-                    }
-                }
-            }
-            cost += crate::program::AVOIDANCE_WEIGHT * (-soft).max(0.0);
-            let guard = crate::guard::smallest_margin(a, tp, &x[bi], &input.targets, input.reaches(bi), work);
+            cost::add_inputs(spec, bi, &u[bi], input, &mut cost);
+            // Hard rows (obstacles) and soft ones (avoidance, `program/mod.rs`).
+            let (hard, soft) = safety::margins(blk, tp, &u[bi], &x[bi], input, work);
+            cost += AVOIDANCE_WEIGHT * (-soft).max(0.0);
+            let guard = guard::smallest_margin(a, tp, &x[bi], &input.targets, input.reaches(bi), work);
             guard_margin = guard_margin.min(guard);
-            safety = safety.max(-smallest);
+            safety = safety.max(-hard);
             guard_violation = guard_violation.max(-guard);
-            out.safety_margin.push(smallest.min(soft));
-            for k in 1..=tp {
-                for i in 0..nx {
-                    let v = x[bi][k * nx + i];
-                    bounds = bounds.max(v - a.x_max[i]).max(a.x_min[i] - v);
-                }
-            }
-            let mut slack = f64::INFINITY;
-            if blk.compatibility && input.eta[bi].is_finite() {
-                for k in 1..tp {
-                    let e = |i: usize| x[bi][k * nx + i] - input.estimates[bi][k * nx + i];
-                    slack = slack.min(input.eta[bi] - q_norm_of(&a.q, e));
-                }
-            }
+            out.safety_margin.push(hard.min(soft));
+            bounds = bounds.max(bounds::state_violation(a, tp, &x[bi]));
+            let slack = match blk.compatibility {
+                true => compatibility::margin(a, tp, &x[bi], input, bi),
+                false => f64::INFINITY,
+            };
             compat = compat.max(-slack);
             out.compat_margin.push(slack);
         }
-        for e in &spec.cost_edges {
-            let a = &spec.blocks[e.block].agent;
-            let nx = a.nx();
-            for k in 1..=tp {
-                let xo = self.other_state(e.other, k, nx, x, input);
-                let y = |i: usize| x[e.block][k * nx + i] - xo[i] - e.offset[i];
-                cost += q_norm_of(&a.q, y).powi(2);
-            }
-        }
+        cost::add_coupling(spec, x, input, &mut cost);
         for (g, group) in spec.terminal.iter().enumerate() {
-            let v = self.terminal_value(g, x, input);
+            let v = terminal::value(spec, group, x, input);
             let excess = (v - input.beta[g]).max(0.0);
             match group.slack {
                 Some(w) => cost += w * excess * excess,
@@ -322,9 +247,9 @@ impl ConvexIteration {
         }
         out.cost = cost;
         out.violations = [
-            (Group::Safety(safety_form), safety.max(0.0)),
+            (Group::Safety(spec.blocks[0].safety), safety.max(0.0)),
             (Group::Guard, guard_violation),
-            (Group::StateBounds, bounds.max(0.0)),
+            (Group::StateBounds, bounds),
             (Group::Compatibility, compat.max(0.0)),
             (Group::Terminal, terminal_violation),
         ];

@@ -86,30 +86,6 @@ impl Estimates {
     }
 }
 
-/// eta_i(t) of eq. `compatibility`, with zeta of eq. `zeta` (weighted norms,
-/// d_ji = -d_ij). Infinite (the constraint is inactive) for Tp < 2 or when
-/// every zeta is 0: the estimates are already in formation and 0/0 is undefined.
-pub fn compatibility_bound(problem: &Problem, i: usize, x: &[f64], own: &[f64], neighbours: &[Vec<f64>]) -> f64 {
-    let tp = problem.tuning.tp;
-    if tp < 2 {
-        return f64::INFINITY;
-    }
-    let q = &problem.agents[i].q;
-    let nx = x.len();
-    let error = |a: &[f64], b: &[f64], d: &[f64]| q_norm_of(q, |k| a[k] - b[k] - d[k]);
-    let (mut numerator, mut zeta) = (0.0, 0.0);
-    for (e, xj) in problem.in_edges(i).zip(neighbours) {
-        numerator += error(x, &xj[..nx], &e.offset);
-        zeta += (1..tp)
-            .map(|k| error(&own[k * nx..(k + 1) * nx], &xj[k * nx..(k + 1) * nx], &e.offset))
-            .fold(0.0, f64::max);
-    }
-    if zeta <= 1e-12 {
-        return f64::INFINITY;
-    }
-    problem.tuning.gamma * numerator / (problem.delta * (tp as f64 - 1.0) * zeta)
-}
-
 /// The consensus protocol u~_i = sat_U(-K sum_j w_ij (x_i - x_j - d_ij)) of
 /// eq. `nominalu_revised`, for given states of agent i and its neighbours.
 pub fn consensus(problem: &Problem, i: usize, x_i: &[f64], neighbours: &[Vec<f64>]) -> Vec<f64> {

@@ -9,11 +9,12 @@ mod convex_iteration;
 mod declarations;
 mod estimate;
 mod fallback;
-pub mod guard;
 mod metrics;
 pub mod moving_chain;
 mod problem;
 mod program;
+/// The inter-agent guard: reaches and guard margins (`program/guard.rs`).
+pub use program::guard;
 mod simulation;
 mod sparse;
 mod status;
@@ -25,7 +26,10 @@ pub use declarations::{LyapunovFunction, SafetyBarrier, Structure, VehicleModel}
 pub use dsmpc_macros::{barrier, lyapunov, model};
 pub use estimate::{q_norm, Estimates};
 pub use metrics::{Metrics, RunStatus};
-pub use problem::{Agent, BarrierUse, Edge, Leader, Neighbour, Node, Obstacle, Problem, Reference, Shape, Tuning};
+pub use problem::{
+    Agent, BarrierUse, Edge, Leader, Neighbour, Node, NotPositiveDefinite, Obstacle, Problem, Reference, Shape, Tuning,
+    Weight,
+};
 pub use program::{Block, ConicSettings, CostEdge, Other, ProgramSpec, SafetyForm, StepInput, TerminalGroup};
 pub use simulation::{node_state, Fallback, Fault, FaultKind, OnInfeasible, Outcome, Run, RunSettings};
 pub use status::{ConicFailure, ConicStatus, Failure, Group, SolveStatus, StageZeroFinding};

@@ -7,6 +7,55 @@
 use crate::declarations::{LyapunovFunction, SafetyBarrier, VehicleModel};
 use nalgebra::DMatrix;
 
+/// A symmetric positive definite weight matrix with its Cholesky factor
+/// (the compatibility cones need L with L'L = Q): a weight that is not
+/// positive definite cannot be built.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Weight {
+    matrix: DMatrix<f64>,
+    factor: DMatrix<f64>,
+}
+
+/// A weight matrix that is not symmetric positive definite.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("must be symmetric positive definite")]
+pub struct NotPositiveDefinite;
+
+impl Weight {
+    /// The weight `matrix`, if it is symmetric positive definite.
+    pub fn new(matrix: DMatrix<f64>) -> Result<Weight, NotPositiveDefinite> {
+        let symmetric = (&matrix - matrix.transpose()).amax() <= 1e-12 * (1.0 + matrix.amax());
+        let cholesky = matrix
+            .clone()
+            .cholesky()
+            .filter(|_| symmetric)
+            .ok_or(NotPositiveDefinite)?;
+        let factor = cholesky.l().transpose();
+        Ok(Weight { matrix, factor })
+    }
+
+    /// The identity weight of size n.
+    pub fn identity(n: usize) -> Weight {
+        let matrix = DMatrix::identity(n, n);
+        Weight {
+            factor: matrix.clone(),
+            matrix,
+        }
+    }
+
+    /// The upper triangular L with L'L = the weight.
+    pub fn factor(&self) -> &DMatrix<f64> {
+        &self.factor
+    }
+}
+
+impl std::ops::Deref for Weight {
+    type Target = DMatrix<f64>;
+    fn deref(&self) -> &DMatrix<f64> {
+        &self.matrix
+    }
+}
+
 /// DSMPC tuning shared by all agents (paper: Tp, gamma, lambda).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Tuning {
@@ -81,10 +130,10 @@ pub struct Agent {
     pub x_max: Vec<f64>,
     pub u_min: Vec<f64>,
     pub u_max: Vec<f64>,
-    /// State weight Q (positive definite).
-    pub q: DMatrix<f64>,
-    /// Input weight R (positive definite).
-    pub r: DMatrix<f64>,
+    /// State weight Q.
+    pub q: Weight,
+    /// Input weight R.
+    pub r: Weight,
     /// Consensus gain K (nu x nx) of eq. `nominalu_revised`.
     pub k: DMatrix<f64>,
     pub lyapunov: &'static dyn LyapunovFunction,

@@ -4,7 +4,9 @@
 //! format is documented in README.md ("Scenario files").
 
 use crate::Catalog;
-use dsmpc_runtime::{Agent, BarrierUse, Edge, Leader, Neighbour, Node, Obstacle, Problem, Reference, Shape, Tuning};
+use dsmpc_runtime::{
+    Agent, BarrierUse, Edge, Leader, Neighbour, Node, Obstacle, Problem, Reference, Shape, Tuning, Weight,
+};
 use dsmpc_runtime::{SafetyBarrier, VehicleModel};
 use nalgebra::DMatrix;
 use serde::Deserialize;
@@ -238,7 +240,7 @@ impl Context<'_> {
     }
 
     /// A positive definite weight matrix, given as its diagonal or in full.
-    fn weight(&self, m: &Spanned<MatrixSpec>, field: &str, names: &[&str]) -> Result<DMatrix<f64>> {
+    fn weight(&self, m: &Spanned<MatrixSpec>, field: &str, names: &[&str]) -> Result<Weight> {
         let n = names.len();
         let matrix = match m.get_ref() {
             MatrixSpec::Diagonal(d) => {
@@ -250,10 +252,7 @@ impl Context<'_> {
         if (&matrix - matrix.transpose()).amax() > 1e-12 * (1.0 + matrix.amax()) {
             return self.error(m.span(), field, "must be symmetric");
         }
-        if matrix.clone().cholesky().is_none() {
-            return self.error(m.span(), field, "must be positive definite");
-        }
-        Ok(matrix)
+        Weight::new(matrix).or_else(|_| self.error(m.span(), field, "must be positive definite"))
     }
 
     fn matrix(&self, m: &Spanned<Vec<Vec<f64>>>, field: &str, rows: usize, cols: usize) -> Result<DMatrix<f64>> {
@@ -490,7 +489,7 @@ impl Context<'_> {
             |own: &Option<Spanned<MatrixSpec>>, default: &Option<Spanned<MatrixSpec>>, field: &str, names: &[&str]| {
                 match own.clone().or_else(|| default.clone()) {
                     Some(m) => self.weight(&m, &who(field), names),
-                    None => Ok(DMatrix::identity(names.len(), names.len())),
+                    None => Ok(Weight::identity(names.len())),
                 }
             };
         let q = weight(&a.q, &defaults.q, "q", states)?;

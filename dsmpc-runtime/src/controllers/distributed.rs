@@ -15,10 +15,11 @@
 
 use crate::convex_iteration::{ConvexIteration, Solution};
 use crate::estimate::leader_trajectory;
-use crate::estimate::{compatibility_bound, consensus, Estimates};
+use crate::estimate::{consensus, Estimates};
 use crate::fallback::{safest_input, stage_zero};
 use crate::guard::Reach;
 use crate::problem::{Node, Problem};
+use crate::program::compatibility::compatibility_bound;
 use crate::program::{Block, CostEdge, Other, ProgramSpec, SafetyForm, StepInput, TerminalGroup};
 use crate::simulation::FaultKind;
 use crate::simulation::{OnInfeasible, Outcome, Run, RunSettings, StepRecord};

@@ -24,8 +24,12 @@
 //! iteration also checks the guard on the true rollout and refuses a plan
 //! that violates it.
 
+use super::layout::{Columns, Rows, Sink};
+use super::spec::StepInput;
+use super::Work;
 use crate::moving_chain::Buffers;
 use crate::problem::{Agent, BarrierUse};
+use crate::sparse::Slot;
 
 /// The conic program asks this much more distance (m) than the guard, so a
 /// solve at the conic solver's tolerance still meets the guard exactly.
@@ -183,4 +187,74 @@ pub fn smallest_margin(
         smallest = smallest.min(b.barrier.h_gradient(&x[s * nx..(s + 1) * nx], p, grad));
     }
     smallest
+}
+
+/// The guard rows of one block: h(x(stage)) >= 0 at the guard distance
+/// (plus [`BACKOFF`]), linearised at the iterate, one per guarded barrier.
+pub struct Guards {
+    row: usize,
+    guards: Vec<GuardRow>,
+}
+
+/// The row of one guarded barrier.
+struct GuardRow {
+    /// Index among the avoidance barriers (into `StepInput::reach`).
+    order: usize,
+    barrier: usize,
+    stage: usize,
+    /// (index into dh/dx, slot).
+    x: Vec<(usize, Slot)>,
+}
+
+impl Guards {
+    /// Declares block `bi`'s rows (the loader rejects avoidance with Tp
+    /// below the relative degree).
+    pub fn layout(rows: &mut Rows, cols: &Columns, bi: usize, a: &Agent, tp: usize) -> Guards {
+        let row = rows.next();
+        let guards = guarded(a, tp)
+            .map(|(order, j)| {
+                let bu = &a.barriers[j];
+                let r = rows.push(0.0);
+                let h_pattern = bu.barrier.gradient_pattern().1;
+                let x = (0..a.nx())
+                    .filter(|&i| h_pattern[i])
+                    .map(|i| (i, rows.entry(r, cols.x(bi, stage(bu), i))))
+                    .collect();
+                GuardRow {
+                    order,
+                    barrier: j,
+                    stage: stage(bu),
+                    x,
+                }
+            })
+            .collect();
+        Guards { row, guards }
+    }
+
+    /// Writes h + gx (x - xbar) >= 0 at each guarded stage, against block
+    /// `bi`'s neighbours' reaches in `input`.
+    pub fn assemble(&self, out: &mut Sink, a: &Agent, bi: usize, xbar: &[f64], input: &StepInput, work: &mut Work) {
+        let (nx, position) = (a.nx(), a.position_indices());
+        let Work {
+            gx, params: scratch, ..
+        } = work;
+        gx.resize(nx, 0.0);
+        for (g, guard) in self.guards.iter().enumerate() {
+            let bu = &a.barriers[guard.barrier];
+            let at = &xbar[guard.stage * nx..(guard.stage + 1) * nx];
+            let (other, distance) = target(input.reaches(bi), guard.order, bu, &input.targets, nx);
+            let params = params(bu, &position, other, distance + BACKOFF, scratch);
+            let value = bu.barrier.h_gradient(at, params, gx);
+            out.b[self.row + g] = value - gx.iter().zip(at).map(|(g, x)| g * x).sum::<f64>();
+            for &(e, s) in &guard.x {
+                out.set(s, -gx[e]);
+            }
+        }
+    }
+
+    /// Switches the rows off (`super::RELAXED` added to their bounds).
+    pub fn relax(&self, b: &mut [f64]) {
+        let rows = self.row..self.row + self.guards.len();
+        b[rows].iter_mut().for_each(|v| *v += super::RELAXED);
+    }
 }

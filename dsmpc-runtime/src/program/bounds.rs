@@ -1,0 +1,81 @@
+//! Bound rows (eq. `DSMPCux`), nonnegative cone. Input bounds are tightened
+//! to the trust region |u - ubar| <= radius at each assembly; state bounds
+//! are constant, and an infinite side bounds nothing and has no row.
+
+use super::layout::{Columns, Rows, Sink};
+use crate::problem::Agent;
+
+/// The input bound rows of one block: u <= min(ubar + radius, u_max) and
+/// -u <= min(radius - ubar, -u_min), per stage and input.
+pub struct InputBounds {
+    row: usize,
+}
+
+impl InputBounds {
+    /// Declares block `bi`'s rows.
+    pub fn layout(rows: &mut Rows, cols: &Columns, bi: usize, a: &Agent, tp: usize) -> InputBounds {
+        let row = rows.next();
+        for k in 0..tp {
+            for i in 0..a.nu() {
+                let r = rows.push(a.u_max[i]);
+                rows.push(-a.u_min[i]);
+                rows.constant(r, cols.u(bi, k, i), 1.0);
+                rows.constant(r + 1, cols.u(bi, k, i), -1.0);
+            }
+        }
+        InputBounds { row }
+    }
+
+    /// Writes the bounds within `radius` of the iterate `ubar`.
+    pub fn assemble(&self, out: &mut Sink, a: &Agent, ubar: &[f64], radius: f64) {
+        let nu = a.nu();
+        for (i, u) in ubar.iter().enumerate() {
+            let j = i % nu;
+            out.b[self.row + 2 * i] = (u + radius).min(a.u_max[j]);
+            out.b[self.row + 2 * i + 1] = (radius - u).min(-a.u_min[j]);
+        }
+    }
+}
+
+/// The state bound rows of one block, x(1..=Tp).
+pub struct StateBounds {
+    rows: std::ops::Range<usize>,
+}
+
+impl StateBounds {
+    /// Declares block `bi`'s rows.
+    pub fn layout(rows: &mut Rows, cols: &Columns, bi: usize, a: &Agent, tp: usize) -> StateBounds {
+        let start = rows.next();
+        for k in 1..=tp {
+            for i in 0..a.nx() {
+                for (sign, bound) in [(1.0, a.x_max[i]), (-1.0, -a.x_min[i])] {
+                    if bound.is_finite() {
+                        let r = rows.push(bound);
+                        rows.constant(r, cols.x(bi, k, i), sign);
+                    }
+                }
+            }
+        }
+        StateBounds {
+            rows: start..rows.next(),
+        }
+    }
+
+    /// Switches the rows off (`super::RELAXED` added to their bounds).
+    pub fn relax(&self, b: &mut [f64]) {
+        b[self.rows.clone()].iter_mut().for_each(|v| *v += super::RELAXED);
+    }
+}
+
+/// The largest violation of agent `a`'s state bounds along x(1..=Tp) (0: none).
+pub fn state_violation(a: &Agent, tp: usize, x: &[f64]) -> f64 {
+    let nx = a.nx();
+    let mut worst = 0.0_f64;
+    for k in 1..=tp {
+        for i in 0..nx {
+            let v = x[k * nx + i];
+            worst = worst.max(v - a.x_max[i]).max(a.x_min[i] - v);
+        }
+    }
+    worst
+}

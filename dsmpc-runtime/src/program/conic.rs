@@ -1,0 +1,176 @@
+//! The conic solver: Clarabel set up once per program and updated by value,
+//! min 1/2 s'Ps + q's  s.t.  As + t = b, t in K, for the step s = z - origin
+//! from the linearisation point, so that none of its data grows with the
+//! distance from the origin (its stopping tests are relative to the size of
+//! the data and of the cost, whose constant part is dropped).
+
+use crate::sparse::{add_product, add_symmetric_product, Pattern};
+use crate::status::{ConicFailure, ConicStatus};
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+
+/// Clarabel settings we choose.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ConicSettings {
+    pub max_iter: u32,
+    pub tol_gap_abs: f64,
+    pub tol_gap_rel: f64,
+    pub tol_feas: f64,
+    pub iterative_refinement: bool,
+    /// Clarabel's Ruiz equilibration of the data at setup (the other choice
+    /// is tried when a solve fails).
+    pub equilibrate: bool,
+}
+
+impl Default for ConicSettings {
+    /// Tight: Clarabel's default tolerances (1e-8) with iterative refinement.
+    fn default() -> Self {
+        ConicSettings {
+            max_iter: 100,
+            tol_gap_abs: 1e-8,
+            tol_gap_rel: 1e-8,
+            tol_feas: 1e-8,
+            iterative_refinement: true,
+            equilibrate: true,
+        }
+    }
+}
+
+impl ConicSettings {
+    /// Chosen by measurement (BENCHMARKS.md; tested): tolerances 1e-4
+    /// without iterative refinement. Converged on paper-3v and paper-3v-b
+    /// (Tp = 5) they change cost by < 0.01 %, min d by < 1e-4 and max r by
+    /// < 1e-3 against the tight run; a 100-agent swarm's closed loop keeps
+    /// min d, the smallest agent distance and max r to 1e-4. Refinement off at
+    /// 1e-8 stalls ("insufficient progress"). Equilibration stays on: off, a
+    /// swarm's solves are about 12 % faster and real-time iteration stays as
+    /// close to the tight run (tested), but converged paper-3v-b moves by
+    /// more (cost +0.08 %, three inexact solves).
+    pub fn fast() -> Self {
+        ConicSettings {
+            max_iter: 100,
+            tol_gap_abs: 1e-4,
+            tol_gap_rel: 1e-4,
+            tol_feas: 1e-4,
+            iterative_refinement: false,
+            equilibrate: true,
+        }
+    }
+}
+
+/// Clarabel with the fixed parts of a program: P, the pattern of A, the cones.
+pub struct Conic {
+    p: CscMatrix<f64>,
+    cones: Vec<SupportedConeT<f64>>,
+    settings: ConicSettings,
+    solver: Option<DefaultSolver<f64>>,
+    /// q and b of the step z - origin.
+    step_q: Vec<f64>,
+    step_b: Vec<f64>,
+}
+
+impl Conic {
+    /// A solver for programs with Hessian `p` and cones `cones`, set up at the first solve.
+    pub fn new(p: CscMatrix<f64>, cones: Vec<SupportedConeT<f64>>, settings: ConicSettings) -> Conic {
+        Conic {
+            p,
+            cones,
+            settings,
+            solver: None,
+            step_q: Vec::new(),
+            step_b: Vec::new(),
+        }
+    }
+
+    /// Solves min 1/2 z'Pz + q'z s.t. Az + s = b, s in K for the step from
+    /// `origin`, into `z`.
+    pub fn solve(&mut self, q: &[f64], a: &Pattern, b: &[f64], origin: &[f64], z: &mut [f64]) -> ConicStatus {
+        // A solver set up (and equilibrated) for earlier data can lose accuracy
+        // on very different values: then set up afresh for these values, and
+        // as a last resort with the other equilibration choice. Measured:
+        // paper-3v Tp = 2 needs the fresh setup at step 2; centralised MPC
+        // without barriers needs equilibration at step 22.
+        let preferred = self.settings.equilibrate;
+        let reused = self.solver.is_some();
+        let mut status = self.solve_once(q, a, b, origin, z, preferred);
+        if reused && matches!(status, ConicStatus::Failed(_)) {
+            self.solver = None;
+            status = self.solve_once(q, a, b, origin, z, preferred);
+        }
+        if matches!(status, ConicStatus::Failed(_)) {
+            self.solver = None;
+            status = self.solve_once(q, a, b, origin, z, !preferred);
+            self.solver = None;
+        }
+        status
+    }
+
+    fn solve_once(
+        &mut self,
+        q: &[f64],
+        a: &Pattern,
+        b: &[f64],
+        origin: &[f64],
+        z: &mut [f64],
+        equilibrate: bool,
+    ) -> ConicStatus {
+        self.step_q.clear();
+        self.step_q.extend_from_slice(q);
+        self.step_b.clear();
+        self.step_b.extend_from_slice(b);
+        add_symmetric_product(&self.p, origin, &mut self.step_q);
+        add_product(&a.matrix, origin, -1.0, &mut self.step_b);
+        let (step_q, step_b) = (&self.step_q, &self.step_b);
+        let solver = match &mut self.solver {
+            Some(solver) => {
+                let updated = solver
+                    .update_q(step_q)
+                    .and_then(|_| solver.update_A(&a.matrix.nzval))
+                    .and_then(|_| solver.update_b(step_b));
+                if updated.is_err() {
+                    return ConicStatus::Failed(ConicFailure::UpdateRejected);
+                }
+                solver
+            }
+            None => {
+                let settings = DefaultSettings {
+                    verbose: false,
+                    presolve_enable: false,
+                    input_sparse_dropzeros: false,
+                    equilibrate_enable: equilibrate,
+                    max_iter: self.settings.max_iter,
+                    tol_gap_abs: self.settings.tol_gap_abs,
+                    tol_gap_rel: self.settings.tol_gap_rel,
+                    tol_feas: self.settings.tol_feas,
+                    iterative_refinement_enable: self.settings.iterative_refinement,
+                    ..DefaultSettings::default()
+                };
+                match DefaultSolver::new(&self.p, step_q, &a.matrix, step_b, &self.cones, settings) {
+                    Ok(s) => self.solver.insert(s),
+                    Err(_) => return ConicStatus::Failed(ConicFailure::SetupRejected),
+                }
+            }
+        };
+        solver.solve();
+        let status = match solver.solution.status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => ConicStatus::Solved,
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => ConicStatus::Infeasible,
+            SolverStatus::MaxIterations | SolverStatus::MaxTime => ConicStatus::IterationLimit,
+            SolverStatus::NumericalError => ConicStatus::Failed(ConicFailure::NumericalError),
+            // The iterate is kept when it is finite: the convex iteration checks
+            // every constraint on the true rollout anyway, so an imprecise
+            // solve is judged by what it does, not by its certificate.
+            SolverStatus::InsufficientProgress if solver.solution.x.iter().all(|v| v.is_finite()) => {
+                ConicStatus::Solved
+            }
+            SolverStatus::InsufficientProgress => ConicStatus::Failed(ConicFailure::InsufficientProgress),
+            _ => ConicStatus::Failed(ConicFailure::Unexpected),
+        };
+        if status == ConicStatus::Solved {
+            for ((z, step), origin) in z.iter_mut().zip(&solver.solution.x).zip(origin) {
+                *z = step + origin;
+            }
+        }
+        status
+    }
+}

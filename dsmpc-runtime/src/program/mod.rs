@@ -1,0 +1,262 @@
+//! One convex iteration of an MPC program over one or more agents, as a
+//! Clarabel conic program: min 1/2 z'Pz + q'z  s.t.  Az + s = b, s in K.
+//!
+//! Every controller of the comparison is an instance of this one program:
+//! DSMPC (one agent, neighbours as estimated targets, compatibility cones),
+//! MPC-DC (the same with distance constraints), NC-DHCBF (one step, an input
+//! reference), CLF-CBF and centralised MPC (all agents, coupled terms).
+//!
+//! z = [for each block: u(0..Tp-1), x(1..Tp); one rho per soft terminal
+//! group; one sigma per block with avoidance barriers] (`layout.rs`). Each
+//! constraint family owns its rows' layout, their assembly at each iterate
+//! and their evaluation on the true rollout; in cone order:
+//! - zero cone: [`dynamics`] of every block;
+//! - nonnegative cone, per block: input and state [`bounds`], [`safety`]
+//!   rows, [`guard`] rows; then rho >= 0 and sigma >= 0;
+//! - second-order cones: [`compatibility`] of every block, then the
+//!   [`terminal`] groups.
+//!
+//! The safety rows of avoidance barriers can be made soft: each block with
+//! any has one slack sigma >= 0 (costed [`AVOIDANCE_WEIGHT`] sigma) that
+//! [`Program::soften_avoidance`] adds to all of them. They constrain where
+//! the others are predicted to be, which their own plans contradict often
+//! enough to make the program infeasible though nothing is unsafe yet; the
+//! hard guarantee is the guard row. The convex iteration solves with hard
+//! rows first (the slack column then stands alone: soft solves cost
+//! Clarabel about 1.6x as much) and softens them only when that is infeasible.
+//!
+//! The sparsity pattern is fixed at construction (structural zeros kept,
+//! presolve off), so an iteration only overwrites values. Clarabel solves
+//! for the step from the linearisation point (`conic.rs`): the same
+//! formation 1 km away otherwise moved by up to 9e-3 m (tested in
+//! `tests/tests/dsmpc_paper.rs`).
+
+pub mod bounds;
+pub mod compatibility;
+mod conic;
+pub mod cost;
+mod dynamics;
+pub mod guard;
+mod layout;
+pub mod safety;
+mod spec;
+pub mod terminal;
+#[cfg(test)]
+mod tests;
+
+pub use conic::ConicSettings;
+pub use spec::{Block, CostEdge, Other, ProgramSpec, SafetyForm, StepInput, TerminalGroup};
+
+use crate::sparse::{Pattern, Slot};
+use crate::status::{ConicStatus, Group};
+use bounds::{InputBounds, StateBounds};
+use clarabel::solver::SupportedConeT;
+use compatibility::Compatibility;
+use conic::Conic;
+use dynamics::Dynamics;
+use guard::Guards;
+use layout::{Columns, Rows, Sink};
+use safety::Safety;
+use terminal::Terminal;
+
+/// Cost per unit of the largest violation of an avoidance barrier's safety
+/// rows. Measured on battery seeds 1-40: 1e2 lets agents close in until
+/// their guards fail (25 infeasible runs), 1e4 and 1e6 give 14 each. (A
+/// quadratic cost instead made Clarabel report numerical errors on 19 of
+/// them; one slack per row gave 22 infeasible runs.)
+pub const AVOIDANCE_WEIGHT: f64 = 1e4;
+
+/// Large enough to switch a row off without making the problem badly scaled.
+pub const RELAXED: f64 = 1e4;
+
+/// Buffers the assembly reuses, so that an iteration does not allocate.
+#[derive(Default)]
+pub struct Work {
+    fx: Vec<f64>,
+    am: Vec<f64>,
+    bm: Vec<f64>,
+    gx: Vec<f64>,
+    gu: Vec<f64>,
+    params: Vec<f64>,
+    chain: crate::moving_chain::Buffers,
+    /// A terminal group's columns at the linearisation point.
+    wbar: Vec<f64>,
+}
+
+/// The rows of one block, family by family.
+struct BlockRows {
+    dynamics: Dynamics,
+    inputs: InputBounds,
+    states: StateBounds,
+    safety: Safety,
+    guards: Guards,
+    compatibility: Option<Compatibility>,
+}
+
+/// The conic program with its fixed pattern and reusable solver.
+pub struct Program {
+    /// The program's structure.
+    pub spec: ProgramSpec,
+    cols: Columns,
+    blocks: Vec<BlockRows>,
+    terminal: Vec<Terminal>,
+    /// Entries of sigma in the avoidance rows: 0 (hard) or -1 (soft).
+    sigma_slots: Vec<Slot>,
+    avoidance_soft: bool,
+    q: Vec<f64>,
+    a: Pattern,
+    b: Vec<f64>,
+    conic: Conic,
+    /// The linearisation point as a z: Clarabel solves for the step z - origin.
+    origin: Vec<f64>,
+    work: Work,
+}
+
+impl Program {
+    /// Lays out the program of `spec`: every family declares its rows, in cone order.
+    pub fn new(spec: ProgramSpec, settings: ConicSettings) -> Self {
+        let tp = spec.tp;
+        let cols = Columns::new(&spec);
+        let mut rows = Rows::default();
+        let dynamics: Vec<Dynamics> = (spec.blocks.iter().enumerate())
+            .map(|(bi, blk)| Dynamics::layout(&mut rows, &cols, bi, blk, tp))
+            .collect();
+        rows.close(SupportedConeT::ZeroConeT);
+        let mut sigma_slots = Vec::new();
+        let mut nonnegative = Vec::new();
+        for (bi, blk) in spec.blocks.iter().enumerate() {
+            let a = &blk.agent;
+            nonnegative.push((
+                InputBounds::layout(&mut rows, &cols, bi, a, tp),
+                StateBounds::layout(&mut rows, &cols, bi, a, tp),
+                Safety::layout(&mut rows, &cols, bi, blk, tp, &mut sigma_slots),
+                Guards::layout(&mut rows, &cols, bi, a, tp),
+            ));
+        }
+        for c in cols.rho.iter().chain(&cols.sigma).flatten() {
+            let r = rows.push(0.0);
+            rows.constant(r, *c, -1.0);
+        }
+        rows.close(SupportedConeT::NonnegativeConeT);
+        let blocks = (spec.blocks.iter().enumerate().zip(dynamics).zip(nonnegative))
+            .map(|(((bi, blk), dynamics), (inputs, states, safety, guards))| BlockRows {
+                dynamics,
+                inputs,
+                states,
+                safety,
+                guards,
+                compatibility: blk
+                    .compatibility
+                    .then(|| Compatibility::layout(&mut rows, &cols, bi, &blk.agent, tp)),
+            })
+            .collect();
+        let terminal = (spec.terminal.iter().zip(&cols.rho))
+            .map(|(g, rho)| Terminal::layout(&mut rows, &cols, &spec, g, *rho))
+            .collect();
+        let p = cost::hessian(&spec, &cols);
+        let n = cols.n;
+        let (a, b, cones) = rows.build(n);
+        Program {
+            spec,
+            cols,
+            blocks,
+            terminal,
+            sigma_slots,
+            avoidance_soft: false,
+            q: vec![0.0; n],
+            a,
+            b,
+            conic: Conic::new(p, cones, settings),
+            origin: vec![0.0; n],
+            work: Work::default(),
+        }
+    }
+
+    /// Makes the avoidance rows soft (their slack enters them) or hard.
+    /// Returns whether anything changed.
+    pub fn soften_avoidance(&mut self, soft: bool) -> bool {
+        if self.sigma_slots.is_empty() || self.avoidance_soft == soft {
+            return false;
+        }
+        self.avoidance_soft = soft;
+        let value = if soft { -1.0 } else { 0.0 };
+        for &s in &self.sigma_slots {
+            self.a.set(s, value);
+        }
+        true
+    }
+
+    /// Number of variables.
+    pub fn n(&self) -> usize {
+        self.cols.n
+    }
+
+    /// Number of constraint rows.
+    pub fn rows(&self) -> usize {
+        self.b.len()
+    }
+
+    /// Columns of u(0..Tp-1) of block `b` in the solution vector.
+    pub fn input_columns(&self, b: usize) -> std::ops::Range<usize> {
+        self.cols.inputs(b)
+    }
+
+    /// Writes the program linearised at (ubar, xbar) of every block, with the
+    /// trust region |u - ubar| <= radius[b].
+    pub fn assemble(&mut self, ubar: &[Vec<f64>], xbar: &[Vec<f64>], input: &StepInput, radius: &[f64]) {
+        let tp = self.spec.tp;
+        self.origin.iter_mut().for_each(|v| *v = 0.0);
+        let mut out = Sink {
+            a: &mut self.a,
+            b: &mut self.b,
+        };
+        for (bi, (blk, rows)) in self.spec.blocks.iter().zip(&self.blocks).enumerate() {
+            let (ub, xb) = (&ubar[bi], &xbar[bi]);
+            rows.dynamics.assemble(&mut out, blk, ub, xb, &mut self.work);
+            rows.safety.assemble(&mut out, blk, ub, xb, input, &mut self.work);
+            rows.guards
+                .assemble(&mut out, &blk.agent, bi, xb, input, &mut self.work);
+            rows.inputs.assemble(&mut out, &blk.agent, ub, radius[bi]);
+            if let Some(c) = &rows.compatibility {
+                c.assemble(&mut out, input.eta[bi], &input.estimates[bi]);
+            }
+            self.origin[self.cols.inputs(bi)].copy_from_slice(ub);
+            self.origin[self.cols.states(bi)].copy_from_slice(&xb[blk.agent.nx()..]);
+        }
+        cost::linear(&self.spec, &self.cols, input, self.avoidance_soft, &mut self.q);
+        for (gi, (t, g)) in self.terminal.iter().zip(&self.spec.terminal).enumerate() {
+            let nx = self.spec.blocks[g.block].agent.nx();
+            let beta = input.beta[gi];
+            t.assemble(&mut out, g, tp, nx, &self.cols, beta, input, xbar, &mut self.work);
+        }
+    }
+
+    /// Switches a group of rows off; returns the right-hand side to restore.
+    pub fn relax(&mut self, group: Group) -> Vec<f64> {
+        let saved = self.b.clone();
+        let b = &mut self.b;
+        for rows in &self.blocks {
+            match group {
+                Group::Compatibility => rows.compatibility.iter().for_each(|c| c.relax(b)),
+                Group::Safety(_) => rows.safety.relax(b),
+                Group::Guard => rows.guards.relax(b),
+                Group::StateBounds => rows.states.relax(b),
+                Group::Terminal => {}
+            }
+        }
+        if group == Group::Terminal {
+            self.terminal.iter().for_each(|t| t.relax(b));
+        }
+        saved
+    }
+
+    /// Restores the right-hand side saved by [`Program::relax`].
+    pub fn restore(&mut self, saved: Vec<f64>) {
+        self.b = saved;
+    }
+
+    /// Solves the current program into `z`.
+    pub fn solve(&mut self, z: &mut [f64]) -> ConicStatus {
+        self.conic.solve(&self.q, &self.a, &self.b, &self.origin, z)
+    }
+}

@@ -1,0 +1,100 @@
+//! What a program is made of: its blocks (agents whose inputs and states
+//! are variables), coupling terms and terminal groups, fixed for its life;
+//! and what changes from one step to the next.
+
+use crate::problem::Agent;
+
+/// What the safety rows of a block constrain.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SafetyForm {
+    /// psi_m(x(k), u(k)) >= 0, k = 0..Tp-1 (DHCBF, eq. `DSMPCdhcbf`).
+    Dhcbf,
+    /// h(x(k)) >= 0, k = 1..Tp (MPC-DC's distance constraints).
+    Distance,
+}
+
+/// The agent whose inputs and states are variables of the program.
+#[derive(Clone)]
+pub struct Block {
+    pub agent: Agent,
+    pub safety: SafetyForm,
+    /// Whether the compatibility cones of DSMPC apply.
+    pub compatibility: bool,
+}
+
+impl Block {
+    /// A block of a controller that exchanges no estimates (NC-DHCBF, CLF-CBF,
+    /// centralised MPC): DHCBF safety, no compatibility cones, and no
+    /// inter-agent avoidance barriers (they are fed by estimates).
+    pub fn without_estimates(agent: &Agent) -> Block {
+        Block {
+            agent: agent.without_neighbour_barriers(),
+            safety: SafetyForm::Dhcbf,
+            compatibility: false,
+        }
+    }
+}
+
+/// The other end of a coupling term: a variable block, or a trajectory given
+/// with each solve (an estimate or a leader's reference).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Other {
+    Block(usize),
+    Target(usize),
+}
+
+/// ||x_b(k) - x_o(k) - offset||_Q^2 for k = 1..Tp, Q of block b.
+#[derive(Clone, Debug)]
+pub struct CostEdge {
+    pub block: usize,
+    pub other: Other,
+    pub offset: Vec<f64>,
+}
+
+/// sum_e v(x_b(Tp) - x_e(Tp) - d_e) <= beta (+ rho, costed weight * rho^2).
+#[derive(Clone, Debug)]
+pub struct TerminalGroup {
+    pub block: usize,
+    pub edges: Vec<(Other, Vec<f64>)>,
+    /// `Some(weight)`: soft with slack rho >= 0 costed weight rho^2; `None`: hard.
+    pub slack: Option<f64>,
+}
+
+/// The structure of a program: fixed for its whole life.
+#[derive(Clone)]
+pub struct ProgramSpec {
+    pub tp: usize,
+    pub blocks: Vec<Block>,
+    pub cost_edges: Vec<CostEdge>,
+    pub terminal: Vec<TerminalGroup>,
+}
+
+/// What changes from one step to the next.
+#[derive(Clone, Debug, Default)]
+pub struct StepInput {
+    /// Measured state of each block.
+    pub x0: Vec<Vec<f64>>,
+    /// Initial guess u(0..Tp-1) of each block.
+    pub u_guess: Vec<Vec<f64>>,
+    /// Trajectories x(0..=Tp) referred to by `Other::Target`.
+    pub targets: Vec<Vec<f64>>,
+    /// Each block's own estimate x^a(0..=Tp) (compatibility), empty if unused.
+    pub estimates: Vec<Vec<f64>>,
+    /// Each block's compatibility bound (infinite: inactive).
+    pub eta: Vec<f64>,
+    /// Each block's input reference: the cost is ||u - u_ref||_R^2 (zeros: min-norm).
+    pub u_ref: Vec<Vec<f64>>,
+    /// Bound of each terminal group.
+    pub beta: Vec<f64>,
+    /// Each block's neighbours' reaches at its guards (`guard.rs`), one per
+    /// avoidance barrier in barrier order; missing ones mean the neighbour
+    /// follows its estimate exactly.
+    pub reach: Vec<Vec<super::guard::Reach>>,
+}
+
+impl StepInput {
+    /// Block `b`'s neighbours' reaches (empty if none were given).
+    pub fn reaches(&self, b: usize) -> &[super::guard::Reach] {
+        self.reach.get(b).map_or(&[], |d| d.as_slice())
+    }
+}
