@@ -90,34 +90,12 @@ struct BenchArgs {
     json: Option<PathBuf>,
 }
 
-/// The controllers, as named on the command line.
-#[derive(Clone, Copy, ValueEnum)]
-enum Controller {
-    /// Distributed safety-critical MPC (the paper's method).
-    Dsmpc,
-    /// Distributed MPC with Euclidean distance constraints.
-    MpcDc,
-    /// Nominal consensus input filtered by a one-step DHCBF program.
-    NcDhcbf,
-    /// Centralised one-step CLF-CBF program, hard CLF constraints.
-    ClfCbf,
-    /// CLF-CBF with penalised CLF slacks.
-    ClfCbfRelaxed,
-    /// Centralised MPC (the reference optimum).
-    Centralized,
-}
-
-impl Controller {
-    fn runtime(self) -> dsmpc::Controller {
-        match self {
-            Controller::Dsmpc => dsmpc::Controller::Dsmpc,
-            Controller::MpcDc => dsmpc::Controller::MpcDc,
-            Controller::NcDhcbf => dsmpc::Controller::NcDhcbf,
-            Controller::ClfCbf => dsmpc::Controller::ClfCbf,
-            Controller::ClfCbfRelaxed => dsmpc::Controller::ClfCbfRelaxed,
-            Controller::Centralized => dsmpc::Controller::Centralized,
-        }
-    }
+/// A controller by its name (`Controller::name`), for clap.
+fn controller(name: &str) -> Result<dsmpc::Controller, String> {
+    dsmpc::Controller::from_name(name).ok_or_else(|| {
+        let names: Vec<_> = dsmpc::Controller::ALL.iter().map(|c| c.name()).collect();
+        format!("unknown controller `{name}` (controllers: {})", names.join(", "))
+    })
 }
 
 /// The shapes of `dsmpc gen swarm`.
@@ -153,8 +131,9 @@ enum InfeasiblePolicy {
 struct RunArgs {
     /// Scenario file (TOML).
     scenario: PathBuf,
-    #[arg(long, value_enum, default_value = "dsmpc")]
-    controller: Controller,
+    /// dsmpc, mpc-dc, nc-dhcbf, clf-cbf, clf-cbf-relaxed or centralized.
+    #[arg(long, value_parser = controller, default_value = "dsmpc")]
+    controller: dsmpc::Controller,
     /// Prediction horizon (overrides the scenario).
     #[arg(long)]
     tp: Option<usize>,
@@ -301,7 +280,7 @@ fn run(args: RunArgs) -> Result<(), String> {
         InfeasiblePolicy::Fallback => OnInfeasible::Fallback,
     };
     args.solver.apply(&mut settings);
-    let controller = args.controller.runtime();
+    let controller = args.controller;
     let run = run_controller(&problem, controller, &settings);
     let metrics = Metrics::for_controller(&problem, &run, controller);
     output_dir(&args.out)?;

@@ -3,7 +3,7 @@
 //! formation snapshots; beside it the minimum barrier value and the formation
 //! error over time.
 
-use dsmpc_runtime::{node_state, Run};
+use dsmpc_runtime::Run;
 use dsmpc_runtime::{Node, Problem, Shape};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -168,20 +168,7 @@ fn series(problem: &Problem, run: &Run) -> (Vec<(f64, f64)>, Vec<(f64, f64)>) {
                 barrier.push((time, h));
             }
         }
-        let e = problem
-            .edges
-            .iter()
-            .map(|e| {
-                let xj = node_state(problem, run, e.from, t);
-                run.states[t][e.to]
-                    .iter()
-                    .zip(&xj)
-                    .zip(&e.offset)
-                    .map(|((a, b), d)| (a - b - d).powi(2))
-                    .sum::<f64>()
-                    .sqrt()
-            })
-            .fold(0.0, f64::max);
+        let e = dsmpc_runtime::formation_error(problem, run, t);
         formation.push((time, e));
     }
     (barrier, formation)

@@ -26,6 +26,7 @@ pub struct IterationSettings {
     pub merit_penalty: f64,
     /// Real-time iteration: one convex solve per step (as acados' RTI).
     pub real_time: bool,
+    /// The conic solver's settings.
     pub conic: ConicSettings,
 }
 
@@ -51,11 +52,13 @@ pub struct Solution {
     pub x: Vec<Vec<f64>>,
     /// Terminal value sum_e v(...) of each terminal group.
     pub terminal: Vec<f64>,
+    /// How the solve ended.
     pub status: SolveStatus,
     /// Convex solves used.
     pub solves: usize,
-    /// Wall time inside the conic solver, and assembling its data (s).
+    /// Wall time inside the conic solver (s).
     pub solver_seconds: f64,
+    /// Wall time spent assembling the conic programs (s).
     pub assembly_seconds: f64,
     /// Wall time of each conic solve (s), for benchmarks.
     pub solve_seconds: Vec<f64>,
@@ -149,6 +152,7 @@ pub struct ConvexIteration {
 }
 
 impl ConvexIteration {
+    /// The convex iteration of the program `spec`.
     pub fn new(spec: ProgramSpec, settings: IterationSettings) -> Self {
         let exact = spec.blocks.iter().all(|b| {
             b.agent.model.structure() <= Structure::Affine
@@ -172,6 +176,7 @@ impl ConvexIteration {
         }
     }
 
+    /// The program's structure.
     pub fn spec(&self) -> &ProgramSpec {
         &self.program.spec
     }

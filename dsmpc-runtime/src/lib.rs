@@ -1,8 +1,13 @@
+#![warn(missing_docs)]
 //! Runtime core of dsmpc: the traits that generated code implements and, on
 //! top of them, the distributed safety-critical MPC machinery: one conic
 //! program shape solved with Clarabel by a convex iteration, estimates, the
 //! distributed receding horizon, the paper's baselines and the metrics of a
 //! run. Files, plots and terminals are the application layer's (`dsmpc-app`).
+
+// The macros name the runtime `::dsmpc`; so do its own unit tests.
+#[cfg(test)]
+extern crate self as dsmpc;
 
 mod controllers;
 mod convex_iteration;
@@ -25,7 +30,7 @@ pub use convex_iteration::{ConvexIteration, IterationSettings, Solution};
 pub use declarations::{LyapunovFunction, SafetyBarrier, Structure, VehicleModel};
 pub use dsmpc_macros::{barrier, lyapunov, model};
 pub use estimate::{q_norm, Estimates};
-pub use metrics::{Metrics, RunStatus};
+pub use metrics::{edge_errors, formation_error, Metrics, RunStatus, CONVERGENCE_TOLERANCE};
 pub use problem::{
     Agent, BarrierUse, Edge, Leader, Neighbour, Node, NotPositiveDefinite, Obstacle, Problem, Reference, Shape, Tuning,
     Weight,

@@ -33,8 +33,11 @@ impl std::fmt::Display for RunStatus {
 #[derive(Clone, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct Metrics {
+    /// The controller's name.
     pub controller: String,
+    /// Horizon Tp, for controllers with one.
     pub tp: Option<usize>,
+    /// Compatibility gain gamma, for DSMPC.
     pub gamma: Option<f64>,
     /// Whether the run went through all its steps.
     pub status: RunStatus,
@@ -46,6 +49,7 @@ pub struct Metrics {
     pub infeasible_cause: Option<SolveStatus>,
     /// Mean and standard deviation of one agent's subproblem wall time (s).
     pub act_mean_s: Option<f64>,
+    /// Their standard deviation (s).
     pub act_std_s: Option<f64>,
     /// Minimum over agents and steps of the signed distance to an obstacle.
     pub min_d: Option<f64>,
@@ -60,7 +64,9 @@ pub struct Metrics {
     pub converged_step: Option<usize>,
     /// Steps applied.
     pub steps: usize,
+    /// Fallbacks applied.
     pub fallbacks: usize,
+    /// The steps at which they were applied.
     pub fallback_steps: Vec<usize>,
     /// Mean number of convex solves per agent and step.
     pub solves_mean: Option<f64>,
@@ -69,7 +75,7 @@ pub struct Metrics {
 }
 
 /// y_ij(t) = x_i(t) - x_j(t) - d_ij for every edge, with the edge's agent index.
-fn edge_errors(problem: &Problem, run: &Run, t: usize) -> Vec<(usize, Vec<f64>)> {
+pub fn edge_errors(problem: &Problem, run: &Run, t: usize) -> Vec<(usize, Vec<f64>)> {
     problem
         .edges
         .iter()
@@ -84,6 +90,14 @@ fn edge_errors(problem: &Problem, run: &Run, t: usize) -> Vec<(usize, Vec<f64>)>
             (e.to, y)
         })
         .collect()
+}
+
+/// The largest formation error ||y_ij(t)|| over all edges at step t.
+pub fn formation_error(problem: &Problem, run: &Run, t: usize) -> f64 {
+    edge_errors(problem, run, t)
+        .iter()
+        .map(|(_, y)| y.iter().map(|v| v * v).sum::<f64>().sqrt())
+        .fold(0.0, f64::max)
 }
 
 impl Metrics {
@@ -154,11 +168,7 @@ impl Metrics {
         }
         let converged_step = (0..run.states.len())
             .rev()
-            .take_while(|&t| {
-                edge_errors(problem, run, t)
-                    .iter()
-                    .all(|(_, y)| y.iter().map(|v| v * v).sum::<f64>().sqrt() < CONVERGENCE_TOLERANCE)
-            })
+            .take_while(|&t| formation_error(problem, run, t) < CONVERGENCE_TOLERANCE)
             .last();
         let (status, infeasible_step, infeasible_agent, infeasible_cause) = match &run.outcome {
             Outcome::Completed => (RunStatus::Solved, None, None, None),

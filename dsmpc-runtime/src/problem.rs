@@ -72,7 +72,9 @@ pub struct Tuning {
 pub struct BarrierUse {
     /// Name of the obstacle (or other source) this barrier encodes.
     pub label: String,
+    /// The declared barrier.
     pub barrier: &'static dyn SafetyBarrier,
+    /// Its parameters, in the barrier's order.
     pub params: Vec<f64>,
     /// phi_1..phi_m.
     pub phi: Vec<f64>,
@@ -86,6 +88,7 @@ pub struct BarrierUse {
 /// The other agent of an avoidance barrier.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Neighbour {
+    /// The other agent's index.
     pub agent: usize,
     /// Index of its trajectory among the agent's targets: the in-edges' sources
     /// first, then the agents it only avoids (they exchange estimates for it).
@@ -121,14 +124,21 @@ impl BarrierUse {
 /// One controlled agent.
 #[derive(Clone)]
 pub struct Agent {
+    /// Its name in the scenario.
     pub name: String,
+    /// Its declared model.
     pub model: &'static dyn VehicleModel,
     /// Model parameters, in the model's order.
     pub params: Vec<f64>,
+    /// Initial state x(0).
     pub x0: Vec<f64>,
+    /// State bounds (a side may be infinite: no row).
     pub x_min: Vec<f64>,
+    /// Upper state bounds.
     pub x_max: Vec<f64>,
+    /// Input bounds (finite).
     pub u_min: Vec<f64>,
+    /// Upper input bounds.
     pub u_max: Vec<f64>,
     /// State weight Q.
     pub q: Weight,
@@ -136,16 +146,21 @@ pub struct Agent {
     pub r: Weight,
     /// Consensus gain K (nu x nx) of eq. `nominalu_revised`.
     pub k: DMatrix<f64>,
+    /// The formation Lyapunov function v of its edges.
     pub lyapunov: &'static dyn LyapunovFunction,
+    /// Its parameters.
     pub lyapunov_params: Vec<f64>,
+    /// Its barriers: obstacles, then inter-agent avoidance.
     pub barriers: Vec<BarrierUse>,
 }
 
 impl Agent {
+    /// Number of states.
     pub fn nx(&self) -> usize {
         self.x0.len()
     }
 
+    /// Number of inputs.
     pub fn nu(&self) -> usize {
         self.u_min.len()
     }
@@ -202,13 +217,16 @@ impl std::ops::Deref for Positions {
 /// A virtual leader: a reference state trajectory that agents follow as a neighbour.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Leader {
+    /// Its name in the scenario.
     pub name: String,
+    /// Its state over time.
     pub reference: Reference,
 }
 
 /// Reference state of a leader over time.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Reference {
+    /// The same state at all times.
     Constant(Vec<f64>),
     /// Piecewise linear through `(time in seconds, state)`, held after the last point.
     Waypoints(Vec<(f64, Vec<f64>)>),
@@ -238,16 +256,22 @@ impl Reference {
 /// A node of the communication graph.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Node {
+    /// An agent, by index.
     Agent(usize),
+    /// A virtual leader, by index.
     Leader(usize),
 }
 
 /// Edge (j, i): agent `to` receives from `from`, with weight w_ij and offset d_ij.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Edge {
+    /// The sender j.
     pub from: Node,
+    /// The receiving agent i.
     pub to: usize,
+    /// w_ij > 0.
     pub weight: f64,
+    /// d_ij, state-sized.
     pub offset: Vec<f64>,
 }
 
@@ -255,9 +279,19 @@ pub struct Edge {
 #[derive(Clone, Debug, PartialEq)]
 pub enum Shape {
     /// Disk (or ball) with centre and radius.
-    Circle { center: Vec<f64>, radius: f64 },
+    Circle {
+        /// Centre.
+        center: Vec<f64>,
+        /// Radius.
+        radius: f64,
+    },
     /// Half-space normal . p - offset >= 0.
-    Wall { normal: Vec<f64>, offset: f64 },
+    Wall {
+        /// Normal, pointing into the allowed side.
+        normal: Vec<f64>,
+        /// Offset.
+        offset: f64,
+    },
 }
 
 impl Shape {
@@ -284,22 +318,30 @@ impl Shape {
 /// A named obstacle.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Obstacle {
+    /// Its name in the scenario.
     pub name: String,
+    /// Its geometry.
     pub shape: Shape,
 }
 
 /// The whole problem.
 #[derive(Clone)]
 pub struct Problem {
+    /// The scenario's name.
     pub name: String,
     /// Sampling time delta (seconds).
     pub delta: f64,
     /// Number of closed-loop steps to simulate.
     pub steps: usize,
+    /// Tp, gamma, lambda.
     pub tuning: Tuning,
+    /// The controlled agents.
     pub agents: Vec<Agent>,
+    /// The virtual leaders.
     pub leaders: Vec<Leader>,
+    /// The communication graph.
     pub edges: Vec<Edge>,
+    /// The obstacles (for metrics; their barriers are the agents').
     pub obstacles: Vec<Obstacle>,
     /// Indices into `edges` of the edges into each agent, in edge order.
     incoming: Vec<Vec<usize>>,

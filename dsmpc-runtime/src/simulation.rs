@@ -23,7 +23,9 @@ pub enum OnInfeasible {
 /// Settings of a closed-loop run.
 #[derive(Clone, Debug, Default)]
 pub struct RunSettings {
+    /// What to do when a program fails (default: stop).
     pub on_infeasible: OnInfeasible,
+    /// The convex iteration and its conic solver.
     pub iteration: IterationSettings,
     /// Faults injected into DSMPC and MPC-DC runs (robustness tests).
     pub faults: Vec<Fault>,
@@ -34,8 +36,11 @@ pub struct RunSettings {
 /// A fault injected at one step for one agent.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Fault {
+    /// The step at which it happens.
     pub step: usize,
+    /// The agent it happens to.
     pub agent: usize,
+    /// What happens.
     pub kind: FaultKind,
 }
 
@@ -78,6 +83,7 @@ impl std::fmt::Display for Fallback {
 /// How a run ended.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Outcome {
+    /// Every step applied.
     Completed,
     /// Agent `agent` (or "all" for a centralised program) could not solve at
     /// `step`; the run stopped before applying it.
@@ -115,7 +121,9 @@ pub struct Run {
     pub compat_margins: Vec<Vec<f64>>,
     /// Where the time of each step went.
     pub timings: Vec<Timing>,
+    /// Every fallback applied, in order.
     pub fallbacks: Vec<Fallback>,
+    /// How the run ended.
     pub outcome: Outcome,
 }
 

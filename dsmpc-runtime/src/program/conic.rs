@@ -9,13 +9,19 @@ use crate::status::{ConicFailure, ConicStatus};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 
-/// Clarabel settings we choose.
+/// The Clarabel settings we choose; the rest are Clarabel's defaults,
+/// with presolve off (the pattern must stay fixed).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ConicSettings {
+    /// Clarabel's interior-point iteration limit (default 100).
     pub max_iter: u32,
+    /// Absolute duality gap tolerance (default 1e-8).
     pub tol_gap_abs: f64,
+    /// Relative duality gap tolerance (default 1e-8).
     pub tol_gap_rel: f64,
+    /// Feasibility tolerance (default 1e-8).
     pub tol_feas: f64,
+    /// Iterative refinement of the KKT solves (default on; off at 1e-8 it stalls).
     pub iterative_refinement: bool,
     /// Clarabel's Ruiz equilibration of the data at setup (the other choice
     /// is tried when a solve fails).

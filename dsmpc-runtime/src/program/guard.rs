@@ -72,6 +72,7 @@ pub struct Reach {
     /// The agent's state at that stage under the midpoints of its input box
     /// (the position states are the ball's centre).
     pub centre: Vec<f64>,
+    /// Its radius.
     pub radius: f64,
 }
 

@@ -16,7 +16,9 @@ pub enum SafetyForm {
 /// The agent whose inputs and states are variables of the program.
 #[derive(Clone)]
 pub struct Block {
+    /// The agent.
     pub agent: Agent,
+    /// What its safety rows constrain.
     pub safety: SafetyForm,
     /// Whether the compatibility cones of DSMPC apply.
     pub compatibility: bool,
@@ -39,22 +41,29 @@ impl Block {
 /// with each solve (an estimate or a leader's reference).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Other {
+    /// A variable block, by index.
     Block(usize),
+    /// A given trajectory, by index into [`StepInput::targets`].
     Target(usize),
 }
 
 /// ||x_b(k) - x_o(k) - offset||_Q^2 for k = 1..Tp, Q of block b.
 #[derive(Clone, Debug)]
 pub struct CostEdge {
+    /// The block b.
     pub block: usize,
+    /// The other end o.
     pub other: Other,
+    /// The offset.
     pub offset: Vec<f64>,
 }
 
 /// sum_e v(x_b(Tp) - x_e(Tp) - d_e) <= beta (+ rho, costed weight * rho^2).
 #[derive(Clone, Debug)]
 pub struct TerminalGroup {
+    /// The block b.
     pub block: usize,
+    /// The other ends e with their offsets d_e.
     pub edges: Vec<(Other, Vec<f64>)>,
     /// `Some(weight)`: soft with slack rho >= 0 costed weight rho^2; `None`: hard.
     pub slack: Option<f64>,
@@ -63,9 +72,13 @@ pub struct TerminalGroup {
 /// The structure of a program: fixed for its whole life.
 #[derive(Clone)]
 pub struct ProgramSpec {
+    /// Horizon Tp.
     pub tp: usize,
+    /// The agents whose inputs and states are variables.
     pub blocks: Vec<Block>,
+    /// The coupling terms of the cost.
     pub cost_edges: Vec<CostEdge>,
+    /// The terminal DCLF groups.
     pub terminal: Vec<TerminalGroup>,
 }
 

@@ -1,1 +1,190 @@
+#![allow(dead_code)] // the declarations' typed functions go unused here
+//! Tiny programs whose solutions are known by hand: a scalar vehicle
+//! x+ = x + u (affine, so one linearisation is exact), one stage.
 
+use super::*;
+use crate::problem::{Agent, BarrierUse, Weight};
+use approx::assert_relative_eq;
+use nalgebra::DMatrix;
+
+#[crate::model]
+mod line {
+    pub struct State {
+        pub x: f64,
+    }
+    pub struct Input {
+        pub u: f64,
+    }
+    pub fn step(x: &State, u: &Input) -> State {
+        State { x: x.x + u.u }
+    }
+}
+
+/// h = x - floor >= 0: relative degree 1.
+#[crate::barrier(model = line)]
+mod above {
+    use super::line::State;
+    pub struct Params {
+        pub floor: f64,
+    }
+    pub fn h(x: &State, p: &Params) -> f64 {
+        x.x - p.floor
+    }
+}
+
+#[crate::lyapunov(model = line)]
+mod square {
+    use super::line::State;
+    pub fn v(y: &State) -> f64 {
+        y.x * y.x
+    }
+}
+
+fn agent(u_max: f64, barriers: Vec<BarrierUse>) -> Agent {
+    Agent {
+        name: "a".into(),
+        model: &line::Model,
+        params: Vec::new(),
+        x0: vec![0.0],
+        x_min: vec![f64::NEG_INFINITY],
+        x_max: vec![f64::INFINITY],
+        u_min: vec![-u_max],
+        u_max: vec![u_max],
+        q: Weight::identity(1),
+        r: Weight::identity(1),
+        k: DMatrix::zeros(1, 1),
+        lyapunov: &square::Lyapunov,
+        lyapunov_params: Vec::new(),
+        barriers,
+    }
+}
+
+/// One block over Tp = 1, optionally drawn to a target trajectory at 1 and
+/// bounded by a hard terminal group v(x(1) - 1) <= beta.
+fn program(agent: Agent, target: bool, terminal: bool) -> Program {
+    let spec = ProgramSpec {
+        tp: 1,
+        blocks: vec![Block {
+            agent,
+            safety: SafetyForm::Dhcbf,
+            compatibility: false,
+        }],
+        cost_edges: target
+            .then(|| CostEdge {
+                block: 0,
+                other: Other::Target(0),
+                offset: vec![0.0],
+            })
+            .into_iter()
+            .collect(),
+        terminal: terminal
+            .then(|| TerminalGroup {
+                block: 0,
+                edges: vec![(Other::Target(0), vec![0.0])],
+                slack: None,
+            })
+            .into_iter()
+            .collect(),
+    };
+    Program::new(spec, ConicSettings::default())
+}
+
+/// Solves at x(0) = x0 from the guess u = 0: returns (u(0), x(1)).
+fn solve(p: &mut Program, x0: f64, beta: f64) -> (f64, f64) {
+    let input = StepInput {
+        x0: vec![vec![x0]],
+        u_guess: vec![vec![0.0]],
+        targets: vec![vec![1.0, 1.0]],
+        estimates: vec![Vec::new()],
+        eta: vec![f64::INFINITY],
+        u_ref: vec![vec![0.0]],
+        beta: vec![beta],
+        reach: Vec::new(),
+    };
+    p.assemble(&[vec![0.0]], &[vec![x0, x0]], &input, &[100.0]);
+    let mut z = vec![0.0; p.n()];
+    assert_eq!(p.solve(&mut z), ConicStatus::Solved);
+    (z[0], z[1])
+}
+
+#[test]
+fn unconstrained_the_input_splits_the_distance_to_the_target() {
+    // min u^2 + (x(1) - 1)^2 with x(1) = u: u = 1/2.
+    let (u, x1) = solve(&mut program(agent(10.0, Vec::new()), true, false), 0.0, 0.0);
+    assert_relative_eq!(u, 0.5, epsilon = 1e-7);
+    assert_relative_eq!(x1, 0.5, epsilon = 1e-7);
+}
+
+#[test]
+fn an_active_input_bound_holds_the_input_at_the_bound() {
+    let (u, x1) = solve(&mut program(agent(0.2, Vec::new()), true, false), 0.0, 0.0);
+    assert_relative_eq!(u, 0.2, epsilon = 1e-7);
+    assert_relative_eq!(x1, 0.2, epsilon = 1e-7);
+}
+
+#[test]
+fn the_dhcbf_row_stops_the_descent_where_psi_1_is_zero() {
+    // From x(0) = 0.5 towards a target at 1 the barrier is idle; pulled
+    // down to -1 instead, psi_1 = (0.5 + u - 0.3) - (1 - 0.5)(0.5 - 0.3)
+    // = 0.1 + u >= 0 binds: u = -0.1 where the free optimum is -0.75.
+    let floor = BarrierUse {
+        label: "floor".into(),
+        barrier: &above::Barrier,
+        params: vec![0.3],
+        phi: vec![0.5],
+        neighbour: None,
+    };
+    let mut p = program(agent(10.0, vec![floor]), true, false);
+    let input = StepInput {
+        x0: vec![vec![0.5]],
+        u_guess: vec![vec![0.0]],
+        targets: vec![vec![-1.0, -1.0]],
+        estimates: vec![Vec::new()],
+        eta: vec![f64::INFINITY],
+        u_ref: vec![vec![0.0]],
+        beta: Vec::new(),
+        reach: Vec::new(),
+    };
+    p.assemble(&[vec![0.0]], &[vec![0.5, 0.5]], &input, &[100.0]);
+    let mut z = vec![0.0; p.n()];
+    assert_eq!(p.solve(&mut z), ConicStatus::Solved);
+    assert_relative_eq!(z[0], -0.1, epsilon = 1e-7);
+    assert_relative_eq!(z[1], 0.4, epsilon = 1e-7);
+    // Relaxed, the safety rows let the free optimum through.
+    let saved = p.relax(Group::Safety(SafetyForm::Dhcbf));
+    assert_eq!(p.solve(&mut z), ConicStatus::Solved);
+    assert_relative_eq!(z[0], -0.75, epsilon = 1e-6);
+    p.restore(saved);
+}
+
+#[test]
+fn the_terminal_cone_is_exact_for_the_quadratic_lyapunov_function() {
+    // min u^2 s.t. (x(1) - 1)^2 <= 0.01: x(1) = u = 0.9 exactly, from any
+    // linearisation point (the cone is centred there).
+    for x0 in [0.0, 0.3] {
+        let (u, x1) = solve(&mut program(agent(10.0, Vec::new()), false, true), x0, 0.01);
+        assert_relative_eq!(x1, 0.9, epsilon = 1e-7);
+        assert_relative_eq!(u, 0.9 - x0, epsilon = 1e-7);
+    }
+}
+
+#[test]
+fn a_terminal_bound_out_of_reach_is_infeasible() {
+    // |x(1) - 1| <= 0.1 with |u| <= 0.2 from x(0) = 0.
+    let mut p = program(agent(0.2, Vec::new()), false, true);
+    let input = StepInput {
+        x0: vec![vec![0.0]],
+        u_guess: vec![vec![0.0]],
+        targets: vec![vec![1.0, 1.0]],
+        estimates: vec![Vec::new()],
+        eta: vec![f64::INFINITY],
+        u_ref: vec![vec![0.0]],
+        beta: vec![0.01],
+        reach: Vec::new(),
+    };
+    p.assemble(&[vec![0.0]], &[vec![0.0, 0.0]], &input, &[100.0]);
+    let mut z = vec![0.0; p.n()];
+    assert_eq!(p.solve(&mut z), ConicStatus::Infeasible);
+    p.relax(Group::Terminal);
+    assert_eq!(p.solve(&mut z), ConicStatus::Solved);
+}

@@ -50,18 +50,5 @@ pub fn min_invariant_psi(run: &Run) -> f64 {
 
 /// Largest ||y_ij|| over all edges at the last state.
 pub fn final_formation_error(p: &Problem, run: &Run) -> f64 {
-    let t = run.states.len() - 1;
-    p.edges
-        .iter()
-        .map(|e| {
-            let xj = dsmpc::node_state(p, run, e.from, t);
-            run.states[t][e.to]
-                .iter()
-                .zip(&xj)
-                .zip(&e.offset)
-                .map(|((a, b), d)| (a - b - d).powi(2))
-                .sum::<f64>()
-                .sqrt()
-        })
-        .fold(0.0, f64::max)
+    dsmpc::formation_error(p, run, run.states.len() - 1)
 }
