@@ -1,5 +1,5 @@
 //! Solving a nonlinear MPC program as a sequence of convex programs
-//! (`program.rs`) linearised at the current iterate, safeguarded by a trust
+//! (`program/`) linearised at the current iterate, safeguarded by a trust
 //! region on the inputs and a merit function evaluated on the true rollout.
 //!
 //! Every iterate is the rollout of its inputs through the true model, so the
@@ -91,7 +91,7 @@ struct Evaluation {
     cost: f64,
     /// Largest violation of any safety row, state bound, compatibility cone or hard terminal bound.
     violations: [(Group, f64); 5],
-    /// Smallest inter-agent guard value h over every block (`guard.rs`).
+    /// Smallest inter-agent guard value h over every block (`program/guard.rs`).
     guard: f64,
     terminal: Vec<f64>,
     safety_margin: Vec<f64>,
@@ -303,7 +303,7 @@ impl ConvexIteration {
             self.clamp_into(b, &input.u_guess[b], &mut it.ubar[b]);
             self.rollout_into(b, &input.x0[b], &it.ubar[b], &mut it.xbar[b]);
         }
-        // Avoidance rows hard first (`program.rs`).
+        // Avoidance rows hard first (`program/`).
         self.program.soften_avoidance(false);
         self.evaluate(&mut work, &it.ubar, &it.xbar, input, &mut it.current);
         let mut scale = 1.0;
@@ -332,7 +332,7 @@ impl ConvexIteration {
                     scale = 1.0;
                     continue;
                 }
-                // Hard avoidance rows first; soft ones if that fails (`program.rs`).
+                // Hard avoidance rows first; soft ones if that fails (`program/`).
                 ConicStatus::Infeasible | ConicStatus::Failed(_) if self.program.soften_avoidance(true) => continue,
                 ConicStatus::Infeasible => {
                     failure = Some(self.diagnose(&it.ubar, &it.xbar, input));

@@ -5,7 +5,7 @@
 //! collision or a bound violation in the next steps whatever comes later
 //! (the next state's bounds; h of every obstacle barrier from the first
 //! stage u(0) decides to the end of the horizon with u held; the guards
-//! against the others' reach, `guard.rs`), and `psi`,
+//! against the others' reach, `program/guard.rs`), and `psi`,
 //! the DHCBF condition psi_m(x, u) >= 0 that keeps the safe set invariant.
 //! When no input meets both, keeping out of collision now comes first.
 

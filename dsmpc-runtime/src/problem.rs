@@ -1,7 +1,7 @@
 //! A validated multi-agent problem: agents with their models, bounds, weights
 //! and barriers; virtual leaders; the directed communication graph.
 //!
-//! Built from a scenario file (`scenario.rs`) or in code; every vector here
+//! Built from a scenario file (`dsmpc-app`) or in code; every vector here
 //! has the right length and every number is finite.
 
 use crate::declarations::{LyapunovFunction, SafetyBarrier, VehicleModel};
@@ -81,7 +81,7 @@ pub struct BarrierUse {
     /// Inter-agent avoidance (the paper's Remark after eq. `nominalu_revised`):
     /// the other agent, whose position fills the first parameters at every
     /// stage (its estimate in DSMPC, its state in a run); the last parameter
-    /// is the distance (the guard of `guard.rs` replaces both).
+    /// is the distance (the guard of `program/guard.rs` replaces both).
     pub neighbour: Option<Neighbour>,
 }
 
@@ -94,7 +94,7 @@ pub struct Neighbour {
     /// first, then the agents it only avoids (they exchange estimates for it).
     pub slot: usize,
     /// The distance the two must keep (the barrier's last parameter; its
-    /// guard keeps more, `guard.rs`).
+    /// guard keeps more, `program/guard.rs`).
     pub distance: f64,
 }
 

@@ -12,7 +12,7 @@ pub enum Group {
     Compatibility,
     /// The safety rows: DHCBF or distance constraints.
     Safety(SafetyForm),
-    /// The inter-agent guards (`guard.rs`).
+    /// The inter-agent guards (`program/guard.rs`).
     Guard,
     /// State bounds (eq. `DSMPCux`).
     StateBounds,

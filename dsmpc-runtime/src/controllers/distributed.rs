@@ -107,7 +107,7 @@ fn safe_first_input(a: &crate::problem::Agent, x: &[f64], u: &[f64], input: &Ste
     Some(safest_input(a, x, targets, reaches, tp, Some(u)).0)
 }
 
-/// The reaches of agent i's neighbours at its guards (`guard.rs`), from
+/// The reaches of agent i's neighbours at its guards (`program/guard.rs`), from
 /// the states their estimates were rolled out from, `age` rounds ago.
 fn neighbour_reaches(problem: &Problem, history: &VecDeque<Estimates>, delay: usize, i: usize) -> Vec<Reach> {
     let age = delay.min(history.len() - 1);

@@ -1,6 +1,6 @@
 //! The controllers of the paper's comparison (Table 1), all on the same
 //! machinery: generated models and derivatives, one conic program shape
-//! (`program.rs`) and its convex iteration, solved with Clarabel.
+//! (`program/`) and its convex iteration, solved with Clarabel.
 
 mod centralized;
 mod clf_cbf;

@@ -99,7 +99,7 @@ pub struct StepInput {
     pub u_ref: Vec<Vec<f64>>,
     /// Bound of each terminal group.
     pub beta: Vec<f64>,
-    /// Each block's neighbours' reaches at its guards (`guard.rs`), one per
+    /// Each block's neighbours' reaches at its guards (`program/guard.rs`), one per
     /// avoidance barrier in barrier order; missing ones mean the neighbour
     /// follows its estimate exactly.
     pub reach: Vec<Vec<super::guard::Reach>>,
