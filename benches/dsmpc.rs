@@ -28,7 +28,7 @@ fn swarm(agents: usize) -> Problem {
         steps: 10,
         formation: dsmpc::generate::Formation::Grid,
     };
-    dsmpc::parse_scenario(&dsmpc::generate::swarm(&spec), "swarm", &dsmpc::Catalog::built_in()).expect("swarm loads")
+    dsmpc::build_scenario(dsmpc::generate::swarm(&spec), "swarm", &dsmpc::Catalog::built_in()).expect("swarm loads")
 }
 
 fn generated(c: &mut Criterion) {

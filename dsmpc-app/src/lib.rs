@@ -18,4 +18,4 @@ pub use catalog::Catalog;
 pub use describe::{describe_model, describe_problem};
 pub use plot::{overview_figure, run_figure};
 pub use report::{write_metrics, write_trajectory};
-pub use scenario::{load as load_scenario, parse as parse_scenario, ScenarioError};
+pub use scenario::{build as build_scenario, load as load_scenario, parse as parse_scenario, schema, ScenarioError};

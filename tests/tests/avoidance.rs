@@ -8,7 +8,7 @@ use approx::assert_relative_eq;
 use dsmpc::{guard, moving_chain, run_dsmpc, BarrierUse, Fault, FaultKind, Metrics, OnInfeasible, RunSettings};
 
 fn random(seed: u64) -> dsmpc::Problem {
-    dsmpc::parse_scenario(&dsmpc::generate::random(seed), "random", &dsmpc::Catalog::built_in()).unwrap()
+    dsmpc::build_scenario(dsmpc::generate::random(seed), "random", &dsmpc::Catalog::built_in()).unwrap()
 }
 
 #[test]

@@ -12,7 +12,7 @@ use dsmpc::{run_dsmpc, Metrics, OnInfeasible, Outcome, Problem, Run, RunSettings
 
 fn problem(seed: u64) -> Problem {
     dsmpc::parse_scenario(
-        &dsmpc::generate::random(seed),
+        &dsmpc::generate::random(seed).to_toml(),
         &format!("random-{seed}"),
         &dsmpc::Catalog::built_in(),
     )
@@ -121,7 +121,10 @@ fn generated_random_scenarios_are_valid_and_reproducible() {
         assert!((2..=20).contains(&p.agents.len()));
         assert!(p.obstacles.len() <= 8);
         assert!((2..=10).contains(&p.tuning.tp) && (0.0..1.0).contains(&p.tuning.gamma));
-        assert_eq!(dsmpc::generate::random(seed), dsmpc::generate::random(seed));
+        assert_eq!(
+            dsmpc::generate::random(seed).to_toml(),
+            dsmpc::generate::random(seed).to_toml()
+        );
     }
 }
 

@@ -61,8 +61,8 @@ fn an_agent_step_allocates_only_inside_clarabel() {
         steps: 30,
         formation: dsmpc::generate::Formation::Grid,
     };
-    let swarm =
-        dsmpc::parse_scenario(&swarm(&spec), "swarm", &dsmpc::Catalog::built_in()).unwrap_or_else(|e| panic!("{e}"));
+    let swarm = dsmpc::parse_scenario(&swarm(&spec).to_toml(), "swarm", &dsmpc::Catalog::built_in())
+        .unwrap_or_else(|e| panic!("{e}"));
     assert!(swarm.agents[4].barriers.iter().any(|b| b.neighbour.is_some()));
     for (problem, i) in [(&paper, 0), (&swarm, 4)] {
         for (label, settings) in [

@@ -21,7 +21,7 @@ fn shaped(formation: Formation, agents: usize, obstacles: usize, seed: u64, step
 fn generated_swarms_are_valid_scenarios() {
     for formation in [Formation::Grid, Formation::Ring, Formation::Line] {
         for (n, m, seed) in [(1, 0, 1), (2, 1, 2), (7, 3, 3), (30, 5, 4), (100, 10, 5)] {
-            let text = swarm(&shaped(formation, n, m, seed, 50));
+            let text = swarm(&shaped(formation, n, m, seed, 50)).to_toml();
             let p = dsmpc::parse_scenario(&text, "swarm", &dsmpc::Catalog::built_in())
                 .unwrap_or_else(|e| panic!("{e}\n{text}"));
             let label = format!("{formation:?} n = {n}");
@@ -36,7 +36,7 @@ fn generated_swarms_are_valid_scenarios() {
             }
             assert_eq!(
                 text,
-                swarm(&shaped(formation, n, m, seed, 50)),
+                swarm(&shaped(formation, n, m, seed, 50)).to_toml(),
                 "the same seed gives the same file"
             );
         }
@@ -47,7 +47,7 @@ fn generated_swarms_are_valid_scenarios() {
 fn a_swarm_stays_apart_and_off_the_obstacles() {
     for (formation, n) in [(Formation::Grid, 9), (Formation::Ring, 12), (Formation::Line, 8)] {
         let p = dsmpc::parse_scenario(
-            &swarm(&shaped(formation, n, 4, 7, 150)),
+            &swarm(&shaped(formation, n, 4, 7, 150)).to_toml(),
             "swarm",
             &dsmpc::Catalog::built_in(),
         )

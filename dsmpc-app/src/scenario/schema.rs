@@ -1,0 +1,143 @@
+//! The scenario file format (TOML), as serde types: what the loader reads
+//! (with the span of every value, for error lines) and what the generators
+//! write. A value built in code has an empty span (use [`spanned`]).
+//!
+//! Every table and field is documented in README.md ("Scenario files").
+#![allow(missing_docs)] // the fields are the file's keys, documented in README.md
+
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use toml::Spanned;
+
+/// A value built in code, without a place in a file.
+pub fn spanned<T>(value: T) -> Spanned<T> {
+    Spanned::new(0..0, value)
+}
+
+impl Scenario {
+    /// The scenario as TOML text, as a scenario file holds it.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_else(|e| format!("# not representable as TOML: {e}\n"))
+    }
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub name: Option<Spanned<String>>,
+    pub delta: Spanned<f64>,
+    pub steps: Spanned<i64>,
+    pub controller: Spanned<ControllerSpec>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub defaults: Option<Spanned<AgentSpec>>,
+    pub agents: Spanned<Vec<Spanned<AgentSpec>>>,
+    #[serde(default)]
+    pub leaders: Vec<Spanned<LeaderSpec>>,
+    #[serde(default)]
+    pub edges: Vec<Spanned<EdgeSpec>>,
+    #[serde(default)]
+    pub obstacles: Vec<Spanned<ObstacleSpec>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub avoidance: Option<Spanned<AvoidanceSpec>>,
+}
+
+/// Inter-agent avoidance between every agent and the agents it receives from.
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AvoidanceSpec {
+    /// Minimum distance between the two positions.
+    pub distance: Spanned<f64>,
+    /// Class-K gain of every level of the psi chain, in (0, 1].
+    pub phi: Spanned<f64>,
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSpec {
+    pub tp: Spanned<i64>,
+    pub gamma: Spanned<f64>,
+    pub lambda: Spanned<f64>,
+}
+
+/// Settings of one agent; `[defaults]` uses the same fields except `name` and `x0`.
+#[derive(Serialize, Deserialize, Clone, Default)]
+#[serde(deny_unknown_fields)]
+pub struct AgentSpec {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub name: Option<Spanned<String>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub x0: Option<Spanned<Vec<f64>>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub model: Option<Spanned<String>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub params: Option<Spanned<BTreeMap<String, f64>>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub state_min: Option<Spanned<Vec<f64>>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub state_max: Option<Spanned<Vec<f64>>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub input_min: Option<Spanned<Vec<f64>>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub input_max: Option<Spanned<Vec<f64>>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub q: Option<Spanned<MatrixSpec>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub r: Option<Spanned<MatrixSpec>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub k: Option<Spanned<Vec<Vec<f64>>>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub phi: Option<Spanned<PhiSpec>>,
+    /// Obstacles this agent avoids (default: all).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub avoid: Option<Spanned<Vec<String>>>,
+}
+
+#[derive(Serialize, Deserialize, Clone)]
+#[serde(untagged)]
+pub enum MatrixSpec {
+    Diagonal(Vec<f64>),
+    Full(Vec<Vec<f64>>),
+}
+
+#[derive(Serialize, Deserialize, Clone)]
+#[serde(untagged)]
+pub enum PhiSpec {
+    Same(f64),
+    PerLevel(Vec<f64>),
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LeaderSpec {
+    pub name: Spanned<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub state: Option<Spanned<Vec<f64>>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub waypoints: Option<Spanned<Vec<WaypointSpec>>>,
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WaypointSpec {
+    pub t: f64,
+    pub state: Vec<f64>,
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EdgeSpec {
+    pub from: Spanned<String>,
+    pub to: Spanned<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub weight: Option<Spanned<f64>>,
+    pub offset: Spanned<Vec<f64>>,
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleSpec {
+    pub name: Spanned<String>,
+    pub barrier: Spanned<String>,
+    pub params: Spanned<BTreeMap<String, f64>>,
+}
