@@ -138,6 +138,30 @@ impl Evaluation {
     }
 }
 
+/// Where a solve stands: the trust region's scale, the solves so far and
+/// where their time went, and whether (and with which last step) it converged.
+struct Progress {
+    scale: f64,
+    solves: usize,
+    converged: bool,
+    last_step: f64,
+    solver_seconds: f64,
+    assembly_seconds: f64,
+}
+
+impl Default for Progress {
+    fn default() -> Self {
+        Progress {
+            scale: 1.0,
+            solves: 0,
+            converged: false,
+            last_step: f64::INFINITY,
+            solver_seconds: 0.0,
+            assembly_seconds: 0.0,
+        }
+    }
+}
+
 /// The convex iteration of one program, with its reusable conic solver.
 pub struct ConvexIteration {
     /// Buffers the evaluation of a rollout reuses.
@@ -293,43 +317,17 @@ impl ConvexIteration {
             *out = self.failure(input, SolveStatus::Failed(Failure::NonFiniteData));
             return;
         }
-        let nb = self.program.spec.blocks.len();
         let mut it = std::mem::take(&mut self.iterates);
         let mut work = std::mem::take(&mut self.work);
-        for v in [&mut it.ubar, &mut it.xbar, &mut it.u_new, &mut it.x_new] {
-            v.resize_with(nb, Vec::new);
-        }
-        for b in 0..nb {
-            self.clamp_into(b, &input.u_guess[b], &mut it.ubar[b]);
-            self.rollout_into(b, &input.x0[b], &it.ubar[b], &mut it.xbar[b]);
-        }
-        // Avoidance rows hard first (`program/`).
-        self.program.soften_avoidance(false);
-        self.evaluate(&mut work, &it.ubar, &it.xbar, input, &mut it.current);
-        let mut scale = 1.0;
-        it.z.resize(self.program.n(), 0.0);
-        let mut solves = 0;
-        let mut converged = false;
-        let mut last_step = f64::INFINITY;
-        let mut failure = None;
-        let (mut solver_seconds, mut assembly_seconds) = (0.0, 0.0);
+        self.start(input, &mut it, &mut work);
+        let mut progress = Progress::default();
         out.solve_seconds.clear();
-        while solves < self.settings.max_iterations {
-            it.radius.clear();
-            it.radius.extend(self.full.iter().map(|r| r * scale));
-            let assembly = Instant::now();
-            self.program.assemble(&it.ubar, &it.xbar, input, &it.radius);
-            let solving = Instant::now();
-            assembly_seconds += (solving - assembly).as_secs_f64();
-            let status = self.program.solve(&mut it.z);
-            let elapsed = solving.elapsed().as_secs_f64();
-            out.solve_seconds.push(elapsed);
-            solver_seconds += elapsed;
-            solves += 1;
-            match status {
+        let mut failure = None;
+        while progress.solves < self.settings.max_iterations {
+            match self.conic_step(&mut it, input, &mut progress, out) {
                 ConicStatus::Solved => {}
-                ConicStatus::Infeasible if scale < 1.0 => {
-                    scale = 1.0;
+                ConicStatus::Infeasible if progress.scale < 1.0 => {
+                    progress.scale = 1.0;
                     continue;
                 }
                 // Hard avoidance rows first; soft ones if that fails (`program/`).
@@ -347,52 +345,97 @@ impl ConvexIteration {
                     break;
                 }
             }
-            for b in 0..nb {
-                self.clamp_into(b, &it.z[self.program.input_columns(b)], &mut it.u_new[b]);
-                self.rollout_into(b, &input.x0[b], &it.u_new[b], &mut it.x_new[b]);
-            }
-            self.evaluate(&mut work, &it.u_new, &it.x_new, input, &mut it.candidate);
-            let step = (it.u_new.iter().flatten().zip(it.ubar.iter().flatten()))
-                .map(|(n, o)| (n - o).abs())
-                .fold(0.0, f64::max);
-            let (m_new, m_old) = (self.merit(&it.candidate), self.merit(&it.current));
-            // Real-time iteration: the first step is taken as it is; more
-            // solves follow only while the rollout violates a constraint.
-            let rti_step = self.settings.real_time && solves == 1;
-            if m_new <= m_old + 1e-9 * (1.0 + m_old.abs()) || rti_step {
-                std::mem::swap(&mut it.ubar, &mut it.u_new);
-                std::mem::swap(&mut it.xbar, &mut it.x_new);
-                std::mem::swap(&mut it.current, &mut it.candidate);
-                last_step = step;
-                scale = (2.0 * scale).min(1.0);
-                let rti_done =
-                    self.settings.real_time && it.current.total_violation() <= self.settings.feasibility_tolerance;
-                if step < self.settings.step_tolerance || self.exact || rti_done {
-                    converged = true;
-                    break;
-                }
-            } else {
-                let widest = self.full.iter().copied().fold(0.0, f64::max).max(f64::MIN_POSITIVE);
-                scale = 0.25 * step / widest;
-                if 0.25 * step < self.settings.step_tolerance {
-                    // The linearisation cannot improve further at this resolution.
-                    last_step = step;
-                    converged = true;
-                    break;
-                }
+            if self.line_search(&mut it, &mut work, input, &mut progress) {
+                break;
             }
         }
         self.work = work;
-        out.status = failure.unwrap_or_else(|| self.classify(&it.current, converged, last_step, solves));
+        let p = &progress;
+        out.status = failure.unwrap_or_else(|| self.classify(&it.current, p.converged, p.last_step, p.solves));
         out.u.clone_from(&it.ubar);
         out.x.clone_from(&it.xbar);
         out.terminal.clone_from(&it.current.terminal);
-        out.solves = solves;
-        out.solver_seconds = solver_seconds;
-        out.assembly_seconds = assembly_seconds;
+        out.solves = p.solves;
+        out.solver_seconds = p.solver_seconds;
+        out.assembly_seconds = p.assembly_seconds;
         out.safety_margin.clone_from(&it.current.safety_margin);
         out.compat_margin.clone_from(&it.current.compat_margin);
         self.iterates = it;
+    }
+
+    /// The first iterate: the guess clamped into the input box, its rollout
+    /// and evaluation, with the avoidance rows hard (`program/`).
+    fn start(&mut self, input: &StepInput, it: &mut Iterates, work: &mut Buffers) {
+        let nb = self.program.spec.blocks.len();
+        for v in [&mut it.ubar, &mut it.xbar, &mut it.u_new, &mut it.x_new] {
+            v.resize_with(nb, Vec::new);
+        }
+        for b in 0..nb {
+            self.clamp_into(b, &input.u_guess[b], &mut it.ubar[b]);
+            self.rollout_into(b, &input.x0[b], &it.ubar[b], &mut it.xbar[b]);
+        }
+        self.program.soften_avoidance(false);
+        self.evaluate(work, &it.ubar, &it.xbar, input, &mut it.current);
+        it.z.resize(self.program.n(), 0.0);
+    }
+
+    /// One conic solve linearised at the current iterate, within the trust region.
+    fn conic_step(
+        &mut self,
+        it: &mut Iterates,
+        input: &StepInput,
+        p: &mut Progress,
+        out: &mut Solution,
+    ) -> ConicStatus {
+        it.radius.clear();
+        it.radius.extend(self.full.iter().map(|r| r * p.scale));
+        let assembly = Instant::now();
+        self.program.assemble(&it.ubar, &it.xbar, input, &it.radius);
+        let solving = Instant::now();
+        p.assembly_seconds += (solving - assembly).as_secs_f64();
+        let status = self.program.solve(&mut it.z);
+        let elapsed = solving.elapsed().as_secs_f64();
+        out.solve_seconds.push(elapsed);
+        p.solver_seconds += elapsed;
+        p.solves += 1;
+        status
+    }
+
+    /// Rolls the conic solution's inputs out through the true model and
+    /// accepts them if the merit does not grow (shrinking the trust region
+    /// otherwise). Returns whether the iteration is done.
+    fn line_search(&self, it: &mut Iterates, work: &mut Buffers, input: &StepInput, p: &mut Progress) -> bool {
+        for b in 0..self.program.spec.blocks.len() {
+            self.clamp_into(b, &it.z[self.program.input_columns(b)], &mut it.u_new[b]);
+            self.rollout_into(b, &input.x0[b], &it.u_new[b], &mut it.x_new[b]);
+        }
+        self.evaluate(work, &it.u_new, &it.x_new, input, &mut it.candidate);
+        let step = (it.u_new.iter().flatten().zip(it.ubar.iter().flatten()))
+            .map(|(n, o)| (n - o).abs())
+            .fold(0.0, f64::max);
+        let (m_new, m_old) = (self.merit(&it.candidate), self.merit(&it.current));
+        // Real-time iteration: the first step is taken as it is; more
+        // solves follow only while the rollout violates a constraint.
+        let rti_step = self.settings.real_time && p.solves == 1;
+        if m_new <= m_old + 1e-9 * (1.0 + m_old.abs()) || rti_step {
+            std::mem::swap(&mut it.ubar, &mut it.u_new);
+            std::mem::swap(&mut it.xbar, &mut it.x_new);
+            std::mem::swap(&mut it.current, &mut it.candidate);
+            p.last_step = step;
+            p.scale = (2.0 * p.scale).min(1.0);
+            let rti_done =
+                self.settings.real_time && it.current.total_violation() <= self.settings.feasibility_tolerance;
+            p.converged = step < self.settings.step_tolerance || self.exact || rti_done;
+            return p.converged;
+        }
+        let widest = self.full.iter().copied().fold(0.0, f64::max).max(f64::MIN_POSITIVE);
+        p.scale = 0.25 * step / widest;
+        // The linearisation cannot improve further at this resolution.
+        if 0.25 * step < self.settings.step_tolerance {
+            p.last_step = step;
+            p.converged = true;
+        }
+        p.converged
     }
 
     /// A solution that applies nothing new: the guess, with a failure status.

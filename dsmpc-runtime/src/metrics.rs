@@ -100,72 +100,89 @@ pub fn formation_error(problem: &Problem, run: &Run, t: usize) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// Mean and standard deviation (None for no values).
+fn mean_and_std(values: &[f64]) -> (Option<f64>, Option<f64>) {
+    if values.is_empty() {
+        return (None, None);
+    }
+    let mean = values.iter().sum::<f64>() / values.len() as f64;
+    let var = values.iter().map(|t| (t - mean).powi(2)).sum::<f64>() / values.len() as f64;
+    (Some(mean), Some(var.sqrt()))
+}
+
+/// min d (signed distance of any agent to any obstacle) and max r (distance
+/// between the agents of any agent-to-agent edge), over all states.
+fn obstacle_and_edge_distances(problem: &Problem, run: &Run) -> (Option<f64>, Option<f64>) {
+    let mut min_d: Option<f64> = None;
+    let mut max_r: Option<f64> = None;
+    for states in &run.states {
+        let position = |i: usize| -> Vec<f64> {
+            (problem.agents[i].position_indices().iter())
+                .map(|&k| states[i][k])
+                .collect()
+        };
+        for i in 0..problem.agents.len() {
+            let p = position(i);
+            for o in &problem.obstacles {
+                let d = o.shape.distance(&p);
+                min_d = Some(min_d.map_or(d, |m| m.min(d)));
+            }
+        }
+        for e in &problem.edges {
+            if let Node::Agent(j) = e.from {
+                let r = (position(e.to).iter().zip(position(j)))
+                    .map(|(a, b)| (a - b).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                max_r = Some(max_r.map_or(r, |m| m.max(r)));
+            }
+        }
+    }
+    (min_d, max_r)
+}
+
+/// The smallest distance between two agents that avoid each other, minus
+/// the distance they must keep, over all states.
+fn smallest_agent_gap(problem: &Problem, run: &Run) -> Option<f64> {
+    let mut min_agent_d: Option<f64> = None;
+    for states in &run.states {
+        for (i, a) in problem.agents.iter().enumerate() {
+            for n in a.barriers.iter().filter_map(|b| b.neighbour) {
+                let gap = (a.position_indices().iter())
+                    .map(|&k| (states[i][k] - states[n.agent][k]).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                let d = gap - n.distance;
+                min_agent_d = Some(min_agent_d.map_or(d, |m| m.min(d)));
+            }
+        }
+    }
+    min_agent_d
+}
+
+/// sum over steps and agents of sum_j ||y_ij||_Q^2 + ||u_i||_R^2.
+fn closed_loop_cost(problem: &Problem, run: &Run) -> f64 {
+    let mut cost = 0.0;
+    for t in 0..run.steps() {
+        for (i, y) in edge_errors(problem, run, t) {
+            cost += q_norm(&problem.agents[i].q, &y).powi(2);
+        }
+        for (i, u) in run.inputs[t].iter().enumerate() {
+            cost += q_norm(&problem.agents[i].r, u).powi(2);
+        }
+    }
+    cost
+}
+
 impl Metrics {
     /// Metrics of `run` under the name `controller`; an infeasible run's
     /// metrics cover the steps before it stopped.
     pub fn of(problem: &Problem, run: &Run, controller: &str, tp: Option<usize>, gamma: Option<f64>) -> Metrics {
         let times: Vec<f64> = run.solve_times.iter().flatten().copied().collect();
-        let (act_mean_s, act_std_s) = if times.is_empty() {
-            (None, None)
-        } else {
-            let mean = times.iter().sum::<f64>() / times.len() as f64;
-            let var = times.iter().map(|t| (t - mean).powi(2)).sum::<f64>() / times.len() as f64;
-            (Some(mean), Some(var.sqrt()))
-        };
-        let mut min_d: Option<f64> = None;
-        let mut max_r: Option<f64> = None;
-        for states in &run.states {
-            for (i, a) in problem.agents.iter().enumerate() {
-                let p: Vec<f64> = a.position_indices().iter().map(|&k| states[i][k]).collect();
-                for o in &problem.obstacles {
-                    let d = o.shape.distance(&p);
-                    min_d = Some(min_d.map_or(d, |m| m.min(d)));
-                }
-            }
-            for e in &problem.edges {
-                if let Node::Agent(j) = e.from {
-                    let pos = |i: usize| -> Vec<f64> {
-                        problem.agents[i]
-                            .position_indices()
-                            .iter()
-                            .map(|&k| states[i][k])
-                            .collect()
-                    };
-                    let r = pos(e.to)
-                        .iter()
-                        .zip(pos(j))
-                        .map(|(a, b)| (a - b).powi(2))
-                        .sum::<f64>()
-                        .sqrt();
-                    max_r = Some(max_r.map_or(r, |m| m.max(r)));
-                }
-            }
-        }
-        let mut min_agent_d: Option<f64> = None;
-        for states in &run.states {
-            for (i, a) in problem.agents.iter().enumerate() {
-                for n in a.barriers.iter().filter_map(|b| b.neighbour) {
-                    let j = n.agent;
-                    let idx = a.position_indices();
-                    let gap = idx
-                        .iter()
-                        .map(|&k| (states[i][k] - states[j][k]).powi(2))
-                        .sum::<f64>()
-                        .sqrt();
-                    let d = gap - n.distance;
-                    min_agent_d = Some(min_agent_d.map_or(d, |m| m.min(d)));
-                }
-            }
-        }
-        let mut cost = 0.0;
-        for t in 0..run.steps() {
-            for (i, y) in edge_errors(problem, run, t) {
-                cost += q_norm(&problem.agents[i].q, &y).powi(2);
-            }
-            for (i, u) in run.inputs[t].iter().enumerate() {
-                cost += q_norm(&problem.agents[i].r, u).powi(2);
-            }
-        }
+        let (act_mean_s, act_std_s) = mean_and_std(&times);
+        let (min_d, max_r) = obstacle_and_edge_distances(problem, run);
+        let min_agent_d = smallest_agent_gap(problem, run);
+        let cost = closed_loop_cost(problem, run);
         let converged_step = (0..run.states.len())
             .rev()
             .take_while(|&t| formation_error(problem, run, t) < CONVERGENCE_TOLERANCE)

@@ -181,26 +181,44 @@ impl<'p> Distributed<'p> {
         if self.run.outcome != Outcome::Completed {
             return false;
         }
-        let (problem, settings) = (self.problem, &self.settings);
-        let n = problem.agents.len();
-        let (tp, lambda) = (problem.tuning.tp, problem.tuning.lambda);
         let t = self.run.steps();
-        let (solvers, results, estimates, v_prev, run, history) = (
-            &mut self.solvers,
-            &mut self.results,
-            &mut self.estimates,
-            &mut self.v_prev,
-            &mut self.run,
-            &mut self.history,
-        );
         let round_start = Instant::now();
-        let states = run.current().to_vec();
-        let inputs: Vec<StepInput> = (0..n)
+        let states = self.run.current().to_vec();
+        let inputs = self.step_inputs(t, &states);
+        self.solve_all(t, &inputs);
+        let Some(plans) = self.plans(t, &states, &inputs) else {
+            return false;
+        };
+        let taus = consensus_inputs(self.problem, t, &plans);
+        let problem = self.problem;
+        let inputs_now = (plans.iter().zip(&problem.agents))
+            .map(|(p, a)| p.inputs[..a.nu()].to_vec())
+            .collect();
+        let etas = inputs.iter().map(|x| x.eta[0]).collect();
+        let record = StepRecord::new(inputs_now, &self.results, etas, round_start);
+        self.run.apply(problem, record);
+        let next = self.run.current().to_vec();
+        let applied: Vec<&[f64]> = plans.iter().map(|p| p.inputs.as_slice()).collect();
+        self.estimates.update_all(problem, &next, &applied, &taus);
+        self.history.push_front(self.estimates.clone());
+        self.history.truncate(self.settings.estimate_delay + 1);
+        for (v, plan) in self.v_prev.iter_mut().zip(&plans) {
+            *v = Some(plan.terminal);
+        }
+        true
+    }
+
+    /// Every agent's step input at step t, from the estimates received (in parallel).
+    fn step_inputs(&self, t: usize, states: &[Vec<f64>]) -> Vec<StepInput> {
+        let (problem, delay) = (self.problem, self.settings.estimate_delay);
+        let (tp, lambda) = (problem.tuning.tp, problem.tuning.lambda);
+        let estimates = &self.estimates;
+        (0..problem.agents.len())
             .into_par_iter()
             .map(|i| {
-                let targets = received(problem, history, settings.estimate_delay, i, t);
+                let targets = received(problem, &self.history, delay, i, t);
                 let eta = compatibility_bound(problem, i, &states[i], &estimates.states[i], &targets);
-                let reach = neighbour_reaches(problem, history, settings.estimate_delay, i);
+                let reach = neighbour_reaches(problem, &self.history, delay, i);
                 let mut input = StepInput {
                     x0: vec![states[i].clone()],
                     u_guess: vec![estimates.inputs[i].clone()],
@@ -212,25 +230,23 @@ impl<'p> Distributed<'p> {
                     reach: vec![reach],
                 };
                 // eq. vrho: lambda^Tp v(y(Tp|0)) at t = 0, lambda v(y(Tp|t-1)) after.
-                input.beta[0] = match v_prev[i] {
+                input.beta[0] = match self.v_prev[i] {
                     Some(v) => lambda * v,
-                    None => lambda.powi(tp as i32) * solvers[i].terminal_value(0, &input.estimates, &input),
+                    None => lambda.powi(tp as i32) * self.solvers[i].terminal_value(0, &input.estimates, &input),
                 };
                 input
             })
-            .collect();
-        solvers
-            .par_iter_mut()
-            .zip(results.par_iter_mut())
-            .zip(&inputs)
+            .collect()
+    }
+
+    /// Every agent solves its program (in parallel), with the faults injected at step t.
+    fn solve_all(&mut self, t: usize, inputs: &[StepInput]) {
+        let faults = &self.settings.faults;
+        (self.solvers.par_iter_mut().zip(self.results.par_iter_mut()).zip(inputs))
             .enumerate()
             .for_each(|(i, ((solver, (solution, seconds)), input))| {
                 let start = Instant::now();
-                let fault = settings
-                    .faults
-                    .iter()
-                    .find(|f| f.step == t && f.agent == i)
-                    .map(|f| f.kind);
+                let fault = faults.iter().find(|f| f.step == t && f.agent == i).map(|f| f.kind);
                 match fault {
                     None => solver.solve_into(input, solution),
                     Some(FaultKind::IterationLimit) => {
@@ -250,73 +266,79 @@ impl<'p> Distributed<'p> {
                 }
                 *seconds = start.elapsed().as_secs_f64();
             });
-        let results = &*results;
+    }
 
-        // Each agent's plan: its solution, or (fallback mode) its shifted previous plan.
-        let mut plans: Vec<(Vec<f64>, Vec<f64>, f64)> = Vec::with_capacity(n);
-        for (i, (solution, _)) in results.iter().enumerate() {
+    /// Each agent's plan: its solution, or (fallback mode) its shifted
+    /// previous plan; `None` when a failure stops the run.
+    fn plans(&mut self, t: usize, states: &[Vec<f64>], inputs: &[StepInput]) -> Option<Vec<Plan>> {
+        let (problem, settings) = (self.problem, &self.settings);
+        let tp = problem.tuning.tp;
+        let mut plans = Vec::with_capacity(problem.agents.len());
+        for (i, (solution, _)) in self.results.iter().enumerate() {
             if solution.status.is_usable() {
-                plans.push((solution.u[0].clone(), solution.x[0].clone(), solution.terminal[0]));
+                plans.push(Plan {
+                    inputs: solution.u[0].clone(),
+                    states: solution.x[0].clone(),
+                    terminal: solution.terminal[0],
+                });
                 continue;
             }
             let agent = &problem.agents[i];
             if settings.on_infeasible == OnInfeasible::Stop {
-                run.failed(settings, t, &agent.name, &solution.status);
-                return false;
+                self.run.failed(settings, t, &agent.name, &solution.status);
+                return None;
             }
-            let own = &inputs[i].estimates;
-            let terminal = solvers[i].terminal_value(0, own, &inputs[i]);
-            let mut shifted = estimates.inputs[i].clone();
+            let terminal = self.solvers[i].terminal_value(0, &inputs[i].estimates, &inputs[i]);
+            let mut shifted = self.estimates.inputs[i].clone();
             let nu = agent.nu();
             let replaced = safe_first_input(agent, &states[i], &shifted[..nu], &inputs[i], tp);
             if let Some(u) = &replaced {
                 shifted[..nu].copy_from_slice(u);
             }
-            run.fail(settings, t, &agent.name, &solution.status, replaced.is_some());
-            plans.push((shifted, estimates.states[i].clone(), terminal));
+            self.run
+                .fail(settings, t, &agent.name, &solution.status, replaced.is_some());
+            plans.push(Plan {
+                inputs: shifted,
+                states: self.estimates.states[i].clone(),
+                terminal,
+            });
         }
-
-        // tau_i at the predicted terminal states x*(Tp|t) of this step (eq. unp_revised).
-        let taus: Vec<Vec<f64>> = (0..n)
-            .into_par_iter()
-            .map(|i| {
-                let nx = problem.agents[i].nx();
-                let terminal_of = |x: &[f64]| x[tp * nx..(tp + 1) * nx].to_vec();
-                let others: Vec<Vec<f64>> = problem
-                    .in_edges(i)
-                    .map(|e| match e.from {
-                        Node::Agent(j) => terminal_of(&plans[j].1),
-                        Node::Leader(l) => problem.leaders[l].reference.at((t + tp) as f64 * problem.delta),
-                    })
-                    .collect();
-                consensus(problem, i, &terminal_of(&plans[i].1), &others)
-            })
-            .collect();
-        let nu = |i: usize| problem.agents[i].nu();
-        let inputs_now = (0..n).map(|i| plans[i].0[..nu(i)].to_vec()).collect();
-        let record = StepRecord::new(
-            inputs_now,
-            results,
-            inputs.iter().map(|x| x.eta[0]).collect(),
-            round_start,
-        );
-        run.apply(problem, record);
-        let next = run.current().to_vec();
-        estimates.update_all(
-            problem,
-            &next,
-            &plans.iter().map(|p| p.0.as_slice()).collect::<Vec<_>>(),
-            &taus,
-        );
-        history.push_front(estimates.clone());
-        history.truncate(settings.estimate_delay + 1);
-        for (v, plan) in v_prev.iter_mut().zip(&plans) {
-            *v = Some(plan.2);
-        }
-        true
+        Some(plans)
     }
 }
 
+/// What an agent applies at a step, and what it predicts.
+struct Plan {
+    /// u(0..Tp-1): the first is applied, the rest shifted into the estimate.
+    inputs: Vec<f64>,
+    /// x(0..=Tp).
+    states: Vec<f64>,
+    /// The terminal value v reached (v_prev of the next step).
+    terminal: f64,
+}
+
+/// tau_i at the predicted terminal states x*(Tp|t) of this step (eq.
+/// `unp_revised`), for every agent (in parallel).
+fn consensus_inputs(problem: &Problem, t: usize, plans: &[Plan]) -> Vec<Vec<f64>> {
+    let tp = problem.tuning.tp;
+    (0..problem.agents.len())
+        .into_par_iter()
+        .map(|i| {
+            let nx = problem.agents[i].nx();
+            let terminal_of = |x: &[f64]| x[tp * nx..(tp + 1) * nx].to_vec();
+            let others: Vec<Vec<f64>> = problem
+                .in_edges(i)
+                .map(|e| match e.from {
+                    Node::Agent(j) => terminal_of(&plans[j].states),
+                    Node::Leader(l) => problem.leaders[l].reference.at((t + tp) as f64 * problem.delta),
+                })
+                .collect();
+            consensus(problem, i, &terminal_of(&plans[i].states), &others)
+        })
+        .collect()
+}
+
+/// Runs DSMPC (`SafetyForm::Dhcbf`) or MPC-DC (`SafetyForm::Distance`) for the problem's steps.
 pub fn run(problem: &Problem, safety: SafetyForm, settings: &RunSettings) -> Run {
     let mut d = Distributed::new(problem, safety, settings);
     for _ in 0..problem.steps {
