@@ -145,8 +145,11 @@ proptest! {
         };
         let (fd, coarse) = (central(1e-6), central(2e-6));
         // Only where the difference quotient itself has converged: near
-        // singular points (1 / tanh(x) at 0) it says nothing about the derivative.
-        prop_assume!(fd.is_finite() && exact.is_finite() && close(fd, coarse, 1e-7, 1e-7));
+        // singular points (1 / tanh(x) at 0) it says nothing about the
+        // derivative; and only where its rounding error eps |f| / h is below
+        // the tolerance (|f| ~ 1e7 near such points quantises it to 1e-3).
+        let rounding = f64::EPSILON * t.eval(&x).abs() / 1e-6;
+        prop_assume!(fd.is_finite() && exact.is_finite() && close(fd, coarse, 1e-7, 1e-7) && rounding < 1e-7);
         prop_assert!(close(exact, fd, 1e-5, 1e-6), "exact {exact}, finite difference {fd} for {t:?}");
     }
 }
