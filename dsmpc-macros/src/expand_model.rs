@@ -28,14 +28,14 @@ pub fn model_var(spec: &ModelSpec, v: u32) -> TokenStream {
     }
 }
 
-pub fn expand(item: ItemMod) -> syn::Result<TokenStream> {
+pub fn expand(item: ItemMod, site: u64) -> syn::Result<TokenStream> {
     let mut errors = Errors::new();
     let Some(module) = Module::from_syn(item, &mut errors) else {
         return errors.finish(TokenStream::new());
     };
     let spec = ModelSpec::from_module(&module, &mut errors);
     Ok(match (spec, errors.finish(())) {
-        (Some(mut spec), Ok(())) => generate(&module, &mut spec),
+        (Some(mut spec), Ok(())) => generate(&module, &mut spec, site),
         (_, result) => with_errors(result.err(), &module),
     })
 }
@@ -48,7 +48,7 @@ pub fn with_errors(error: Option<syn::Error>, module: &Module) -> TokenStream {
     quote!(#error #stub)
 }
 
-fn generate(module: &Module, spec: &mut ModelSpec) -> TokenStream {
+fn generate(module: &Module, spec: &mut ModelSpec, site: u64) -> TokenStream {
     let (nx, nu, np) = (spec.nx(), spec.nu(), spec.np());
     let name = spec.name.to_string();
     let state_names = spec.state.names();
@@ -86,7 +86,7 @@ fn generate(module: &Module, spec: &mut ModelSpec) -> TokenStream {
     let rt = quote!(::dsmpc);
     let na = quote!(::dsmpc::__private::nalgebra);
     let records = records_impl(&spec.state, &spec.input, &spec.params, module);
-    let callback = callback(module);
+    let callback = callback(module, site);
     let doc =
         format!("The generated functions of model `{name}`: f, its Jacobians and the constants the runtime reads.");
 
@@ -247,9 +247,13 @@ pub fn params_impl(params: &Record, declared: bool) -> TokenStream {
 }
 
 /// A hidden `macro_rules!` replaying the model's tokens into the barrier and
-/// Lyapunov macros, so they can be declared in any crate (the callback pattern).
-fn callback(module: &Module) -> TokenStream {
-    let name = format_ident!("__dsmpc_model_{}", module.name);
+/// Lyapunov macros, so they can be declared in any crate (the callback
+/// pattern). `#[macro_export]` puts it at the crate root, so its name carries
+/// `site` (a hash of where the model is declared): two models of the same
+/// module name in one crate do not collide. Barriers find it through the
+/// module's `__dsmpc_model` alias.
+fn callback(module: &Module, site: u64) -> TokenStream {
+    let name = format_ident!("__dsmpc_model_{}_{:016x}", module.name, site);
     let item = &module.item;
     quote! {
         #[doc(hidden)]

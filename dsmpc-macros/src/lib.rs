@@ -37,9 +37,19 @@ pub fn model(args: TokenStream, item: TokenStream) -> TokenStream {
             .into();
     }
     let item = syn::parse_macro_input!(item as syn::ItemMod);
-    expand_model::expand(item)
+    expand_model::expand(item, declaration_site())
         .unwrap_or_else(syn::Error::into_compile_error)
         .into()
+}
+
+/// A hash of the file, line and column of the macro call: unique per
+/// declaration in a crate, and the same from one build to the next.
+fn declaration_site() -> u64 {
+    use std::hash::{Hash, Hasher};
+    let site = proc_macro::Span::call_site();
+    let mut hasher = std::collections::hash_map::DefaultHasher::new();
+    (site.file(), site.line(), site.column()).hash(&mut hasher);
+    hasher.finish()
 }
 
 /// Declares a barrier h(x, p) >= 0 for a model: `#[barrier(model = path)]` on a

@@ -411,7 +411,7 @@ fn malformed_declarations_never_panic() {
         let Ok(item) = syn::parse2::<syn::ItemMod>(tokens.clone()) else {
             continue;
         };
-        let outcome = std::panic::catch_unwind(|| crate::expand_model::expand(item));
+        let outcome = std::panic::catch_unwind(|| crate::expand_model::expand(item, 0));
         assert!(outcome.is_ok(), "panicked on {tokens}");
     }
     let model = quote::quote!(

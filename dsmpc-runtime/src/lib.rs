@@ -30,7 +30,10 @@ pub use convex_iteration::{ConvexIteration, IterationSettings, Solution};
 pub use declarations::{LyapunovFunction, SafetyBarrier, Structure, VehicleModel};
 pub use dsmpc_macros::{barrier, lyapunov, model};
 pub use estimate::{q_norm, Estimates};
-pub use metrics::{edge_errors, formation_error, Metrics, RunStatus, CONVERGENCE_TOLERANCE};
+pub use metrics::{
+    deadlocks, edge_errors, formation_error, Deadlock, Metrics, RunStatus, CONVERGENCE_TOLERANCE, DEADLOCK_STEPS,
+    REST_DISTANCE,
+};
 pub use problem::{
     Agent, BarrierUse, Edge, Leader, Neighbour, Node, NotPositiveDefinite, Obstacle, Problem, Reference, Shape, Tuning,
     Weight,

@@ -10,6 +10,54 @@ use crate::status::SolveStatus;
 /// Formation and target errors below this count as converged.
 pub const CONVERGENCE_TOLERANCE: f64 = 0.05;
 
+/// A deadlock lasts at least this many steps: the agent stays at rest ...
+pub const DEADLOCK_STEPS: usize = 30;
+
+/// ... its position moving less than this (m, sum over the position
+/// states) from where the stall began, while its position error to some
+/// neighbour stays above [`CONVERGENCE_TOLERANCE`].
+pub const REST_DISTANCE: f64 = 3e-3;
+
+/// An agent stalled away from its place in the formation.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct Deadlock {
+    /// The agent.
+    pub agent: String,
+    /// The first step of its first stall.
+    pub step: usize,
+}
+
+/// The first deadlock of every agent that has one ([`DEADLOCK_STEPS`],
+/// [`REST_DISTANCE`]).
+pub fn deadlocks(problem: &Problem, run: &Run) -> Vec<Deadlock> {
+    let n = run.states.len();
+    let mut found = Vec::new();
+    for (i, a) in problem.agents.iter().enumerate() {
+        let idx = a.position_indices();
+        let moved = |from: usize, to: usize| -> f64 {
+            idx.iter()
+                .map(|&k| (run.states[to][i][k] - run.states[from][i][k]).abs())
+                .sum()
+        };
+        let away = |t: usize| {
+            problem.in_edges(i).any(|e| {
+                let xj = node_state(problem, run, e.from, t);
+                let gap = idx.iter().map(|&k| (run.states[t][i][k] - xj[k] - e.offset[k]).powi(2));
+                gap.sum::<f64>().sqrt() > CONVERGENCE_TOLERANCE
+            })
+        };
+        let stalled = |t0: usize| (t0..t0 + DEADLOCK_STEPS).all(|s| moved(t0, s) < REST_DISTANCE && away(s));
+        if let Some(step) = (0..(n + 1).saturating_sub(DEADLOCK_STEPS)).find(|&t0| stalled(t0)) {
+            found.push(Deadlock {
+                agent: a.name.clone(),
+                step,
+            });
+        }
+    }
+    found
+}
+
 /// How a run ended, as `metrics.json` says it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize), serde(rename_all = "lowercase"))]
@@ -72,6 +120,8 @@ pub struct Metrics {
     pub solves_mean: Option<f64>,
     /// Agent-steps whose subproblem was solved only inexactly.
     pub inexact_solves: usize,
+    /// Agents stalled away from their place in the formation ([`deadlocks`]).
+    pub deadlocks: Vec<Deadlock>,
 }
 
 /// y_ij(t) = x_i(t) - x_j(t) - d_ij for every edge, with the edge's agent index.
@@ -221,6 +271,7 @@ impl Metrics {
             solves_mean: (!times.is_empty())
                 .then(|| run.solves.iter().flatten().sum::<usize>() as f64 / times.len() as f64),
             inexact_solves: run.statuses.iter().flatten().filter(|s| s.is_inexact()).count(),
+            deadlocks: deadlocks(problem, run),
         }
     }
 
@@ -238,8 +289,15 @@ impl Metrics {
             (Some(s), Some(a)) => format!("infeasible at step {s} (agent {a})"),
             _ => self.status.to_string(),
         };
+        let stalls: Vec<String> = (self.deadlocks.iter())
+            .map(|d| format!("agent {} from step {}", d.agent, d.step))
+            .collect();
+        let deadlocks = match stalls.is_empty() {
+            true => String::new(),
+            false => format!("; deadlock: {}", stalls.join(", ")),
+        };
         format!(
-            "{} tp={} gamma={} {}: act {} +- {} s, min d {}, max r {}, cost {}, converged at step {}, {} steps, {} fallbacks",
+            "{} tp={} gamma={} {}: act {} +- {} s, min d {}, max r {}, cost {}, converged at step {}, {} steps, {} fallbacks{deadlocks}",
             self.controller,
             self.tp.map_or("-".into(), |t| t.to_string()),
             self.gamma.map_or("-".into(), |g| g.to_string()),

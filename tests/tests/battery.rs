@@ -8,7 +8,7 @@
 mod common;
 
 use common::bound_violation;
-use dsmpc::{run_dsmpc, Metrics, OnInfeasible, Outcome, Problem, Run, RunSettings};
+use dsmpc::{run_dsmpc, Metrics, OnInfeasible, Outcome, Problem, RunSettings};
 
 fn problem(seed: u64) -> Problem {
     dsmpc::parse_scenario(
@@ -33,31 +33,6 @@ struct Tally {
 
 /// Agents that stand still (speed < 1e-3 over the last 30 steps) with a
 /// formation or target error above 0.05: stalled before the target.
-fn deadlocked(p: &Problem, run: &Run) -> usize {
-    let t = run.states.len();
-    if run.outcome != Outcome::Completed || t < 30 {
-        return 0;
-    }
-    (0..p.agents.len())
-        .filter(|&i| {
-            let idx = p.agents[i].position_indices();
-            let still = (t - 30..t).all(|s| {
-                idx.iter()
-                    .map(|&k| (run.states[s][i][k] - run.states[t - 1][i][k]).abs())
-                    .sum::<f64>()
-                    < 3e-3
-            });
-            let error = p.in_edges(i).map(|e| {
-                let xj = dsmpc::node_state(p, run, e.from, t - 1);
-                idx.iter()
-                    .map(|&k| (run.states[t - 1][i][k] - xj[k] - e.offset[k]).powi(2))
-                    .sum::<f64>()
-                    .sqrt()
-            });
-            still && error.fold(0.0, f64::max) > 0.05
-        })
-        .count()
-}
 
 fn check(seed: u64, settings: &RunSettings, tally: &mut Tally) {
     let p = problem(seed);
@@ -69,7 +44,7 @@ fn check(seed: u64, settings: &RunSettings, tally: &mut Tally) {
     tally.obstacle_collisions += usize::from(obstacle);
     tally.agent_collisions += usize::from(agents);
     tally.fallbacks += run.fallbacks.len();
-    tally.deadlocks += deadlocked(&p, &run);
+    tally.deadlocks += m.deadlocks.len();
     if let Outcome::Infeasible { cause, agent, .. } = &run.outcome {
         tally.infeasible += 1;
         assert!(
