@@ -178,7 +178,7 @@ struct SolverArgs {
 }
 
 impl SolverArgs {
-    fn apply(&self, settings: &mut RunSettings) {
+    fn apply(&self, settings: &mut RunSettings) -> Result<(), String> {
         settings.iteration.real_time = self.rti;
         if self.fast {
             settings.iteration.conic = dsmpc::ConicSettings::fast();
@@ -193,6 +193,10 @@ impl SolverArgs {
         if self.no_equilibration {
             settings.iteration.conic.equilibrate = false;
         }
+        settings
+            .iteration
+            .validate()
+            .map_err(|e| format!("solver settings: {e}"))
     }
 }
 
@@ -288,7 +292,7 @@ fn run(args: RunArgs) -> Result<(), String> {
         InfeasiblePolicy::Stop => OnInfeasible::Stop,
         InfeasiblePolicy::Fallback => OnInfeasible::Fallback,
     };
-    args.solver.apply(&mut settings);
+    args.solver.apply(&mut settings)?;
     let controller = args.controller;
     let run = run_controller(&problem, controller, &settings);
     let metrics = Metrics::for_controller(&problem, &run, controller);
@@ -348,7 +352,7 @@ fn bench(args: BenchArgs) -> Result<(), String> {
         problem.steps = steps;
     }
     let mut settings = RunSettings::default();
-    args.solver.apply(&mut settings);
+    args.solver.apply(&mut settings)?;
     let report = dsmpc::bench::bench(&problem, &settings);
     print!("{report}");
     if let Some(path) = &args.json {

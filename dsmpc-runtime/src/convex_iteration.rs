@@ -16,15 +16,15 @@ use std::time::Instant;
 /// Settings of the convex iteration.
 #[derive(Clone, Debug, PartialEq)]
 pub struct IterationSettings {
-    /// Maximum number of convex solves per program and step.
+    /// Maximum number of convex solves per program and step (default 30).
     pub max_iterations: usize,
-    /// Converged when the accepted input step is below this (infinity norm).
+    /// Converged when the accepted input step is below this, infinity norm (default 1e-6).
     pub step_tolerance: f64,
-    /// A constraint violated by at most this on the rollout counts as met.
+    /// A constraint violated by at most this on the rollout counts as met (default 1e-6).
     pub feasibility_tolerance: f64,
-    /// Penalty weight of constraint violations in the merit function.
+    /// Penalty weight of constraint violations in the merit function (default 1e5).
     pub merit_penalty: f64,
-    /// Real-time iteration: one convex solve per step (as acados' RTI).
+    /// Real-time iteration: one convex solve per step, as acados' RTI (default off).
     pub real_time: bool,
     /// The conic solver's settings.
     pub conic: ConicSettings,
@@ -40,6 +40,54 @@ impl Default for IterationSettings {
             real_time: false,
             conic: ConicSettings::default(),
         }
+    }
+}
+
+/// A setting out of its range: which, and what it must be.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{setting}: must be {must}, found {found}")]
+pub struct SettingsError {
+    /// The setting's name.
+    pub setting: &'static str,
+    /// Its range.
+    pub must: &'static str,
+    /// The value given.
+    pub found: f64,
+}
+
+/// `Err` naming `setting` unless `ok`.
+fn check(ok: bool, setting: &'static str, must: &'static str, found: f64) -> Result<(), SettingsError> {
+    match ok {
+        true => Ok(()),
+        false => Err(SettingsError { setting, must, found }),
+    }
+}
+
+impl IterationSettings {
+    /// Checks every setting's range, the conic solver's included.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        check(
+            self.max_iterations >= 1,
+            "max_iterations",
+            "at least 1",
+            self.max_iterations as f64,
+        )?;
+        check(
+            positive(self.step_tolerance),
+            "step_tolerance",
+            "positive",
+            self.step_tolerance,
+        )?;
+        let tol = self.feasibility_tolerance;
+        check(positive(tol), "feasibility_tolerance", "positive", tol)?;
+        check(
+            positive(self.merit_penalty),
+            "merit_penalty",
+            "positive",
+            self.merit_penalty,
+        )?;
+        self.conic.validate()
     }
 }
 

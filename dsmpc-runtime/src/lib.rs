@@ -26,7 +26,7 @@ mod status;
 
 pub use controllers::distributed::{agent_program, isolated_input, Distributed};
 pub use controllers::{run as run_controller, Controller};
-pub use convex_iteration::{ConvexIteration, IterationSettings, Solution};
+pub use convex_iteration::{ConvexIteration, IterationSettings, SettingsError, Solution};
 pub use declarations::{LyapunovFunction, SafetyBarrier, Structure, VehicleModel};
 pub use dsmpc_macros::{barrier, lyapunov, model};
 pub use estimate::{q_norm, Estimates};

@@ -188,3 +188,42 @@ fn a_terminal_bound_out_of_reach_is_infeasible() {
     p.relax(Group::Terminal);
     assert_eq!(p.solve(&mut z), ConicStatus::Solved);
 }
+
+#[test]
+fn the_convex_iteration_solves_an_affine_program_in_one_solve() {
+    use crate::convex_iteration::{ConvexIteration, IterationSettings};
+    let spec = program(agent(10.0, Vec::new()), true, false).spec;
+    let mut iteration = ConvexIteration::new(spec, IterationSettings::default());
+    let input = StepInput {
+        x0: vec![vec![0.0]],
+        u_guess: vec![vec![0.0]],
+        targets: vec![vec![1.0, 1.0]],
+        estimates: vec![Vec::new()],
+        eta: vec![f64::INFINITY],
+        u_ref: vec![vec![0.0]],
+        beta: Vec::new(),
+        reach: Vec::new(),
+    };
+    let solution = iteration.solve(&input);
+    assert_eq!(solution.status, crate::status::SolveStatus::Solved);
+    assert_eq!(solution.solves, 1, "one linearisation is exact");
+    assert_relative_eq!(solution.u[0][0], 0.5, epsilon = 1e-7);
+    assert_relative_eq!(solution.x[0][1], 0.5, epsilon = 1e-7);
+}
+
+#[test]
+fn settings_out_of_range_are_named() {
+    use crate::convex_iteration::IterationSettings;
+    assert_eq!(IterationSettings::default().validate(), Ok(()));
+    let mut s = IterationSettings::default();
+    s.conic.tol_feas = -1.0;
+    assert_eq!(
+        s.validate().unwrap_err().to_string(),
+        "tol_feas: must be in (0, 1), found -1"
+    );
+    s = IterationSettings {
+        step_tolerance: f64::NAN,
+        ..IterationSettings::default()
+    };
+    assert_eq!(s.validate().unwrap_err().setting, "step_tolerance");
+}
