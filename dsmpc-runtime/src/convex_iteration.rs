@@ -6,10 +6,11 @@
 //! constraints are checked on states the vehicles would really reach.
 
 use crate::declarations::Structure;
+use crate::evaluation::{evaluate, Evaluation};
 use crate::fallback::safest_input;
 use crate::moving_chain::Buffers;
-use crate::program::{bounds, compatibility, cost, guard, safety, terminal};
-use crate::program::{ConicSettings, Program, ProgramSpec, SafetyForm, StepInput, AVOIDANCE_WEIGHT};
+use crate::program::terminal;
+use crate::program::{ConicSettings, Program, ProgramSpec, SafetyForm, StepInput};
 use crate::status::{ConicStatus, Failure, Group, SolveStatus, StageZeroFinding};
 use std::time::Instant;
 
@@ -134,31 +135,6 @@ impl Default for Solution {
     }
 }
 
-/// Cost and constraint values of one rollout.
-struct Evaluation {
-    cost: f64,
-    /// Largest violation of any safety row, state bound, compatibility cone or hard terminal bound.
-    violations: [(Group, f64); 5],
-    /// Smallest inter-agent guard value h over every block (`program/guard.rs`).
-    guard: f64,
-    terminal: Vec<f64>,
-    safety_margin: Vec<f64>,
-    compat_margin: Vec<f64>,
-}
-
-impl Default for Evaluation {
-    fn default() -> Self {
-        Evaluation {
-            cost: 0.0,
-            violations: [(Group::Guard, 0.0); 5],
-            guard: f64::INFINITY,
-            terminal: Vec::new(),
-            safety_margin: Vec::new(),
-            compat_margin: Vec::new(),
-        }
-    }
-}
-
 /// The iterates of a solve and their evaluations, kept from one step to the
 /// next so that a solve after the first allocates nothing of its own.
 #[derive(Default)]
@@ -171,19 +147,6 @@ struct Iterates {
     radius: Vec<f64>,
     current: Evaluation,
     candidate: Evaluation,
-}
-
-impl Evaluation {
-    fn worst(&self) -> (Group, f64) {
-        self.violations
-            .iter()
-            .copied()
-            .fold(self.violations[0], |a, v| if v.1 > a.1 { v } else { a })
-    }
-
-    fn total_violation(&self) -> f64 {
-        self.violations.iter().map(|v| v.1).sum()
-    }
 }
 
 /// Where a solve stands: the trust region's scale, the solves so far and
@@ -284,55 +247,6 @@ impl ConvexIteration {
         terminal::value(spec, &spec.terminal[g], x, input)
     }
 
-    fn evaluate(&self, work: &mut Buffers, u: &[Vec<f64>], x: &[Vec<f64>], input: &StepInput, out: &mut Evaluation) {
-        let spec = &self.program.spec;
-        let tp = spec.tp;
-        let mut cost = 0.0;
-        let (mut safety, mut bounds, mut compat, mut terminal_violation) = (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
-        out.safety_margin.clear();
-        out.compat_margin.clear();
-        out.terminal.clear();
-        let (mut guard_margin, mut guard_violation) = (f64::INFINITY, 0.0_f64);
-        for (bi, blk) in spec.blocks.iter().enumerate() {
-            let a = &blk.agent;
-            cost::add_inputs(spec, bi, &u[bi], input, &mut cost);
-            // Hard rows (obstacles) and soft ones (avoidance, `program/mod.rs`).
-            let (hard, soft) = safety::margins(blk, tp, &u[bi], &x[bi], input, work);
-            cost += AVOIDANCE_WEIGHT * (-soft).max(0.0);
-            let guard = guard::smallest_margin(a, tp, &x[bi], &input.targets, input.reaches(bi), work);
-            guard_margin = guard_margin.min(guard);
-            safety = safety.max(-hard);
-            guard_violation = guard_violation.max(-guard);
-            out.safety_margin.push(hard.min(soft));
-            bounds = bounds.max(bounds::state_violation(a, tp, &x[bi]));
-            let slack = match blk.compatibility {
-                true => compatibility::margin(a, tp, &x[bi], input, bi),
-                false => f64::INFINITY,
-            };
-            compat = compat.max(-slack);
-            out.compat_margin.push(slack);
-        }
-        cost::add_coupling(spec, x, input, &mut cost);
-        for (g, group) in spec.terminal.iter().enumerate() {
-            let v = terminal::value(spec, group, x, input);
-            let excess = (v - input.beta[g]).max(0.0);
-            match group.slack {
-                Some(w) => cost += w * excess * excess,
-                None => terminal_violation = terminal_violation.max(excess),
-            }
-            out.terminal.push(v);
-        }
-        out.cost = cost;
-        out.violations = [
-            (Group::Safety(spec.blocks[0].safety), safety.max(0.0)),
-            (Group::Guard, guard_violation),
-            (Group::StateBounds, bounds),
-            (Group::Compatibility, compat.max(0.0)),
-            (Group::Terminal, terminal_violation),
-        ];
-        out.guard = guard_margin;
-    }
-
     fn merit(&self, e: &Evaluation) -> f64 {
         e.cost + self.settings.merit_penalty * e.total_violation()
     }
@@ -423,7 +337,7 @@ impl ConvexIteration {
             self.rollout_into(b, &input.x0[b], &it.ubar[b], &mut it.xbar[b]);
         }
         self.program.soften_avoidance(false);
-        self.evaluate(work, &it.ubar, &it.xbar, input, &mut it.current);
+        evaluate(&self.program.spec, work, &it.ubar, &it.xbar, input, &mut it.current);
         it.z.resize(self.program.n(), 0.0);
     }
 
@@ -457,7 +371,7 @@ impl ConvexIteration {
             self.clamp_into(b, &it.z[self.program.input_columns(b)], &mut it.u_new[b]);
             self.rollout_into(b, &input.x0[b], &it.u_new[b], &mut it.x_new[b]);
         }
-        self.evaluate(work, &it.u_new, &it.x_new, input, &mut it.candidate);
+        evaluate(&self.program.spec, work, &it.u_new, &it.x_new, input, &mut it.candidate);
         let step = (it.u_new.iter().flatten().zip(it.ubar.iter().flatten()))
             .map(|(n, o)| (n - o).abs())
             .fold(0.0, f64::max);

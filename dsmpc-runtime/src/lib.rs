@@ -13,6 +13,7 @@ mod controllers;
 mod convex_iteration;
 mod declarations;
 mod estimate;
+mod evaluation;
 mod fallback;
 mod metrics;
 pub mod moving_chain;
