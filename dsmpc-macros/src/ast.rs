@@ -148,11 +148,20 @@ pub fn args(f: &ItemFn, errors: &mut Errors) -> Vec<Arg> {
                 continue;
             }
         };
+        let last = |p: &syn::TypePath| p.path.segments.last().map(|s| s.ident.clone());
         let type_name = match &*pt.ty {
             Type::Reference(r) => match &*r.elem {
-                Type::Path(p) => p.path.segments.last().map(|s| s.ident.clone()),
+                Type::Path(p) => last(p),
                 _ => None,
             },
+            // By value: an error, but the argument is still bound, so that
+            // its uses do not each report an unknown name.
+            Type::Path(p) => {
+                if let Some(t) = last(p) {
+                    errors.at(&pt.ty, format!("expected a reference, `&{t}`"));
+                }
+                last(p)
+            }
             _ => None,
         };
         let Some(type_name) = type_name else {

@@ -49,7 +49,10 @@ pub fn lower_state_function(
 pub fn expand(model: &mut ModelSpec, model_path: &Path, module: &Module) -> TokenStream {
     let mut errors = Errors::new();
     let lowered = lower_state_function(model, module, "h", "a barrier", &mut errors);
-    let degree = lowered.as_ref().and_then(|(h, tail)| {
+    // After an error in h no relative degree is sought: h is incomplete,
+    // and "h depends on no state" would be a false second error.
+    let complete = lowered.as_ref().filter(|_| errors.is_empty());
+    let degree = complete.and_then(|(h, tail)| {
         let (f, fbar, inputs) = (model.f.clone(), model.fbar.clone(), model.inputs());
         let m = relative_degree(&mut model.graph, *h, &f, &fbar, inputs);
         if m.is_none() {

@@ -20,7 +20,9 @@ pub struct RecordBinding {
 #[derive(Default)]
 pub struct Scope {
     pub records: Vec<RecordBinding>,
-    locals: Vec<(String, Id)>,
+    /// `let` bindings; `None` for one whose value had an error (already
+    /// reported: its uses report nothing more).
+    locals: Vec<(String, Option<Id>)>,
 }
 
 impl Scope {
@@ -33,7 +35,8 @@ impl Scope {
         });
     }
 
-    fn local(&self, name: &str) -> Option<Id> {
+    /// `Some(None)`: a binding whose value had an error.
+    fn local(&self, name: &str) -> Option<Option<Id>> {
         self.locals.iter().rev().find(|(n, _)| n == name).map(|&(_, id)| id)
     }
 }
@@ -65,9 +68,8 @@ pub fn lower_lets<'b>(g: &mut Graph, scope: &mut Scope, body: &'b Block, errors:
                     errors.at(local, format!("`let ... else` is not supported; {SUPPORTED}"));
                     continue;
                 }
-                if let Some(id) = lower(g, scope, &init.expr, errors) {
-                    scope.locals.push((name.to_string(), id));
-                }
+                let id = lower(g, scope, &init.expr, errors);
+                scope.locals.push((name.to_string(), id));
             }
             Stmt::Expr(e, None) if last => tail = Some(e),
             other => errors.at(
@@ -96,7 +98,7 @@ pub fn lower(g: &mut Graph, scope: &Scope, expr: &Expr, errors: &mut Errors) -> 
         Expr::Group(p) => lower(g, scope, &p.expr, errors),
         Expr::Path(p) => {
             if let Some(id) = p.path.get_ident().and_then(|i| scope.local(&i.to_string())) {
-                return Some(id);
+                return id;
             }
             if let Some(value) = named_constant(&p.path) {
                 return Some(g.constant(value));

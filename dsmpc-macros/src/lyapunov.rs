@@ -20,7 +20,7 @@ use quote::quote;
 pub fn expand(model: &mut ModelSpec, module: &Module) -> TokenStream {
     let mut errors = Errors::new();
     let lowered = lower_state_function(model, module, "v", "a Lyapunov function", &mut errors);
-    if let Some((v, tail)) = &lowered {
+    if let Some((v, tail)) = lowered.as_ref().filter(|_| errors.is_empty()) {
         let nx = model.nx() as u32;
         let class = classify(&mut model.graph, &[*v], 0..nx);
         if class != Structure::ConvexQuadratic {

@@ -126,6 +126,17 @@ impl ModelSpec {
         );
         let tail = lower_lets(&mut spec.graph, &mut scope, &step.block, errors)?;
         spec.f = spec.lower_map(&mut scope, tail, errors)?;
+        // An input the dynamics never read cannot act: no barrier, cost or
+        // terminal set could use it, and its columns would be idle. A typo,
+        // most likely, so an error at the field.
+        for (u, name) in spec.inputs().zip(&spec.input.fields) {
+            if errors.is_empty() && !spec.graph.depends_on(&spec.f, u..u + 1) {
+                errors.at(
+                    name,
+                    format!("input `{name}` never appears in `step`: the dynamics do not depend on it; remove it from `Input` or use it"),
+                );
+            }
+        }
         let mut zero_inputs: Vec<Option<Id>> = vec![None; spec.next_var() as usize];
         let zero = spec.graph.constant(0.0);
         for u in spec.inputs() {

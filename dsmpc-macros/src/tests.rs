@@ -449,3 +449,67 @@ fn malformed_declarations_never_panic() {
         assert!(outcome.is_ok(), "panicked on {tokens}");
     }
 }
+
+/// The compile errors in an expansion's output, one message each.
+fn compile_errors(tokens: &proc_macro2::TokenStream) -> Vec<String> {
+    let text = tokens.to_string();
+    text.split("compile_error !")
+        .skip(1)
+        .map(|rest| rest.split('"').nth(1).unwrap_or_default().to_string())
+        .collect()
+}
+
+fn barrier_errors(h: proc_macro2::TokenStream) -> Vec<String> {
+    let tokens = quote::quote!(barrier (m) {
+        mod m {
+            pub struct State { pub x: f64, pub v: f64 }
+            pub struct Input { pub u: f64 }
+            pub fn step(s: &State, i: &Input) -> State { State { x: s.x + 0.1 * s.v, v: s.v + 0.1 * i.u } }
+        }
+    } { mod b { #h } });
+    compile_errors(&crate::with_model::expand(tokens).unwrap_or_else(syn::Error::into_compile_error))
+}
+
+#[test]
+fn a_rejected_statement_is_reported_once() {
+    let errors = barrier_errors(quote::quote!(
+        pub fn h(x: &State) -> f64 {
+            for k in 0..2 {}
+            x.x
+        }
+    ));
+    assert_eq!(errors.len(), 1, "{errors:?}");
+    assert!(errors[0].contains("unsupported statement"), "{errors:?}");
+}
+
+#[test]
+fn a_rejected_argument_or_binding_is_reported_once() {
+    let errors = barrier_errors(quote::quote!(
+        pub fn h(x: State) -> f64 {
+            x.x * x.x - x.v
+        }
+    ));
+    assert_eq!(errors, vec!["expected a reference, `&State`".to_string()]);
+    let errors = barrier_errors(quote::quote!(
+        pub fn h(x: &State) -> f64 {
+            let d = x.q;
+            d * d + d
+        }
+    ));
+    assert_eq!(errors.len(), 1, "{errors:?}");
+    assert!(errors[0].contains("`q`"), "{errors:?}");
+}
+
+#[test]
+fn an_input_the_dynamics_never_read_is_an_error() {
+    let item: syn::ItemMod = syn::parse_quote! {
+        mod m {
+            pub struct State { pub x: f64 }
+            pub struct Input { pub u: f64, pub w: f64 }
+            pub fn step(s: &State, i: &Input) -> State { State { x: s.x + i.u } }
+        }
+    };
+    let errors = compile_errors(&crate::expand_model::expand(item, 0).unwrap_or_else(syn::Error::into_compile_error));
+    assert_eq!(errors.len(), 1, "{errors:?}");
+    assert!(errors[0].starts_with("input `w` never appears in `step`"), "{errors:?}");
+}
