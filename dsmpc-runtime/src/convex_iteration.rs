@@ -57,7 +57,7 @@ pub struct SettingsError {
 }
 
 /// `Err` naming `setting` unless `ok`.
-fn check(ok: bool, setting: &'static str, must: &'static str, found: f64) -> Result<(), SettingsError> {
+pub(crate) fn check(ok: bool, setting: &'static str, must: &'static str, found: f64) -> Result<(), SettingsError> {
     match ok {
         true => Ok(()),
         false => Err(SettingsError { setting, must, found }),

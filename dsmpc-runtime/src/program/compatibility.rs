@@ -17,6 +17,8 @@ pub struct Compatibility {
     factor: DMatrix<f64>,
     /// Entries of L in the cones, with their values.
     entries: Vec<(Slot, f64)>,
+    /// One cone per stage k = 1..Tp-1.
+    cones: usize,
 }
 
 impl Compatibility {
@@ -36,7 +38,12 @@ impl Compatibility {
             }
             rows.close_second_order();
         }
-        Compatibility { row, factor, entries }
+        Compatibility {
+            row,
+            factor,
+            entries,
+            cones: tp.saturating_sub(1),
+        }
     }
 
     /// Writes the cones for bound `eta` around the block's own estimate
@@ -49,8 +56,7 @@ impl Compatibility {
             out.set(slot, if on { value } else { 0.0 });
         }
         let nx = self.factor.nrows();
-        let cones = self.entries.len() / (nx * (nx + 1) / 2);
-        for k in 1..=cones {
+        for k in 1..=self.cones {
             let row = self.row + (k - 1) * (nx + 1);
             out.b[row] = if on { eta } else { 1.0 };
             for i in 0..nx {
@@ -66,8 +72,7 @@ impl Compatibility {
     /// Switches the cones off (their bound set to `RELAXED`).
     pub fn relax(&self, b: &mut [f64]) {
         let nx = self.factor.nrows();
-        let cones = self.entries.len() / (nx * (nx + 1) / 2);
-        for k in 1..=cones {
+        for k in 1..=self.cones {
             b[self.row + (k - 1) * (nx + 1)] = RELAXED;
         }
     }

@@ -67,25 +67,22 @@ impl ConicSettings {
 impl ConicSettings {
     /// Checks every setting's range: tolerances in (0, 1), at least one iteration.
     pub fn validate(&self) -> Result<(), crate::convex_iteration::SettingsError> {
-        let tolerance = |setting, v: f64| match v > 0.0 && v < 1.0 {
-            true => Ok(()),
-            false => Err(crate::convex_iteration::SettingsError {
-                setting,
-                must: "in (0, 1)",
-                found: v,
-            }),
-        };
-        tolerance("tol_gap_abs", self.tol_gap_abs)?;
-        tolerance("tol_gap_rel", self.tol_gap_rel)?;
-        tolerance("tol_feas", self.tol_feas)?;
-        match self.max_iter >= 1 {
-            true => Ok(()),
-            false => Err(crate::convex_iteration::SettingsError {
-                setting: "max_iter",
-                must: "at least 1",
-                found: 0.0,
-            }),
-        }
+        use crate::convex_iteration::check;
+        let tolerance = |v: f64| v > 0.0 && v < 1.0;
+        check(
+            tolerance(self.tol_gap_abs),
+            "tol_gap_abs",
+            "in (0, 1)",
+            self.tol_gap_abs,
+        )?;
+        check(
+            tolerance(self.tol_gap_rel),
+            "tol_gap_rel",
+            "in (0, 1)",
+            self.tol_gap_rel,
+        )?;
+        check(tolerance(self.tol_feas), "tol_feas", "in (0, 1)", self.tol_feas)?;
+        check(self.max_iter >= 1, "max_iter", "at least 1", f64::from(self.max_iter))
     }
 }
 

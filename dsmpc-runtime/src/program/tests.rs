@@ -89,18 +89,24 @@ fn program(agent: Agent, target: bool, terminal: bool) -> Program {
     Program::new(spec, ConicSettings::default())
 }
 
-/// Solves at x(0) = x0 from the guess u = 0: returns (u(0), x(1)).
-fn solve(p: &mut Program, x0: f64, beta: f64) -> (f64, f64) {
-    let input = StepInput {
+/// The step input at x(0) = x0 from the guess u = 0, with the target
+/// trajectory standing at `target` and terminal bounds `beta`.
+fn step_input(x0: f64, target: f64, beta: Vec<f64>) -> StepInput {
+    StepInput {
         x0: vec![vec![x0]],
         u_guess: vec![vec![0.0]],
-        targets: vec![vec![1.0, 1.0]],
+        targets: vec![vec![target, target]],
         estimates: vec![Vec::new()],
         eta: vec![f64::INFINITY],
         u_ref: vec![vec![0.0]],
-        beta: vec![beta],
+        beta,
         reach: Vec::new(),
-    };
+    }
+}
+
+/// Solves at x(0) = x0 from the guess u = 0: returns (u(0), x(1)).
+fn solve(p: &mut Program, x0: f64, beta: f64) -> (f64, f64) {
+    let input = step_input(x0, 1.0, vec![beta]);
     p.assemble(&[vec![0.0]], &[vec![x0, x0]], &input, &[100.0]);
     let mut z = vec![0.0; p.n()];
     assert_eq!(p.solve(&mut z), ConicStatus::Solved);
@@ -135,16 +141,7 @@ fn the_dhcbf_row_stops_the_descent_where_psi_1_is_zero() {
         neighbour: None,
     };
     let mut p = program(agent(10.0, vec![floor]), true, false);
-    let input = StepInput {
-        x0: vec![vec![0.5]],
-        u_guess: vec![vec![0.0]],
-        targets: vec![vec![-1.0, -1.0]],
-        estimates: vec![Vec::new()],
-        eta: vec![f64::INFINITY],
-        u_ref: vec![vec![0.0]],
-        beta: Vec::new(),
-        reach: Vec::new(),
-    };
+    let input = step_input(0.5, -1.0, Vec::new());
     p.assemble(&[vec![0.0]], &[vec![0.5, 0.5]], &input, &[100.0]);
     let mut z = vec![0.0; p.n()];
     assert_eq!(p.solve(&mut z), ConicStatus::Solved);
@@ -172,16 +169,7 @@ fn the_terminal_cone_is_exact_for_the_quadratic_lyapunov_function() {
 fn a_terminal_bound_out_of_reach_is_infeasible() {
     // |x(1) - 1| <= 0.1 with |u| <= 0.2 from x(0) = 0.
     let mut p = program(agent(0.2, Vec::new()), false, true);
-    let input = StepInput {
-        x0: vec![vec![0.0]],
-        u_guess: vec![vec![0.0]],
-        targets: vec![vec![1.0, 1.0]],
-        estimates: vec![Vec::new()],
-        eta: vec![f64::INFINITY],
-        u_ref: vec![vec![0.0]],
-        beta: vec![0.01],
-        reach: Vec::new(),
-    };
+    let input = step_input(0.0, 1.0, vec![0.01]);
     p.assemble(&[vec![0.0]], &[vec![0.0, 0.0]], &input, &[100.0]);
     let mut z = vec![0.0; p.n()];
     assert_eq!(p.solve(&mut z), ConicStatus::Infeasible);
@@ -194,16 +182,7 @@ fn the_convex_iteration_solves_an_affine_program_in_one_solve() {
     use crate::convex_iteration::{ConvexIteration, IterationSettings};
     let spec = program(agent(10.0, Vec::new()), true, false).spec;
     let mut iteration = ConvexIteration::new(spec, IterationSettings::default());
-    let input = StepInput {
-        x0: vec![vec![0.0]],
-        u_guess: vec![vec![0.0]],
-        targets: vec![vec![1.0, 1.0]],
-        estimates: vec![Vec::new()],
-        eta: vec![f64::INFINITY],
-        u_ref: vec![vec![0.0]],
-        beta: Vec::new(),
-        reach: Vec::new(),
-    };
+    let input = step_input(0.0, 1.0, Vec::new());
     let solution = iteration.solve(&input);
     assert_eq!(solution.status, crate::status::SolveStatus::Solved);
     assert_eq!(solution.solves, 1, "one linearisation is exact");
