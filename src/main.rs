@@ -1,9 +1,7 @@
 //! The `dsmpc` command-line tool.
 
 use clap::{Parser, Subcommand, ValueEnum};
-use dsmpc::{
-    load_scenario, run_controller, write_metrics, write_trajectory, Metrics, OnInfeasible, Problem, RunSettings,
-};
+use dsmpc::{load_scenario, OnInfeasible, Problem, RunSettings};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -266,40 +264,38 @@ fn load(path: &Path) -> Result<Problem, String> {
     load_scenario(path, &dsmpc::Catalog::built_in()).map_err(|e| e.to_string())
 }
 
+/// The problem with the command line's `--tp`, `--gamma` and `--steps`,
+/// checked as the problem builder checks them.
+fn overridden(
+    problem: Problem,
+    tp: Option<usize>,
+    gamma: Option<f64>,
+    steps: Option<usize>,
+) -> Result<Problem, String> {
+    let mut tuning = problem.tuning().clone();
+    tuning.tp = tp.unwrap_or(tuning.tp);
+    tuning.gamma = gamma.unwrap_or(tuning.gamma);
+    let problem = problem.with_tuning(tuning).map_err(|e| format!("--tp/--gamma: {e}"))?;
+    Ok(match steps {
+        Some(steps) => problem.with_steps(steps),
+        None => problem,
+    })
+}
+
 fn output_dir(out: &Path) -> Result<(), String> {
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))
 }
 
 fn run(args: RunArgs) -> Result<(), String> {
-    let mut problem = load(&args.scenario)?;
-    if let Some(tp) = args.tp {
-        if tp < 1 {
-            return Err("--tp: the horizon must be at least 1".into());
-        }
-        problem.tuning.tp = tp;
-    }
-    if let Some(gamma) = args.gamma {
-        if !(0.0..1.0).contains(&gamma) {
-            return Err(format!("--gamma: must be in [0, 1), found {gamma}"));
-        }
-        problem.tuning.gamma = gamma;
-    }
-    if let Some(steps) = args.steps {
-        problem.steps = steps;
-    }
+    let problem = overridden(load(&args.scenario)?, args.tp, args.gamma, args.steps)?;
     let mut settings = RunSettings::default();
     settings.on_infeasible = match args.on_infeasible {
         InfeasiblePolicy::Stop => OnInfeasible::Stop,
         InfeasiblePolicy::Fallback => OnInfeasible::Fallback,
     };
     args.solver.apply(&mut settings)?;
-    let controller = args.controller;
-    let run = run_controller(&problem, controller, &settings);
-    let metrics = Metrics::for_controller(&problem, &run, controller);
-    output_dir(&args.out)?;
-    let io = |e: std::io::Error| format!("{}: {e}", args.out.display());
-    write_metrics(&args.out.join("metrics.json"), &metrics).map_err(io)?;
-    write_trajectory(&args.out.join("trajectory.csv"), &problem, &run).map_err(io)?;
+    let (_, metrics) =
+        dsmpc::run_and_write(&problem, args.controller, &settings, &args.out).map_err(|e| e.to_string())?;
     println!("{}", metrics.summary());
     if let Some(cause) = &metrics.infeasible_cause {
         println!("  cause: {cause}");
@@ -322,10 +318,7 @@ fn check(path: &Path) -> Result<(), String> {
 }
 
 fn bench(args: BenchArgs) -> Result<(), String> {
-    if args.tp == Some(0) {
-        return Err("--tp: the horizon must be at least 1".into());
-    }
-    let mut problem = match &args.scenario {
+    let problem = match &args.scenario {
         Some(path) => load(path)?,
         None => {
             let obstacles = args.obstacles.unwrap_or(args.agents / 10);
@@ -345,12 +338,7 @@ fn bench(args: BenchArgs) -> Result<(), String> {
             .map_err(|e| e.to_string())?
         }
     };
-    if let Some(tp) = args.tp {
-        problem.tuning.tp = tp;
-    }
-    if let Some(steps) = args.steps {
-        problem.steps = steps;
-    }
+    let problem = overridden(problem, args.tp, None, args.steps)?;
     let mut settings = RunSettings::default();
     args.solver.apply(&mut settings)?;
     let report = dsmpc::bench::bench(&problem, &settings);

@@ -71,15 +71,15 @@ pub fn bench(problem: &Problem, settings: &RunSettings) -> BenchReport {
     let count = run.solves.iter().flatten().count().max(1);
     let round_median = percentile(&rounds, 0.5);
     BenchReport {
-        agents: problem.agents.len(),
-        tp: problem.tuning.tp,
+        agents: problem.agents().len(),
+        tp: problem.tuning().tp,
         steps: run.steps(),
         step_median_us: percentile(&steps, 0.5) * 1e6,
         step_p99_us: percentile(&steps, 0.99) * 1e6,
         solve_median_us: percentile(&solves, 0.5) * 1e6,
         iterations_mean: run.solves.iter().flatten().sum::<usize>() as f64 / count as f64,
         round_median_ms: round_median * 1e3,
-        realtime_factor: problem.delta / round_median,
+        realtime_factor: problem.delta() / round_median,
         peak_rss_mb: peak_rss_mb(),
         solver_share: solver / total,
         assembly_share: assembly / total,

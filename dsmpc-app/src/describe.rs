@@ -27,13 +27,15 @@ pub fn describe_model(model: &dyn VehicleModel, barriers: &[&dyn SafetyBarrier])
 /// What a validated scenario describes.
 pub fn describe_problem(p: &Problem) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "scenario {}: {} steps of {} s", p.name, p.steps, p.delta);
+    let _ = writeln!(s, "scenario {}: {} steps of {} s", p.name(), p.steps(), p.delta());
     let _ = writeln!(
         s,
         "controller: Tp = {}, gamma = {}, lambda = {}",
-        p.tuning.tp, p.tuning.gamma, p.tuning.lambda
+        p.tuning().tp,
+        p.tuning().gamma,
+        p.tuning().lambda
     );
-    for a in &p.agents {
+    for a in p.agents() {
         let _ = writeln!(s, "agent {}: model {}, x0 = {:?}", a.name, a.model.name(), a.x0);
         let _ = writeln!(
             s,
@@ -51,7 +53,7 @@ pub fn describe_problem(p: &Problem) -> String {
             );
         }
     }
-    for l in &p.leaders {
+    for l in p.leaders() {
         match &l.reference {
             Reference::Constant(x) => {
                 let _ = writeln!(s, "leader {}: constant {:?}", l.name, x);
@@ -68,18 +70,20 @@ pub fn describe_problem(p: &Problem) -> String {
             }
         }
     }
-    for e in &p.edges {
+    for e in p.edges() {
         let from = match e.from {
-            Node::Agent(j) => p.agents[j].name.clone(),
-            Node::Leader(l) => p.leaders[l].name.clone(),
+            Node::Agent(j) => p.agents()[j].name.clone(),
+            Node::Leader(l) => p.leaders()[l].name.clone(),
         };
         let _ = writeln!(
             s,
             "edge {from} -> {}: weight {}, offset {:?}",
-            p.agents[e.to].name, e.weight, e.offset
+            p.agents()[e.to].name,
+            e.weight,
+            e.offset
         );
     }
-    for o in &p.obstacles {
+    for o in p.obstacles() {
         let _ = writeln!(s, "obstacle {}: {:?}", o.name, o.shape);
     }
     s

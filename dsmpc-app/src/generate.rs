@@ -296,6 +296,7 @@ pub fn swarm(spec: &SwarmSpec) -> Scenario {
         avoidance: Some(spanned(AvoidanceSpec {
             distance: spanned(MIN_DISTANCE),
             phi: spanned(0.5),
+            barrier: None,
         })),
     }
 }
@@ -362,6 +363,7 @@ pub fn random(seed: u64) -> Scenario {
     let avoidance = AvoidanceSpec {
         distance: spanned(0.3),
         phi: spanned(rounded(rng.uniform(0.05, 1.0), 3)),
+        barrier: None,
     };
     // Obstacles on the way: around the segment from the starts to the targets.
     let obstacles = pick(&mut rng, 9);

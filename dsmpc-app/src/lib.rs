@@ -17,5 +17,8 @@ pub mod table;
 pub use catalog::Catalog;
 pub use describe::{describe_model, describe_problem};
 pub use plot::{overview_figure, run_figure};
-pub use report::{write_metrics, write_trajectory};
-pub use scenario::{build as build_scenario, load as load_scenario, parse as parse_scenario, schema, ScenarioError};
+pub use report::{run_and_write, write_metrics, write_trajectory};
+pub use scenario::{
+    build as build_scenario, builder as scenario_builder, load as load_scenario, parse as parse_scenario, schema,
+    ScenarioError,
+};

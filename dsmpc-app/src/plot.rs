@@ -31,7 +31,7 @@ type PlotResult = Result<(), Box<dyn std::error::Error>>;
 
 /// Planar position (px, py) of agent i at step t.
 fn position(problem: &Problem, run: &Run, i: usize, t: usize) -> (f64, f64) {
-    let idx = problem.agents[i].position_indices();
+    let idx = problem.agents()[i].position_indices();
     let x = &run.states[t][i];
     (x[idx[0]], x[idx.get(1).copied().unwrap_or(idx[0])])
 }
@@ -39,15 +39,19 @@ fn position(problem: &Problem, run: &Run, i: usize, t: usize) -> (f64, f64) {
 /// Where each agent should end up: a leader's final reference plus offset,
 /// propagated along agent-to-agent edges (None where the graph does not say).
 pub fn targets(problem: &Problem) -> Vec<Option<(f64, f64)>> {
-    let n = problem.agents.len();
+    let n = problem.agents().len();
     let mut target: Vec<Option<Vec<f64>>> = vec![None; n];
     for _ in 0..n {
-        for e in &problem.edges {
+        for e in problem.edges() {
             if target[e.to].is_some() {
                 continue;
             }
             let source = match e.from {
-                Node::Leader(l) => Some(problem.leaders[l].reference.at(problem.steps as f64 * problem.delta)),
+                Node::Leader(l) => Some(
+                    problem.leaders()[l]
+                        .reference
+                        .at(problem.steps() as f64 * problem.delta()),
+                ),
                 Node::Agent(j) => target[j].clone(),
             };
             target[e.to] = source.map(|s| s.iter().zip(&e.offset).map(|(a, d)| a + d).collect());
@@ -57,7 +61,7 @@ pub fn targets(problem: &Problem) -> Vec<Option<(f64, f64)>> {
         .into_iter()
         .enumerate()
         .map(|(i, t)| {
-            let idx = problem.agents[i].position_indices();
+            let idx = problem.agents()[i].position_indices();
             t.map(|t| (t[idx[0]], t[idx.get(1).copied().unwrap_or(idx[0])]))
         })
         .collect()
@@ -67,14 +71,14 @@ fn bounds(problem: &Problem, run: &Run) -> ((f64, f64), (f64, f64)) {
     let mut xs: Vec<f64> = Vec::new();
     let mut ys: Vec<f64> = Vec::new();
     for t in 0..run.states.len() {
-        for i in 0..problem.agents.len() {
+        for i in 0..problem.agents().len() {
             let (x, y) = position(problem, run, i, t);
             xs.push(x);
             ys.push(y);
         }
     }
-    for o in &problem.obstacles {
-        if let Shape::Circle { center, radius } = &o.shape {
+    for o in problem.obstacles() {
+        if let Some(Shape::Circle { center, radius }) = &o.shape {
             xs.extend([center[0] - radius, center[0] + radius]);
             ys.extend([center[1] - radius, center[1] + radius]);
         }
@@ -97,6 +101,12 @@ fn bounds(problem: &Problem, run: &Run) -> ((f64, f64), (f64, f64)) {
 }
 
 /// The plane: obstacles, paths, start and target markers, formation snapshots.
+/// The name of the first agent's position state `k`.
+fn axis(problem: &Problem, k: usize) -> &'static str {
+    let a = &problem.agents()[0];
+    a.model.state_names()[a.position_indices()[k]]
+}
+
 fn draw_plane(area: &DrawingArea<SVGBackend, Shift>, problem: &Problem, run: &Run, title: &str) -> PlotResult {
     let ((x0, x1), (y0, y1)) = bounds(problem, run);
     let mut chart = ChartBuilder::on(area)
@@ -107,12 +117,12 @@ fn draw_plane(area: &DrawingArea<SVGBackend, Shift>, problem: &Problem, run: &Ru
         .build_cartesian_2d(x0..x1, y0..y1)?;
     chart
         .configure_mesh()
-        .x_desc("px")
-        .y_desc("py")
+        .x_desc(axis(problem, 0))
+        .y_desc(axis(problem, 1))
         .light_line_style(WHITE.mix(0.0))
         .draw()?;
-    for o in &problem.obstacles {
-        if let Shape::Circle { center, radius } = &o.shape {
+    for o in problem.obstacles() {
+        if let Some(Shape::Circle { center, radius }) = &o.shape {
             let ring: Vec<(f64, f64)> = (0..=72)
                 .map(|k| {
                     let a = k as f64 / 72.0 * std::f64::consts::TAU;
@@ -125,15 +135,15 @@ fn draw_plane(area: &DrawingArea<SVGBackend, Shift>, problem: &Problem, run: &Ru
                 .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 10, y + 5)], BLACK.mix(0.25).filled()));
         }
     }
-    let snapshot = ((SNAPSHOT_EVERY_S / problem.delta).round() as usize).max(1);
+    let snapshot = ((SNAPSHOT_EVERY_S / problem.delta()).round() as usize).max(1);
     for t in (0..run.states.len()).step_by(snapshot) {
-        let mut ring: Vec<(f64, f64)> = (0..problem.agents.len())
+        let mut ring: Vec<(f64, f64)> = (0..problem.agents().len())
             .map(|i| position(problem, run, i, t))
             .collect();
         ring.push(ring[0]);
         chart.draw_series(std::iter::once(PathElement::new(ring, BLACK.mix(0.35).stroke_width(1))))?;
     }
-    for (i, a) in problem.agents.iter().enumerate() {
+    for (i, a) in problem.agents().iter().enumerate() {
         let path: Vec<(f64, f64)> = (0..run.states.len()).map(|t| position(problem, run, i, t)).collect();
         let c = colour(i);
         chart
@@ -161,7 +171,7 @@ fn series(problem: &Problem, run: &Run) -> (Vec<(f64, f64)>, Vec<(f64, f64)>) {
     let mut barrier = Vec::new();
     let mut formation = Vec::new();
     for t in 0..run.states.len() {
-        let time = t as f64 * problem.delta;
+        let time = t as f64 * problem.delta();
         if let Some(values) = run.barrier_values.get(t) {
             let h = values.iter().flatten().map(|psi| psi[0]).fold(f64::INFINITY, f64::min);
             if h.is_finite() {

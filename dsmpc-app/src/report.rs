@@ -1,11 +1,30 @@
-//! Run outputs: `metrics.json` and `trajectory.csv`.
+//! Run outputs: `metrics.json`, `trajectory.csv` and the run's figure.
 
-use dsmpc_runtime::Metrics;
-use dsmpc_runtime::Problem;
-use dsmpc_runtime::Run;
+use crate::plot::run_figure;
+use dsmpc_runtime::{run_controller, Controller, Metrics, Problem, Run, RunSettings};
 use std::fmt::Write as _;
 use std::io;
 use std::path::Path;
+
+/// Runs `controller` on `problem` and writes into the directory `out` (made
+/// if missing) `metrics.json`, `trajectory.csv` and `run.svg`: what
+/// `dsmpc run` and the examples leave behind.
+pub fn run_and_write(
+    problem: &Problem,
+    controller: Controller,
+    settings: &RunSettings,
+    out: &Path,
+) -> io::Result<(Run, Metrics)> {
+    let run = run_controller(problem, controller, settings);
+    let metrics = Metrics::for_controller(problem, &run, controller);
+    let at = |e: io::Error| io::Error::new(e.kind(), format!("{}: {e}", out.display()));
+    std::fs::create_dir_all(out).map_err(at)?;
+    write_metrics(&out.join("metrics.json"), &metrics).map_err(at)?;
+    write_trajectory(&out.join("trajectory.csv"), problem, &run).map_err(at)?;
+    let title = format!("{}: {}", problem.name(), metrics.summary());
+    run_figure(&out.join("run.svg"), problem, &run, &title).map_err(|e| at(io::Error::other(e.to_string())))?;
+    Ok((run, metrics))
+}
 
 /// Writes the metrics as one pretty-printed JSON object.
 pub fn write_metrics(path: &Path, metrics: &Metrics) -> io::Result<()> {
@@ -19,24 +38,24 @@ pub fn write_metrics(path: &Path, metrics: &Metrics) -> io::Result<()> {
 /// have groups `avoid<k>` with the neighbour's name. The final state (no
 /// input) is the last row of each agent.
 pub fn write_trajectory(path: &Path, problem: &Problem, run: &Run) -> io::Result<()> {
-    let first = &problem.agents[0];
+    let first = &problem.agents()[0];
     let level_count = |label: &str| {
         problem
-            .agents
+            .agents()
             .iter()
             .flat_map(|a| &a.barriers)
             .find(|b| b.label == label)
             .map_or(0, |b| b.barrier.relative_degree() + 1)
     };
     let obstacles: Vec<(String, usize)> = problem
-        .obstacles
+        .obstacles()
         .iter()
         .map(|o| (o.name.clone(), level_count(&o.name)))
         .filter(|(_, n)| *n > 0)
         .collect();
     let avoid_levels: Vec<usize> = {
         let mut levels = Vec::new();
-        for a in &problem.agents {
+        for a in problem.agents() {
             for (k, b) in a.barriers.iter().filter(|b| b.neighbour.is_some()).enumerate() {
                 if levels.len() <= k {
                     levels.push(0);
@@ -63,7 +82,7 @@ pub fn write_trajectory(path: &Path, problem: &Problem, run: &Run) -> io::Result
     }
     out.push('\n');
     for (t, states) in run.states.iter().enumerate() {
-        for (i, a) in problem.agents.iter().enumerate() {
+        for (i, a) in problem.agents().iter().enumerate() {
             let _ = write!(out, "{t},{}", a.name);
             for v in &states[i] {
                 let _ = write!(out, ",{v}");
@@ -99,7 +118,7 @@ pub fn write_trajectory(path: &Path, problem: &Problem, run: &Run) -> io::Result
             for (k, levels) in avoid_levels.iter().enumerate() {
                 let name = avoid
                     .get(k)
-                    .and_then(|&j| a.barriers[j].neighbour.map(|n| problem.agents[n.agent].name.as_str()));
+                    .and_then(|&j| a.barriers[j].neighbour.map(|n| problem.agents()[n.agent].name.as_str()));
                 let _ = write!(out, ",{}", name.unwrap_or(""));
                 cells(&mut out, avoid.get(k).and_then(|&j| values.map(|v| &v[j])), *levels);
             }

@@ -3,8 +3,8 @@
 
 use crate::plot::{overview_figure, run_figure};
 use dsmpc_runtime::Metrics;
-use dsmpc_runtime::Problem;
 use dsmpc_runtime::{run_controller, Controller};
+use dsmpc_runtime::{Problem, ProblemError};
 use dsmpc_runtime::{Run, RunSettings};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::fmt;
@@ -50,15 +50,11 @@ pub struct Table {
 
 impl Row {
     /// The problem with this row's Tp and gamma.
-    pub fn problem(&self, base: &Problem) -> Problem {
-        let mut p = base.clone();
-        if let Some(tp) = self.tp {
-            p.tuning.tp = tp;
-        }
-        if let Some(g) = self.gamma {
-            p.tuning.gamma = g;
-        }
-        p
+    pub fn problem(&self, base: &Problem) -> Result<Problem, ProblemError> {
+        let mut tuning = base.tuning().clone();
+        tuning.tp = self.tp.unwrap_or(tuning.tp);
+        tuning.gamma = self.gamma.unwrap_or(tuning.gamma);
+        base.clone().with_tuning(tuning)
     }
 
     /// A file-name stem, e.g. `dsmpc-tp5-g0.1`.
@@ -102,7 +98,9 @@ pub fn run_grid(base: &Problem, out: &Path) -> io::Result<Table> {
     let mut metrics = Vec::new();
     for row in rows {
         bar.set_message(row.stem());
-        let problem = row.problem(base);
+        let problem = row
+            .problem(base)
+            .map_err(|e| io::Error::other(format!("row {}: {e}", row.stem())))?;
         let run = run_controller(&problem, row.controller, &settings);
         let m = Metrics::for_controller(&problem, &run, row.controller);
         let figure = out.join(format!("{}.svg", row.stem()));

@@ -9,6 +9,7 @@ use crate::ir::Id;
 use crate::lower::{lower, lower_lets, Scope};
 use crate::model::ModelSpec;
 use crate::reldeg::{psi_chain, relative_degree};
+use crate::roles::Role;
 use crate::structure::classify;
 use proc_macro2::{Ident, Span, TokenStream};
 use quote::{format_ident, quote};
@@ -46,8 +47,9 @@ pub fn lower_state_function(
     Some((id, tail.clone()))
 }
 
-pub fn expand(model: &mut ModelSpec, model_path: &Path, module: &Module) -> TokenStream {
+pub fn expand(model: &mut ModelSpec, model_path: &Path, module: &Module, role: Option<Role>) -> TokenStream {
     let mut errors = Errors::new();
+    let role = Role::value(&role, &module.params, &mut errors);
     let lowered = lower_state_function(model, module, "h", "a barrier", &mut errors);
     // After an error in h no relative degree is sought: h is incomplete,
     // and "h depends on no state" would be a false second error.
@@ -61,7 +63,7 @@ pub fn expand(model: &mut ModelSpec, model_path: &Path, module: &Module) -> Toke
         m
     });
     match (lowered, degree, errors.finish(())) {
-        (Some((h, _)), Some(m), Ok(())) => generate(model, model_path, module, h, m),
+        (Some((h, _)), Some(m), Ok(())) => generate(model, model_path, module, h, m, role),
         (_, _, result) => with_errors(result.err(), module),
     }
 }
@@ -93,7 +95,14 @@ fn no_relative_degree(model: &ModelSpec, module: &Module, h: Id) -> String {
     )
 }
 
-fn generate(model: &mut ModelSpec, model_path: &Path, module: &Module, h: Id, m: usize) -> TokenStream {
+fn generate(
+    model: &mut ModelSpec,
+    model_path: &Path,
+    module: &Module,
+    h: Id,
+    m: usize,
+    role: TokenStream,
+) -> TokenStream {
     let (nx, nu, nb) = (model.nx(), model.nu(), module.params.fields.len());
     let b_first = model.next_var();
     let phi_first = b_first + nb as u32;
@@ -170,6 +179,8 @@ fn generate(model: &mut ModelSpec, model_path: &Path, module: &Module, h: Id, m:
             pub const NAME: &'static str = #name;
             /// Name of the model the barrier is declared for.
             pub const MODEL_NAME: &'static str = #model_name;
+            /// What the barrier encodes (its declared role).
+            pub const ROLE: #rt::BarrierRole = #role;
             /// Discrete-time relative degree m of h (Definition `def1`), derived at compile time.
             pub const RELATIVE_DEGREE: usize = #m;
             /// Number of the barrier's run-time parameters.
@@ -244,6 +255,7 @@ fn generate(model: &mut ModelSpec, model_path: &Path, module: &Module, h: Id, m:
             fn name(&self) -> &'static str { Self::NAME }
             fn model_name(&self) -> &'static str { Self::MODEL_NAME }
             fn param_names(&self) -> &'static [&'static str] { &Self::PARAM_NAMES }
+            fn role(&self) -> #rt::BarrierRole { Self::ROLE }
             fn relative_degree(&self) -> usize { Self::RELATIVE_DEGREE }
             fn psi_structure(&self) -> #rt::Structure { Self::PSI_STRUCTURE }
             fn gradient_pattern(&self) -> (&'static [bool], &'static [bool]) { (&Self::PSI_GRADIENT_PATTERN, &Self::H_GRADIENT_PATTERN) }

@@ -6,6 +6,7 @@ use crate::codegen::emit;
 use crate::diff::jacobian;
 use crate::errors::Errors;
 use crate::model::ModelSpec;
+use crate::roles::Position;
 use crate::structure::classify;
 use proc_macro2::{Ident, Span, TokenStream};
 use quote::{format_ident, quote};
@@ -28,15 +29,16 @@ pub fn model_var(spec: &ModelSpec, v: u32) -> TokenStream {
     }
 }
 
-pub fn expand(item: ItemMod, site: u64) -> syn::Result<TokenStream> {
+pub fn expand(item: ItemMod, position: Position, site: u64) -> syn::Result<TokenStream> {
     let mut errors = Errors::new();
     let Some(module) = Module::from_syn(item, &mut errors) else {
         return errors.finish(TokenStream::new());
     };
     let spec = ModelSpec::from_module(&module, &mut errors);
-    Ok(match (spec, errors.finish(())) {
-        (Some(mut spec), Ok(())) => generate(&module, &mut spec, site),
-        (_, result) => with_errors(result.err(), &module),
+    let position = spec.as_ref().map(|s| position.indices(&s.state, &mut errors));
+    Ok(match (spec, position, errors.finish(())) {
+        (Some(mut spec), Some(position), Ok(())) => generate(&module, &mut spec, &position, site),
+        (_, _, result) => with_errors(result.err(), &module),
     })
 }
 
@@ -48,8 +50,9 @@ pub fn with_errors(error: Option<syn::Error>, module: &Module) -> TokenStream {
     quote!(#error #stub)
 }
 
-fn generate(module: &Module, spec: &mut ModelSpec, site: u64) -> TokenStream {
+fn generate(module: &Module, spec: &mut ModelSpec, position: &[usize], site: u64) -> TokenStream {
     let (nx, nu, np) = (spec.nx(), spec.nu(), spec.np());
+    let n_position = position.len();
     let name = spec.name.to_string();
     let state_names = spec.state.names();
     let input_names = spec.input.names();
@@ -108,6 +111,8 @@ fn generate(module: &Module, spec: &mut ModelSpec, site: u64) -> TokenStream {
             pub const STATE_NAMES: [&'static str; #nx] = [#(#state_names),*];
             pub const INPUT_NAMES: [&'static str; #nu] = [#(#input_names),*];
             pub const PARAM_NAMES: [&'static str; #np] = [#(#param_names),*];
+            /// Indices of the position states (`#[model(position = [..])]`).
+            pub const POSITION: [usize; #n_position] = [#(#position),*];
             /// Structure of f in (x, u): affine dynamics make one linearisation exact.
             pub const DYNAMICS_STRUCTURE: #rt::Structure = #rt::Structure::#structure;
             /// Whether f uses only smooth operations (no abs, min, max).
@@ -161,6 +166,7 @@ fn generate(module: &Module, spec: &mut ModelSpec, site: u64) -> TokenStream {
             fn state_names(&self) -> &'static [&'static str] { &Self::STATE_NAMES }
             fn input_names(&self) -> &'static [&'static str] { &Self::INPUT_NAMES }
             fn param_names(&self) -> &'static [&'static str] { &Self::PARAM_NAMES }
+            fn position(&self) -> &'static [usize] { &Self::POSITION }
             fn structure(&self) -> #rt::Structure { Self::DYNAMICS_STRUCTURE }
             fn jacobian_pattern(&self) -> (&'static [bool], &'static [bool]) { (&Self::DFDX_PATTERN, &Self::DFDU_PATTERN) }
             fn step(&self, x: &[f64], u: &[f64], p: &[f64], out: &mut [f64]) { Self::f_into(x, u, p, out) }
@@ -237,6 +243,10 @@ pub fn params_impl(params: &Record, declared: bool) -> TokenStream {
             pub fn to_array(&self) -> [f64; #n] {
                 [#(self.#fields),*]
             }
+            /// The parameters with their names, for the problem builder.
+            pub fn named(&self) -> [(&'static str, f64); #n] {
+                [#((stringify!(#fields), self.#fields)),*]
+            }
             /// The parameters from an array in declaration order.
             pub fn from_array(a: [f64; #n]) -> Self {
                 let _ = a;
@@ -259,8 +269,8 @@ fn callback(module: &Module, site: u64) -> TokenStream {
         #[doc(hidden)]
         #[macro_export]
         macro_rules! #name {
-            ($kind:ident ($($path:tt)*) { $($decl:tt)* }) => {
-                ::dsmpc::__private::expand_with_model! { $kind ($($path)*) { #item } { $($decl)* } }
+            ($kind:ident ($($path:tt)*) [$($role:tt)*] { $($decl:tt)* }) => {
+                ::dsmpc::__private::expand_with_model! { $kind ($($path)*) [$($role)*] { #item } { $($decl)* } }
             };
         }
         #[doc(hidden)]

@@ -18,6 +18,7 @@ mod lower;
 mod lyapunov;
 mod model;
 mod reldeg;
+mod roles;
 mod structure;
 mod with_model;
 
@@ -27,17 +28,13 @@ mod tests;
 use proc_macro::TokenStream;
 
 /// Declares a vehicle model: `State`, `Input`, optional `Params` structs of
-/// `f64` fields and `fn step(x: &State, u: &Input, p: &Params) -> State`.
+/// `f64` fields and `fn step(x: &State, u: &Input, p: &Params) -> State`;
+/// `#[model(position = [px, py])]` names the position states.
 #[proc_macro_attribute]
 pub fn model(args: TokenStream, item: TokenStream) -> TokenStream {
-    let args = proc_macro2::TokenStream::from(args);
-    if !args.is_empty() {
-        return syn::Error::new_spanned(args, "`#[model]` takes no arguments")
-            .into_compile_error()
-            .into();
-    }
+    let position = syn::parse_macro_input!(args as roles::Position);
     let item = syn::parse_macro_input!(item as syn::ItemMod);
-    expand_model::expand(item, declaration_site())
+    expand_model::expand(item, position, declaration_site())
         .unwrap_or_else(syn::Error::into_compile_error)
         .into()
 }
@@ -54,6 +51,9 @@ fn declaration_site() -> u64 {
 
 /// Declares a barrier h(x, p) >= 0 for a model: `#[barrier(model = path)]` on a
 /// module with an optional `Params` struct and `fn h(x: &State, p: &Params) -> f64`.
+/// A role may follow the model: `circle(center = [cx, cy], radius = r)`,
+/// `wall(normal = [nx, ny], offset = o)` (obstacles with a geometry) or
+/// `between_agents(other = [qx, qy], distance = d)` (inter-agent avoidance).
 #[proc_macro_attribute]
 pub fn barrier(args: TokenStream, item: TokenStream) -> TokenStream {
     with_model::forward("barrier", args.into(), item.into()).into()

@@ -80,8 +80,7 @@ pub fn lower_lets<'b>(g: &mut Graph, scope: &mut Scope, body: &'b Block, errors:
     }
     if tail.is_none() {
         errors.at(
-            &body
-                .stmts
+            body.stmts
                 .last()
                 .map_or_else(|| quote::quote!({}), |s| quote::quote!(#s)),
             "the body must end with an expression (no `;` after it)",

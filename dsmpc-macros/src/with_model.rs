@@ -5,13 +5,14 @@
 use crate::ast::Module;
 use crate::errors::Errors;
 use crate::model::ModelSpec;
+use crate::roles::{parse_role, replayed, Role};
 use proc_macro2::TokenStream;
 use quote::quote;
 use syn::parse::{Parse, ParseStream};
-use syn::{braced, parenthesized, Ident, ItemMod, Path, Token};
+use syn::{braced, bracketed, parenthesized, Ident, ItemMod, Path, Token};
 
-/// `model = path`.
-struct ModelArg(Path);
+/// `model = path`, with a barrier's optional role after it.
+struct ModelArg(Path, Option<Role>);
 
 impl Parse for ModelArg {
     fn parse(input: ParseStream) -> syn::Result<Self> {
@@ -21,18 +22,19 @@ impl Parse for ModelArg {
         }
         input.parse::<Token![=]>()?;
         let path: Path = input.parse()?;
-        if !input.is_empty() {
-            return Err(input.error("expected only `model = path::to::model`"));
-        }
-        Ok(ModelArg(path))
+        Ok(ModelArg(path, parse_role(input)?))
     }
 }
 
 /// Expands the attribute into a call of the model's callback macro.
 pub fn forward(kind: &str, args: TokenStream, item: TokenStream) -> TokenStream {
     let kind = Ident::new(kind, proc_macro2::Span::call_site());
-    let path = match syn::parse2::<ModelArg>(args.clone()) {
-        Ok(ModelArg(path)) => path,
+    let (path, role) = match syn::parse2::<ModelArg>(args.clone()) {
+        Ok(ModelArg(_, Some(role))) if kind != "barrier" => {
+            return syn::Error::new(role.span(), format!("`#[{kind}]` takes only `model = path::to::model`"))
+                .into_compile_error();
+        }
+        Ok(ModelArg(path, role)) => (path, Role::tokens(&role)),
         Err(e) if args.is_empty() => {
             let e = syn::Error::new(
                 e.span(),
@@ -45,13 +47,14 @@ pub fn forward(kind: &str, args: TokenStream, item: TokenStream) -> TokenStream 
     if let Err(e) = syn::parse2::<ItemMod>(item.clone()) {
         return e.into_compile_error();
     }
-    quote!(#path::__dsmpc_model! { #kind (#path) { #item } })
+    quote!(#path::__dsmpc_model! { #kind (#path) [#role] { #item } })
 }
 
-/// `kind (path) { model module } { declaration module }`.
+/// `kind (path) [role] { model module } { declaration module }`.
 struct Callback {
     kind: Ident,
     path: Path,
+    role: TokenStream,
     model: ItemMod,
     decl: ItemMod,
 }
@@ -63,6 +66,9 @@ impl Parse for Callback {
         parenthesized!(content in input);
         let path = content.parse()?;
         let content;
+        bracketed!(content in input);
+        let role = content.parse()?;
+        let content;
         braced!(content in input);
         let model = content.parse()?;
         let content;
@@ -71,6 +77,7 @@ impl Parse for Callback {
         Ok(Callback {
             kind,
             path,
+            role,
             model,
             decl,
         })
@@ -86,7 +93,7 @@ pub fn expand(input: TokenStream) -> syn::Result<TokenStream> {
         return errors.finish(TokenStream::new());
     };
     Ok(if cb.kind == "barrier" {
-        crate::barrier::expand(&mut model, &cb.path, &decl)
+        crate::barrier::expand(&mut model, &cb.path, &decl, replayed(cb.role)?)
     } else {
         crate::lyapunov::expand(&mut model, &decl)
     })

@@ -20,6 +20,40 @@ pub enum Structure {
     General,
 }
 
+/// What a barrier encodes, declared next to its model in
+/// `#[barrier(model = path, role)]`; indices are into the barrier's parameters.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BarrierRole {
+    /// A constraint on the state whose geometry the runtime does not know
+    /// (no role argument): usable as an obstacle, measured by h itself.
+    General,
+    /// Outside a disk (ball in 3-D): `circle(center = [cx, cy], radius = r)`.
+    Circle {
+        /// The centre's parameters, one per position state.
+        center: &'static [usize],
+        /// The radius parameter.
+        radius: usize,
+    },
+    /// On the allowed side of a line (plane):
+    /// `wall(normal = [nx, ny], offset = o)`, normal . p - o >= 0.
+    Wall {
+        /// The normal's parameters, one per position state.
+        normal: &'static [usize],
+        /// The offset parameter.
+        offset: usize,
+    },
+    /// A distance to another agent:
+    /// `between_agents(other = [qx, qy], distance = dmin)`. The runtime fills
+    /// `other` with the other agent's position at every stage and `distance`
+    /// with the distance to keep.
+    BetweenAgents {
+        /// The other agent's position parameters, one per position state.
+        other: &'static [usize],
+        /// The distance parameter.
+        distance: usize,
+    },
+}
+
 /// A discrete-time model x+ = f(x, u, p) declared with `#[model]`.
 pub trait VehicleModel: Send + Sync {
     /// Name of the declaring module.
@@ -30,6 +64,10 @@ pub trait VehicleModel: Send + Sync {
     fn input_names(&self) -> &'static [&'static str];
     /// Run-time parameter names, in vector order.
     fn param_names(&self) -> &'static [&'static str];
+    /// Indices of the position states (2 or 3, declared with
+    /// `#[model(position = [..])]`; empty when undeclared): what obstacles,
+    /// inter-agent distances, metrics and figures measure.
+    fn position(&self) -> &'static [usize];
     /// Structure of f in (x, u).
     fn structure(&self) -> Structure;
     /// Entries of df/dx and df/du (column-major) that are not identically
@@ -61,6 +99,8 @@ pub trait SafetyBarrier: Send + Sync {
     fn model_name(&self) -> &'static str;
     /// Barrier parameter names.
     fn param_names(&self) -> &'static [&'static str];
+    /// What the barrier encodes (declared with `#[barrier(model = .., role)]`).
+    fn role(&self) -> BarrierRole;
     /// Discrete-time relative degree m.
     fn relative_degree(&self) -> usize;
     /// Structure of psi_m in (x, u).

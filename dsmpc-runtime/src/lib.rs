@@ -9,6 +9,7 @@
 #[cfg(test)]
 extern crate self as dsmpc;
 
+mod builder;
 mod controllers;
 mod convex_iteration;
 mod declarations;
@@ -25,10 +26,14 @@ mod simulation;
 mod sparse;
 mod status;
 
+pub use builder::{
+    AgentBuilder, AvoidanceBuilder, EdgeBuilder, Named, ObstacleBuilder, Parameters, Phi, Place, ProblemBuilder,
+    ProblemError, WeightInput,
+};
 pub use controllers::distributed::{agent_program, isolated_input, Distributed};
 pub use controllers::{run as run_controller, Controller};
 pub use convex_iteration::{ConvexIteration, IterationSettings, SettingsError, Solution};
-pub use declarations::{LyapunovFunction, SafetyBarrier, Structure, VehicleModel};
+pub use declarations::{BarrierRole, LyapunovFunction, SafetyBarrier, Structure, VehicleModel};
 pub use dsmpc_macros::{barrier, lyapunov, model};
 pub use estimate::{q_norm, Estimates};
 pub use metrics::{

@@ -173,8 +173,8 @@ fn obstacle_and_edge_distances(problem: &Problem, run: &Run) -> (Option<f64>, Op
         };
         for i in 0..problem.agents.len() {
             let p = position(i);
-            for o in &problem.obstacles {
-                let d = o.shape.distance(&p);
+            for shape in problem.obstacles.iter().filter_map(|o| o.shape.as_ref()) {
+                let d = shape.distance(&p);
                 min_d = Some(min_d.map_or(d, |m| m.min(d)));
             }
         }

@@ -101,12 +101,12 @@ pub fn psi_m_at(
 ) -> f64 {
     let (nx, position) = (a.nx(), a.position_indices());
     match b.neighbour {
-        Some(n) if applies(b, k, tp) => value(b, &position, x, &targets[n.slot], k, nx, buffers, |_, _, _| {}),
+        Some(n) if applies(b, k, tp) => value(b, position, x, &targets[n.slot], k, nx, buffers, |_, _, _| {}),
         _ => {
             let Buffers { params, levels, .. } = buffers;
             levels.resize(b.barrier.relative_degree() + 1, 0.0);
             let neighbour = b.neighbour.map(|n| &targets[n.slot][k * nx..(k + 1) * nx]);
-            let p = b.params_at(&position, neighbour, params);
+            let p = b.params_at(position, neighbour, params);
             b.barrier
                 .psi(&x[k * nx..(k + 1) * nx], &u[..a.nu()], &a.params, p, &b.phi, levels);
             levels[levels.len() - 1]

@@ -1,10 +1,11 @@
 //! A validated multi-agent problem: agents with their models, bounds, weights
 //! and barriers; virtual leaders; the directed communication graph.
 //!
-//! Built from a scenario file (`dsmpc-app`) or in code; every vector here
-//! has the right length and every number is finite.
+//! Built by [`ProblemBuilder`](crate::ProblemBuilder) (in code, or from a
+//! scenario file by `dsmpc-app`); every vector here has the right length and
+//! every number is finite.
 
-use crate::declarations::{LyapunovFunction, SafetyBarrier, VehicleModel};
+use crate::declarations::{BarrierRole, LyapunovFunction, SafetyBarrier, VehicleModel};
 use nalgebra::DMatrix;
 
 /// A symmetric positive definite weight matrix with its Cholesky factor
@@ -100,19 +101,20 @@ pub struct Neighbour {
 
 impl BarrierUse {
     /// The parameters at a stage: `params`, with the neighbour's position
-    /// (taken from its state `neighbour_state`) in front for avoidance barriers.
+    /// (taken from its state `neighbour_state`) in the barrier's `other`
+    /// parameters for inter-agent barriers.
     pub fn params_at<'a>(
         &'a self,
         position: &[usize],
         neighbour_state: Option<&[f64]>,
         out: &'a mut Vec<f64>,
     ) -> &'a [f64] {
-        match (self.neighbour, neighbour_state) {
-            (Some(_), Some(x)) => {
+        match (self.neighbour, neighbour_state, self.barrier.role()) {
+            (Some(_), Some(x), BarrierRole::BetweenAgents { other, .. }) => {
                 out.clear();
                 out.extend(self.params.iter().copied());
-                for (slot, &k) in out.iter_mut().zip(position) {
-                    *slot = x[k];
+                for (&slot, &k) in other.iter().zip(position) {
+                    out[slot] = x[k];
                 }
                 out
             }
@@ -186,31 +188,9 @@ impl Agent {
         extra.into_iter().map(|(_, a)| a).collect()
     }
 
-    /// Indices of the position states (`px`, `py`, and `pz` if present).
-    pub fn position_indices(&self) -> Positions {
-        let mut p = Positions { index: [0; 3], len: 0 };
-        for name in ["px", "py", "pz"] {
-            if let Some(i) = self.model.state_names().iter().position(|s| *s == name) {
-                p.index[p.len] = i;
-                p.len += 1;
-            }
-        }
-        p
-    }
-}
-
-/// The indices of an agent's position states, kept inline: the hot loop asks
-/// for them at every evaluation and must not allocate.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Positions {
-    index: [usize; 3],
-    len: usize,
-}
-
-impl std::ops::Deref for Positions {
-    type Target = [usize];
-    fn deref(&self) -> &[usize] {
-        &self.index[..self.len]
+    /// Indices of the position states, as its model declares them.
+    pub fn position_indices(&self) -> &'static [usize] {
+        self.model.position()
     }
 }
 
@@ -320,69 +300,86 @@ impl Shape {
 pub struct Obstacle {
     /// Its name in the scenario.
     pub name: String,
-    /// Its geometry.
-    pub shape: Shape,
+    /// Its geometry, when its barriers declare one (`circle`, `wall`); the
+    /// metrics' `min d` measures the obstacles that have one.
+    pub shape: Option<Shape>,
 }
 
-/// The whole problem.
+/// The whole problem, validated: only [`ProblemBuilder::build`](crate::ProblemBuilder::build)
+/// makes one, and nothing changes it afterwards except the checked
+/// [`Problem::with_steps`] and [`Problem::with_tuning`].
 #[derive(Clone)]
 pub struct Problem {
-    /// The scenario's name.
-    pub name: String,
-    /// Sampling time delta (seconds).
-    pub delta: f64,
-    /// Number of closed-loop steps to simulate.
-    pub steps: usize,
-    /// Tp, gamma, lambda.
-    pub tuning: Tuning,
-    /// The controlled agents.
-    pub agents: Vec<Agent>,
-    /// The virtual leaders.
-    pub leaders: Vec<Leader>,
-    /// The communication graph.
-    pub edges: Vec<Edge>,
-    /// The obstacles (for metrics; their barriers are the agents').
-    pub obstacles: Vec<Obstacle>,
+    pub(crate) name: String,
+    pub(crate) delta: f64,
+    pub(crate) steps: usize,
+    pub(crate) tuning: Tuning,
+    pub(crate) agents: Vec<Agent>,
+    pub(crate) leaders: Vec<Leader>,
+    pub(crate) edges: Vec<Edge>,
+    pub(crate) obstacles: Vec<Obstacle>,
     /// Indices into `edges` of the edges into each agent, in edge order.
-    incoming: Vec<Vec<usize>>,
+    pub(crate) incoming: Vec<Vec<usize>>,
 }
 
 impl Problem {
-    /// A problem from validated parts: every vector of the right length,
-    /// every number finite, agents with `px` and `py` states. The scenario
-    /// loader checks all of that for user input; code building a problem by
-    /// hand must, or the runtime's slice indexing panics.
-    #[allow(clippy::too_many_arguments)]
-    pub fn new(
-        name: String,
-        delta: f64,
-        steps: usize,
-        tuning: Tuning,
-        agents: Vec<Agent>,
-        leaders: Vec<Leader>,
-        edges: Vec<Edge>,
-        obstacles: Vec<Obstacle>,
-    ) -> Problem {
-        let mut incoming = vec![Vec::new(); agents.len()];
-        for (k, e) in edges.iter().enumerate() {
-            incoming[e.to].push(k);
-        }
-        Problem {
-            name,
-            delta,
-            steps,
-            tuning,
-            agents,
-            leaders,
-            edges,
-            obstacles,
-            incoming,
-        }
+    /// The problem's name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Sampling time delta (seconds).
+    pub fn delta(&self) -> f64 {
+        self.delta
+    }
+
+    /// Number of closed-loop steps to simulate.
+    pub fn steps(&self) -> usize {
+        self.steps
+    }
+
+    /// Tp, gamma, lambda.
+    pub fn tuning(&self) -> &Tuning {
+        &self.tuning
+    }
+
+    /// The controlled agents.
+    pub fn agents(&self) -> &[Agent] {
+        &self.agents
+    }
+
+    /// The virtual leaders.
+    pub fn leaders(&self) -> &[Leader] {
+        &self.leaders
+    }
+
+    /// The communication graph.
+    pub fn edges(&self) -> &[Edge] {
+        &self.edges
+    }
+
+    /// The obstacles (for metrics and figures; their barriers are the agents').
+    pub fn obstacles(&self) -> &[Obstacle] {
+        &self.obstacles
     }
 
     /// Edges into agent `i`: its neighbours N_i (indexed once, so a swarm's
     /// rounds stay linear in the number of agents).
     pub fn in_edges(&self, i: usize) -> impl Iterator<Item = &Edge> {
         self.incoming[i].iter().map(move |&k| &self.edges[k])
+    }
+
+    /// The same problem simulated for `steps` steps.
+    pub fn with_steps(mut self, steps: usize) -> Problem {
+        self.steps = steps;
+        self
+    }
+
+    /// The same problem with other Tp, gamma, lambda, checked as the
+    /// builder checks them.
+    pub fn with_tuning(mut self, tuning: Tuning) -> Result<Problem, crate::ProblemError> {
+        crate::builder::check_tuning(&tuning, &self.agents)?;
+        self.tuning = tuning;
+        Ok(self)
     }
 }

@@ -259,7 +259,7 @@ impl Run {
                     .map(|b| {
                         let mut psi = vec![0.0; b.barrier.relative_degree() + 1];
                         let neighbour = b.neighbour.map(|n| states[n.agent].as_slice());
-                        let params = b.params_at(&position, neighbour, &mut scratch);
+                        let params = b.params_at(position, neighbour, &mut scratch);
                         b.barrier.psi(&states[i], u, &a.params, params, &b.phi, &mut psi);
                         psi
                     })

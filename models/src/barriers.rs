@@ -1,7 +1,8 @@
 //! Safety barriers h(x, p) >= 0 for every model: a circular obstacle, a
 //! minimum distance to another agent (its position as a run-time parameter,
 //! for inter-agent avoidance from neighbours' estimates), and a half-plane
-//! wall. Relative degrees and psi chains are derived at compile time.
+//! wall, each declaring its role. Relative degrees and psi chains are
+//! derived at compile time.
 #![allow(missing_docs)]
 
 /// The planar barrier set of a model whose state has `px` and `py`.
@@ -10,7 +11,7 @@ macro_rules! planar_barriers {
         #[doc = concat!("Barriers for [`crate::", stringify!($model), "`].")]
         pub mod $model {
             /// Outside a disk: (px - cx)^2 + (py - cy)^2 - r^2 >= 0.
-            #[dsmpc::barrier(model = crate::$model)]
+            #[dsmpc::barrier(model = crate::$model, circle(center = [cx, cy], radius = r))]
             pub mod circle {
                 use crate::$model::State;
                 /// Centre and radius of the obstacle.
@@ -25,7 +26,7 @@ macro_rules! planar_barriers {
             }
 
             /// At least `dmin` from another agent at (qx, qy).
-            #[dsmpc::barrier(model = crate::$model)]
+            #[dsmpc::barrier(model = crate::$model, between_agents(other = [qx, qy], distance = dmin))]
             pub mod agent_distance {
                 use crate::$model::State;
                 /// The other agent's (estimated) position and the minimum distance.
@@ -42,7 +43,7 @@ macro_rules! planar_barriers {
             }
 
             /// On the allowed side of a wall: nx px + ny py - offset >= 0.
-            #[dsmpc::barrier(model = crate::$model)]
+            #[dsmpc::barrier(model = crate::$model, wall(normal = [nx, ny], offset = offset))]
             pub mod wall {
                 use crate::$model::State;
                 /// Normal (pointing into the allowed side) and offset.
@@ -67,7 +68,7 @@ planar_barriers!(single_integrator);
 /// Barriers for [`crate::point_mass_3d`].
 pub mod point_mass_3d {
     /// Outside a ball: |p - c|^2 - r^2 >= 0.
-    #[dsmpc::barrier(model = crate::point_mass_3d)]
+    #[dsmpc::barrier(model = crate::point_mass_3d, circle(center = [cx, cy, cz], radius = r))]
     pub mod circle {
         use crate::point_mass_3d::State;
         /// Centre and radius of the obstacle.
@@ -83,7 +84,7 @@ pub mod point_mass_3d {
     }
 
     /// At least `dmin` from another agent at (qx, qy, qz).
-    #[dsmpc::barrier(model = crate::point_mass_3d)]
+    #[dsmpc::barrier(model = crate::point_mass_3d, between_agents(other = [qx, qy, qz], distance = dmin))]
     pub mod agent_distance {
         use crate::point_mass_3d::State;
         /// The other agent's (estimated) position and the minimum distance.
@@ -99,7 +100,7 @@ pub mod point_mass_3d {
     }
 
     /// On the allowed side of a plane: n . p - offset >= 0.
-    #[dsmpc::barrier(model = crate::point_mass_3d)]
+    #[dsmpc::barrier(model = crate::point_mass_3d, wall(normal = [nx, ny, nz], offset = offset))]
     pub mod wall {
         use crate::point_mass_3d::State;
         /// Normal (pointing into the allowed side) and offset.

@@ -3,7 +3,7 @@
 #![allow(missing_docs)]
 
 /// The paper's vehicle, eq. `ex1`: planar position and velocity with cubic drag `a v^3`.
-#[dsmpc::model]
+#[dsmpc::model(position = [px, py])]
 pub mod paper_vehicle {
     /// Position and velocity.
     pub struct State {
@@ -34,7 +34,7 @@ pub mod paper_vehicle {
 }
 
 /// Planar double integrator, forward Euler like eq. `ex1` (affine dynamics).
-#[dsmpc::model]
+#[dsmpc::model(position = [px, py])]
 pub mod double_integrator {
     /// Position and velocity.
     pub struct State {
@@ -64,7 +64,7 @@ pub mod double_integrator {
 }
 
 /// Kinematic unicycle with a speed state; inputs are turn rate and acceleration.
-#[dsmpc::model]
+#[dsmpc::model(position = [px, py])]
 pub mod unicycle {
     /// Position, heading and forward speed.
     pub struct State {
@@ -94,7 +94,7 @@ pub mod unicycle {
 }
 
 /// 3-D point mass driven by jerk: position, velocity and acceleration states.
-#[dsmpc::model]
+#[dsmpc::model(position = [px, py, pz])]
 pub mod point_mass_3d {
     /// Position, velocity and acceleration in 3-D.
     pub struct State {
@@ -136,7 +136,7 @@ pub mod point_mass_3d {
 }
 
 /// Planar single integrator: the input is the velocity.
-#[dsmpc::model]
+#[dsmpc::model(position = [px, py])]
 pub mod single_integrator {
     /// Position.
     pub struct State {

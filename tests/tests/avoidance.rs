@@ -25,7 +25,7 @@ fn chain_coefficients_unroll_eq_psi() {
 #[test]
 fn chain_along_a_rollout_is_the_generated_psi_for_a_still_obstacle() {
     let p = common::scenario("paper-3v.toml");
-    let a = &p.agents[0];
+    let a = &p.agents()[0];
     let b: &BarrierUse = &a.barriers[0];
     let (nx, nu, m) = (a.nx(), a.nu(), b.barrier.relative_degree());
     let mut x = a.x0.clone();
@@ -42,7 +42,7 @@ fn chain_along_a_rollout_is_the_generated_psi_for_a_still_obstacle() {
     b.barrier.psi(&x, &u[..nu], &a.params, &b.params, &b.phi, &mut psi);
     let chain = moving_chain::value(
         b,
-        &a.position_indices(),
+        a.position_indices(),
         &traj,
         &traj,
         0,
@@ -60,9 +60,9 @@ fn chain_along_a_rollout_is_the_generated_psi_for_a_still_obstacle() {
 fn reach_of_a_double_integrator_is_exact() {
     let p = (1..200u64)
         .map(random)
-        .find(|p| p.agents[0].model.name() == "double_integrator")
+        .find(|p| p.agents()[0].model.name() == "double_integrator")
         .expect("a double-integrator scenario");
-    let a = &p.agents[0];
+    let a = &p.agents()[0];
     let mut moved = vec![0.0; 4];
     a.model.step(&[0.0, 0.0, 1.0, 0.0], &[0.0, 0.0], &a.params, &mut moved);
     let delta = moved[0];
@@ -101,7 +101,7 @@ fn inter_agent_avoidance_holds_for_seed_17() {
 #[test]
 fn a_failing_neighbour_is_covered_by_the_others_guard() {
     let p = random(17);
-    let faults = (0..p.steps)
+    let faults = (0..p.steps())
         .map(|step| Fault {
             step,
             agent: 0,
@@ -114,7 +114,7 @@ fn a_failing_neighbour_is_covered_by_the_others_guard() {
         ..RunSettings::default()
     };
     let run = run_dsmpc(&p, &settings);
-    assert!(run.fallbacks.len() >= p.steps / 2, "{}", run.fallbacks.len());
+    assert!(run.fallbacks.len() >= p.steps() / 2, "{}", run.fallbacks.len());
     let m = Metrics::of(&p, &run, "dsmpc", None, None);
     assert!(m.min_agent_d.unwrap() >= -1e-6, "{:?}", m.min_agent_d);
 }

@@ -31,9 +31,6 @@ struct Tally {
     bound_violations: usize,
 }
 
-/// Agents that stand still (speed < 1e-3 over the last 30 steps) with a
-/// formation or target error above 0.05: stalled before the target.
-
 fn check(seed: u64, settings: &RunSettings, tally: &mut Tally) {
     let p = problem(seed);
     let run = run_dsmpc(&p, settings);
@@ -93,9 +90,9 @@ fn random_scenarios_are_safe_or_stop_with_a_cause() {
 fn generated_random_scenarios_are_valid_and_reproducible() {
     for seed in 1..=200 {
         let p = problem(seed);
-        assert!((2..=20).contains(&p.agents.len()));
-        assert!(p.obstacles.len() <= 8);
-        assert!((2..=10).contains(&p.tuning.tp) && (0.0..1.0).contains(&p.tuning.gamma));
+        assert!((2..=20).contains(&p.agents().len()));
+        assert!(p.obstacles().len() <= 8);
+        assert!((2..=10).contains(&p.tuning().tp) && (0.0..1.0).contains(&p.tuning().gamma));
         assert_eq!(
             dsmpc::generate::random(seed).to_toml(),
             dsmpc::generate::random(seed).to_toml()

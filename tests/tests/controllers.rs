@@ -5,7 +5,7 @@
 mod common;
 
 use common::*;
-use dsmpc::{run_controller, Controller, Metrics, Outcome, Problem, Run, RunSettings, RunStatus, Shape};
+use dsmpc::{run_controller, Controller, Metrics, Outcome, Problem, Run, RunSettings, RunStatus};
 
 fn run(p: &Problem, c: Controller) -> (Run, Metrics) {
     let run = run_controller(p, c, &RunSettings::default());
@@ -17,39 +17,34 @@ fn run(p: &Problem, c: Controller) -> (Run, Metrics) {
 fn min_distance(p: &Problem, run: &Run) -> f64 {
     let mut d = f64::INFINITY;
     for states in &run.states {
-        for (i, a) in p.agents.iter().enumerate() {
+        for (i, a) in p.agents().iter().enumerate() {
             let pos: Vec<f64> = a.position_indices().iter().map(|&k| states[i][k]).collect();
-            for o in &p.obstacles {
-                d = d.min(o.shape.distance(&pos));
+            for shape in p.obstacles().iter().filter_map(|o| o.shape.as_ref()) {
+                d = d.min(shape.distance(&pos));
             }
         }
     }
     d
 }
 
-fn moved(mut p: Problem, dx: f64) -> Problem {
-    for o in &mut p.obstacles {
-        if let Shape::Circle { center, .. } = &mut o.shape {
-            center[0] += dx;
-        }
+/// paper-3v over `steps` steps with its obstacle moved by `dx` along x.
+fn moved(dx: f64, steps: usize) -> Problem {
+    let mut b = scenario_builder("paper-3v.toml");
+    for (_, params) in b.obstacles.iter_mut().flat_map(|o| o.barriers.iter_mut()) {
+        params.iter_mut().filter(|(k, _)| k == "cx").for_each(|(_, v)| *v += dx);
     }
-    for a in &mut p.agents {
-        for b in &mut a.barriers {
-            b.params[0] += dx;
-        }
-    }
-    p
+    b.steps = steps;
+    b.build().unwrap()
 }
 
 #[test]
 fn every_controller_runs_and_its_metrics_match_its_trajectory() {
-    let mut p = scenario("paper-3v.toml");
-    p.steps = 120;
+    let p = scenario("paper-3v.toml").with_steps(120);
     for c in Controller::ALL {
-        let mut q = p.clone();
-        if c == Controller::MpcDc {
-            q.tuning.tp = 15;
-        }
+        let q = match c {
+            Controller::MpcDc => with(p.clone(), 15, p.tuning().gamma),
+            _ => p.clone(),
+        };
         let (run, m) = run(&q, c);
         assert_eq!(m.controller, c.name());
         assert_eq!(m.steps, run.steps());
@@ -74,11 +69,9 @@ fn every_controller_runs_and_its_metrics_match_its_trajectory() {
 
 #[test]
 fn moving_the_obstacle_changes_min_d_for_every_controller_that_moves() {
-    let mut p = scenario("paper-3v.toml");
-    p.steps = 60;
     for c in [Controller::Dsmpc, Controller::NcDhcbf, Controller::Centralized] {
-        let (_, a) = run(&p, c);
-        let (_, b) = run(&moved(p.clone(), 0.7), c);
+        let (_, a) = run(&moved(0.0, 60), c);
+        let (_, b) = run(&moved(0.7, 60), c);
         assert!(
             (a.min_d.unwrap() - b.min_d.unwrap()).abs() > 1e-3,
             "{}: {:?} vs {:?}",
@@ -91,10 +84,12 @@ fn moving_the_obstacle_changes_min_d_for_every_controller_that_moves() {
 
 #[test]
 fn a_collision_is_reported_as_negative_min_d() {
-    let mut p = scenario("paper-3v.toml");
-    for a in &mut p.agents {
-        a.barriers.clear();
+    // The obstacle stays in the problem (and in min d); no agent avoids it.
+    let mut b = scenario_builder("paper-3v.toml");
+    for a in &mut b.agents {
+        a.avoid = Some(Vec::new());
     }
+    let p = b.build().unwrap();
     for c in [Controller::NcDhcbf, Controller::Centralized] {
         let (_, m) = run(&p, c);
         assert!(
@@ -123,8 +118,8 @@ fn hard_clf_cbf_is_infeasible_at_the_start_and_says_why() {
 fn mpc_dc_needs_a_long_horizon() {
     // Distance constraints see the obstacle only Tp steps ahead, too late to
     // brake with |u| <= 0.5 at Tp = 5 (relative degree 2).
-    let mut p = scenario("paper-3v-b.toml");
-    p.tuning.tp = 5;
+    let p = scenario("paper-3v-b.toml");
+    let p = with(p.clone(), 5, p.tuning().gamma);
     let (_, m) = run(&p, Controller::MpcDc);
     assert_eq!(m.status, RunStatus::Infeasible);
     assert!(m.infeasible_cause.unwrap().to_string().contains("distance"));

@@ -94,7 +94,7 @@ fn paper_3v_short_horizons_report_infeasibility_with_agent_step_and_group() {
 fn paper_3v_tp2_infeasibility_is_genuine() {
     let p = with(scenario("paper-3v.toml"), 2, 0.1);
     let run = run_dsmpc(&p, &RunSettings::default());
-    let a = &p.agents[1];
+    let a = &p.agents()[1];
     let b = &a.barriers[0];
     let x0 = run.states.last().unwrap()[1].clone();
     let grid: Vec<f64> = (0..11).map(|i| -0.5 + 0.1 * i as f64).collect();
@@ -150,8 +150,9 @@ fn small_gamma_makes_compatibility_bind_and_changes_the_trajectory() {
 
 #[test]
 fn without_the_barrier_an_agent_passes_through_the_obstacle() {
-    let mut p = scenario("paper-3v.toml");
-    p.agents.iter_mut().for_each(|a| a.barriers.clear());
+    let mut b = scenario_builder("paper-3v.toml");
+    b.agents.iter_mut().for_each(|a| a.avoid = Some(Vec::new()));
+    let p = b.build().unwrap();
     let run = run_dsmpc(&p, &RunSettings::default());
     let m = Metrics::of(&p, &run, "dsmpc", Some(5), Some(0.1));
     assert!(m.min_d.unwrap() < -0.1, "min d = {:?}", m.min_d);
@@ -250,39 +251,36 @@ fn fast_settings_and_real_time_iteration_stay_close_to_the_tight_run() {
 }
 
 /// paper-3v moved by `shift` in the plane: agents, bounds, obstacle, leader.
-fn translated(mut p: dsmpc::Problem, shift: [f64; 2]) -> dsmpc::Problem {
-    for a in &mut p.agents {
-        let position = a.position_indices();
-        for (axis, &k) in position.iter().enumerate() {
-            a.x0[k] += shift[axis];
-            a.x_min[k] += shift[axis];
-            a.x_max[k] += shift[axis];
-        }
-        for b in &mut a.barriers {
-            // circle: (cx, cy, r)
-            b.params[0] += shift[0];
-            b.params[1] += shift[1];
-        }
-    }
-    for o in &mut p.obstacles {
-        if let dsmpc::Shape::Circle { center, .. } = &mut o.shape {
-            center[0] += shift[0];
-            center[1] += shift[1];
-        }
-    }
-    for l in &mut p.leaders {
-        match &mut l.reference {
-            dsmpc::Reference::Constant(x) => {
-                x[0] += shift[0];
-                x[1] += shift[1];
+fn translated(shift: [f64; 2]) -> dsmpc::Problem {
+    let mut b = scenario_builder("paper-3v.toml");
+    for a in &mut b.agents {
+        let position = a.model.position();
+        for v in [&mut a.x0, &mut a.state_min, &mut a.state_max].into_iter().flatten() {
+            for (axis, &k) in position.iter().enumerate() {
+                v[k] += shift[axis];
             }
-            dsmpc::Reference::Waypoints(w) => w.iter_mut().for_each(|(_, x)| {
-                x[0] += shift[0];
-                x[1] += shift[1];
-            }),
         }
     }
-    p
+    for (_, params) in b.obstacles.iter_mut().flat_map(|o| o.barriers.iter_mut()) {
+        for (k, v) in params.iter_mut() {
+            match k.as_str() {
+                "cx" => *v += shift[0],
+                "cy" => *v += shift[1],
+                _ => {}
+            }
+        }
+    }
+    for l in &mut b.leaders {
+        let states = match &mut l.reference {
+            dsmpc::Reference::Constant(x) => vec![x],
+            dsmpc::Reference::Waypoints(w) => w.iter_mut().map(|(_, x)| x).collect(),
+        };
+        for x in states {
+            x[0] += shift[0];
+            x[1] += shift[1];
+        }
+    }
+    b.build().unwrap()
 }
 
 #[test]
@@ -298,7 +296,7 @@ fn moving_the_whole_scene_far_from_the_origin_changes_nothing() {
         }
         let here = run_dsmpc(&p, &settings);
         let shift = [1000.0, -700.0];
-        let far = run_dsmpc(&translated(p.clone(), shift), &settings);
+        let far = run_dsmpc(&translated(shift), &settings);
         assert_eq!(far.outcome, here.outcome, "fast={fast}");
         let mut worst: f64 = 0.0;
         for (a, b) in here.states.iter().zip(&far.states) {

@@ -12,10 +12,10 @@ fn root() -> PathBuf {
 fn shipped_scenarios_load() {
     for name in ["paper-3v.toml", "paper-3v-b.toml"] {
         let p = dsmpc::load_scenario(&root().join("../scenarios").join(name), &dsmpc::Catalog::built_in()).unwrap();
-        assert_eq!(p.agents.len(), 3);
-        assert_eq!(p.edges.len(), 4);
-        assert_eq!(p.agents[0].barriers[0].barrier.relative_degree(), 2);
-        assert_eq!(p.agents[0].params, vec![0.1, -3.0]);
+        assert_eq!(p.agents().len(), 3);
+        assert_eq!(p.edges().len(), 4);
+        assert_eq!(p.agents()[0].barriers[0].barrier.relative_degree(), 2);
+        assert_eq!(p.agents()[0].params, vec![0.1, -3.0]);
     }
 }
 
@@ -25,6 +25,7 @@ fn bad_scenarios_give_their_exact_message() {
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
     files.sort();
     assert!(files.len() >= 20, "only {} bad scenarios", files.len());
+    let mut wrong = Vec::new();
     for path in files {
         let text = std::fs::read_to_string(&path).unwrap();
         let expected = text
@@ -35,6 +36,10 @@ fn bad_scenarios_give_their_exact_message() {
         let error = dsmpc::load_scenario(&path, &dsmpc::Catalog::built_in())
             .err()
             .unwrap_or_else(|| panic!("{} was accepted", path.display()));
-        assert_eq!(error.to_string(), format!("{}:{expected}", path.display()));
+        let expected = format!("{}:{expected}", path.display());
+        if error.to_string() != expected {
+            wrong.push(format!("expected {expected}\n   found {error}"));
+        }
     }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
 }

@@ -22,7 +22,7 @@ static SERIAL: Mutex<()> = Mutex::new(());
 /// held at their initial states, through `solve_into`: allocations and conic
 /// solves over 20 steps after five warm-up steps.
 fn allocations_per_conic_solve(p: &dsmpc::Problem, i: usize, settings: IterationSettings) -> (usize, usize) {
-    let (nx, nu) = (p.agents[i].nx(), p.agents[i].nu());
+    let (nx, nu) = (p.agents()[i].nx(), p.agents()[i].nu());
     let mut input = dsmpc::isolated_input(p, i);
     let mut solver = ConvexIteration::new(agent_program(p, i, SafetyForm::Dhcbf), settings);
     let mut out = Solution::default();
@@ -63,7 +63,7 @@ fn an_agent_step_allocates_only_inside_clarabel() {
     };
     let swarm = dsmpc::parse_scenario(&swarm(&spec).to_toml(), "swarm", &dsmpc::Catalog::built_in())
         .unwrap_or_else(|e| panic!("{e}"));
-    assert!(swarm.agents[4].barriers.iter().any(|b| b.neighbour.is_some()));
+    assert!(swarm.agents()[4].barriers.iter().any(|b| b.neighbour.is_some()));
     for (problem, i) in [(&paper, 0), (&swarm, 4)] {
         for (label, settings) in [
             ("converged", IterationSettings::default()),
@@ -72,7 +72,7 @@ fn an_agent_step_allocates_only_inside_clarabel() {
             let (allocations, solves) = allocations_per_conic_solve(problem, i, settings);
             println!(
                 "{}, {label}: {allocations} allocations in {solves} conic solves",
-                problem.name
+                problem.name()
             );
             // Clarabel 0.11 allocates once per solve() (it refills the map of
             // its iteration sub-timers); everything of ours reuses its buffers.

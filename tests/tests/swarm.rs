@@ -25,8 +25,8 @@ fn generated_swarms_are_valid_scenarios() {
             let p = dsmpc::parse_scenario(&text, "swarm", &dsmpc::Catalog::built_in())
                 .unwrap_or_else(|e| panic!("{e}\n{text}"));
             let label = format!("{formation:?} n = {n}");
-            assert_eq!(p.agents.len(), n, "{label}");
-            assert_eq!(p.obstacles.len(), m, "{label}");
+            assert_eq!(p.agents().len(), n, "{label}");
+            assert_eq!(p.obstacles().len(), m, "{label}");
             for i in 0..n {
                 let incoming = p.in_edges(i).count();
                 assert!(
@@ -53,7 +53,7 @@ fn a_swarm_stays_apart_and_off_the_obstacles() {
         )
         .unwrap();
         assert!(p
-            .agents
+            .agents()
             .iter()
             .any(|a| a.barriers.iter().any(|b| b.neighbour.is_some())));
         let run = run_dsmpc(&p, &RunSettings::default());

@@ -1,53 +1,31 @@
-//! Leaders, edges and obstacles of a scenario.
+//! Leaders, edges and obstacles of a scenario, in the builder's types; an
+//! obstacle's barrier is found by name for every model that avoids it.
 
-use super::schema::{EdgeSpec, LeaderSpec, ObstacleSpec};
+use super::schema::{AgentSpec, EdgeSpec, LeaderSpec, Scenario};
 use super::{Context, Result};
-use dsmpc_runtime::{Agent, Edge, Leader, Node, Obstacle, Reference, Shape};
+use dsmpc_runtime::{EdgeBuilder, Leader, ObstacleBuilder, Reference};
 use toml::Spanned;
+
+pub(super) fn edge(e: &EdgeSpec) -> EdgeBuilder {
+    EdgeBuilder {
+        from: e.from.get_ref().clone(),
+        to: e.to.get_ref().clone(),
+        weight: e.weight.as_ref().map_or(1.0, |w| *w.get_ref()),
+        offset: e.offset.get_ref().clone(),
+    }
+}
 
 impl Context<'_> {
     pub(super) fn leader(&self, l: &Spanned<LeaderSpec>) -> Result<Leader> {
         let spec = l.get_ref();
         let name = spec.name.get_ref().clone();
-        let field = |f: &str| format!("leader `{name}`, field `{f}`");
         let reference = match (&spec.state, &spec.waypoints) {
-            (Some(s), None) => {
-                if let Some(v) = s.get_ref().iter().find(|v| !v.is_finite()) {
-                    return self.error(s.span(), field("state"), format!("must be finite, found {v}"));
-                }
-                Reference::Constant(s.get_ref().clone())
-            }
-            (None, Some(w)) => {
-                let points = w.get_ref();
-                if points.is_empty() {
-                    return self.error(w.span(), field("waypoints"), "needs at least one waypoint");
-                }
-                let n = points[0].state.len();
-                for (i, p) in points.iter().enumerate() {
-                    if !p.t.is_finite() || p.state.iter().any(|v| !v.is_finite()) || p.state.len() != n {
-                        return self.error(
-                            w.span(),
-                            field("waypoints"),
-                            format!(
-                                "waypoint {}: time and state must be finite, with {n} values each",
-                                i + 1
-                            ),
-                        );
-                    }
-                    if i > 0 && p.t <= points[i - 1].t {
-                        return self.error(
-                            w.span(),
-                            field("waypoints"),
-                            format!("waypoint {}: times must increase", i + 1),
-                        );
-                    }
-                }
-                Reference::Waypoints(points.iter().map(|p| (p.t, p.state.clone())).collect())
-            }
+            (Some(s), None) => Reference::Constant(s.get_ref().clone()),
+            (None, Some(w)) => Reference::Waypoints(w.get_ref().iter().map(|p| (p.t, p.state.clone())).collect()),
             _ => {
                 return self.error(
                     l.span(),
-                    field("state"),
+                    format!("leader `{name}`, field `state`"),
                     "give either `state` (constant) or `waypoints`, not both",
                 )
             }
@@ -55,129 +33,52 @@ impl Context<'_> {
         Ok(Leader { name, reference })
     }
 
-    pub(super) fn edges(&self, specs: &[Spanned<EdgeSpec>], agents: &[Agent], leaders: &[Leader]) -> Result<Vec<Edge>> {
-        let mut edges: Vec<Edge> = Vec::new();
-        for s in specs {
-            let e = s.get_ref();
-            let field = |f: &str| format!("edge {} -> {}, field `{f}`", e.from.get_ref(), e.to.get_ref());
-            let node = |name: &str| -> Option<Node> {
-                agents
-                    .iter()
-                    .position(|a| a.name == name)
-                    .map(Node::Agent)
-                    .or_else(|| leaders.iter().position(|l| l.name == name).map(Node::Leader))
-            };
-            let Some(from) = node(e.from.get_ref()) else {
-                return self.error(
-                    e.from.span(),
-                    field("from"),
-                    format!("unknown agent or leader `{}`", e.from.get_ref()),
-                );
-            };
-            let to = match node(e.to.get_ref()) {
-                Some(Node::Agent(i)) => i,
-                Some(Node::Leader(_)) => {
-                    return self.error(
-                        e.to.span(),
-                        field("to"),
-                        "a leader follows its reference and receives nothing",
-                    )
-                }
-                None => return self.error(e.to.span(), field("to"), format!("unknown agent `{}`", e.to.get_ref())),
-            };
-            if from == Node::Agent(to) {
-                return self.error(s.span(), field("from"), "an agent is not its own neighbour");
-            }
-            if edges.iter().any(|x| x.from == from && x.to == to) {
-                return self.error(s.span(), field("from"), "duplicate edge");
-            }
-            let weight = match &e.weight {
-                Some(w) => self.finite(w, &field("weight"))?,
-                None => 1.0,
-            };
-            if weight <= 0.0 {
-                return self.error(
-                    e.weight.as_ref().map_or(s.span(), |w| w.span()),
-                    field("weight"),
-                    format!("must be positive, found {weight}"),
-                );
-            }
-            let names = agents[to].model.state_names();
-            let offset = self.vector(&e.offset, &field("offset"), names)?;
-            if let Node::Leader(l) = from {
-                let n = match &leaders[l].reference {
-                    Reference::Constant(x) => x.len(),
-                    Reference::Waypoints(p) => p[0].1.len(),
+    /// Each obstacle with its barrier for every model of the agents; a model
+    /// of an agent that avoids it must have one.
+    pub(super) fn obstacles(&self, spec: &Scenario, defaults: &AgentSpec) -> Result<Vec<ObstacleBuilder>> {
+        let mut out = Vec::new();
+        for o in &spec.obstacles {
+            let o = o.get_ref();
+            let name = o.name.get_ref();
+            let params: Vec<(String, f64)> = o.params.get_ref().iter().map(|(k, v)| (k.clone(), *v)).collect();
+            let mut barriers = Vec::new();
+            for a in spec.agents.get_ref() {
+                let a = a.get_ref();
+                let Some(model) = a
+                    .model
+                    .as_ref()
+                    .or(defaults.model.as_ref())
+                    .and_then(|m| self.catalog.model(m.get_ref()))
+                else {
+                    continue;
                 };
-                if n != names.len() {
-                    return self.error(
-                        s.span(),
-                        field("from"),
-                        format!(
-                            "leader `{}` has {n} state values but agent `{}` has {} states",
-                            leaders[l].name,
-                            agents[to].name,
-                            names.len()
-                        ),
-                    );
+                if barriers
+                    .iter()
+                    .any(|(b, _): &(&dyn dsmpc_runtime::SafetyBarrier, _)| b.model_name() == model.name())
+                {
+                    continue;
+                }
+                let avoids = a
+                    .avoid
+                    .as_ref()
+                    .or(defaults.avoid.as_ref())
+                    .is_none_or(|v| v.get_ref().contains(name));
+                match self.catalog.barrier(model.name(), o.barrier.get_ref()) {
+                    Some(b) => barriers.push((b, params.clone())),
+                    None if avoids => {
+                        return self.error(
+                            o.barrier.span(),
+                            format!("obstacle `{name}`, field `barrier`"),
+                            format!("model `{}` has no barrier `{}`", model.name(), o.barrier.get_ref()),
+                        )
+                    }
+                    None => {}
                 }
             }
-            edges.push(Edge {
-                from,
-                to,
-                weight,
-                offset,
+            out.push(ObstacleBuilder {
+                name: name.clone(),
+                barriers,
             });
-        }
-        Ok(edges)
-    }
-
-    pub(super) fn obstacles(&self, specs: &[Spanned<ObstacleSpec>]) -> Result<Vec<Obstacle>> {
-        let mut out: Vec<Obstacle> = Vec::new();
-        for s in specs {
-            let o = s.get_ref();
-            let name = o.name.get_ref().clone();
-            if out.iter().any(|x| x.name == name) {
-                return self.error(o.name.span(), "obstacles.name", format!("duplicate obstacle `{name}`"));
-            }
-            let p = o.params.get_ref();
-            let get = |k: &str| p.get(k).copied();
-            let shape = match o.barrier.get_ref().as_str() {
-                "circle" => {
-                    let r = get("r").unwrap_or(0.0);
-                    if r <= 0.0 {
-                        return self.error(
-                            o.params.span(),
-                            format!("obstacle `{name}`, field `params`"),
-                            format!("the radius `r` must be positive, found {r}"),
-                        );
-                    }
-                    let center = ["cx", "cy", "cz"].iter().filter_map(|k| get(k)).collect();
-                    Shape::Circle { center, radius: r }
-                }
-                "wall" => {
-                    let normal: Vec<f64> = ["nx", "ny", "nz"].iter().filter_map(|k| get(k)).collect();
-                    if normal.iter().all(|v| *v == 0.0) {
-                        return self.error(
-                            o.params.span(),
-                            format!("obstacle `{name}`, field `params`"),
-                            "the wall normal must not be zero",
-                        );
-                    }
-                    Shape::Wall {
-                        normal,
-                        offset: get("offset").unwrap_or(0.0),
-                    }
-                }
-                other => {
-                    return self.error(
-                        o.barrier.span(),
-                        format!("obstacle `{name}`, field `barrier`"),
-                        format!("`{other}` is not an obstacle barrier (use `circle` or `wall`)"),
-                    )
-                }
-            };
-            out.push(Obstacle { name, shape });
         }
         Ok(out)
     }

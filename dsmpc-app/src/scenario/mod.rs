@@ -1,20 +1,25 @@
 //! Scenario files (TOML): parsing and validation into a [`Problem`].
 //!
-//! Every error names the file, the line, the field and what is wrong. The
-//! format is documented in README.md ("Scenario files"); its serde types are
-//! in [`schema`], the checks by topic in `fields.rs`, `agents.rs`,
-//! `graph.rs` and `avoidance.rs`.
+//! A thin layer over the core's [`ProblemBuilder`]: this module parses the
+//! file, resolves the names of models and barriers in a [`Catalog`], applies
+//! `[defaults]`, and places every rejection of the builder at its line
+//! (`spans.rs`). Every error names the file, the line, the field and what is
+//! wrong. The format is documented in README.md ("Scenario files"); its
+//! serde types are in [`schema`].
 
 mod agents;
 mod avoidance;
 mod fields;
 mod graph;
 pub mod schema;
+mod spans;
 
 use crate::Catalog;
-use dsmpc_runtime::{Problem, Tuning};
-use schema::{ControllerSpec, Scenario};
+use dsmpc_runtime::{Problem, ProblemBuilder, Tuning};
+use graph::edge;
+use schema::{AgentSpec, Scenario};
 use std::path::Path;
+use toml::Spanned;
 
 /// A rejected scenario: file, line, field and what is wrong.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -45,19 +50,16 @@ pub fn load(path: &Path, catalog: &Catalog) -> Result<Problem, ScenarioError> {
 /// Parses and validates scenario text; `file` names it in errors.
 pub fn parse(text: &str, file: &str, catalog: &Catalog) -> Result<Problem, ScenarioError> {
     let cx = Context { text, file, catalog };
-    let spec: Scenario = toml::from_str(text).map_err(|e| {
-        let line = e.span().map_or(0, |s| cx.line(s.start));
-        ScenarioError {
-            file: file.into(),
-            line,
-            field: "format".into(),
-            message: match e.message().trim() {
-                "" => "invalid or missing value (is the file complete?)".to_string(),
-                m => m.replace('\n', "; "),
-            },
-        }
-    })?;
-    cx.problem(spec)
+    let spec = cx.scenario()?;
+    cx.problem(&spec)
+}
+
+/// The problem builder of scenario text, to change in code before
+/// [`ProblemBuilder::build`]: what the file says, with its names resolved
+/// in `catalog`.
+pub fn builder(text: &str, file: &str, catalog: &Catalog) -> Result<ProblemBuilder, ScenarioError> {
+    let cx = Context { text, file, catalog };
+    cx.builder(&cx.scenario()?)
 }
 
 /// Validates a scenario built in code (a generator's); errors name `file`
@@ -68,7 +70,7 @@ pub fn build(scenario: Scenario, file: &str, catalog: &Catalog) -> Result<Proble
         file,
         catalog,
     }
-    .problem(scenario)
+    .problem(&scenario)
 }
 
 struct Context<'a> {
@@ -80,124 +82,86 @@ struct Context<'a> {
 type Result<T, E = ScenarioError> = std::result::Result<T, E>;
 
 impl Context<'_> {
-    fn problem(&self, spec: Scenario) -> Result<Problem> {
-        let delta = self.finite(&spec.delta, "delta")?;
-        if delta <= 0.0 {
-            return self.error(
-                spec.delta.span(),
-                "delta",
-                format!("the sampling time must be positive, found {delta}"),
-            );
-        }
-        let steps = *spec.steps.get_ref();
-        if steps < 1 {
-            return self.error(spec.steps.span(), "steps", format!("must be at least 1, found {steps}"));
-        }
-        let tuning = self.tuning(spec.controller.get_ref())?;
-        let defaults = spec.defaults.as_ref().map(|d| d.get_ref().clone()).unwrap_or_default();
-        if let Some(d) = &spec.defaults {
-            if let Some(n) = &d.get_ref().name {
-                return self.error(
-                    n.span(),
-                    "defaults.name",
-                    "names belong to `[[agents]]`, not `[defaults]`",
-                );
+    fn scenario(&self) -> Result<Scenario> {
+        toml::from_str(self.text).map_err(|e| {
+            let line = e.span().map_or(0, |s| self.line(s.start));
+            ScenarioError {
+                file: self.file.into(),
+                line,
+                field: "format".into(),
+                message: match e.message().trim() {
+                    "" => "invalid or missing value (is the file complete?)".to_string(),
+                    m => m.replace('\n', "; "),
+                },
             }
-            if let Some(x) = &d.get_ref().x0 {
-                return self.error(
-                    x.span(),
-                    "defaults.x0",
-                    "initial states belong to `[[agents]]`, not `[defaults]`",
-                );
-            }
-        }
-        if spec.agents.get_ref().is_empty() {
-            return self.error(spec.agents.span(), "agents", "a scenario needs at least one agent");
-        }
-        let mut names: Vec<String> = Vec::new();
-        let mut agents = Vec::new();
-        for a in spec.agents.get_ref() {
-            let agent = self.agent(a, &defaults, delta, &spec.obstacles)?;
-            if names.contains(&agent.name) {
-                let span = a.get_ref().name.as_ref().map_or(a.span(), |n| n.span());
-                return self.error(span, "agents.name", format!("duplicate name `{}`", agent.name));
-            }
-            names.push(agent.name.clone());
-            agents.push(agent);
-        }
-        let mut leaders = Vec::new();
-        for l in &spec.leaders {
-            let leader = self.leader(l)?;
-            if names.contains(&leader.name) {
-                return self.error(
-                    l.get_ref().name.span(),
-                    "leaders.name",
-                    format!("duplicate name `{}`", leader.name),
-                );
-            }
-            names.push(leader.name.clone());
-            leaders.push(leader);
-        }
-        let edges = self.edges(&spec.edges, &agents, &leaders)?;
-        for (i, a) in agents.iter().enumerate() {
-            if !edges.iter().any(|e| e.to == i) {
-                let span = spec.agents.get_ref()[i].span();
-                return self.error(
-                    span,
-                    "edges",
-                    format!(
-                        "agent `{}` has no neighbour: add an edge into it (from an agent or a leader)",
-                        a.name
-                    ),
-                );
-            }
-        }
-        if let Some(avoidance) = &spec.avoidance {
-            self.avoidance(avoidance, &mut agents, &edges, tuning.tp)?;
-        }
-        let obstacles = self.obstacles(&spec.obstacles)?;
-        let name = spec.name.map_or_else(|| self.file.to_string(), |n| n.into_inner());
-        Ok(Problem::new(
-            name,
-            delta,
-            steps as usize,
-            tuning,
-            agents,
-            leaders,
-            edges,
-            obstacles,
-        ))
+        })
     }
 
-    fn tuning(&self, c: &ControllerSpec) -> Result<Tuning> {
-        let tp = *c.tp.get_ref();
-        if tp < 1 {
-            return self.error(
-                c.tp.span(),
-                "controller.tp",
-                format!("the horizon must be at least 1, found {tp}"),
-            );
-        }
-        let gamma = self.finite(&c.gamma, "controller.gamma")?;
-        if !(0.0..1.0).contains(&gamma) {
-            return self.error(
-                c.gamma.span(),
-                "controller.gamma",
-                format!("must be in [0, 1), found {gamma}"),
-            );
-        }
-        let lambda = self.finite(&c.lambda, "controller.lambda")?;
-        if !(lambda > 0.0 && lambda <= 1.0) {
-            return self.error(
-                c.lambda.span(),
-                "controller.lambda",
-                format!("must be in (0, 1], found {lambda}"),
-            );
-        }
-        Ok(Tuning {
-            tp: tp as usize,
-            gamma,
-            lambda,
+    /// The builder's checks, with each rejection placed at its line.
+    fn problem(&self, spec: &Scenario) -> Result<Problem> {
+        let builder = self.builder(spec)?;
+        builder.build().map_err(|e| {
+            let span = spec.span_of(&e.place);
+            ScenarioError {
+                file: self.file.into(),
+                line: self.line(span.start),
+                field: e.place.to_string(),
+                message: e.message,
+            }
         })
+    }
+
+    /// The scenario as a problem builder: names resolved in the catalogue,
+    /// the `[defaults]` applied, TOML shapes turned into typed values.
+    fn builder(&self, spec: &Scenario) -> Result<ProblemBuilder> {
+        let c = spec.controller.get_ref();
+        let count = |v: &Spanned<i64>, field: &str| -> Result<usize> {
+            usize::try_from(*v.get_ref())
+                .or_else(|_| self.error(v.span(), field, format!("must be at least 1, found {}", v.get_ref())))
+        };
+        let tuning = Tuning {
+            tp: count(&c.tp, "controller.tp")?,
+            gamma: *c.gamma.get_ref(),
+            lambda: *c.lambda.get_ref(),
+        };
+        let name = spec
+            .name
+            .as_ref()
+            .map_or_else(|| self.file.to_string(), |n| n.get_ref().clone());
+        let mut builder = Problem::builder(name, *spec.delta.get_ref(), count(&spec.steps, "steps")?, tuning);
+        let defaults = self.defaults(spec)?;
+        for a in spec.agents.get_ref() {
+            builder.agents.push(self.agent(a, &defaults)?);
+        }
+        for l in &spec.leaders {
+            builder.leaders.push(self.leader(l)?);
+        }
+        builder.edges = spec.edges.iter().map(|e| edge(e.get_ref())).collect();
+        builder.obstacles = self.obstacles(spec, &defaults)?;
+        if let Some(a) = &spec.avoidance {
+            builder.avoidance = Some(self.avoidance(a, &builder.agents)?);
+        }
+        Ok(builder)
+    }
+
+    fn defaults(&self, spec: &Scenario) -> Result<AgentSpec> {
+        let Some(d) = &spec.defaults else {
+            return Ok(AgentSpec::default());
+        };
+        if let Some(n) = &d.get_ref().name {
+            return self.error(
+                n.span(),
+                "defaults.name",
+                "names belong to `[[agents]]`, not `[defaults]`",
+            );
+        }
+        if let Some(x) = &d.get_ref().x0 {
+            return self.error(
+                x.span(),
+                "defaults.x0",
+                "initial states belong to `[[agents]]`, not `[defaults]`",
+            );
+        }
+        Ok(d.get_ref().clone())
     }
 }

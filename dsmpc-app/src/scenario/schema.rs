@@ -42,7 +42,7 @@ pub struct Scenario {
     pub avoidance: Option<Spanned<AvoidanceSpec>>,
 }
 
-/// Inter-agent avoidance between every agent and the agents it receives from.
+/// Inter-agent avoidance between the agents of every edge.
 #[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct AvoidanceSpec {
@@ -50,6 +50,10 @@ pub struct AvoidanceSpec {
     pub distance: Spanned<f64>,
     /// Class-K gain of every level of the psi chain, in (0, 1].
     pub phi: Spanned<f64>,
+    /// The inter-agent barrier (default: each model's one barrier declared
+    /// `between_agents(..)`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub barrier: Option<Spanned<String>>,
 }
 
 #[derive(Serialize, Deserialize)]

@@ -27,6 +27,7 @@
 use super::layout::{Columns, Rows, Sink};
 use super::spec::StepInput;
 use super::Work;
+use crate::declarations::BarrierRole;
 use crate::moving_chain::Buffers;
 use crate::problem::{Agent, BarrierUse};
 use crate::sparse::Slot;
@@ -77,7 +78,7 @@ pub struct Reach {
 }
 
 /// The parameters of the guard row: the barrier's parameters with the
-/// neighbour's position from `neighbour_state` in front and `distance` last.
+/// neighbour's position from `neighbour_state` and the guard's `distance`.
 pub fn params<'a>(
     b: &'a BarrierUse,
     position: &[usize],
@@ -86,8 +87,8 @@ pub fn params<'a>(
     out: &'a mut Vec<f64>,
 ) -> &'a [f64] {
     b.params_at(position, Some(neighbour_state), out);
-    if let Some(last) = out.last_mut() {
-        *last = distance;
+    if let BarrierRole::BetweenAgents { distance: slot, .. } = b.barrier.role() {
+        out[slot] = distance;
     }
     out
 }
@@ -184,7 +185,7 @@ pub fn smallest_margin(
         let b = &a.barriers[j];
         let s = stage(b);
         let (other, distance) = target(reaches, order, b, targets, nx);
-        let p = params(b, &position, other, distance, scratch);
+        let p = params(b, position, other, distance, scratch);
         smallest = smallest.min(b.barrier.h_gradient(&x[s * nx..(s + 1) * nx], p, grad));
     }
     smallest
@@ -244,7 +245,7 @@ impl Guards {
             let bu = &a.barriers[guard.barrier];
             let at = &xbar[guard.stage * nx..(guard.stage + 1) * nx];
             let (other, distance) = target(input.reaches(bi), guard.order, bu, &input.targets, nx);
-            let params = params(bu, &position, other, distance + BACKOFF, scratch);
+            let params = params(bu, position, other, distance + BACKOFF, scratch);
             let value = bu.barrier.h_gradient(at, params, gx);
             out.b[self.row + g] = value - gx.iter().zip(at).map(|(g, x)| g * x).sum::<f64>();
             for &(e, s) in &guard.x {

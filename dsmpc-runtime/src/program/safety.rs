@@ -112,7 +112,7 @@ impl Safety {
                     // sum_l c_l (h_l + g_l (x(k+l) - xbar(k+l))) >= 0; x(0) is data.
                     let mut known = 0.0;
                     let other = &input.targets[n.slot];
-                    let value = moving_chain::value(bu, &position, xbar, other, k, nx, chain, |l, c, g| {
+                    let value = moving_chain::value(bu, position, xbar, other, k, nx, chain, |l, c, g| {
                         let stage = k + l;
                         if stage > 0 {
                             let at = &xbar[stage * nx..(stage + 1) * nx];
@@ -130,7 +130,7 @@ impl Safety {
                 let neighbour = bu
                     .neighbour
                     .map(|n| &input.targets[n.slot][stage * nx..(stage + 1) * nx]);
-                let params = bu.params_at(&position, neighbour, scratch);
+                let params = bu.params_at(position, neighbour, scratch);
                 let (value, at_x) = match blk.safety {
                     SafetyForm::Dhcbf => (
                         bu.barrier.psi_m_gradient(xk, uk, &a.params, params, &bu.phi, gx, gu),
@@ -181,7 +181,7 @@ pub fn margins(blk: &Block, tp: usize, u: &[f64], x: &[f64], input: &StepInput, 
                     let neighbour = b
                         .neighbour
                         .map(|n| &input.targets[n.slot][stage * nx..(stage + 1) * nx]);
-                    let params = b.params_at(&position, neighbour, &mut work.params);
+                    let params = b.params_at(position, neighbour, &mut work.params);
                     work.grad.resize(nx, 0.0);
                     b.barrier
                         .h_gradient(&x[stage * nx..(stage + 1) * nx], params, &mut work.grad)

@@ -14,17 +14,29 @@ pub fn scenario(name: &str) -> Problem {
 }
 
 /// Problem with another horizon and gamma.
-pub fn with(mut p: Problem, tp: usize, gamma: f64) -> Problem {
-    p.tuning.tp = tp;
-    p.tuning.gamma = gamma;
-    p
+pub fn with(p: Problem, tp: usize, gamma: f64) -> Problem {
+    let tuning = dsmpc::Tuning {
+        tp,
+        gamma,
+        ..p.tuning().clone()
+    };
+    p.with_tuning(tuning).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The problem builder of a scenario shipped in `scenarios/`.
+pub fn scenario_builder(name: &str) -> dsmpc::ProblemBuilder {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../scenarios")
+        .join(name);
+    let text = std::fs::read_to_string(&path).unwrap();
+    dsmpc::scenario_builder(&text, name, &dsmpc::Catalog::built_in()).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// Largest violation of the state and input bounds along the run.
 pub fn bound_violation(p: &Problem, run: &Run) -> f64 {
     let mut worst: f64 = 0.0;
     for (t, states) in run.states.iter().enumerate() {
-        for (i, a) in p.agents.iter().enumerate() {
+        for (i, a) in p.agents().iter().enumerate() {
             for (k, x) in states[i].iter().enumerate() {
                 worst = worst.max(x - a.x_max[k]).max(a.x_min[k] - x);
             }

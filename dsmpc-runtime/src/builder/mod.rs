@@ -1,0 +1,287 @@
+//! The one way to make a [`Problem`]: a builder whose `build` checks
+//! everything the runtime relies on (lengths, finiteness, bounds, weights,
+//! the graph, barrier roles and parameters, starts inside the safe sets) and
+//! says what is wrong where. The scenario loader of `dsmpc-app` is a thin
+//! layer over it: it resolves names and maps a [`Place`] to a file line.
+//!
+//! The checks by topic: `agent.rs` (an agent and its obstacle barriers),
+//! `graph.rs` (leaders and edges), `obstacles.rs`, `avoidance.rs`.
+
+mod agent;
+mod avoidance;
+mod error;
+mod graph;
+mod obstacles;
+
+pub use agent::{AgentBuilder, Phi, WeightInput};
+pub use avoidance::AvoidanceBuilder;
+pub use error::{Place, ProblemError};
+pub use graph::EdgeBuilder;
+pub use obstacles::ObstacleBuilder;
+
+use crate::declarations::SafetyBarrier;
+use crate::problem::Agent;
+use crate::problem::{Leader, Problem, Reference, Tuning};
+
+type Result<T, E = ProblemError> = std::result::Result<T, E>;
+
+/// Named parameter values, e.g. `&[("delta", 0.1), ("a", -3.0)]` or a
+/// declaration's `Params { .. }.named()`.
+pub type Named<'a> = &'a [(&'a str, f64)];
+
+/// Named parameter values as a builder stores them.
+pub type Parameters = Vec<(String, f64)>;
+
+fn owned(values: Named) -> Parameters {
+    values.iter().map(|(k, v)| (k.to_string(), *v)).collect()
+}
+
+/// Everything a problem is made of, checked by [`ProblemBuilder::build`].
+#[derive(Clone)]
+pub struct ProblemBuilder {
+    /// The problem's name.
+    pub name: String,
+    /// Sampling time delta (seconds), positive.
+    pub delta: f64,
+    /// Closed-loop steps to simulate, at least 1.
+    pub steps: usize,
+    /// Tp >= 1, gamma in [0, 1), lambda in (0, 1].
+    pub tuning: Tuning,
+    /// The agents, in order.
+    pub agents: Vec<AgentBuilder>,
+    /// The virtual leaders.
+    pub leaders: Vec<Leader>,
+    /// The communication graph, by names.
+    pub edges: Vec<EdgeBuilder>,
+    /// The obstacles.
+    pub obstacles: Vec<ObstacleBuilder>,
+    /// Inter-agent avoidance between the agents of every edge.
+    pub avoidance: Option<AvoidanceBuilder>,
+}
+
+impl Problem {
+    /// A builder for a problem called `name` with sampling time `delta`,
+    /// `steps` closed-loop steps and the DSMPC tuning.
+    pub fn builder(name: impl Into<String>, delta: f64, steps: usize, tuning: Tuning) -> ProblemBuilder {
+        ProblemBuilder {
+            name: name.into(),
+            delta,
+            steps,
+            tuning,
+            agents: Vec::new(),
+            leaders: Vec::new(),
+            edges: Vec::new(),
+            obstacles: Vec::new(),
+            avoidance: None,
+        }
+    }
+}
+
+impl ProblemBuilder {
+    /// Adds an agent.
+    pub fn agent(mut self, agent: AgentBuilder) -> Self {
+        self.agents.push(agent);
+        self
+    }
+
+    /// Adds a virtual leader with its reference.
+    pub fn leader(mut self, name: impl Into<String>, reference: Reference) -> Self {
+        self.leaders.push(Leader {
+            name: name.into(),
+            reference,
+        });
+        self
+    }
+
+    /// Adds edge (from, to) of weight 1: `to` follows `from` at `offset`
+    /// (x_to - x_from - offset -> 0).
+    pub fn edge(self, from: &str, to: &str, offset: &[f64]) -> Self {
+        self.weighted_edge(from, to, 1.0, offset)
+    }
+
+    /// Adds edge (from, to) with weight w_ij.
+    pub fn weighted_edge(mut self, from: &str, to: &str, weight: f64, offset: &[f64]) -> Self {
+        self.edges.push(EdgeBuilder {
+            from: from.into(),
+            to: to.into(),
+            weight,
+            offset: offset.to_vec(),
+        });
+        self
+    }
+
+    /// Adds obstacle `name` encoded by `barrier` (for the agents of the
+    /// barrier's model) with its parameters. Call it again with the same name
+    /// and another model's barrier for a formation of several models.
+    pub fn obstacle(mut self, name: &str, barrier: &'static dyn SafetyBarrier, params: Named) -> Self {
+        let encoding = (barrier, owned(params));
+        match self.obstacles.iter_mut().find(|o| o.name == name) {
+            Some(o) => o.barriers.push(encoding),
+            None => self.obstacles.push(ObstacleBuilder {
+                name: name.into(),
+                barriers: vec![encoding],
+            }),
+        }
+        self
+    }
+
+    /// Inter-agent avoidance: the agents of every edge between agents keep
+    /// `distance`, each through its model's inter-agent barrier among
+    /// `barriers` (declared `between_agents(..)`), with class-K gain `phi`.
+    pub fn avoidance(mut self, distance: f64, phi: f64, barriers: &[&'static dyn SafetyBarrier]) -> Self {
+        self.avoidance = Some(AvoidanceBuilder {
+            distance,
+            phi,
+            barriers: barriers.to_vec(),
+        });
+        self
+    }
+
+    /// The validated problem, or the first thing wrong with it.
+    pub fn build(&self) -> Result<Problem> {
+        let delta = self.delta;
+        if !(delta.is_finite() && delta > 0.0) {
+            return error(
+                Place::Problem("delta"),
+                format!("the sampling time must be positive, found {delta}"),
+            );
+        }
+        if self.steps < 1 {
+            return error(
+                Place::Problem("steps"),
+                format!("must be at least 1, found {}", self.steps),
+            );
+        }
+        check_tuning(&self.tuning, &[])?;
+        if self.agents.is_empty() {
+            return error(Place::Problem("agents"), "a problem needs at least one agent");
+        }
+        let obstacles = self.checked_obstacles()?;
+        let mut agents = Vec::with_capacity(self.agents.len());
+        for (index, a) in self.agents.iter().enumerate() {
+            let agent = a.build(index, delta, &self.obstacles)?;
+            if self.agents[..index].iter().any(|b| b.name == a.name) {
+                return error(a.place(index, "name"), format!("duplicate name `{}`", a.name));
+            }
+            agents.push(agent);
+        }
+        for (index, l) in self.leaders.iter().enumerate() {
+            graph::check_leader(index, l)?;
+            let taken =
+                self.agents.iter().any(|a| a.name == l.name) || self.leaders[..index].iter().any(|m| m.name == l.name);
+            if taken {
+                return error(
+                    graph::leader_place(index, l, "name"),
+                    format!("duplicate name `{}`", l.name),
+                );
+            }
+        }
+        let edges = graph::edges(&self.edges, &agents, &self.leaders)?;
+        if let Some(i) = (0..agents.len()).find(|&i| !edges.iter().any(|e| e.to == i)) {
+            return error(
+                self.agents[i].place(i, ""),
+                "has no neighbour: add an edge into it (from an agent or a leader)",
+            );
+        }
+        if let Some(avoidance) = &self.avoidance {
+            avoidance.add_to(&mut agents, &edges, self.tuning.tp)?;
+        }
+        let mut incoming = vec![Vec::new(); agents.len()];
+        for (k, e) in edges.iter().enumerate() {
+            incoming[e.to].push(k);
+        }
+        Ok(Problem {
+            name: self.name.clone(),
+            delta,
+            steps: self.steps,
+            tuning: self.tuning.clone(),
+            agents,
+            leaders: self.leaders.clone(),
+            edges,
+            obstacles,
+            incoming,
+        })
+    }
+}
+
+/// Tp, gamma and lambda in range, and Tp long enough for the agents'
+/// inter-agent guards.
+pub(crate) fn check_tuning(t: &Tuning, agents: &[Agent]) -> Result<()> {
+    if t.tp < 1 {
+        return error(
+            Place::Problem("controller.tp"),
+            format!("the horizon must be at least 1, found {}", t.tp),
+        );
+    }
+    if !(0.0..1.0).contains(&t.gamma) {
+        return error(
+            Place::Problem("controller.gamma"),
+            format!("must be in [0, 1), found {}", t.gamma),
+        );
+    }
+    if !(t.lambda > 0.0 && t.lambda <= 1.0) {
+        return error(
+            Place::Problem("controller.lambda"),
+            format!("must be in (0, 1], found {}", t.lambda),
+        );
+    }
+    avoidance::check_horizon(t.tp, agents)
+}
+
+fn error<T>(place: Place, message: impl Into<String>) -> Result<T> {
+    Err(ProblemError {
+        place,
+        message: message.into(),
+    })
+}
+
+/// `values` (one per name), each finite or, with `infinite`, possibly
+/// infinite (a state bound that is absent).
+fn values(place: Place, values: &[f64], names: &[&str], infinite: bool) -> Result<Vec<f64>> {
+    if values.len() != names.len() {
+        return error(
+            place,
+            format!(
+                "expected {} values ({}), found {}",
+                names.len(),
+                names.join(", "),
+                values.len()
+            ),
+        );
+    }
+    let bad = |x: &f64| x.is_nan() || (!infinite && x.is_infinite());
+    if let Some((i, x)) = values.iter().enumerate().find(|(_, x)| bad(x)) {
+        let expected = if infinite {
+            "a number (or inf: no bound)"
+        } else {
+            "finite"
+        };
+        return error(
+            place,
+            format!("value {} ({}) must be {expected}, found {x}", i + 1, names[i]),
+        );
+    }
+    Ok(values.to_vec())
+}
+
+/// Named `given` parameters in the declaration's order: none unknown, none
+/// missing, all finite. `what` names the declaration ("model `unicycle`").
+fn parameters(place: Place, given: &[(String, f64)], names: &[&str], what: &str) -> Result<Vec<f64>> {
+    if let Some((unknown, _)) = given.iter().find(|(k, _)| !names.contains(&k.as_str())) {
+        return error(
+            place,
+            format!(
+                "unknown parameter `{unknown}` of {what} (parameters: {})",
+                names.join(", ")
+            ),
+        );
+    }
+    names
+        .iter()
+        .map(|&n| match given.iter().rev().find(|(k, _)| k == n) {
+            Some((_, v)) if v.is_finite() => Ok(*v),
+            Some((_, v)) => error(place.clone(), format!("`{n}` must be finite, found {v}")),
+            None => error(place.clone(), format!("missing parameter `{n}` of {what}")),
+        })
+        .collect()
+}

@@ -1,0 +1,119 @@
+//! Obstacles: each encoded by one barrier per model, whose declared role
+//! gives its geometry (for the metrics and figures).
+
+use super::{error, parameters, Parameters, Place, ProblemBuilder, Result};
+use crate::declarations::{BarrierRole, SafetyBarrier};
+use crate::problem::{Obstacle, Shape};
+
+/// A named obstacle and the barriers that encode it, one per model, each
+/// with its parameters by name.
+#[derive(Clone)]
+pub struct ObstacleBuilder {
+    /// Its name, unique among obstacles.
+    pub name: String,
+    /// Its barriers with their parameters.
+    pub barriers: Vec<(&'static dyn SafetyBarrier, Parameters)>,
+}
+
+impl ObstacleBuilder {
+    fn place(&self, index: usize, field: &'static str) -> Place {
+        Place::Obstacle {
+            index,
+            name: self.name.clone(),
+            field,
+        }
+    }
+
+    /// Its barrier for the model called `model`, with the parameters in the
+    /// barrier's order (checked by `checked_obstacles` before).
+    pub(super) fn encoding(&self, model: &str) -> Option<(&'static dyn SafetyBarrier, Vec<f64>)> {
+        let (barrier, given) = self.barriers.iter().find(|(b, _)| b.model_name() == model)?;
+        let values = parameters(Place::Problem(""), given, barrier.param_names(), "").ok()?;
+        Some((*barrier, values))
+    }
+
+    /// Its geometry from its first barrier that declares one; every
+    /// barrier's parameters checked.
+    fn shape(&self, index: usize) -> Result<Option<Shape>> {
+        let mut shape = None;
+        for (barrier, given) in &self.barriers {
+            let p = parameters(
+                self.place(index, "params"),
+                given,
+                barrier.param_names(),
+                &describe(*barrier),
+            )?;
+            match barrier.role() {
+                BarrierRole::Circle { center, radius } => {
+                    let (r, name) = (p[radius], barrier.param_names()[radius]);
+                    if r <= 0.0 {
+                        return error(
+                            self.place(index, "params"),
+                            format!("the radius `{name}` must be positive, found {r}"),
+                        );
+                    }
+                    let center = center.iter().map(|&k| p[k]).collect();
+                    shape = shape.or(Some(Shape::Circle { center, radius: r }));
+                }
+                BarrierRole::Wall { normal, offset } => {
+                    let normal: Vec<f64> = normal.iter().map(|&k| p[k]).collect();
+                    if normal.iter().all(|v| *v == 0.0) {
+                        return error(self.place(index, "params"), "the wall normal must not be zero");
+                    }
+                    shape = shape.or(Some(Shape::Wall {
+                        normal,
+                        offset: p[offset],
+                    }));
+                }
+                BarrierRole::General | BarrierRole::BetweenAgents { .. } => {}
+            }
+        }
+        Ok(shape)
+    }
+}
+
+/// "barrier `circle` of model `unicycle`".
+pub(super) fn describe(b: &dyn SafetyBarrier) -> String {
+    format!("barrier `{}` of model `{}`", b.name(), b.model_name())
+}
+
+impl ProblemBuilder {
+    /// Every obstacle checked: a unique name, one barrier per model, none an
+    /// inter-agent barrier, parameters complete and finite, a geometry that
+    /// makes sense.
+    pub(super) fn checked_obstacles(&self) -> Result<Vec<Obstacle>> {
+        let mut out: Vec<Obstacle> = Vec::new();
+        for (index, o) in self.obstacles.iter().enumerate() {
+            if out.iter().any(|x| x.name == o.name) {
+                return error(o.place(index, "name"), format!("duplicate obstacle `{}`", o.name));
+            }
+            for (k, (barrier, _)) in o.barriers.iter().enumerate() {
+                if let BarrierRole::BetweenAgents { .. } = barrier.role() {
+                    return error(
+                        o.place(index, "barrier"),
+                        format!(
+                            "{} is an inter-agent barrier (declared `between_agents(..)`): \
+                             use it for avoidance, not as an obstacle",
+                            describe(*barrier)
+                        ),
+                    );
+                }
+                if o.barriers[..k]
+                    .iter()
+                    .any(|(b, _)| b.model_name() == barrier.model_name())
+                {
+                    return error(
+                        o.place(index, "barrier"),
+                        format!("two barriers for model `{}`", barrier.model_name()),
+                    );
+                }
+            }
+            let shape = o.shape(index)?;
+            out.push(Obstacle {
+                name: o.name.clone(),
+                shape,
+            });
+        }
+        Ok(out)
+    }
+}
