@@ -1,5 +1,5 @@
-//! Mutated scenario files never panic the loader, and every rejection names
-//! the file and a line.
+//! Mutated scenario files never panic the loader, every rejection names
+//! the file and a line, and a problem that loads does not panic a run.
 
 use proptest::prelude::*;
 
@@ -84,11 +84,16 @@ proptest! {
         let text = mutations.iter().fold(BASE.to_string(), |t, m| apply(&t, m));
         let result = std::panic::catch_unwind(|| dsmpc::parse_scenario(&text, "fuzz.toml", &dsmpc::Catalog::built_in()));
         prop_assert!(result.is_ok(), "the loader panicked on:\n{text}");
-        if let Ok(Err(e)) = result {
+        if let Ok(Err(e)) = &result {
             let message = e.to_string();
             prop_assert!(message.starts_with("fuzz.toml:"), "{message}");
             prop_assert!(e.line > 0 || e.field == "format", "no line: {message}");
             prop_assert!(!e.message.is_empty());
+        }
+        if let Ok(Ok(problem)) = result {
+            let problem = problem.with_steps(2);
+            let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| dsmpc::run_controller(&problem, dsmpc::Controller::Dsmpc, &dsmpc::RunSettings::default())));
+            prop_assert!(run.is_ok(), "a run panicked on:\n{text}");
         }
     }
 }

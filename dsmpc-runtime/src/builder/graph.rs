@@ -107,6 +107,22 @@ pub(super) fn edges(specs: &[EdgeBuilder], agents: &[Agent], leaders: &[Leader])
                 ),
             );
         }
+        if let Node::Agent(j) = from {
+            let sender = agents[j].model.state_names();
+            if sender != names {
+                return error(
+                    at("from"),
+                    format!(
+                        "agents `{}` ({}) and `{}` ({}) have different states; the formation error \
+                         x_i - x_j - d compares them entry by entry",
+                        agents[j].name,
+                        sender.join(", "),
+                        agents[to].name,
+                        names.join(", ")
+                    ),
+                );
+            }
+        }
         edges.push(Edge {
             from,
             to,
