@@ -84,7 +84,11 @@ pub fn describe_problem(p: &Problem) -> String {
         );
     }
     for o in p.obstacles() {
-        let _ = writeln!(s, "obstacle {}: {:?}", o.name, o.shape);
+        match &o.shape {
+            Some(shape) => writeln!(s, "obstacle {}: {shape:?}", o.name),
+            None => writeln!(s, "obstacle {}: no declared geometry", o.name),
+        }
+        .ok();
     }
     s
 }
