@@ -301,20 +301,90 @@ pub fn swarm(spec: &SwarmSpec) -> Scenario {
     }
 }
 
+/// The models [`random`] picks from (the battery's pool).
+pub const RANDOM_MODELS: [&str; 3] = ["paper_vehicle", "double_integrator", "single_integrator"];
+
+/// Every built-in planar model, for [`RandomOptions::model`].
+pub const PLANAR_MODELS: [&str; 4] = ["paper_vehicle", "double_integrator", "unicycle", "single_integrator"];
+
+/// Options of [`random_with`].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RandomOptions {
+    /// The model of every agent (one of [`PLANAR_MODELS`]); `None`: one of
+    /// [`RANDOM_MODELS`] drawn from the seed.
+    pub model: Option<String>,
+    /// Agents start moving (speeds in [0, 2), headed within 0.5 rad of their
+    /// target) instead of at rest. A start that the builder would reject
+    /// (inside a safe set's complement, bound to collide) is slowed down,
+    /// halving the speeds until the scenario is valid.
+    pub moving: bool,
+}
+
+/// A planar model's generated settings: state bounds, gain, parameters,
+/// input bounds and its state from a position, a velocity and a heading.
+struct Planar {
+    bound: Vec<f64>,
+    k: Vec<Vec<f64>>,
+    params: BTreeMap<String, f64>,
+    input: f64,
+}
+
+fn planar(model: &str) -> Planar {
+    let inf = f64::INFINITY;
+    let (bound, k, input) = match model {
+        "single_integrator" => (vec![12.0, 12.0], vec![vec![1.0, 0.0], vec![0.0, 1.0]], 0.5),
+        // Heading towards the leader's, speed towards the formation's.
+        "unicycle" => (
+            vec![12.0, 12.0, inf, 2.0],
+            vec![vec![0.0, 0.0, 1.0, 0.0], vec![0.5, 0.5, 0.0, 1.0]],
+            1.0,
+        ),
+        _ => (
+            vec![12.0, 12.0, 2.0, 2.0],
+            vec![vec![1.0, 0.0, 1.5, 0.0], vec![0.0, 1.0, 0.0, 1.5]],
+            0.5,
+        ),
+    };
+    let params = match model {
+        "paper_vehicle" => BTreeMap::from([("a".to_string(), -3.0)]),
+        _ => BTreeMap::new(),
+    };
+    Planar {
+        bound,
+        k,
+        params,
+        input,
+    }
+}
+
+/// A model's state at position (x, y) moving with `speed` along `heading` (4 decimals).
+fn planar_state(model: &str, (x, y): (f64, f64), speed: f64, heading: f64) -> Vec<f64> {
+    let r = |v: f64| rounded(v, 4);
+    match model {
+        "single_integrator" => vec![r(x), r(y)],
+        "unicycle" => vec![r(x), r(y), r(heading), r(speed)],
+        _ => vec![r(x), r(y), r(speed * heading.cos()), r(speed * heading.sin())],
+    }
+}
+
 /// A random but valid scenario (seeded): 2-20 planar agents of a random
 /// model, a random formation around a virtual leader's target, a random
 /// graph in which every agent is reached from the leader (each agent
 /// receives from the leader or from an earlier agent, plus up to two more
 /// edges), 0-8 circular obstacles between the starts and the targets,
 /// phi in (0, 1], Tp 2-10, gamma in [0, 1), inter-agent avoidance between
-/// neighbours.
+/// neighbours; agents at rest.
 pub fn random(seed: u64) -> Scenario {
+    random_with(seed, &RandomOptions::default())
+}
+
+/// [`random`] with a chosen model and, optionally, moving starts.
+pub fn random_with(seed: u64, options: &RandomOptions) -> Scenario {
     let mut rng = Rng::new(seed);
     let pick = |rng: &mut Rng, n: usize| ((rng.uniform(0.0, 1.0) * n as f64) as usize).min(n - 1);
     let n = 2 + pick(&mut rng, 19);
-    let models = ["paper_vehicle", "double_integrator", "single_integrator"];
-    let model = models[pick(&mut rng, models.len())];
-    let planar4 = model != "single_integrator";
+    let drawn = RANDOM_MODELS[pick(&mut rng, RANDOM_MODELS.len())];
+    let model = options.model.as_deref().unwrap_or(drawn);
     let tp = 2 + pick(&mut rng, 9);
     let gamma = rng.uniform(0.0, 0.99);
     // Starts on a grid (spacing 1) around (-6, -6); targets on a random
@@ -330,33 +400,20 @@ pub fn random(seed: u64) -> Scenario {
         })
         .collect();
     let center = (6.0, 6.0);
-    // A planar state from a position (velocities zero), 4 decimals.
-    let state = |(x, y): (f64, f64)| {
-        let mut s = vec![rounded(x, 4), rounded(y, 4)];
-        if planar4 {
-            s.extend([0.0, 0.0]);
-        }
-        s
-    };
-    let (bound, k) = if planar4 {
-        (
-            vec![12.0, 12.0, 2.0, 2.0],
-            vec![vec![1.0, 0.0, 1.5, 0.0], vec![0.0, 1.0, 0.0, 1.5]],
-        )
-    } else {
-        (vec![12.0, 12.0], vec![vec![1.0, 0.0], vec![0.0, 1.0]])
-    };
-    let params = match model {
-        "paper_vehicle" => BTreeMap::from([("a".to_string(), -3.0)]),
-        _ => BTreeMap::new(),
-    };
+    let rest = |p: (f64, f64)| planar_state(model, p, 0.0, 0.0);
+    let Planar {
+        bound,
+        k,
+        params,
+        input,
+    } = planar(model);
     let defaults = AgentSpec {
         model: Some(spanned(model.into())),
         params: Some(spanned(params)),
         state_min: Some(spanned(bound.iter().map(|b| -b).collect())),
         state_max: Some(spanned(bound)),
-        input_min: Some(spanned(vec![-0.5, -0.5])),
-        input_max: Some(spanned(vec![0.5, 0.5])),
+        input_min: Some(spanned(vec![-input; 2])),
+        input_max: Some(spanned(vec![input; 2])),
         k: Some(spanned(k)),
         ..AgentSpec::default()
     };
@@ -386,15 +443,10 @@ pub fn random(seed: u64) -> Scenario {
             placed.push((cx, cy, r));
         }
     }
-    let agents: Vec<AgentSpec> = (0..n)
-        .map(|i| AgentSpec {
-            phi: Some(spanned(PhiSpec::Same(rounded(rng.uniform(0.05, 1.0), 3)))),
-            ..agent(i, state(start(i)))
-        })
-        .collect();
+    let phis: Vec<f64> = (0..n).map(|_| rounded(rng.uniform(0.05, 1.0), 3)).collect();
     let leader = LeaderSpec {
         name: spanned("L".into()),
-        state: Some(spanned(state(center))),
+        state: Some(spanned(rest(center))),
         waypoints: None,
     };
     let offset = |i: usize, j: Option<usize>| -> (f64, f64) {
@@ -421,20 +473,45 @@ pub fn random(seed: u64) -> Scenario {
             }
         }
     }
-    let edges = pairs.into_iter().map(|(from, to)| {
-        let name = from.map_or("L".to_string(), |j| format!("a{j}"));
-        edge(name, to, state(offset(to, from)))
-    });
-    Scenario {
-        name: Some(spanned(format!("random-{seed}"))),
-        delta: spanned(0.1),
-        steps: spanned(150),
-        controller: spanned(controller(tp, rounded(gamma, 4))),
-        defaults: Some(spanned(defaults)),
-        agents: spanned(all(agents)),
-        leaders: all([leader]),
-        edges: all(edges),
-        obstacles: all(placed.into_iter().enumerate().map(|(k, o)| circle(k, o))),
-        avoidance: Some(spanned(avoidance)),
-    }
+    // Moving starts: a speed and a heading towards the agent's target.
+    let motion: Vec<(f64, f64)> = (0..n)
+        .map(|i| {
+            if !options.moving {
+                return (0.0, 0.0);
+            }
+            let (sx, sy) = start(i);
+            let target = (center.0 + formation[i].0, center.1 + formation[i].1);
+            let heading = (target.1 - sy).atan2(target.0 - sx) + rng.uniform(-0.5, 0.5);
+            (rng.uniform(0.0, 2.0), heading)
+        })
+        .collect();
+    let scenario = |slowdown: f64| {
+        let agents = (0..n).map(|i| AgentSpec {
+            phi: Some(spanned(PhiSpec::Same(phis[i]))),
+            ..agent(i, planar_state(model, start(i), motion[i].0 * slowdown, motion[i].1))
+        });
+        let edges = pairs.iter().map(|&(from, to)| {
+            let name = from.map_or("L".to_string(), |j| format!("a{j}"));
+            edge(name, to, rest(offset(to, from)))
+        });
+        Scenario {
+            name: Some(spanned(format!("random-{seed}"))),
+            delta: spanned(0.1),
+            steps: spanned(150),
+            controller: spanned(controller(tp, rounded(gamma, 4))),
+            defaults: Some(spanned(defaults.clone())),
+            agents: spanned(all(agents)),
+            leaders: all([leader.clone()]),
+            edges: all(edges),
+            obstacles: all(placed.iter().enumerate().map(|(k, &o)| circle(k, o))),
+            avoidance: Some(spanned(avoidance.clone())),
+        }
+    };
+    let catalog = crate::Catalog::built_in();
+    let valid = |s: f64| crate::build_scenario(scenario(s), "random", &catalog).is_ok();
+    let slowdown = std::iter::successors(Some(1.0), |s| Some(s * 0.5))
+        .take(8)
+        .find(|&s| valid(s))
+        .unwrap_or(0.0);
+    scenario(slowdown)
 }

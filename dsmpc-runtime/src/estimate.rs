@@ -6,7 +6,7 @@
 //! `nominalu_revised`, `estimatedstate_revised`). Virtual leaders' estimates
 //! are their reference trajectories.
 
-use crate::problem::Problem;
+use crate::problem::{Agent, Problem};
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 
@@ -36,6 +36,22 @@ pub fn leader_trajectory(problem: &Problem, leader: usize, t: usize, horizon: us
         .collect()
 }
 
+/// The estimates x^a(k|0) the agents start from (before anyone has planned).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum InitialEstimate {
+    /// The input-free rollout x^a(k+1|0) = f(x^a(k|0), 0) from x(0), u^a = 0:
+    /// where a moving vehicle goes if nobody acts. For a vehicle at rest
+    /// whose model keeps it there (every built-in one) it is x(0) at every
+    /// stage, the paper's choice; from a moving start the compatibility
+    /// constraint then asks the first plan to stay near a path the vehicle
+    /// can follow, not near a point it has already left.
+    #[default]
+    Rollout,
+    /// x^a(k|0) = x(0) at every stage, u^a = 0: the paper's initialisation
+    /// taken literally.
+    Hold,
+}
+
 /// The estimates every agent shares at the end of a step.
 #[derive(Clone, Debug)]
 pub struct Estimates {
@@ -46,37 +62,28 @@ pub struct Estimates {
 }
 
 impl Estimates {
-    /// x^a(k|0) = x(0) for every k (the paper's initialisation), u^a = 0.
-    pub fn initial(problem: &Problem) -> Self {
+    /// The estimates before the first step, by `rule`; u^a = 0.
+    pub fn initial(problem: &Problem, rule: InitialEstimate) -> Self {
         let tp = problem.tuning.tp;
-        Estimates {
-            states: problem.agents.iter().map(|a| a.x0.repeat(tp + 1)).collect(),
-            inputs: problem.agents.iter().map(|a| vec![0.0; tp * a.nu()]).collect(),
-        }
+        let inputs: Vec<Vec<f64>> = problem.agents.iter().map(|a| vec![0.0; tp * a.nu()]).collect();
+        let states = (problem.agents.iter().zip(&inputs))
+            .map(|(a, u)| match rule {
+                InitialEstimate::Hold => a.x0.repeat(tp + 1),
+                InitialEstimate::Rollout => rollout(a, &a.x0, u),
+            })
+            .collect();
+        Estimates { states, inputs }
     }
 
     /// Every agent's new estimate after applying its plan (in parallel):
     /// shift, append tau, roll out from x(t+1).
     pub fn update_all(&mut self, problem: &Problem, x_next: &[Vec<f64>], u_plans: &[&[f64]], taus: &[Vec<f64>]) {
-        let tp = problem.tuning.tp;
         let new: Vec<(Vec<f64>, Vec<f64>)> = (0..problem.agents.len())
             .into_par_iter()
             .map(|i| {
                 let a = &problem.agents[i];
-                let (nx, nu) = (a.nx(), a.nu());
-                let inputs: Vec<f64> = u_plans[i][nu..].iter().chain(&taus[i]).copied().collect();
-                let mut states = vec![0.0; (tp + 1) * nx];
-                states[..nx].copy_from_slice(&x_next[i]);
-                for k in 0..tp {
-                    let (done, next) = states.split_at_mut((k + 1) * nx);
-                    a.model.step(
-                        &done[k * nx..],
-                        &inputs[k * nu..(k + 1) * nu],
-                        &a.params,
-                        &mut next[..nx],
-                    );
-                }
-                (states, inputs)
+                let inputs: Vec<f64> = u_plans[i][a.nu()..].iter().chain(&taus[i]).copied().collect();
+                (rollout(a, &x_next[i], &inputs), inputs)
             })
             .collect();
         for (i, (states, inputs)) in new.into_iter().enumerate() {
@@ -84,6 +91,24 @@ impl Estimates {
             self.inputs[i] = inputs;
         }
     }
+}
+
+/// The states x(0..=Tp) of agent `a` from `x0` under `inputs` (Tp inputs, flattened).
+fn rollout(a: &Agent, x0: &[f64], inputs: &[f64]) -> Vec<f64> {
+    let (nx, nu) = (a.nx(), a.nu());
+    let tp = inputs.len() / nu;
+    let mut states = vec![0.0; (tp + 1) * nx];
+    states[..nx].copy_from_slice(x0);
+    for k in 0..tp {
+        let (done, next) = states.split_at_mut((k + 1) * nx);
+        a.model.step(
+            &done[k * nx..],
+            &inputs[k * nu..(k + 1) * nu],
+            &a.params,
+            &mut next[..nx],
+        );
+    }
+    states
 }
 
 /// The consensus protocol u~_i = sat_U(-K sum_j w_ij (x_i - x_j - d_ij)) of

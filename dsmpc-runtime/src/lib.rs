@@ -35,7 +35,7 @@ pub use controllers::{run as run_controller, Controller};
 pub use convex_iteration::{ConvexIteration, IterationSettings, SettingsError, Solution};
 pub use declarations::{BarrierRole, LyapunovFunction, SafetyBarrier, Structure, VehicleModel};
 pub use dsmpc_macros::{barrier, lyapunov, model};
-pub use estimate::{q_norm, Estimates};
+pub use estimate::{q_norm, Estimates, InitialEstimate};
 pub use metrics::{
     deadlocks, edge_errors, formation_error, Deadlock, Metrics, RunStatus, CONVERGENCE_TOLERANCE, DEADLOCK_STEPS,
     REST_DISTANCE,

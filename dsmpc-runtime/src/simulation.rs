@@ -2,6 +2,7 @@
 //! apply one input per agent to the true model.
 
 use crate::convex_iteration::{IterationSettings, Solution};
+use crate::estimate::InitialEstimate;
 use crate::problem::{Node, Problem};
 use crate::status::SolveStatus;
 use std::time::Instant;
@@ -31,6 +32,8 @@ pub struct RunSettings {
     pub faults: Vec<Fault>,
     /// Rounds by which every shared estimate arrives late (0: on time).
     pub estimate_delay: usize,
+    /// The estimates before the first step (default: the input-free rollout).
+    pub initial_estimate: InitialEstimate,
 }
 
 /// A fault injected at one step for one agent.

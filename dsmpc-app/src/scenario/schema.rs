@@ -43,7 +43,7 @@ pub struct Scenario {
 }
 
 /// Inter-agent avoidance between the agents of every edge.
-#[derive(Serialize, Deserialize)]
+#[derive(Serialize, Deserialize, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct AvoidanceSpec {
     /// Minimum distance between the two positions.
@@ -111,7 +111,7 @@ pub enum PhiSpec {
     PerLevel(Vec<f64>),
 }
 
-#[derive(Serialize, Deserialize)]
+#[derive(Serialize, Deserialize, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct LeaderSpec {
     pub name: Spanned<String>,
@@ -121,7 +121,7 @@ pub struct LeaderSpec {
     pub waypoints: Option<Spanned<Vec<WaypointSpec>>>,
 }
 
-#[derive(Serialize, Deserialize)]
+#[derive(Serialize, Deserialize, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct WaypointSpec {
     pub t: f64,

@@ -15,7 +15,7 @@
 
 use crate::convex_iteration::{ConvexIteration, Solution};
 use crate::estimate::leader_trajectory;
-use crate::estimate::{consensus, Estimates};
+use crate::estimate::{consensus, Estimates, InitialEstimate};
 use crate::fallback::{safest_input, stage_zero};
 use crate::guard::Reach;
 use crate::problem::{Node, Problem};
@@ -123,12 +123,12 @@ fn neighbour_reaches(problem: &Problem, history: &VecDeque<Estimates>, delay: us
         .collect()
 }
 
-/// Agent i's step input of the first round (the others' initial estimates:
-/// agents held at their initial states, leaders on their references), with
-/// no compatibility bound and a loose terminal bound: one agent's step
-/// measured on its own, without a round around it.
+/// Agent i's step input of the first round (the others' initial estimates,
+/// leaders on their references), with no compatibility bound and a loose
+/// terminal bound: one agent's step measured on its own, without a round
+/// around it.
 pub fn isolated_input(problem: &Problem, i: usize) -> StepInput {
-    let history = VecDeque::from([Estimates::initial(problem)]);
+    let history = VecDeque::from([Estimates::initial(problem, InitialEstimate::default())]);
     let (a, initial) = (&problem.agents[i], &history[0]);
     StepInput {
         x0: vec![a.x0.clone()],
@@ -168,8 +168,8 @@ impl<'p> Distributed<'p> {
             settings: settings.clone(),
             solvers,
             results: vec![(Solution::default(), 0.0); problem.agents.len()],
-            estimates: Estimates::initial(problem),
-            history: VecDeque::from([Estimates::initial(problem)]),
+            estimates: Estimates::initial(problem, settings.initial_estimate),
+            history: VecDeque::from([Estimates::initial(problem, settings.initial_estimate)]),
             v_prev: vec![None; problem.agents.len()],
             run: Run::start(problem),
         }
