@@ -17,8 +17,10 @@ pub struct BenchReport {
     pub step_p99_us: f64,
     /// One conic (Clarabel) solve, measured in the same run.
     pub solve_median_us: f64,
-    /// Convex solves per agent and step.
-    pub iterations_mean: f64,
+    /// Convex (conic) solves per agent and step.
+    pub solves_per_step: f64,
+    /// Clarabel's interior-point iterations per conic solve.
+    pub ipm_iterations_mean: f64,
     /// One synchronous round of all agents (parallel solves, estimates).
     pub round_median_ms: f64,
     /// delta / round time: above 1 is faster than real time.
@@ -77,7 +79,9 @@ pub fn bench(problem: &Problem, settings: &RunSettings) -> BenchReport {
         step_median_us: percentile(&steps, 0.5) * 1e6,
         step_p99_us: percentile(&steps, 0.99) * 1e6,
         solve_median_us: percentile(&solves, 0.5) * 1e6,
-        iterations_mean: run.solves.iter().flatten().sum::<usize>() as f64 / count as f64,
+        solves_per_step: run.solves.iter().flatten().sum::<usize>() as f64 / count as f64,
+        ipm_iterations_mean: run.ipm_iterations.iter().flatten().sum::<usize>() as f64
+            / run.solves.iter().flatten().sum::<usize>().max(1) as f64,
         round_median_ms: round_median * 1e3,
         realtime_factor: problem.delta() / round_median,
         peak_rss_mb: peak_rss_mb(),
@@ -102,8 +106,8 @@ impl std::fmt::Display for BenchReport {
         )?;
         writeln!(
             f,
-            "agent step: median {:.1} us, p99 {:.1} us; one conic solve: median {:.1} us; {:.2} solves per step",
-            self.step_median_us, self.step_p99_us, self.solve_median_us, self.iterations_mean
+            "agent step: median {:.1} us, p99 {:.1} us; one conic solve: median {:.1} us; {:.2} solves per step, {:.1} interior-point iterations per solve",
+            self.step_median_us, self.step_p99_us, self.solve_median_us, self.solves_per_step, self.ipm_iterations_mean
         )?;
         writeln!(
             f,

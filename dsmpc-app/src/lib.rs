@@ -13,6 +13,7 @@ mod plot;
 mod report;
 mod scenario;
 pub mod table;
+pub mod zoo;
 
 pub use catalog::Catalog;
 pub use describe::{describe_model, describe_problem};

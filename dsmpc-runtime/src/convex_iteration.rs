@@ -111,6 +111,8 @@ pub struct Solution {
     pub assembly_seconds: f64,
     /// Wall time of each conic solve (s), for benchmarks.
     pub solve_seconds: Vec<f64>,
+    /// Clarabel's interior-point iterations, summed over the conic solves.
+    pub ipm_iterations: usize,
     /// Smallest safety value (psi_m or h) over the horizon, per block (infinite without barriers).
     pub safety_margin: Vec<f64>,
     /// Smallest eta - ||x(k) - x^a(k)||_Q, per block (infinite if inactive).
@@ -129,6 +131,7 @@ impl Default for Solution {
             solver_seconds: 0.0,
             assembly_seconds: 0.0,
             solve_seconds: Vec::new(),
+            ipm_iterations: 0,
             safety_margin: Vec::new(),
             compat_margin: Vec::new(),
         }
@@ -284,6 +287,7 @@ impl ConvexIteration {
         self.start(input, &mut it, &mut work);
         let mut progress = Progress::default();
         out.solve_seconds.clear();
+        out.ipm_iterations = 0;
         let mut failure = None;
         while progress.solves < self.settings.max_iterations {
             match self.conic_step(&mut it, input, &mut progress, out) {
@@ -358,6 +362,7 @@ impl ConvexIteration {
         let status = self.program.solve(&mut it.z);
         let elapsed = solving.elapsed().as_secs_f64();
         out.solve_seconds.push(elapsed);
+        out.ipm_iterations += self.program.ipm_iterations() as usize;
         p.solver_seconds += elapsed;
         p.solves += 1;
         status
@@ -414,6 +419,7 @@ impl ConvexIteration {
             solver_seconds: 0.0,
             assembly_seconds: 0.0,
             solve_seconds: Vec::new(),
+            ipm_iterations: 0,
             safety_margin: vec![f64::NAN; nb],
             compat_margin: vec![f64::NAN; nb],
         }

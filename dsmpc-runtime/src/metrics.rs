@@ -118,6 +118,8 @@ pub struct Metrics {
     pub fallback_steps: Vec<usize>,
     /// Mean number of convex solves per agent and step.
     pub solves_mean: Option<f64>,
+    /// Mean number of Clarabel's interior-point iterations per conic solve.
+    pub ipm_iterations_mean: Option<f64>,
     /// Agent-steps whose subproblem was solved only inexactly.
     pub inexact_solves: usize,
     /// Agents stalled away from their place in the formation ([`deadlocks`]).
@@ -270,6 +272,11 @@ impl Metrics {
             fallback_steps: run.fallbacks.iter().map(|f| f.step).collect(),
             solves_mean: (!times.is_empty())
                 .then(|| run.solves.iter().flatten().sum::<usize>() as f64 / times.len() as f64),
+            ipm_iterations_mean: {
+                let solves = run.solves.iter().flatten().sum::<usize>();
+                let iterations = run.ipm_iterations.iter().flatten().sum::<usize>();
+                (solves > 0).then(|| iterations as f64 / solves as f64)
+            },
             inexact_solves: run.statuses.iter().flatten().filter(|s| s.is_inexact()).count(),
             deadlocks: deadlocks(problem, run),
         }

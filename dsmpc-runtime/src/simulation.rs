@@ -116,6 +116,8 @@ pub struct Run {
     pub statuses: Vec<Vec<SolveStatus>>,
     /// Convex solves of each program.
     pub solves: Vec<Vec<usize>>,
+    /// Clarabel's interior-point iterations of each program, over its solves.
+    pub ipm_iterations: Vec<Vec<usize>>,
     /// eta_i(t) used by DSMPC (infinite: inactive; empty for other controllers).
     pub etas: Vec<Vec<f64>>,
     /// Smallest safety value (psi_m or h) of each agent's plan (0: active).
@@ -136,6 +138,7 @@ pub struct StepRecord {
     pub solve_times: Vec<f64>,
     pub statuses: Vec<SolveStatus>,
     pub solves: Vec<usize>,
+    pub ipm_iterations: Vec<usize>,
     pub etas: Vec<f64>,
     pub safety_margins: Vec<f64>,
     pub compat_margins: Vec<f64>,
@@ -163,6 +166,7 @@ impl StepRecord {
             solve_times: solutions.iter().map(|s| s.1).collect(),
             statuses: solutions.iter().map(|s| s.0.status.clone()).collect(),
             solves: solutions.iter().map(|s| s.0.solves).collect(),
+            ipm_iterations: solutions.iter().map(|s| s.0.ipm_iterations).collect(),
             etas,
             safety_margins: solutions
                 .iter()
@@ -195,6 +199,7 @@ impl Run {
             solve_times: Vec::new(),
             statuses: Vec::new(),
             solves: Vec::new(),
+            ipm_iterations: Vec::new(),
             etas: Vec::new(),
             safety_margins: Vec::new(),
             compat_margins: Vec::new(),
@@ -275,6 +280,7 @@ impl Run {
         self.solve_times.push(step.solve_times);
         self.statuses.push(step.statuses);
         self.solves.push(step.solves);
+        self.ipm_iterations.push(step.ipm_iterations);
         self.etas.push(step.etas);
         self.safety_margins.push(step.safety_margins);
         self.compat_margins.push(step.compat_margins);

@@ -95,6 +95,8 @@ pub struct Conic {
     /// q and b of the step z - origin.
     step_q: Vec<f64>,
     step_b: Vec<f64>,
+    /// Interior-point iterations of the last solve, retries included.
+    iterations: u32,
 }
 
 impl Conic {
@@ -107,7 +109,14 @@ impl Conic {
             solver: None,
             step_q: Vec::new(),
             step_b: Vec::new(),
+            iterations: 0,
         }
+    }
+
+    /// Clarabel's interior-point iterations in the last [`Conic::solve`],
+    /// summed over its retries.
+    pub fn iterations(&self) -> u32 {
+        self.iterations
     }
 
     /// Solves min 1/2 z'Pz + q'z s.t. Az + s = b, s in K for the step from
@@ -120,6 +129,7 @@ impl Conic {
         // without barriers needs equilibration at step 22.
         let preferred = self.settings.equilibrate;
         let reused = self.solver.is_some();
+        self.iterations = 0;
         let mut status = self.solve_once(q, a, b, origin, z, preferred);
         if reused && matches!(status, ConicStatus::Failed(_)) {
             self.solver = None;
@@ -180,6 +190,7 @@ impl Conic {
             }
         };
         solver.solve();
+        self.iterations += solver.solution.iterations;
         let status = match solver.solution.status {
             SolverStatus::Solved | SolverStatus::AlmostSolved => ConicStatus::Solved,
             SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => ConicStatus::Infeasible,

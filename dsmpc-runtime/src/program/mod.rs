@@ -259,4 +259,9 @@ impl Program {
     pub fn solve(&mut self, z: &mut [f64]) -> ConicStatus {
         self.conic.solve(&self.q, &self.a, &self.b, &self.origin, z)
     }
+
+    /// Interior-point iterations of the last solve.
+    pub fn ipm_iterations(&self) -> u32 {
+        self.conic.iterations()
+    }
 }
