@@ -44,6 +44,8 @@ enum Command {
         /// Output directory: zoo.json, zoo.md and each run's records.
         #[arg(long)]
         out: PathBuf,
+        #[command(flatten)]
+        solver: SolverArgs,
     },
 }
 
@@ -196,6 +198,14 @@ struct SolverArgs {
     /// is retried equilibrated; see BENCHMARKS.md for its closed-loop effect).
     #[arg(long)]
     no_equilibration: bool,
+    /// Decay-rate relaxation of the DHCBF: where no plan meets the obstacle
+    /// barriers, their top psi level may decay faster (h >= 0 still holds).
+    #[arg(long)]
+    relax_decay: bool,
+    /// No deadlock resolution (by default a DSMPC agent that stalls away
+    /// from its target takes a temporary detour of its leader reference).
+    #[arg(long)]
+    no_deadlock_resolution: bool,
     /// The estimates before the first step: the input-free rollout from x(0)
     /// (default) or x(0) held at every stage (the paper's literal choice).
     #[arg(long, value_enum, default_value_t = InitialEstimateArg::Rollout)]
@@ -211,6 +221,8 @@ enum InitialEstimateArg {
 impl SolverArgs {
     fn apply(&self, settings: &mut RunSettings) -> Result<(), String> {
         settings.iteration.real_time = self.rti;
+        settings.iteration.decay_relaxation = self.relax_decay;
+        settings.deadlock_resolution = !self.no_deadlock_resolution;
         if self.fast {
             settings.iteration.conic = dsmpc::ConicSettings::fast();
         }
@@ -292,7 +304,7 @@ fn main() -> ExitCode {
             kind: GenKind::Zoo { out },
         } => gen_zoo(&out),
         Command::Bench(args) => bench(args),
-        Command::Zoo { dir, out } => zoo(&dir, &out),
+        Command::Zoo { dir, out, solver } => zoo(&dir, &out, &solver),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -335,9 +347,11 @@ fn gen_zoo(out: &Path) -> Result<(), String> {
     Ok(())
 }
 
-fn zoo(dir: &Path, out: &Path) -> Result<(), String> {
+fn zoo(dir: &Path, out: &Path, solver: &SolverArgs) -> Result<(), String> {
+    let mut settings = RunSettings::default();
+    solver.apply(&mut settings)?;
     output_dir(out)?;
-    let rows = dsmpc::zoo::run_zoo(dir, out, &dsmpc::Catalog::built_in()).map_err(|e| e.to_string())?;
+    let rows = dsmpc::zoo::run_zoo(dir, out, &dsmpc::Catalog::built_in(), &settings).map_err(|e| e.to_string())?;
     print!("{}", dsmpc::zoo::markdown(&rows));
     Ok(())
 }

@@ -259,10 +259,10 @@ pub struct ZooRow {
     pub agent_step_median_ms: Option<f64>,
 }
 
-/// Runs DSMPC on every `*.toml` of `dir` (in name order), writes each run's
-/// records into `out/<stem>/` and the table into `out/zoo.json` and
-/// `out/zoo.md`.
-pub fn run_zoo(dir: &Path, out: &Path, catalog: &Catalog) -> io::Result<Vec<ZooRow>> {
+/// Runs DSMPC with `settings` on every `*.toml` of `dir` (in name order),
+/// writes each run's records into `out/<stem>/` and the table into
+/// `out/zoo.json` and `out/zoo.md`.
+pub fn run_zoo(dir: &Path, out: &Path, catalog: &Catalog, settings: &RunSettings) -> io::Result<Vec<ZooRow>> {
     let mut files: Vec<_> = std::fs::read_dir(dir)
         .map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", dir.display())))?
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -275,7 +275,7 @@ pub fn run_zoo(dir: &Path, out: &Path, catalog: &Catalog) -> io::Result<Vec<ZooR
         let stem = path
             .file_stem()
             .map_or_else(String::new, |s| s.to_string_lossy().into_owned());
-        let (run, metrics) = run_and_write(&problem, Controller::Dsmpc, &RunSettings::default(), &out.join(&stem))?;
+        let (run, metrics) = run_and_write(&problem, Controller::Dsmpc, settings, &out.join(&stem))?;
         let mut steps: Vec<f64> = run.solve_times.iter().flatten().copied().collect();
         steps.sort_by(f64::total_cmp);
         rows.push(ZooRow {

@@ -14,6 +14,16 @@ use crate::program::{ConicSettings, Program, ProgramSpec, SafetyForm, StepInput}
 use crate::status::{ConicStatus, Failure, Group, SolveStatus, StageZeroFinding};
 use std::time::Instant;
 
+/// Whether a solve ended without a plan because of the DHCBF rows.
+fn blocked_by_dhcbf(status: &SolveStatus) -> bool {
+    let dhcbf = Some(Group::Safety(SafetyForm::Dhcbf));
+    match status {
+        SolveStatus::Infeasible { group, .. } => *group == dhcbf,
+        SolveStatus::Violated { group, .. } | SolveStatus::IterationLimit { group, .. } => Some(*group) == dhcbf,
+        _ => false,
+    }
+}
+
 /// Settings of the convex iteration.
 #[derive(Clone, Debug, PartialEq)]
 pub struct IterationSettings {
@@ -27,6 +37,13 @@ pub struct IterationSettings {
     pub merit_penalty: f64,
     /// Real-time iteration: one convex solve per step, as acados' RTI (default off).
     pub real_time: bool,
+    /// Decay-rate relaxation of the DHCBF (default off: the paper's method).
+    /// When no plan meets the obstacle barriers' rows, the top level of
+    /// their psi chains decays faster, phi_m -> phi_m + (1 - phi_m) s for s
+    /// in [`DECAY_RELAXATIONS`], the first that gives a plan is kept: h >= 0
+    /// still holds along the plan (`Program::relax_decay`), the decay rate
+    /// the paper's DHCBF promises does not.
+    pub decay_relaxation: bool,
     /// The conic solver's settings.
     pub conic: ConicSettings,
 }
@@ -39,10 +56,14 @@ impl Default for IterationSettings {
             feasibility_tolerance: 1e-6,
             merit_penalty: 1e5,
             real_time: false,
+            decay_relaxation: false,
             conic: ConicSettings::default(),
         }
     }
 }
+
+/// The relaxations s of the top decay tried in turn (`IterationSettings::decay_relaxation`).
+pub const DECAY_RELAXATIONS: [f64; 3] = [0.25, 0.5, 1.0];
 
 /// A setting out of its range: which, and what it must be.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -111,6 +132,8 @@ pub struct Solution {
     pub assembly_seconds: f64,
     /// Wall time of each conic solve (s), for benchmarks.
     pub solve_seconds: Vec<f64>,
+    /// The decay relaxation s the plan needed (0: none; `IterationSettings::decay_relaxation`).
+    pub decay_relaxation: f64,
     /// Clarabel's interior-point iterations, summed over the conic solves.
     pub ipm_iterations: usize,
     /// Smallest safety value (psi_m or h) over the horizon, per block (infinite without barriers).
@@ -131,6 +154,7 @@ impl Default for Solution {
             solver_seconds: 0.0,
             assembly_seconds: 0.0,
             solve_seconds: Vec::new(),
+            decay_relaxation: 0.0,
             ipm_iterations: 0,
             safety_margin: Vec::new(),
             compat_margin: Vec::new(),
@@ -282,12 +306,37 @@ impl ConvexIteration {
             *out = self.failure(input, SolveStatus::Failed(Failure::NonFiniteData));
             return;
         }
+        out.solve_seconds.clear();
+        out.ipm_iterations = 0;
+        out.decay_relaxation = 0.0;
+        self.iterate_into(input, out);
+        if !(self.settings.decay_relaxation && blocked_by_dhcbf(&out.status)) {
+            return;
+        }
+        // The same step with faster top decays; its costs add to the first attempt's.
+        let (solves, solver, assembly) = (out.solves, out.solver_seconds, out.assembly_seconds);
+        for relax in DECAY_RELAXATIONS {
+            self.program.relax_decay(relax);
+            self.iterate_into(input, out);
+            (out.solves, out.solver_seconds, out.assembly_seconds) = (
+                out.solves + solves,
+                out.solver_seconds + solver,
+                out.assembly_seconds + assembly,
+            );
+            if !blocked_by_dhcbf(&out.status) {
+                out.decay_relaxation = relax;
+                break;
+            }
+        }
+        self.program.relax_decay(0.0);
+    }
+
+    /// The convex iteration from the input's guess, into `out`.
+    fn iterate_into(&mut self, input: &StepInput, out: &mut Solution) {
         let mut it = std::mem::take(&mut self.iterates);
         let mut work = std::mem::take(&mut self.work);
         self.start(input, &mut it, &mut work);
         let mut progress = Progress::default();
-        out.solve_seconds.clear();
-        out.ipm_iterations = 0;
         let mut failure = None;
         while progress.solves < self.settings.max_iterations {
             match self.conic_step(&mut it, input, &mut progress, out) {
@@ -419,6 +468,7 @@ impl ConvexIteration {
             solver_seconds: 0.0,
             assembly_seconds: 0.0,
             solve_seconds: Vec::new(),
+            decay_relaxation: 0.0,
             ipm_iterations: 0,
             safety_margin: vec![f64::NAN; nb],
             compat_margin: vec![f64::NAN; nb],

@@ -122,8 +122,12 @@ pub struct Metrics {
     pub ipm_iterations_mean: Option<f64>,
     /// Agent-steps whose subproblem was solved only inexactly.
     pub inexact_solves: usize,
+    /// Agent-steps whose plan needed a decay relaxation of the DHCBF.
+    pub relaxed_solves: usize,
     /// Agents stalled away from their place in the formation ([`deadlocks`]).
     pub deadlocks: Vec<Deadlock>,
+    /// Deadlock detours begun (`RunSettings::deadlock_resolution`).
+    pub detours: usize,
 }
 
 /// y_ij(t) = x_i(t) - x_j(t) - d_ij for every edge, with the edge's agent index.
@@ -278,7 +282,9 @@ impl Metrics {
                 (solves > 0).then(|| iterations as f64 / solves as f64)
             },
             inexact_solves: run.statuses.iter().flatten().filter(|s| s.is_inexact()).count(),
+            relaxed_solves: run.decay_relaxations.iter().flatten().filter(|s| **s > 0.0).count(),
             deadlocks: deadlocks(problem, run),
+            detours: run.detours.len(),
         }
     }
 

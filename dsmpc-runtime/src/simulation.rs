@@ -22,7 +22,7 @@ pub enum OnInfeasible {
 }
 
 /// Settings of a closed-loop run.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct RunSettings {
     /// What to do when a program fails (default: stop).
     pub on_infeasible: OnInfeasible,
@@ -34,6 +34,23 @@ pub struct RunSettings {
     pub estimate_delay: usize,
     /// The estimates before the first step (default: the input-free rollout).
     pub initial_estimate: InitialEstimate,
+    /// DSMPC resolves deadlocks by a temporary detour of a stalled agent's
+    /// leader reference (`controllers/detour.rs`; default on: it changes
+    /// nothing in a run without a stall).
+    pub deadlock_resolution: bool,
+}
+
+impl Default for RunSettings {
+    fn default() -> Self {
+        RunSettings {
+            on_infeasible: OnInfeasible::default(),
+            iteration: IterationSettings::default(),
+            faults: Vec::new(),
+            estimate_delay: 0,
+            initial_estimate: InitialEstimate::default(),
+            deadlock_resolution: true,
+        }
+    }
 }
 
 /// A fault injected at one step for one agent.
@@ -118,6 +135,8 @@ pub struct Run {
     pub solves: Vec<Vec<usize>>,
     /// Clarabel's interior-point iterations of each program, over its solves.
     pub ipm_iterations: Vec<Vec<usize>>,
+    /// The decay relaxation each program's plan needed (0: none).
+    pub decay_relaxations: Vec<Vec<f64>>,
     /// eta_i(t) used by DSMPC (infinite: inactive; empty for other controllers).
     pub etas: Vec<Vec<f64>>,
     /// Smallest safety value (psi_m or h) of each agent's plan (0: active).
@@ -128,6 +147,8 @@ pub struct Run {
     pub timings: Vec<Timing>,
     /// Every fallback applied, in order.
     pub fallbacks: Vec<Fallback>,
+    /// Every deadlock detour begun: (step, agent index), in order.
+    pub detours: Vec<(usize, usize)>,
     /// How the run ended.
     pub outcome: Outcome,
 }
@@ -139,6 +160,7 @@ pub struct StepRecord {
     pub statuses: Vec<SolveStatus>,
     pub solves: Vec<usize>,
     pub ipm_iterations: Vec<usize>,
+    pub decay_relaxations: Vec<f64>,
     pub etas: Vec<f64>,
     pub safety_margins: Vec<f64>,
     pub compat_margins: Vec<f64>,
@@ -167,6 +189,7 @@ impl StepRecord {
             statuses: solutions.iter().map(|s| s.0.status.clone()).collect(),
             solves: solutions.iter().map(|s| s.0.solves).collect(),
             ipm_iterations: solutions.iter().map(|s| s.0.ipm_iterations).collect(),
+            decay_relaxations: solutions.iter().map(|s| s.0.decay_relaxation).collect(),
             etas,
             safety_margins: solutions
                 .iter()
@@ -200,11 +223,13 @@ impl Run {
             statuses: Vec::new(),
             solves: Vec::new(),
             ipm_iterations: Vec::new(),
+            decay_relaxations: Vec::new(),
             etas: Vec::new(),
             safety_margins: Vec::new(),
             compat_margins: Vec::new(),
             timings: Vec::new(),
             fallbacks: Vec::new(),
+            detours: Vec::new(),
             outcome: Outcome::Completed,
         }
     }
@@ -281,6 +306,7 @@ impl Run {
         self.statuses.push(step.statuses);
         self.solves.push(step.solves);
         self.ipm_iterations.push(step.ipm_iterations);
+        self.decay_relaxations.push(step.decay_relaxations);
         self.etas.push(step.etas);
         self.safety_margins.push(step.safety_margins);
         self.compat_margins.push(step.compat_margins);

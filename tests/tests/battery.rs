@@ -29,6 +29,8 @@ struct Tally {
     fallbacks: usize,
     deadlocks: usize,
     bound_violations: usize,
+    /// Infeasible stops by the constraint group that could not be met.
+    causes: std::collections::BTreeMap<String, usize>,
 }
 
 fn check(seed: u64, settings: &RunSettings, tally: &mut Tally) {
@@ -44,6 +46,9 @@ fn check(seed: u64, settings: &RunSettings, tally: &mut Tally) {
     tally.deadlocks += m.deadlocks.len();
     if let Outcome::Infeasible { cause, agent, .. } = &run.outcome {
         tally.infeasible += 1;
+        let text = cause.to_string();
+        let group = text.split(" cannot").next().unwrap_or_default().to_string();
+        *tally.causes.entry(group).or_default() += 1;
         assert!(
             !cause.to_string().is_empty() && !agent.is_empty(),
             "seed {seed}: an infeasible run must say why"
@@ -104,11 +109,17 @@ fn generated_random_scenarios_are_valid_and_reproducible() {
 #[ignore = "a longer sweep: its figures are in README.md"]
 fn sweep_report() {
     // Collisions are asserted to be 0 in stop mode; the rest is counted.
-    for (mode, on_infeasible) in [("stop", OnInfeasible::Stop), ("fallback", OnInfeasible::Fallback)] {
-        let settings = RunSettings {
+    let modes = [
+        ("stop", OnInfeasible::Stop, false),
+        ("stop, decay relaxation", OnInfeasible::Stop, true),
+        ("fallback", OnInfeasible::Fallback, false),
+    ];
+    for (mode, on_infeasible, decay_relaxation) in modes {
+        let mut settings = RunSettings {
             on_infeasible,
             ..RunSettings::default()
         };
+        settings.iteration.decay_relaxation = decay_relaxation;
         let mut tally = Tally::default();
         for seed in 1..=100 {
             check(seed, &settings, &mut tally);

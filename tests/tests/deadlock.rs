@@ -1,5 +1,6 @@
-//! Deadlocks are reported: an agent at rest away from its place in the
-//! formation, in the metrics and the one-line summary.
+//! Deadlocks are reported (an agent at rest away from its place in the
+//! formation, in the metrics and the one-line summary) and, in DSMPC,
+//! resolved by a detour of the reference that keeps every safety row.
 
 mod common;
 
@@ -9,9 +10,12 @@ use std::path::PathBuf;
 
 #[test]
 fn a_vehicle_braked_to_rest_on_the_obstacle_is_a_deadlock() {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/head-on-deadlock.toml");
-    let p = dsmpc::load_scenario(&path, &dsmpc::Catalog::built_in()).unwrap();
-    let run = run_dsmpc(&p, &RunSettings::default());
+    let p = head_on();
+    let settings = RunSettings {
+        deadlock_resolution: false,
+        ..RunSettings::default()
+    };
+    let run = run_dsmpc(&p, &settings);
     let m = Metrics::of(&p, &run, "dsmpc", Some(5), Some(0.1));
     assert_eq!(m.deadlocks.len(), 1, "{:?}", m.deadlocks);
     let d = &m.deadlocks[0];
@@ -24,6 +28,28 @@ fn a_vehicle_braked_to_rest_on_the_obstacle_is_a_deadlock() {
         "{}",
         m.summary()
     );
+}
+
+fn head_on() -> dsmpc::Problem {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/head-on-deadlock.toml");
+    dsmpc::load_scenario(&path, &dsmpc::Catalog::built_in()).unwrap()
+}
+
+#[test]
+fn a_detour_takes_the_vehicle_round_the_obstacle_safely() {
+    let p = head_on().with_steps(300);
+    let run = run_dsmpc(&p, &RunSettings::default());
+    let m = Metrics::of(&p, &run, "dsmpc", Some(5), Some(0.1));
+    assert!(m.deadlocks.is_empty(), "{:?}", m.deadlocks);
+    assert_eq!(m.detours, 1, "{}", m.summary());
+    let (step, agent) = run.detours[0];
+    assert_eq!(agent, 0);
+    // It began after the vehicle had stood still for STALL_STEPS at the disk.
+    assert!(step > 60 && step < 80, "detour at step {step}");
+    assert!(m.min_d.unwrap() >= 0.0, "{}", m.summary());
+    assert!(min_invariant_psi(&run) >= 0.0);
+    // Past the disk and at its target at the end.
+    assert!(m.converged_step.is_some(), "{}", m.summary());
 }
 
 #[test]

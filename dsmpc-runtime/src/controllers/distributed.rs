@@ -13,6 +13,7 @@
 //! DHCBF rows. Departure from the source: its compatibility cones are kept
 //! (the same estimate machinery as DSMPC), so the two differ only in safety.
 
+use super::detour::{self, Detour};
 use crate::convex_iteration::{ConvexIteration, Solution};
 use crate::estimate::leader_trajectory;
 use crate::estimate::{consensus, Estimates, InitialEstimate};
@@ -153,6 +154,8 @@ pub struct Distributed<'p> {
     /// The last estimate sets, newest first, for delayed communication.
     history: VecDeque<Estimates>,
     v_prev: Vec<Option<f64>>,
+    /// Each agent's deadlock detour, while one lasts.
+    detours: Vec<Option<Detour>>,
     /// Everything recorded so far.
     pub run: Run,
 }
@@ -163,14 +166,19 @@ impl<'p> Distributed<'p> {
         let solvers = (0..problem.agents.len())
             .map(|i| ConvexIteration::new(agent_program(problem, i, safety), settings.iteration.clone()))
             .collect();
+        let initial = Estimates::initial(problem, settings.initial_estimate);
+        let mut settings = settings.clone();
+        // Detours are DSMPC's; MPC-DC stays the paper's baseline.
+        settings.deadlock_resolution &= safety == SafetyForm::Dhcbf;
         Distributed {
             problem,
-            settings: settings.clone(),
+            settings,
             solvers,
             results: vec![(Solution::default(), 0.0); problem.agents.len()],
-            estimates: Estimates::initial(problem, settings.initial_estimate),
-            history: VecDeque::from([Estimates::initial(problem, settings.initial_estimate)]),
+            estimates: initial.clone(),
+            history: VecDeque::from([initial]),
             v_prev: vec![None; problem.agents.len()],
+            detours: vec![None; problem.agents.len()],
             run: Run::start(problem),
         }
     }
@@ -184,6 +192,9 @@ impl<'p> Distributed<'p> {
         let t = self.run.steps();
         let round_start = Instant::now();
         let states = self.run.current().to_vec();
+        if self.settings.deadlock_resolution {
+            self.update_detours(t);
+        }
         let inputs = self.step_inputs(t, &states);
         self.solve_all(t, &inputs);
         let Some(plans) = self.plans(t, &states, &inputs) else {
@@ -208,6 +219,29 @@ impl<'p> Distributed<'p> {
         true
     }
 
+    /// Ends the detours that are over and begins one for every agent that
+    /// has just stalled; the DCLF bound of an agent whose reference moved
+    /// restarts from it.
+    fn update_detours(&mut self, t: usize) {
+        for i in 0..self.detours.len() {
+            let over = self.detours[i].as_ref().is_some_and(|d| t >= d.until);
+            if over {
+                self.detours[i] = None;
+                self.v_prev[i] = None;
+            }
+            if self.detours[i].is_none() && !over {
+                if let Some(shift) = detour::start(self.problem, &self.run, i, t) {
+                    self.detours[i] = Some(Detour {
+                        shift,
+                        until: t + detour::DETOUR_STEPS,
+                    });
+                    self.v_prev[i] = None;
+                    self.run.detours.push((t, i));
+                }
+            }
+        }
+    }
+
     /// Every agent's step input at step t, from the estimates received (in parallel).
     fn step_inputs(&self, t: usize, states: &[Vec<f64>]) -> Vec<StepInput> {
         let (problem, delay) = (self.problem, self.settings.estimate_delay);
@@ -216,9 +250,12 @@ impl<'p> Distributed<'p> {
         (0..problem.agents.len())
             .into_par_iter()
             .map(|i| {
-                let targets = received(problem, &self.history, delay, i, t);
+                let mut targets = received(problem, &self.history, delay, i, t);
                 let eta = compatibility_bound(problem, i, &states[i], &estimates.states[i], &targets);
                 let reach = neighbour_reaches(problem, &self.history, delay, i);
+                if let Some(d) = &self.detours[i] {
+                    detour::apply(problem, i, &d.shift, &mut targets);
+                }
                 let mut input = StepInput {
                     x0: vec![states[i].clone()],
                     u_guess: vec![estimates.inputs[i].clone()],

@@ -4,6 +4,7 @@
 
 mod centralized;
 mod clf_cbf;
+pub mod detour;
 pub mod distributed;
 mod nc_dhcbf;
 

@@ -103,6 +103,9 @@ pub struct Program {
     /// Entries of sigma in the avoidance rows: 0 (hard) or -1 (soft).
     sigma_slots: Vec<Slot>,
     avoidance_soft: bool,
+    /// The top gain phi_m of each block's obstacle barriers as declared
+    /// (`None` for avoidance barriers), for [`Program::relax_decay`].
+    nominal_decay: Vec<Vec<Option<f64>>>,
     q: Vec<f64>,
     a: Pattern,
     b: Vec<f64>,
@@ -156,6 +159,13 @@ impl Program {
         let p = cost::hessian(&spec, &cols);
         let n = cols.n;
         let (a, b, cones) = rows.build(n);
+        let nominal_decay = (spec.blocks.iter())
+            .map(|blk| {
+                (blk.agent.barriers.iter())
+                    .map(|b| b.neighbour.is_none().then(|| b.phi[b.phi.len() - 1]))
+                    .collect()
+            })
+            .collect();
         Program {
             spec,
             cols,
@@ -163,12 +173,28 @@ impl Program {
             terminal,
             sigma_slots,
             avoidance_soft: false,
+            nominal_decay,
             q: vec![0.0; n],
             a,
             b,
             conic: Conic::new(p, cones, settings),
             origin: vec![0.0; n],
             work: Work::default(),
+        }
+    }
+
+    /// Relaxes the decay of the top level of every obstacle barrier's psi
+    /// chain: phi_m becomes phi_m + (1 - phi_m) `relax`, `relax` in [0, 1]
+    /// (0: as declared; 1: psi_{m-1}(x(k+1)) >= 0). The lower levels keep
+    /// their gains, so C^{m-1}, ..., C^0 stay forward invariant and h >= 0
+    /// along every plan that meets the relaxed rows.
+    pub fn relax_decay(&mut self, relax: f64) {
+        for (blk, nominal) in self.spec.blocks.iter_mut().zip(&self.nominal_decay) {
+            for (b, phi_m) in blk.agent.barriers.iter_mut().zip(nominal) {
+                if let (Some(phi_m), Some(top)) = (phi_m, b.phi.last_mut()) {
+                    *top = phi_m + (1.0 - phi_m) * relax;
+                }
+            }
         }
     }
 

@@ -1,0 +1,49 @@
+//! The scenario zoo: its files are what `dsmpc gen zoo` writes, every one
+//! loads, and the decay relaxation turns a DHCBF stop into a safe run.
+
+mod common;
+
+use common::scenario;
+use dsmpc::{run_dsmpc, Metrics, RunSettings, RunStatus};
+
+#[test]
+fn the_zoo_files_are_the_generated_ones_and_load() {
+    let scenarios = dsmpc::zoo::zoo_scenarios();
+    assert_eq!(scenarios.len(), 2 * dsmpc::zoo::ZOO_MODELS.len());
+    for (file, generated) in scenarios {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../scenarios/zoo")
+            .join(&file);
+        let text = std::fs::read_to_string(&path)
+            .unwrap_or_else(|e| panic!("{file}: {e} (run `dsmpc gen zoo --out scenarios/zoo`)"));
+        let body = text.lines().skip(1).collect::<Vec<_>>().join("\n") + "\n";
+        assert_eq!(body, generated.to_toml(), "{file} differs from `dsmpc gen zoo`");
+        scenario(&format!("zoo/{file}"));
+    }
+}
+
+#[test]
+fn decay_relaxation_keeps_going_where_the_dhcbf_stops() {
+    let p = scenario("zoo/double_integrator-formation.toml").with_steps(60);
+    let strict = run_dsmpc(&p, &RunSettings::default());
+    let m = Metrics::of(&p, &strict, "dsmpc", None, None);
+    assert_eq!(m.status, RunStatus::Infeasible, "{}", m.summary());
+    assert!(m.infeasible_cause.unwrap().to_string().contains("DHCBF"));
+
+    let mut settings = RunSettings::default();
+    settings.iteration.decay_relaxation = true;
+    let relaxed = run_dsmpc(&p, &settings);
+    let m = Metrics::of(&p, &relaxed, "dsmpc", None, None);
+    assert_eq!(m.status, RunStatus::Solved, "{}", m.summary());
+    assert!(m.relaxed_solves > 0);
+    assert!(
+        m.min_d.unwrap() >= 0.0 && m.min_agent_d.unwrap() >= 0.0,
+        "{}",
+        m.summary()
+    );
+    // h >= 0 at every applied state, for every barrier (psi_0 of each).
+    let smallest_h = (relaxed.barrier_values.iter().flatten().flatten())
+        .map(|psi| psi[0])
+        .fold(f64::INFINITY, f64::min);
+    assert!(smallest_h >= 0.0, "h = {smallest_h}");
+}
