@@ -191,6 +191,10 @@ struct SolverArgs {
     /// Clarabel's gap and feasibility tolerances (default 1e-8).
     #[arg(long)]
     tolerance: Option<f64>,
+    /// Stop the convex iteration once an accepted iterate meets the KKT
+    /// conditions to this (relative) tolerance; 0: only on a vanishing step.
+    #[arg(long)]
+    kkt_tolerance: Option<f64>,
     /// Turn Clarabel's iterative refinement off.
     #[arg(long)]
     no_refinement: bool,
@@ -229,6 +233,9 @@ impl SolverArgs {
         if let Some(tol) = self.tolerance {
             let conic = &mut settings.iteration.conic;
             (conic.tol_gap_abs, conic.tol_gap_rel, conic.tol_feas) = (tol, tol, tol);
+        }
+        if let Some(tol) = self.kkt_tolerance {
+            settings.iteration.kkt_tolerance = tol;
         }
         if self.no_refinement {
             settings.iteration.conic.iterative_refinement = false;

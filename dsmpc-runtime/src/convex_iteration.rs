@@ -37,6 +37,12 @@ pub struct IterationSettings {
     pub merit_penalty: f64,
     /// Real-time iteration: one convex solve per step, as acados' RTI (default off).
     pub real_time: bool,
+    /// Stop when an accepted iterate meets the KKT conditions of the
+    /// nonlinear program to this tolerance (stationarity and
+    /// complementarity with the last solve's multipliers, relative; the
+    /// rollout feasible to `feasibility_tolerance`), without a confirming
+    /// solve (default 1e-4; 0: off, stop only on a step below `step_tolerance`).
+    pub kkt_tolerance: f64,
     /// Decay-rate relaxation of the DHCBF (default off: the paper's method).
     /// When no plan meets the obstacle barriers' rows, the top level of
     /// their psi chains decays faster, phi_m -> phi_m + (1 - phi_m) s for s
@@ -56,6 +62,7 @@ impl Default for IterationSettings {
             feasibility_tolerance: 1e-6,
             merit_penalty: 1e5,
             real_time: false,
+            kkt_tolerance: 1e-4,
             decay_relaxation: false,
             conic: ConicSettings::default(),
         }
@@ -172,6 +179,9 @@ struct Iterates {
     x_new: Vec<Vec<f64>>,
     z: Vec<f64>,
     radius: Vec<f64>,
+    /// Whether the program is assembled at the current iterate and radius
+    /// already (by the KKT test), so the next solve need not assemble it.
+    assembled: bool,
     current: Evaluation,
     candidate: Evaluation,
 }
@@ -382,6 +392,7 @@ impl ConvexIteration {
     /// and evaluation, with the avoidance rows hard (`program/`).
     fn start(&mut self, input: &StepInput, it: &mut Iterates, work: &mut Buffers) {
         let nb = self.program.spec.blocks.len();
+        it.assembled = false;
         for v in [&mut it.ubar, &mut it.xbar, &mut it.u_new, &mut it.x_new] {
             v.resize_with(nb, Vec::new);
         }
@@ -402,12 +413,10 @@ impl ConvexIteration {
         p: &mut Progress,
         out: &mut Solution,
     ) -> ConicStatus {
-        it.radius.clear();
-        it.radius.extend(self.full.iter().map(|r| r * p.scale));
-        let assembly = Instant::now();
-        self.program.assemble(&it.ubar, &it.xbar, input, &it.radius);
+        if !std::mem::take(&mut it.assembled) {
+            self.assemble(it, input, p);
+        }
         let solving = Instant::now();
-        p.assembly_seconds += (solving - assembly).as_secs_f64();
         let status = self.program.solve(&mut it.z);
         let elapsed = solving.elapsed().as_secs_f64();
         out.solve_seconds.push(elapsed);
@@ -417,10 +426,33 @@ impl ConvexIteration {
         status
     }
 
+    /// Assembles the program at the current iterate within the trust region.
+    fn assemble(&mut self, it: &mut Iterates, input: &StepInput, p: &mut Progress) {
+        it.radius.clear();
+        it.radius.extend(self.full.iter().map(|r| r * p.scale));
+        let assembly = Instant::now();
+        self.program.assemble(&it.ubar, &it.xbar, input, &it.radius);
+        p.assembly_seconds += assembly.elapsed().as_secs_f64();
+    }
+
+    /// Whether the accepted iterate meets the KKT conditions of the
+    /// nonlinear program (`IterationSettings::kkt_tolerance`): the program
+    /// assembled there (kept for the next solve) with the last multipliers.
+    fn kkt_holds(&mut self, it: &mut Iterates, input: &StepInput, p: &mut Progress) -> bool {
+        let tol = self.settings.kkt_tolerance;
+        if tol <= 0.0 || it.current.total_violation() > self.settings.feasibility_tolerance {
+            return false;
+        }
+        self.assemble(it, input, p);
+        it.assembled = true;
+        (self.program.kkt(&it.z))
+            .is_some_and(|(stationarity, complementarity)| stationarity <= tol && complementarity <= tol)
+    }
+
     /// Rolls the conic solution's inputs out through the true model and
     /// accepts them if the merit does not grow (shrinking the trust region
     /// otherwise). Returns whether the iteration is done.
-    fn line_search(&self, it: &mut Iterates, work: &mut Buffers, input: &StepInput, p: &mut Progress) -> bool {
+    fn line_search(&mut self, it: &mut Iterates, work: &mut Buffers, input: &StepInput, p: &mut Progress) -> bool {
         for b in 0..self.program.spec.blocks.len() {
             self.clamp_into(b, &it.z[self.program.input_columns(b)], &mut it.u_new[b]);
             self.rollout_into(b, &input.x0[b], &it.u_new[b], &mut it.x_new[b]);
@@ -442,6 +474,9 @@ impl ConvexIteration {
             let rti_done =
                 self.settings.real_time && it.current.total_violation() <= self.settings.feasibility_tolerance;
             p.converged = step < self.settings.step_tolerance || self.exact || rti_done;
+            if !p.converged && !self.settings.real_time {
+                p.converged = self.kkt_holds(it, input, p);
+            }
             return p.converged;
         }
         let widest = self.full.iter().copied().fold(0.0, f64::max).max(f64::MIN_POSITIVE);

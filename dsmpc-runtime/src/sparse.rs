@@ -91,6 +91,15 @@ pub fn add_product(m: &CscMatrix<f64>, x: &[f64], scale: f64, y: &mut [f64]) {
     }
 }
 
+/// y += M' x.
+pub fn add_transpose_product(m: &CscMatrix<f64>, x: &[f64], y: &mut [f64]) {
+    for (col, yc) in y.iter_mut().enumerate().take(m.n) {
+        *yc += (m.colptr[col]..m.colptr[col + 1])
+            .map(|k| m.nzval[k] * x[m.rowval[k]])
+            .sum::<f64>();
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -118,5 +127,8 @@ mod tests {
         let mut y = vec![0.0, 1.0];
         add_product(&n, &[1.0, 2.0], -1.0, &mut y);
         assert_eq!(y, vec![-10.0, -3.0]);
+        let mut y = vec![1.0, 0.0];
+        add_transpose_product(&n, &[1.0, 2.0], &mut y);
+        assert_eq!(y, vec![9.0, 5.0]);
     }
 }

@@ -4,7 +4,7 @@
 //! distance from the origin (its stopping tests are relative to the size of
 //! the data and of the cost, whose constant part is dropped).
 
-use crate::sparse::{add_product, add_symmetric_product, Pattern};
+use crate::sparse::{add_product, add_symmetric_product, add_transpose_product, Pattern};
 use crate::status::{ConicFailure, ConicStatus};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
@@ -97,6 +97,8 @@ pub struct Conic {
     step_b: Vec<f64>,
     /// Interior-point iterations of the last solve, retries included.
     iterations: u32,
+    /// The multipliers z of the last solve that succeeded (empty: none).
+    duals: Vec<f64>,
 }
 
 impl Conic {
@@ -110,7 +112,51 @@ impl Conic {
             step_q: Vec::new(),
             step_b: Vec::new(),
             iterations: 0,
+            duals: Vec::new(),
         }
+    }
+
+    /// The KKT conditions of the program at the step 0 from `origin`, with
+    /// the multipliers z of the last solve: stationarity |q + P origin + A'z|
+    /// and complementarity |z_i s_i| (s = b - A origin; per cone for the
+    /// second-order ones), each the largest entry relative to 1 + |q + P
+    /// origin|. `None` without multipliers. The primal side is the rollout's
+    /// (the convex iteration checks it there).
+    pub fn kkt(&mut self, q: &[f64], a: &Pattern, b: &[f64], origin: &[f64]) -> Option<(f64, f64)> {
+        if self.duals.len() != b.len() {
+            return None;
+        }
+        self.step_q.clear();
+        self.step_q.extend_from_slice(q);
+        add_symmetric_product(&self.p, origin, &mut self.step_q);
+        let scale = 1.0 + self.step_q.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
+        add_transpose_product(&a.matrix, &self.duals, &mut self.step_q);
+        let stationarity = self.step_q.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
+        self.step_b.clear();
+        self.step_b.extend_from_slice(b);
+        add_product(&a.matrix, origin, -1.0, &mut self.step_b);
+        let (z, s) = (&self.duals, &self.step_b);
+        let mut complementarity: f64 = 0.0;
+        let mut row = 0;
+        for cone in &self.cones {
+            let (n, per_row) = match cone {
+                SupportedConeT::ZeroConeT(n) => {
+                    row += n;
+                    continue;
+                }
+                SupportedConeT::NonnegativeConeT(n) => (*n, true),
+                SupportedConeT::SecondOrderConeT(n) => (*n, false),
+                _ => return None,
+            };
+            let products = (row..row + n).map(|i| z[i] * s[i]);
+            complementarity = complementarity.max(if per_row {
+                products.fold(0.0, |m, v| m.max(v.abs()))
+            } else {
+                products.sum::<f64>().abs()
+            });
+            row += n;
+        }
+        Some((stationarity / scale, complementarity / scale))
     }
 
     /// Clarabel's interior-point iterations in the last [`Conic::solve`],
@@ -130,6 +176,7 @@ impl Conic {
         let preferred = self.settings.equilibrate;
         let reused = self.solver.is_some();
         self.iterations = 0;
+        self.duals.clear();
         let mut status = self.solve_once(q, a, b, origin, z, preferred);
         if reused && matches!(status, ConicStatus::Failed(_)) {
             self.solver = None;
@@ -209,6 +256,8 @@ impl Conic {
             for ((z, step), origin) in z.iter_mut().zip(&solver.solution.x).zip(origin) {
                 *z = step + origin;
             }
+            self.duals.clear();
+            self.duals.extend_from_slice(&solver.solution.z);
         }
         status
     }

@@ -286,6 +286,22 @@ impl Program {
         self.conic.solve(&self.q, &self.a, &self.b, &self.origin, z)
     }
 
+    /// The KKT residuals (stationarity, complementarity) of the program as
+    /// last assembled, at its linearisation point with the slacks (rho,
+    /// sigma) of the last solution `z`, with that solve's multipliers
+    /// (`Conic::kkt`).
+    pub fn kkt(&mut self, z: &[f64]) -> Option<(f64, f64)> {
+        let slacks = || self.cols.rho.iter().chain(&self.cols.sigma).flatten().copied();
+        for c in slacks() {
+            self.origin[c] = z[c];
+        }
+        let residuals = self.conic.kkt(&self.q, &self.a, &self.b, &self.origin);
+        for c in slacks() {
+            self.origin[c] = 0.0;
+        }
+        residuals
+    }
+
     /// Interior-point iterations of the last solve.
     pub fn ipm_iterations(&self) -> u32 {
         self.conic.iterations()
