@@ -389,10 +389,12 @@ fn output_dir(out: &Path) -> Result<(), String> {
 
 fn run(args: RunArgs) -> Result<(), String> {
     let problem = overridden(load(&args.scenario)?, args.tp, args.gamma, args.steps)?;
-    let mut settings = RunSettings::default();
-    settings.on_infeasible = match args.on_infeasible {
-        InfeasiblePolicy::Stop => OnInfeasible::Stop,
-        InfeasiblePolicy::Fallback => OnInfeasible::Fallback,
+    let mut settings = RunSettings {
+        on_infeasible: match args.on_infeasible {
+            InfeasiblePolicy::Stop => OnInfeasible::Stop,
+            InfeasiblePolicy::Fallback => OnInfeasible::Fallback,
+        },
+        ..RunSettings::default()
     };
     args.solver.apply(&mut settings)?;
     let (_, metrics) =
