@@ -169,19 +169,19 @@ fn circle(k: usize, (cx, cy, r): (f64, f64, f64)) -> ObstacleSpec {
 }
 
 /// An agent `a{i}` starting at `x0`.
-fn agent(i: usize, x0: Vec<f64>) -> AgentSpec {
+pub(crate) fn agent(name: &str, x0: Vec<f64>) -> AgentSpec {
     AgentSpec {
-        name: Some(spanned(format!("a{i}"))),
+        name: Some(spanned(name.into())),
         x0: Some(spanned(x0)),
         ..AgentSpec::default()
     }
 }
 
 /// An edge into agent `a{to}` from `from` with `offset`.
-fn edge(from: String, to: usize, offset: Vec<f64>) -> EdgeSpec {
+pub(crate) fn edge(from: &str, to: &str, offset: Vec<f64>) -> EdgeSpec {
     EdgeSpec {
-        from: spanned(from),
-        to: spanned(format!("a{to}")),
+        from: spanned(from.into()),
+        to: spanned(to.into()),
         weight: None,
         offset: spanned(offset),
     }
@@ -240,7 +240,7 @@ pub fn swarm(spec: &SwarmSpec) -> Scenario {
             .collect();
         AgentSpec {
             avoid: Some(spanned(near)),
-            ..agent(i, vec![rounded(ox, 4), rounded(oy, 4), 0.0, 0.0])
+            ..agent(&format!("a{i}"), vec![rounded(ox, 4), rounded(oy, 4), 0.0, 0.0])
         }
     });
     let end = TRAVEL / SPEED;
@@ -265,7 +265,11 @@ pub fn swarm(spec: &SwarmSpec) -> Scenario {
                 None => ("L".to_string(), (ox, oy)),
                 Some(j) => (format!("a{j}"), (ox - offset(*j).0, oy - offset(*j).1)),
             };
-            edges.push(edge(name, i, vec![rounded(dx, 4), rounded(dy, 4), 0.0, 0.0]));
+            edges.push(edge(
+                &name,
+                &format!("a{i}"),
+                vec![rounded(dx, 4), rounded(dy, 4), 0.0, 0.0],
+            ));
         }
     }
     Scenario {
@@ -488,11 +492,14 @@ pub fn random_with(seed: u64, options: &RandomOptions) -> Scenario {
     let scenario = |slowdown: f64| {
         let agents = (0..n).map(|i| AgentSpec {
             phi: Some(spanned(PhiSpec::Same(phis[i]))),
-            ..agent(i, planar_state(model, start(i), motion[i].0 * slowdown, motion[i].1))
+            ..agent(
+                &format!("a{i}"),
+                planar_state(model, start(i), motion[i].0 * slowdown, motion[i].1),
+            )
         });
         let edges = pairs.iter().map(|&(from, to)| {
             let name = from.map_or("L".to_string(), |j| format!("a{j}"));
-            edge(name, to, rest(offset(to, from)))
+            edge(&name, &format!("a{to}"), rest(offset(to, from)))
         });
         Scenario {
             name: Some(spanned(format!("random-{seed}"))),

@@ -8,9 +8,9 @@
 //! behind a disk it must go around. `dsmpc gen zoo --out scenarios/zoo`
 //! writes the files; `dsmpc zoo --out DIR` runs every file of a directory.
 
+use crate::generate::{agent, edge};
 use crate::scenario::schema::{
-    spanned, AgentSpec, AvoidanceSpec, ControllerSpec, EdgeSpec, LeaderSpec, MatrixSpec, ObstacleSpec, PhiSpec,
-    Scenario,
+    spanned, AgentSpec, AvoidanceSpec, ControllerSpec, LeaderSpec, MatrixSpec, ObstacleSpec, PhiSpec, Scenario,
 };
 use crate::{load_scenario, run_and_write, Catalog};
 use dsmpc_runtime::{Controller, Metrics, RunSettings};
@@ -141,23 +141,6 @@ impl Kit {
             barrier: spanned("circle".into()),
             params: spanned(params),
         }
-    }
-}
-
-fn agent(name: &str, x0: Vec<f64>) -> AgentSpec {
-    AgentSpec {
-        name: Some(spanned(name.into())),
-        x0: Some(spanned(x0)),
-        ..AgentSpec::default()
-    }
-}
-
-fn edge(from: &str, to: &str, offset: Vec<f64>) -> EdgeSpec {
-    EdgeSpec {
-        from: spanned(from.into()),
-        to: spanned(to.into()),
-        weight: None,
-        offset: spanned(offset),
     }
 }
 

@@ -1,7 +1,7 @@
 //! An agent: its model and parameters, bounds, weights, consensus gain,
 //! formation Lyapunov function and obstacle barriers.
 
-use super::obstacles::ObstacleBuilder;
+use super::obstacles::Checked;
 use super::{error, owned, parameters, values, Named, Parameters, Place, Result};
 use crate::declarations::{BarrierRole, LyapunovFunction, VehicleModel};
 use crate::problem::{Agent, BarrierUse, Weight};
@@ -153,7 +153,7 @@ impl AgentBuilder {
         }
     }
 
-    pub(super) fn build(&self, index: usize, delta: f64, obstacles: &[ObstacleBuilder]) -> Result<Agent> {
+    pub(super) fn build(&self, index: usize, delta: f64, obstacles: &[Checked]) -> Result<Agent> {
         let at = |field| self.place(index, field);
         let model = self.model;
         let (states, inputs) = (model.state_names(), model.input_names());
@@ -289,20 +289,21 @@ impl AgentBuilder {
 
     /// The barriers of the obstacles it avoids, with its gains; its start
     /// must lie in every safe set C^0..C^{m-1}.
-    fn obstacle_barriers(&self, index: usize, agent: &Agent, obstacles: &[ObstacleBuilder]) -> Result<Vec<BarrierUse>> {
+    fn obstacle_barriers(&self, index: usize, agent: &Agent, obstacles: &[Checked]) -> Result<Vec<BarrierUse>> {
         let at = |field| self.place(index, field);
         if let Some(avoid) = &self.avoid {
-            if let Some(name) = avoid.iter().find(|n| !obstacles.iter().any(|o| &o.name == *n)) {
+            if let Some(name) = avoid.iter().find(|n| !obstacles.iter().any(|o| &o.obstacle.name == *n)) {
                 return error(at("avoid"), format!("unknown obstacle `{name}`"));
             }
         }
         let model = agent.model;
         let mut uses = Vec::new();
-        for o in obstacles {
+        for checked in obstacles {
+            let o = &checked.obstacle;
             if self.avoid.as_ref().is_some_and(|a| !a.contains(&o.name)) {
                 continue;
             }
-            let Some((barrier, bparams)) = o.encoding(model.name()) else {
+            let Some((barrier, bparams)) = checked.encoding(model.name()) else {
                 return error(
                     at("avoid"),
                     format!("obstacle `{}` has no barrier for model `{}`", o.name, model.name()),
@@ -332,7 +333,7 @@ impl AgentBuilder {
                 &agent.x0,
                 &vec![0.0; model.nu()],
                 &agent.params,
-                &bparams,
+                bparams,
                 &gains,
                 &mut psi,
             );
@@ -349,7 +350,7 @@ impl AgentBuilder {
                 neighbour: None,
                 label: o.name.clone(),
                 barrier,
-                params: bparams,
+                params: bparams.to_vec(),
                 phi: gains,
             });
         }

@@ -159,7 +159,7 @@ impl ProblemBuilder {
         let obstacles = self.checked_obstacles()?;
         let mut agents = Vec::with_capacity(self.agents.len());
         for (index, a) in self.agents.iter().enumerate() {
-            let agent = a.build(index, delta, &self.obstacles)?;
+            let agent = a.build(index, delta, &obstacles)?;
             if self.agents[..index].iter().any(|b| b.name == a.name) {
                 return error(a.place(index, "name"), format!("duplicate name `{}`", a.name));
             }
@@ -198,7 +198,7 @@ impl ProblemBuilder {
             agents,
             leaders: self.leaders.clone(),
             edges,
-            obstacles,
+            obstacles: obstacles.into_iter().map(|c| c.obstacle).collect(),
             incoming,
         })
     }

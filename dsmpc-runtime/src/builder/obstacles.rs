@@ -24,18 +24,11 @@ impl ObstacleBuilder {
         }
     }
 
-    /// Its barrier for the model called `model`, with the parameters in the
-    /// barrier's order (checked by `checked_obstacles` before).
-    pub(super) fn encoding(&self, model: &str) -> Option<(&'static dyn SafetyBarrier, Vec<f64>)> {
-        let (barrier, given) = self.barriers.iter().find(|(b, _)| b.model_name() == model)?;
-        let values = parameters(Place::Problem(""), given, barrier.param_names(), "").ok()?;
-        Some((*barrier, values))
-    }
-
-    /// Its geometry from its first barrier that declares one; every
-    /// barrier's parameters checked.
-    fn shape(&self, index: usize) -> Result<Option<Shape>> {
+    /// Every barrier's parameters checked and put in the barrier's order,
+    /// and the geometry of its first barrier that declares one.
+    fn resolve(&self, index: usize) -> Result<Checked> {
         let mut shape = None;
+        let mut barriers = Vec::with_capacity(self.barriers.len());
         for (barrier, given) in &self.barriers {
             let p = parameters(
                 self.place(index, "params"),
@@ -67,8 +60,29 @@ impl ObstacleBuilder {
                 }
                 BarrierRole::General | BarrierRole::BetweenAgents { .. } => {}
             }
+            barriers.push((*barrier, p));
         }
-        Ok(shape)
+        let obstacle = Obstacle {
+            name: self.name.clone(),
+            shape,
+        };
+        Ok(Checked { obstacle, barriers })
+    }
+}
+
+/// A checked obstacle: what the problem keeps of it, and each model's
+/// barrier with its parameters in the barrier's order.
+pub(super) struct Checked {
+    pub obstacle: Obstacle,
+    barriers: Vec<(&'static dyn SafetyBarrier, Vec<f64>)>,
+}
+
+impl Checked {
+    /// Its barrier for the model called `model`, with its parameters.
+    pub(super) fn encoding(&self, model: &str) -> Option<(&'static dyn SafetyBarrier, &[f64])> {
+        (self.barriers.iter())
+            .find(|(b, _)| b.model_name() == model)
+            .map(|(b, p)| (*b, p.as_slice()))
     }
 }
 
@@ -81,10 +95,10 @@ impl ProblemBuilder {
     /// Every obstacle checked: a unique name, one barrier per model, none an
     /// inter-agent barrier, parameters complete and finite, a geometry that
     /// makes sense.
-    pub(super) fn checked_obstacles(&self) -> Result<Vec<Obstacle>> {
-        let mut out: Vec<Obstacle> = Vec::new();
+    pub(super) fn checked_obstacles(&self) -> Result<Vec<Checked>> {
+        let mut out: Vec<Checked> = Vec::new();
         for (index, o) in self.obstacles.iter().enumerate() {
-            if out.iter().any(|x| x.name == o.name) {
+            if out.iter().any(|x| x.obstacle.name == o.name) {
                 return error(o.place(index, "name"), format!("duplicate obstacle `{}`", o.name));
             }
             for (k, (barrier, _)) in o.barriers.iter().enumerate() {
@@ -108,11 +122,7 @@ impl ProblemBuilder {
                     );
                 }
             }
-            let shape = o.shape(index)?;
-            out.push(Obstacle {
-                name: o.name.clone(),
-                shape,
-            });
+            out.push(o.resolve(index)?);
         }
         Ok(out)
     }
