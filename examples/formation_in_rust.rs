@@ -4,7 +4,7 @@
 //! 0.3 apart from each other.
 //!
 //! Run: `cargo run --example formation_in_rust [OUT_DIR]`; it prints the
-//! run's summary and writes `metrics.json`, `trajectory.csv` and `run.svg`.
+//! run's summary and writes `metrics.json`, `trajectory.csv`, `run.svg` and `replay.html`.
 
 use dsmpc::models::{barriers, double_integrator, formation};
 use dsmpc::nalgebra::DMatrix;

@@ -5,7 +5,7 @@
 //! vehicles follow a goal past the disk.
 //!
 //! Run: `cargo run --example jerk_vehicle [OUT_DIR]`; it prints the run's
-//! summary and writes `metrics.json`, `trajectory.csv` and `run.svg`.
+//! summary and writes `metrics.json`, `trajectory.csv`, `run.svg` and `replay.html`.
 
 use dsmpc::nalgebra::DMatrix;
 use dsmpc::{AgentBuilder, Phi, Problem, Reference, Tuning};

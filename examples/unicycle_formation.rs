@@ -5,7 +5,7 @@
 //! into a triangle, keeping their distance.
 //!
 //! Run: `cargo run --example unicycle_formation [OUT_DIR]`; it prints the
-//! run's summary and writes `metrics.json`, `trajectory.csv` and `run.svg`.
+//! run's summary and writes `metrics.json`, `trajectory.csv`, `run.svg` and `replay.html`.
 
 use dsmpc::{Catalog, Problem};
 use std::error::Error;

@@ -18,7 +18,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Runs one controller on a scenario and writes metrics.json, trajectory.csv and run.svg.
+    /// Runs one controller on a scenario and writes metrics.json, trajectory.csv, run.svg and replay.html.
     Run(RunArgs),
     /// Runs the grid of the paper's Table 1 and writes table.json and figures.
     Table(TableArgs),
@@ -41,7 +41,7 @@ enum Command {
         /// The directory of scenario files.
         #[arg(default_value = "scenarios/zoo")]
         dir: PathBuf,
-        /// Output directory: zoo.json, zoo.md and each run's records.
+        /// Output directory: zoo.json, zoo.md, index.html and each run's records.
         #[arg(long)]
         out: PathBuf,
         #[command(flatten)]

@@ -1,6 +1,7 @@
 //! The application layer of dsmpc, on top of the runtime core: scenario
 //! files (TOML) and the catalogue of declarations they name, scenario
-//! generators, the paper's Table 1 grid, benchmarks, run reports and figures.
+//! generators, the paper's Table 1 grid, benchmarks, run reports, figures
+//! and replay pages.
 //!
 //! The core (`dsmpc-runtime`) knows nothing of files, plots or terminals;
 //! everything here does.
@@ -10,6 +11,7 @@ mod catalog;
 mod describe;
 pub mod generate;
 mod plot;
+mod replay;
 mod report;
 mod scenario;
 pub mod table;
@@ -18,6 +20,7 @@ pub mod zoo;
 pub use catalog::Catalog;
 pub use describe::{describe_model, describe_problem};
 pub use plot::{overview_figure, run_figure};
+pub use replay::{write_index, write_replay, IndexEntry};
 pub use report::{run_and_write, write_metrics, write_trajectory};
 pub use scenario::{
     build as build_scenario, builder as scenario_builder, load as load_scenario, parse as parse_scenario, schema,

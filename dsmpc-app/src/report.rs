@@ -1,14 +1,15 @@
-//! Run outputs: `metrics.json`, `trajectory.csv` and the run's figure.
+//! Run outputs: `metrics.json`, `trajectory.csv`, the run's figure and its replay page.
 
 use crate::plot::run_figure;
+use crate::replay::write_replay;
 use dsmpc_runtime::{run_controller, Controller, Metrics, Problem, Run, RunSettings};
 use std::fmt::Write as _;
 use std::io;
 use std::path::Path;
 
 /// Runs `controller` on `problem` and writes into the directory `out` (made
-/// if missing) `metrics.json`, `trajectory.csv` and `run.svg`: what
-/// `dsmpc run` and the examples leave behind.
+/// if missing) `metrics.json`, `trajectory.csv`, `run.svg` and
+/// `replay.html`: what `dsmpc run`, the zoo and the examples leave behind.
 pub fn run_and_write(
     problem: &Problem,
     controller: Controller,
@@ -23,6 +24,7 @@ pub fn run_and_write(
     write_trajectory(&out.join("trajectory.csv"), problem, &run).map_err(at)?;
     let title = format!("{}: {}", problem.name(), metrics.summary());
     run_figure(&out.join("run.svg"), problem, &run, &title).map_err(|e| at(io::Error::other(e.to_string())))?;
+    write_replay(&out.join("replay.html"), problem, &run, &metrics).map_err(at)?;
     Ok((run, metrics))
 }
 

@@ -2,6 +2,7 @@
 //! figure per run and the overview figure of Fig. 4 (a)-(e).
 
 use crate::plot::{overview_figure, run_figure};
+use crate::replay::{write_index, write_replay, IndexEntry};
 use dsmpc_runtime::Metrics;
 use dsmpc_runtime::{run_controller, Controller};
 use dsmpc_runtime::{Problem, ProblemError};
@@ -85,7 +86,8 @@ impl Row {
     }
 }
 
-/// Runs every row, writes `table.json`, one SVG per run and `overview.svg`.
+/// Runs every row, writes `table.json`, one SVG and one replay page per
+/// run, `overview.svg` and `index.html` (the replays).
 pub fn run_grid(base: &Problem, out: &Path) -> io::Result<Table> {
     let rows = grid();
     let bar = ProgressBar::new(rows.len() as u64);
@@ -105,6 +107,7 @@ pub fn run_grid(base: &Problem, out: &Path) -> io::Result<Table> {
         let m = Metrics::for_controller(&problem, &run, row.controller);
         let figure = out.join(format!("{}.svg", row.stem()));
         run_figure(&figure, &problem, &run, &row.title(&m)).map_err(|e| io::Error::other(e.to_string()))?;
+        write_replay(&out.join(format!("{}.html", row.stem())), &problem, &run, &m)?;
         let title = row.title(&m);
         metrics.push(m);
         runs.push((row, problem, run, title));
@@ -123,6 +126,14 @@ pub fn run_grid(base: &Problem, out: &Path) -> io::Result<Table> {
         })
         .collect();
     overview_figure(&out.join("overview.svg"), &panels).map_err(|e| io::Error::other(e.to_string()))?;
+    let entries: Vec<IndexEntry> = (runs.iter().zip(&metrics))
+        .map(|((row, _, _, title), m)| IndexEntry {
+            href: format!("{}.html", row.stem()),
+            name: title.clone(),
+            summary: m.summary(),
+        })
+        .collect();
+    write_index(&out.join("index.html"), &format!("Table 1: {}", base.name()), &entries)?;
     Ok(Table { rows: metrics })
 }
 

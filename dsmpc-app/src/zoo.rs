@@ -9,6 +9,7 @@
 //! writes the files; `dsmpc zoo --out DIR` runs every file of a directory.
 
 use crate::generate::{agent, edge};
+use crate::replay::{write_index, IndexEntry};
 use crate::scenario::schema::{
     spanned, AgentSpec, AvoidanceSpec, ControllerSpec, LeaderSpec, MatrixSpec, ObstacleSpec, PhiSpec, Scenario,
 };
@@ -243,8 +244,8 @@ pub struct ZooRow {
 }
 
 /// Runs DSMPC with `settings` on every `*.toml` of `dir` (in name order),
-/// writes each run's records into `out/<stem>/` and the table into
-/// `out/zoo.json` and `out/zoo.md`.
+/// writes each run's records into `out/<stem>/`, the table into
+/// `out/zoo.json` and `out/zoo.md`, and `out/index.html` (the replays).
 pub fn run_zoo(dir: &Path, out: &Path, catalog: &Catalog, settings: &RunSettings) -> io::Result<Vec<ZooRow>> {
     let mut files: Vec<_> = std::fs::read_dir(dir)
         .map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", dir.display())))?
@@ -270,6 +271,14 @@ pub fn run_zoo(dir: &Path, out: &Path, catalog: &Catalog, settings: &RunSettings
     let json = serde_json::to_string_pretty(&rows).map_err(io::Error::other)?;
     std::fs::write(out.join("zoo.json"), json + "\n")?;
     std::fs::write(out.join("zoo.md"), markdown(&rows))?;
+    let entries: Vec<IndexEntry> = (rows.iter())
+        .map(|r| IndexEntry {
+            href: format!("{}/replay.html", r.scenario),
+            name: r.scenario.clone(),
+            summary: r.metrics.summary(),
+        })
+        .collect();
+    write_index(&out.join("index.html"), "Scenario zoo", &entries)?;
     Ok(rows)
 }
 

@@ -149,6 +149,9 @@ pub struct Run {
     pub fallbacks: Vec<Fallback>,
     /// Every deadlock detour begun: (step, agent index), in order.
     pub detours: Vec<(usize, usize)>,
+    /// Each agent's predicted positions p(0..=Tp|t), flattened: what it
+    /// planned at step t (empty for controllers without a horizon).
+    pub predictions: Vec<Vec<Vec<f64>>>,
     /// How the run ended.
     pub outcome: Outcome,
 }
@@ -165,6 +168,8 @@ pub struct StepRecord {
     pub safety_margins: Vec<f64>,
     pub compat_margins: Vec<f64>,
     pub timing: Timing,
+    /// Each agent's predicted states x(0..=Tp|t), flattened (empty: none).
+    pub predicted_states: Vec<Vec<f64>>,
 }
 
 /// Where the time of one step went (s).
@@ -208,6 +213,7 @@ impl StepRecord {
                     .flat_map(|s| s.0.solve_seconds.iter().copied())
                     .collect(),
             },
+            predicted_states: Vec::new(),
         }
     }
 }
@@ -230,6 +236,7 @@ impl Run {
             timings: Vec::new(),
             fallbacks: Vec::new(),
             detours: Vec::new(),
+            predictions: Vec::new(),
             outcome: Outcome::Completed,
         }
     }
@@ -299,6 +306,13 @@ impl Run {
                     .collect(),
             );
         }
+        let predictions = (step.predicted_states.iter().zip(&problem.agents))
+            .map(|(x, a)| {
+                let position = a.position_indices();
+                x.chunks(a.nx()).flat_map(|x| position.iter().map(|&k| x[k])).collect()
+            })
+            .collect();
+        self.predictions.push(predictions);
         self.states.push(next_states);
         self.inputs.push(step.inputs);
         self.barrier_values.push(values);

@@ -11,8 +11,8 @@ pub struct Finish {
     pub final_error: f64,
 }
 
-/// Runs `problem` with DSMPC and writes `metrics.json`, `trajectory.csv` and
-/// `run.svg` into `out`.
+/// Runs `problem` with DSMPC and writes `metrics.json`, `trajectory.csv`,
+/// `run.svg` and `replay.html` into `out`.
 pub fn run_dsmpc(problem: &Problem, out: &Path) -> Result<Finish, Box<dyn Error>> {
     let (run, metrics) = dsmpc::run_and_write(problem, Controller::Dsmpc, &RunSettings::default(), out)?;
     let final_error = dsmpc::formation_error(problem, &run, run.states.len() - 1);
@@ -48,5 +48,7 @@ pub fn assert_arrives(name: &str, problem: Result<Problem, Box<dyn Error>>) {
     assert!(m.min_d.unwrap() >= 0.0, "{}", m.summary());
     assert!(m.min_agent_d.is_none_or(|d| d >= 0.0), "{}", m.summary());
     assert!(final_error < 0.1, "final formation error {final_error}");
-    assert!(out.join("run.svg").exists() && out.join("trajectory.csv").exists());
+    for file in ["run.svg", "trajectory.csv", "replay.html"] {
+        assert!(out.join(file).exists(), "{name} wrote no {file}");
+    }
 }

@@ -87,6 +87,11 @@ pub fn run(problem: &Problem, settings: &RunSettings) -> Run {
         let start = Instant::now();
         let solution = solver.solve(&input);
         let time = start.elapsed().as_secs_f64();
+        let predicted_states = if solution.status.is_usable() {
+            solution.x.clone()
+        } else {
+            Vec::new()
+        };
         let plan = if solution.status.is_usable() {
             v_prev = Some(solution.terminal.clone());
             solution.u.clone()
@@ -99,7 +104,8 @@ pub fn run(problem: &Problem, settings: &RunSettings) -> Run {
         let nu = |i: usize| problem.agents[i].nu();
         guess = (0..n).map(|i| shift(&plan[i], nu(i))).collect();
         let inputs = (0..n).map(|i| plan[i][..nu(i)].to_vec()).collect();
-        let record = StepRecord::new(inputs, &[(solution, time)], Vec::new(), round_start);
+        let mut record = StepRecord::new(inputs, &[(solution, time)], Vec::new(), round_start);
+        record.predicted_states = predicted_states;
         run.apply(problem, record);
     }
     run

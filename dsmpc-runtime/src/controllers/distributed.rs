@@ -206,7 +206,8 @@ impl<'p> Distributed<'p> {
             .map(|(p, a)| p.inputs[..a.nu()].to_vec())
             .collect();
         let etas = inputs.iter().map(|x| x.eta[0]).collect();
-        let record = StepRecord::new(inputs_now, &self.results, etas, round_start);
+        let mut record = StepRecord::new(inputs_now, &self.results, etas, round_start);
+        record.predicted_states = plans.iter().map(|p| p.states.clone()).collect();
         self.run.apply(problem, record);
         let next = self.run.current().to_vec();
         let applied: Vec<&[f64]> = plans.iter().map(|p| p.inputs.as_slice()).collect();
