@@ -75,18 +75,25 @@ impl Estimates {
         Estimates { states, inputs }
     }
 
-    /// Every agent's new estimate after applying its plan (in parallel):
-    /// shift, append tau, roll out from x(t+1).
-    pub fn update_all(&mut self, problem: &Problem, x_next: &[Vec<f64>], u_plans: &[&[f64]], taus: &[Vec<f64>]) {
-        let new: Vec<(Vec<f64>, Vec<f64>)> = (0..problem.agents.len())
-            .into_par_iter()
-            .map(|i| {
+    /// The new estimates of the agents `agents` after applying their plans
+    /// (in parallel): shift, append tau, roll out from x(t+1). `u_plans`
+    /// and `taus` are in the order of `agents`, `x_next` of all agents.
+    pub fn update(
+        &mut self,
+        problem: &Problem,
+        agents: &[usize],
+        x_next: &[Vec<f64>],
+        u_plans: &[&[f64]],
+        taus: &[Vec<f64>],
+    ) {
+        let new: Vec<(Vec<f64>, Vec<f64>)> = (agents.par_iter().zip(u_plans).zip(taus))
+            .map(|((&i, plan), tau)| {
                 let a = &problem.agents[i];
-                let inputs: Vec<f64> = u_plans[i][a.nu()..].iter().chain(&taus[i]).copied().collect();
+                let inputs: Vec<f64> = plan[a.nu()..].iter().chain(tau).copied().collect();
                 (rollout(a, &x_next[i], &inputs), inputs)
             })
             .collect();
-        for (i, (states, inputs)) in new.into_iter().enumerate() {
+        for (&i, (states, inputs)) in agents.iter().zip(new) {
             self.states[i] = states;
             self.inputs[i] = inputs;
         }

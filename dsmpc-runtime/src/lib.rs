@@ -31,6 +31,7 @@ pub use builder::{
     ProblemError, WeightInput,
 };
 pub use controllers::distributed::{agent_program, isolated_input, Distributed};
+pub use controllers::exchange::{heard_by, AllLocal, EstimateReport, Exchange, PlanReport};
 pub use controllers::{run as run_controller, Controller};
 pub use convex_iteration::{ConvexIteration, IterationSettings, SettingsError, Solution};
 pub use declarations::{BarrierRole, LyapunovFunction, SafetyBarrier, Structure, VehicleModel};

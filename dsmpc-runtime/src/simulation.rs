@@ -4,7 +4,7 @@
 use crate::convex_iteration::{IterationSettings, Solution};
 use crate::estimate::InitialEstimate;
 use crate::problem::{Node, Problem};
-use crate::status::SolveStatus;
+use crate::status::{Failure, SolveStatus};
 use std::time::Instant;
 
 /// The agent named in failures of a program over all agents.
@@ -214,6 +214,38 @@ impl StepRecord {
                     .collect(),
             },
             predicted_states: Vec::new(),
+        }
+    }
+}
+
+impl StepRecord {
+    /// The record of a partition's step, whose entries are its `local`
+    /// agents' in that order, spread to one entry per agent: the others'
+    /// are NaN (times, eta, margins), not solved, and none (predictions).
+    pub fn spread(self, problem: &Problem, local: &[usize]) -> StepRecord {
+        let n = problem.agents.len();
+        if local.len() == n {
+            return self;
+        }
+        fn place<T: Clone>(values: Vec<T>, local: &[usize], n: usize, absent: T) -> Vec<T> {
+            let mut all = vec![absent; n];
+            for (&i, v) in local.iter().zip(values) {
+                all[i] = v;
+            }
+            all
+        }
+        StepRecord {
+            inputs: self.inputs,
+            solve_times: place(self.solve_times, local, n, f64::NAN),
+            statuses: place(self.statuses, local, n, SolveStatus::Failed(Failure::NotSolved)),
+            solves: place(self.solves, local, n, 0),
+            ipm_iterations: place(self.ipm_iterations, local, n, 0),
+            decay_relaxations: place(self.decay_relaxations, local, n, 0.0),
+            etas: place(self.etas, local, n, f64::NAN),
+            safety_margins: place(self.safety_margins, local, n, f64::NAN),
+            compat_margins: place(self.compat_margins, local, n, f64::NAN),
+            timing: self.timing,
+            predicted_states: place(self.predicted_states, local, n, Vec::new()),
         }
     }
 }

@@ -14,6 +14,7 @@
 //! (the same estimate machinery as DSMPC), so the two differ only in safety.
 
 use super::detour::{self, Detour};
+use super::exchange::{AllLocal, EstimateReport, Exchange, PlanReport};
 use crate::convex_iteration::{ConvexIteration, Solution};
 use crate::estimate::leader_trajectory;
 use crate::estimate::{consensus, Estimates, InitialEstimate};
@@ -143,28 +144,49 @@ pub fn isolated_input(problem: &Problem, i: usize) -> StepInput {
     }
 }
 
-/// The distributed loop, one synchronous round at a time.
+/// The distributed loop, one synchronous round at a time, over the agents
+/// it runs (all of them unless made with [`Distributed::partition`]).
 pub struct Distributed<'p> {
     problem: &'p Problem,
     settings: RunSettings,
+    /// The agents this loop runs, in index order.
+    local: Vec<usize>,
+    /// How they hear the others.
+    exchange: Box<dyn Exchange + Send + 'p>,
+    /// One per local agent.
     solvers: Vec<ConvexIteration>,
-    /// Each agent's last solution and its wall time, overwritten in place.
+    /// Each local agent's last solution and its wall time, overwritten in place.
     results: Vec<(Solution, f64)>,
+    /// Every agent's estimate as last heard (the local agents' own).
     estimates: Estimates,
     /// The last estimate sets, newest first, for delayed communication.
     history: VecDeque<Estimates>,
     v_prev: Vec<Option<f64>>,
     /// Each agent's deadlock detour, while one lasts.
     detours: Vec<Option<Detour>>,
-    /// Everything recorded so far.
+    /// Everything recorded so far (of the other agents: their states and
+    /// inputs where heard, NaN elsewhere).
     pub run: Run,
 }
 
 impl<'p> Distributed<'p> {
     /// Sets up every agent's program (once) at the initial states.
     pub fn new(problem: &'p Problem, safety: SafetyForm, settings: &RunSettings) -> Self {
-        let solvers = (0..problem.agents.len())
-            .map(|i| ConvexIteration::new(agent_program(problem, i, safety), settings.iteration.clone()))
+        let all = (0..problem.agents.len()).collect();
+        Distributed::partition(problem, safety, settings, all, Box::new(AllLocal))
+    }
+
+    /// The loop of the agents `local` (indices, in increasing order), which
+    /// hear the others through `exchange`.
+    pub fn partition(
+        problem: &'p Problem,
+        safety: SafetyForm,
+        settings: &RunSettings,
+        local: Vec<usize>,
+        exchange: Box<dyn Exchange + Send + 'p>,
+    ) -> Self {
+        let solvers = (local.iter())
+            .map(|&i| ConvexIteration::new(agent_program(problem, i, safety), settings.iteration.clone()))
             .collect();
         let initial = Estimates::initial(problem, settings.initial_estimate);
         let mut settings = settings.clone();
@@ -173,8 +195,10 @@ impl<'p> Distributed<'p> {
         Distributed {
             problem,
             settings,
+            results: vec![(Solution::default(), 0.0); local.len()],
+            local,
+            exchange,
             solvers,
-            results: vec![(Solution::default(), 0.0); problem.agents.len()],
             estimates: initial.clone(),
             history: VecDeque::from([initial]),
             v_prev: vec![None; problem.agents.len()],
@@ -183,8 +207,13 @@ impl<'p> Distributed<'p> {
         }
     }
 
-    /// One round: every agent solves, applies u*(0|t) and shares its new
-    /// estimate. Returns false once the run has stopped.
+    /// The agents this loop runs.
+    pub fn local(&self) -> &[usize] {
+        &self.local
+    }
+
+    /// One round: every local agent solves, applies u*(0|t) and shares its
+    /// new estimate. Returns false once the run has stopped.
     pub fn step(&mut self) -> bool {
         if self.run.outcome != Outcome::Completed {
             return false;
@@ -197,34 +226,57 @@ impl<'p> Distributed<'p> {
         }
         let inputs = self.step_inputs(t, &states);
         self.solve_all(t, &inputs);
-        let Some(plans) = self.plans(t, &states, &inputs) else {
+        let Some((plans, remote)) = self.plans(t, &states, &inputs) else {
             return false;
         };
-        let taus = consensus_inputs(self.problem, t, &plans);
+        let taus = self.consensus_inputs(t, &plans, &remote);
         let problem = self.problem;
-        let inputs_now = (plans.iter().zip(&problem.agents))
-            .map(|(p, a)| p.inputs[..a.nu()].to_vec())
-            .collect();
+        let mut inputs_now: Vec<Vec<f64>> = (problem.agents.iter()).map(|a| vec![f64::NAN; a.nu()]).collect();
+        for (&i, p) in self.local.iter().zip(&plans) {
+            inputs_now[i] = p.inputs[..problem.agents[i].nu()].to_vec();
+        }
         let etas = inputs.iter().map(|x| x.eta[0]).collect();
         let mut record = StepRecord::new(inputs_now, &self.results, etas, round_start);
         record.predicted_states = plans.iter().map(|p| p.states.clone()).collect();
+        let record = record.spread(problem, &self.local);
         self.run.apply(problem, record);
         let next = self.run.current().to_vec();
         let applied: Vec<&[f64]> = plans.iter().map(|p| p.inputs.as_slice()).collect();
-        self.estimates.update_all(problem, &next, &applied, &taus);
+        self.estimates.update(problem, &self.local, &next, &applied, &taus);
+        self.hear_estimates(t);
         self.history.push_front(self.estimates.clone());
         self.history.truncate(self.settings.estimate_delay + 1);
-        for (v, plan) in self.v_prev.iter_mut().zip(&plans) {
-            *v = Some(plan.terminal);
+        for (&i, plan) in self.local.iter().zip(&plans) {
+            self.v_prev[i] = Some(plan.terminal);
         }
         true
     }
 
-    /// Ends the detours that are over and begins one for every agent that
-    /// has just stalled; the DCLF bound of an agent whose reference moved
-    /// restarts from it.
+    /// Shares the local agents' new estimates and takes in the others'
+    /// (their states and applied inputs go into the record).
+    fn hear_estimates(&mut self, t: usize) {
+        let reports: Vec<EstimateReport> = (self.local.iter())
+            .map(|&i| EstimateReport {
+                agent: i,
+                states: self.estimates.states[i].clone(),
+                inputs: self.estimates.inputs[i].clone(),
+                applied: self.run.inputs[t][i].clone(),
+            })
+            .collect();
+        for r in self.exchange.estimates(t, &reports) {
+            let nx = self.problem.agents[r.agent].nx();
+            self.run.states[t + 1][r.agent].copy_from_slice(&r.states[..nx]);
+            self.run.inputs[t][r.agent] = r.applied;
+            self.estimates.states[r.agent] = r.states;
+            self.estimates.inputs[r.agent] = r.inputs;
+        }
+    }
+
+    /// Ends the detours that are over and begins one for every local agent
+    /// that has just stalled; the DCLF bound of an agent whose reference
+    /// moved restarts from it.
     fn update_detours(&mut self, t: usize) {
-        for i in 0..self.detours.len() {
+        for &i in &self.local {
             let over = self.detours[i].as_ref().is_some_and(|d| t >= d.until);
             if over {
                 self.detours[i] = None;
@@ -243,18 +295,17 @@ impl<'p> Distributed<'p> {
         }
     }
 
-    /// Every agent's step input at step t, from the estimates received (in parallel).
+    /// Every local agent's step input at step t, from the estimates received (in parallel).
     fn step_inputs(&self, t: usize, states: &[Vec<f64>]) -> Vec<StepInput> {
         let (problem, delay) = (self.problem, self.settings.estimate_delay);
         let (tp, lambda) = (problem.tuning.tp, problem.tuning.lambda);
-        let estimates = &self.estimates;
-        (0..problem.agents.len())
-            .into_par_iter()
-            .map(|i| {
-                let mut targets = received(problem, &self.history, delay, i, t);
+        let (estimates, history, detours, v_prev) = (&self.estimates, &self.history, &self.detours, &self.v_prev);
+        (self.local.par_iter().zip(&self.solvers))
+            .map(|(&i, solver)| {
+                let mut targets = received(problem, history, delay, i, t);
                 let eta = compatibility_bound(problem, i, &states[i], &estimates.states[i], &targets);
-                let reach = neighbour_reaches(problem, &self.history, delay, i);
-                if let Some(d) = &self.detours[i] {
+                let reach = neighbour_reaches(problem, history, delay, i);
+                if let Some(d) = &detours[i] {
                     detour::apply(problem, i, &d.shift, &mut targets);
                 }
                 let mut input = StepInput {
@@ -268,21 +319,21 @@ impl<'p> Distributed<'p> {
                     reach: vec![reach],
                 };
                 // eq. vrho: lambda^Tp v(y(Tp|0)) at t = 0, lambda v(y(Tp|t-1)) after.
-                input.beta[0] = match self.v_prev[i] {
+                input.beta[0] = match v_prev[i] {
                     Some(v) => lambda * v,
-                    None => lambda.powi(tp as i32) * self.solvers[i].terminal_value(0, &input.estimates, &input),
+                    None => lambda.powi(tp as i32) * solver.terminal_value(0, &input.estimates, &input),
                 };
                 input
             })
             .collect()
     }
 
-    /// Every agent solves its program (in parallel), with the faults injected at step t.
+    /// Every local agent solves its program (in parallel), with the faults injected at step t.
     fn solve_all(&mut self, t: usize, inputs: &[StepInput]) {
         let faults = &self.settings.faults;
         (self.solvers.par_iter_mut().zip(self.results.par_iter_mut()).zip(inputs))
-            .enumerate()
-            .for_each(|(i, ((solver, (solution, seconds)), input))| {
+            .zip(&self.local)
+            .for_each(|(((solver, (solution, seconds)), input), &i)| {
                 let start = Instant::now();
                 let fault = faults.iter().find(|f| f.step == t && f.agent == i).map(|f| f.kind);
                 match fault {
@@ -306,13 +357,16 @@ impl<'p> Distributed<'p> {
             });
     }
 
-    /// Each agent's plan: its solution, or (fallback mode) its shifted
-    /// previous plan; `None` when a failure stops the run.
-    fn plans(&mut self, t: usize, states: &[Vec<f64>], inputs: &[StepInput]) -> Option<Vec<Plan>> {
+    /// Each local agent's plan: its solution, or (fallback mode) its shifted
+    /// previous plan; with the other agents' plan reports. `None` when a
+    /// failure (of any agent: the first by index) stops the run.
+    fn plans(&mut self, t: usize, states: &[Vec<f64>], inputs: &[StepInput]) -> Option<(Vec<Plan>, Vec<PlanReport>)> {
         let (problem, settings) = (self.problem, &self.settings);
         let tp = problem.tuning.tp;
-        let mut plans = Vec::with_capacity(problem.agents.len());
-        for (i, (solution, _)) in self.results.iter().enumerate() {
+        let mut plans = Vec::with_capacity(self.local.len());
+        let mut stops = Vec::new();
+        for (li, (solution, _)) in self.results.iter().enumerate() {
+            let i = self.local[li];
             if solution.status.is_usable() {
                 plans.push(Plan {
                     inputs: solution.u[0].clone(),
@@ -321,15 +375,15 @@ impl<'p> Distributed<'p> {
                 });
                 continue;
             }
-            let agent = &problem.agents[i];
             if settings.on_infeasible == OnInfeasible::Stop {
-                self.run.failed(settings, t, &agent.name, &solution.status);
-                return None;
+                stops.push((i, solution.status.clone()));
+                continue;
             }
-            let terminal = self.solvers[i].terminal_value(0, &inputs[i].estimates, &inputs[i]);
+            let agent = &problem.agents[i];
+            let terminal = self.solvers[li].terminal_value(0, &inputs[li].estimates, &inputs[li]);
             let mut shifted = self.estimates.inputs[i].clone();
             let nu = agent.nu();
-            let replaced = safe_first_input(agent, &states[i], &shifted[..nu], &inputs[i], tp);
+            let replaced = safe_first_input(agent, &states[i], &shifted[..nu], &inputs[li], tp);
             if let Some(u) = &replaced {
                 shifted[..nu].copy_from_slice(u);
             }
@@ -341,7 +395,63 @@ impl<'p> Distributed<'p> {
                 terminal,
             });
         }
-        Some(plans)
+        let nx_of = |i: usize| problem.agents[i].nx();
+        let reports: Vec<PlanReport> = match stops.is_empty() {
+            true => (self.local.iter().zip(&plans))
+                .map(|(&i, p)| PlanReport {
+                    agent: i,
+                    terminal: p.states[tp * nx_of(i)..(tp + 1) * nx_of(i)].to_vec(),
+                    stop: None,
+                })
+                .collect(),
+            false => (stops.iter())
+                .map(|(i, status)| PlanReport {
+                    agent: *i,
+                    terminal: Vec::new(),
+                    stop: Some(status.clone()),
+                })
+                .collect(),
+        };
+        let remote = self.exchange.plans(t, &reports);
+        let first_stop = (reports.iter().chain(&remote))
+            .filter_map(|r| r.stop.as_ref().map(|s| (r.agent, s)))
+            .min_by_key(|(i, _)| *i);
+        if let Some((i, status)) = first_stop {
+            let status = status.clone();
+            self.run.failed(settings, t, &problem.agents[i].name, &status);
+            return None;
+        }
+        Some((plans, remote))
+    }
+
+    /// tau_i at the predicted terminal states x*(Tp|t) of this step (eq.
+    /// `unp_revised`), for every local agent (in parallel).
+    fn consensus_inputs(&self, t: usize, plans: &[Plan], remote: &[PlanReport]) -> Vec<Vec<f64>> {
+        let problem = self.problem;
+        let tp = problem.tuning.tp;
+        let (local, estimates) = (&self.local, &self.estimates);
+        // A report that did not come: the terminal state of the last estimate heard.
+        let terminal_of = |j: usize| -> &[f64] {
+            let nx = problem.agents[j].nx();
+            match local.binary_search(&j) {
+                Ok(lj) => &plans[lj].states[tp * nx..(tp + 1) * nx],
+                Err(_) => (remote.iter().find(|r| r.agent == j))
+                    .map_or(&estimates.states[j][tp * nx..(tp + 1) * nx], |r| &r.terminal[..]),
+            }
+        };
+        local
+            .par_iter()
+            .map(|&i| {
+                let others: Vec<Vec<f64>> = problem
+                    .in_edges(i)
+                    .map(|e| match e.from {
+                        Node::Agent(j) => terminal_of(j).to_vec(),
+                        Node::Leader(l) => problem.leaders[l].reference.at((t + tp) as f64 * problem.delta),
+                    })
+                    .collect();
+                consensus(problem, i, terminal_of(i), &others)
+            })
+            .collect()
     }
 }
 
@@ -353,27 +463,6 @@ struct Plan {
     states: Vec<f64>,
     /// The terminal value v reached (v_prev of the next step).
     terminal: f64,
-}
-
-/// tau_i at the predicted terminal states x*(Tp|t) of this step (eq.
-/// `unp_revised`), for every agent (in parallel).
-fn consensus_inputs(problem: &Problem, t: usize, plans: &[Plan]) -> Vec<Vec<f64>> {
-    let tp = problem.tuning.tp;
-    (0..problem.agents.len())
-        .into_par_iter()
-        .map(|i| {
-            let nx = problem.agents[i].nx();
-            let terminal_of = |x: &[f64]| x[tp * nx..(tp + 1) * nx].to_vec();
-            let others: Vec<Vec<f64>> = problem
-                .in_edges(i)
-                .map(|e| match e.from {
-                    Node::Agent(j) => terminal_of(&plans[j].states),
-                    Node::Leader(l) => problem.leaders[l].reference.at((t + tp) as f64 * problem.delta),
-                })
-                .collect();
-            consensus(problem, i, &terminal_of(&plans[i].states), &others)
-        })
-        .collect()
 }
 
 /// Runs DSMPC (`SafetyForm::Dhcbf`) or MPC-DC (`SafetyForm::Distance`) for the problem's steps.

@@ -6,6 +6,7 @@ mod centralized;
 mod clf_cbf;
 pub mod detour;
 pub mod distributed;
+pub mod exchange;
 mod nc_dhcbf;
 
 use crate::problem::Problem;
