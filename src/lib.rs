@@ -11,3 +11,6 @@ pub use dsmpc_runtime::*;
 /// figures (feature `app`, on by default).
 #[cfg(feature = "app")]
 pub use dsmpc_app::*;
+
+#[cfg(feature = "cli")]
+pub mod cli;

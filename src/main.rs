@@ -1,7 +1,8 @@
 //! The `dsmpc` command-line tool.
 
 use clap::{Parser, Subcommand, ValueEnum};
-use dsmpc::{load_scenario, OnInfeasible, Problem, RunSettings};
+use dsmpc::cli::{overridden, InfeasiblePolicy, SolverArgs};
+use dsmpc::{load_scenario, Problem, RunSettings};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -144,14 +145,6 @@ impl Formation {
     }
 }
 
-#[derive(Clone, Copy, ValueEnum)]
-enum InfeasiblePolicy {
-    /// Stop the run at the failing step (as Table 1 reports it).
-    Stop,
-    /// Apply the failing agent's shifted previous plan and go on.
-    Fallback,
-}
-
 #[derive(clap::Args)]
 struct RunArgs {
     /// Scenario file (TOML).
@@ -176,82 +169,6 @@ struct RunArgs {
     /// Output directory.
     #[arg(long)]
     out: PathBuf,
-}
-
-/// How the programs are solved.
-#[derive(clap::Args)]
-struct SolverArgs {
-    /// Real-time iteration: one convex solve per program and step (more only
-    /// while the rollout violates a constraint).
-    #[arg(long)]
-    rti: bool,
-    /// The measured fast solver settings (tolerances 1e-4, no iterative refinement).
-    #[arg(long)]
-    fast: bool,
-    /// Clarabel's gap and feasibility tolerances (default 1e-8).
-    #[arg(long)]
-    tolerance: Option<f64>,
-    /// Stop the convex iteration once an accepted iterate meets the KKT
-    /// conditions to this (relative) tolerance; 0: only on a vanishing step.
-    #[arg(long)]
-    kkt_tolerance: Option<f64>,
-    /// Turn Clarabel's iterative refinement off.
-    #[arg(long)]
-    no_refinement: bool,
-    /// Turn Clarabel's equilibration off (faster on swarms; a failing solve
-    /// is retried equilibrated; see BENCHMARKS.md for its closed-loop effect).
-    #[arg(long)]
-    no_equilibration: bool,
-    /// Decay-rate relaxation of the DHCBF: where no plan meets the obstacle
-    /// barriers, their top psi level may decay faster (h >= 0 still holds).
-    #[arg(long)]
-    relax_decay: bool,
-    /// No deadlock resolution (by default a DSMPC agent that stalls away
-    /// from its target takes a temporary detour of its leader reference).
-    #[arg(long)]
-    no_deadlock_resolution: bool,
-    /// The estimates before the first step: the input-free rollout from x(0)
-    /// (default) or x(0) held at every stage (the paper's literal choice).
-    #[arg(long, value_enum, default_value_t = InitialEstimateArg::Rollout)]
-    initial_estimate: InitialEstimateArg,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum InitialEstimateArg {
-    Rollout,
-    Hold,
-}
-
-impl SolverArgs {
-    fn apply(&self, settings: &mut RunSettings) -> Result<(), String> {
-        settings.iteration.real_time = self.rti;
-        settings.iteration.decay_relaxation = self.relax_decay;
-        settings.deadlock_resolution = !self.no_deadlock_resolution;
-        if self.fast {
-            settings.iteration.conic = dsmpc::ConicSettings::fast();
-        }
-        if let Some(tol) = self.tolerance {
-            let conic = &mut settings.iteration.conic;
-            (conic.tol_gap_abs, conic.tol_gap_rel, conic.tol_feas) = (tol, tol, tol);
-        }
-        if let Some(tol) = self.kkt_tolerance {
-            settings.iteration.kkt_tolerance = tol;
-        }
-        if self.no_refinement {
-            settings.iteration.conic.iterative_refinement = false;
-        }
-        if self.no_equilibration {
-            settings.iteration.conic.equilibrate = false;
-        }
-        settings.initial_estimate = match self.initial_estimate {
-            InitialEstimateArg::Rollout => dsmpc::InitialEstimate::Rollout,
-            InitialEstimateArg::Hold => dsmpc::InitialEstimate::Hold,
-        };
-        settings
-            .iteration
-            .validate()
-            .map_err(|e| format!("solver settings: {e}"))
-    }
 }
 
 #[derive(clap::Args)]
@@ -326,24 +243,6 @@ fn load(path: &Path) -> Result<Problem, String> {
     load_scenario(path, &dsmpc::Catalog::built_in()).map_err(|e| e.to_string())
 }
 
-/// The problem with the command line's `--tp`, `--gamma` and `--steps`,
-/// checked as the problem builder checks them.
-fn overridden(
-    problem: Problem,
-    tp: Option<usize>,
-    gamma: Option<f64>,
-    steps: Option<usize>,
-) -> Result<Problem, String> {
-    let mut tuning = problem.tuning().clone();
-    tuning.tp = tp.unwrap_or(tuning.tp);
-    tuning.gamma = gamma.unwrap_or(tuning.gamma);
-    let problem = problem.with_tuning(tuning).map_err(|e| format!("--tp/--gamma: {e}"))?;
-    Ok(match steps {
-        Some(steps) => problem.with_steps(steps),
-        None => problem,
-    })
-}
-
 fn gen_zoo(out: &Path) -> Result<(), String> {
     output_dir(out)?;
     for (file, scenario) in dsmpc::zoo::zoo_scenarios() {
@@ -390,10 +289,7 @@ fn output_dir(out: &Path) -> Result<(), String> {
 fn run(args: RunArgs) -> Result<(), String> {
     let problem = overridden(load(&args.scenario)?, args.tp, args.gamma, args.steps)?;
     let mut settings = RunSettings {
-        on_infeasible: match args.on_infeasible {
-            InfeasiblePolicy::Stop => OnInfeasible::Stop,
-            InfeasiblePolicy::Fallback => OnInfeasible::Fallback,
-        },
+        on_infeasible: args.on_infeasible.runtime(),
         ..RunSettings::default()
     };
     args.solver.apply(&mut settings)?;

@@ -21,7 +21,7 @@ pub use catalog::Catalog;
 pub use describe::{describe_model, describe_problem};
 pub use plot::{overview_figure, run_figure};
 pub use replay::{write_index, write_replay, IndexEntry};
-pub use report::{run_and_write, write_metrics, write_trajectory};
+pub use report::{run_and_write, write_metrics, write_run, write_trajectory};
 pub use scenario::{
     build as build_scenario, builder as scenario_builder, load as load_scenario, parse as parse_scenario, schema,
     ScenarioError,

@@ -18,14 +18,20 @@ pub fn run_and_write(
 ) -> io::Result<(Run, Metrics)> {
     let run = run_controller(problem, controller, settings);
     let metrics = Metrics::for_controller(problem, &run, controller);
+    write_run(problem, &run, &metrics, out)?;
+    Ok((run, metrics))
+}
+
+/// Writes a run's `metrics.json`, `trajectory.csv`, `run.svg` and
+/// `replay.html` into the directory `out` (made if missing).
+pub fn write_run(problem: &Problem, run: &Run, metrics: &Metrics, out: &Path) -> io::Result<()> {
     let at = |e: io::Error| io::Error::new(e.kind(), format!("{}: {e}", out.display()));
     std::fs::create_dir_all(out).map_err(at)?;
-    write_metrics(&out.join("metrics.json"), &metrics).map_err(at)?;
-    write_trajectory(&out.join("trajectory.csv"), problem, &run).map_err(at)?;
+    write_metrics(&out.join("metrics.json"), metrics).map_err(at)?;
+    write_trajectory(&out.join("trajectory.csv"), problem, run).map_err(at)?;
     let title = format!("{}: {}", problem.name(), metrics.summary());
-    run_figure(&out.join("run.svg"), problem, &run, &title).map_err(|e| at(io::Error::other(e.to_string())))?;
-    write_replay(&out.join("replay.html"), problem, &run, &metrics).map_err(at)?;
-    Ok((run, metrics))
+    run_figure(&out.join("run.svg"), problem, run, &title).map_err(|e| at(io::Error::other(e.to_string())))?;
+    write_replay(&out.join("replay.html"), problem, run, metrics).map_err(at)
 }
 
 /// Writes the metrics as one pretty-printed JSON object.

@@ -46,7 +46,7 @@ pub use problem::{
     Weight,
 };
 pub use program::{Block, ConicSettings, CostEdge, Other, ProgramSpec, SafetyForm, StepInput, TerminalGroup};
-pub use simulation::{node_state, Fallback, Fault, FaultKind, OnInfeasible, Outcome, Run, RunSettings};
+pub use simulation::{node_state, Fallback, Fault, FaultKind, OnInfeasible, Outcome, Run, RunSettings, Timing};
 pub use status::{ConicFailure, ConicStatus, Failure, Group, SolveStatus, StageZeroFinding};
 
 /// Runs DSMPC (the paper's method) on `problem`.

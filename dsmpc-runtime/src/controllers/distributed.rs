@@ -212,6 +212,13 @@ impl<'p> Distributed<'p> {
         &self.local
     }
 
+    /// Ends the loop: closes its exchange; returns the run and what the
+    /// exchange logged.
+    pub fn close(mut self) -> (Run, Vec<String>) {
+        let log = self.exchange.close();
+        (self.run, log)
+    }
+
     /// One round: every local agent solves, applies u*(0|t) and shares its
     /// new estimate. Returns false once the run has stopped.
     pub fn step(&mut self) -> bool {

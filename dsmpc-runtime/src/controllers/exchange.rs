@@ -50,6 +50,12 @@ pub trait Exchange {
     fn plans(&mut self, step: usize, local: &[PlanReport]) -> Vec<PlanReport>;
     /// Sends the loop's new estimates and returns the others'.
     fn estimates(&mut self, step: usize, local: &[EstimateReport]) -> Vec<EstimateReport>;
+    /// Ends the exchange once the loop is done (a transport waits there
+    /// for its peers to finish) and returns what it logged: reports
+    /// rejected, late or missing, peers lost.
+    fn close(&mut self) -> Vec<String> {
+        Vec::new()
+    }
 }
 
 /// The loop runs every agent: there is no one else.

@@ -1,0 +1,176 @@
+//! The launcher: splits a scenario's agents over N agent processes on
+//! loopback, starts them (each listening on its own port and connected to
+//! every earlier one), waits for them within a time bound, and puts their
+//! parts together into the records an in-process run writes.
+
+use crate::options::RunOptions;
+use crate::records::{merge, Part};
+use dsmpc::{Controller, Metrics, Problem, Run};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// `dsmpc-agent launch` (and `dsmpc run --processes N`).
+#[derive(Clone, Debug, clap::Args)]
+pub struct LaunchArgs {
+    #[command(flatten)]
+    pub run: RunOptions,
+    /// Agent processes to start.
+    #[arg(long)]
+    pub processes: usize,
+    /// Output directory: metrics.json, trajectory.csv, run.svg, replay.html,
+    /// and each process's part and log under processes/.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// The whole run's time bound (s): processes still running then are stopped.
+    #[arg(long, default_value_t = 900)]
+    pub timeout_s: u64,
+    /// How long a round waits for the reports it needs (ms).
+    #[arg(long, default_value_t = 10_000)]
+    pub deadline_ms: u64,
+}
+
+/// The agents of each of `processes` processes: contiguous blocks by index.
+pub fn partition(agents: usize, processes: usize) -> Vec<Vec<usize>> {
+    let size = agents.div_ceil(processes);
+    (0..processes)
+        .map(|p| (p * size..((p + 1) * size).min(agents)).collect())
+        .filter(|v: &Vec<usize>| !v.is_empty())
+        .collect()
+}
+
+/// Free loopback ports, one per process (released before the processes bind them).
+fn free_ports(count: usize) -> std::io::Result<Vec<u16>> {
+    let listeners = (0..count)
+        .map(|_| std::net::TcpListener::bind("127.0.0.1:0"))
+        .collect::<std::io::Result<Vec<_>>>()?;
+    listeners.iter().map(|l| Ok(l.local_addr()?.port())).collect()
+}
+
+/// Runs the launcher; returns the run's summary line.
+pub fn launch(args: &LaunchArgs) -> Result<String, String> {
+    let (problem, _) = args.run.load()?;
+    if args.processes == 0 {
+        return Err("--processes: at least 1".into());
+    }
+    if let Some(a) = problem.agents().iter().find(|a| a.name.contains(',')) {
+        return Err(format!(
+            "agent `{}`: a name with a comma cannot be passed to an agent process",
+            a.name
+        ));
+    }
+    let parts = partition(problem.agents().len(), args.processes);
+    let ports = free_ports(parts.len()).map_err(|e| format!("loopback ports: {e}"))?;
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos());
+    let prefix = format!("dsmpc/{}-{nanos}", std::process::id());
+    let exe = std::env::current_exe().map_err(|e| format!("this program's path: {e}"))?;
+    let dirs: Vec<PathBuf> = (0..parts.len())
+        .map(|p| args.out.join("processes").join(p.to_string()))
+        .collect();
+    let mut children: Vec<Child> = Vec::new();
+    for (p, agents) in parts.iter().enumerate() {
+        std::fs::create_dir_all(&dirs[p]).map_err(|e| format!("{}: {e}", dirs[p].display()))?;
+        let log = std::fs::File::create(dirs[p].join("log.txt")).map_err(|e| format!("{}: {e}", dirs[p].display()))?;
+        let names: Vec<&str> = agents.iter().map(|&i| problem.agents()[i].name.as_str()).collect();
+        let mut command = Command::new(&exe);
+        command
+            .arg("agent")
+            .args(args.run.to_args())
+            .args(["--agents", &names.join(",")])
+            .args(["--listen", &format!("tcp/127.0.0.1:{}", ports[p])])
+            .args(["--prefix", &prefix, "--deadline-ms", &args.deadline_ms.to_string()])
+            .arg("--out")
+            .arg(&dirs[p]);
+        for port in &ports[..p] {
+            command.args(["--connect", &format!("tcp/127.0.0.1:{port}")]);
+        }
+        let stderr = log.try_clone().map_err(|e| e.to_string())?;
+        match command.stdout(log).stderr(stderr).stdin(Stdio::null()).spawn() {
+            Ok(child) => children.push(child),
+            Err(e) => {
+                stop_all(&mut children);
+                return Err(format!("starting agent process {p}: {e}"));
+            }
+        }
+    }
+    let failures = wait_all(&mut children, Duration::from_secs(args.timeout_s));
+    if !failures.is_empty() {
+        return Err(format!(
+            "{} (logs under {})",
+            failures.join("; "),
+            args.out.join("processes").display()
+        ));
+    }
+    let parts: Vec<Part> = (dirs.iter())
+        .map(|d| read_part(&d.join("part.bin"), &problem))
+        .collect::<Result<_, _>>()?;
+    write_merged(&problem, &parts, &args.out)
+}
+
+fn read_part(file: &Path, problem: &Problem) -> Result<Part, String> {
+    let bytes = std::fs::read(file).map_err(|e| format!("{}: {e}", file.display()))?;
+    Part::decode(&bytes, problem).map_err(|e| format!("{}: {e}", file.display()))
+}
+
+/// Merges `parts` and writes the run's records into `out`; returns the summary.
+pub fn write_merged(problem: &Problem, parts: &[Part], out: &Path) -> Result<String, String> {
+    let run: Run = merge(problem, parts).map_err(|e| e.to_string())?;
+    let metrics = Metrics::for_controller(problem, &run, Controller::Dsmpc);
+    dsmpc::write_run(problem, &run, &metrics, out).map_err(|e| e.to_string())?;
+    let log: Vec<&String> = parts.iter().flat_map(|p| &p.log).collect();
+    let text: String = log.iter().map(|l| format!("{l}\n")).collect();
+    std::fs::write(out.join("exchange.log"), text).map_err(|e| format!("{}: {e}", out.display()))?;
+    Ok(metrics.summary())
+}
+
+/// `dsmpc-agent merge`: the parts of a run whose processes ran elsewhere.
+pub fn merge_files(options: &RunOptions, files: &[PathBuf], out: &Path) -> Result<String, String> {
+    let (problem, _) = options.load()?;
+    let parts: Vec<Part> = (files.iter())
+        .map(|f| read_part(f, &problem))
+        .collect::<Result<_, _>>()?;
+    write_merged(&problem, &parts, out)
+}
+
+/// Waits for every child until `timeout`; stops the rest then. Returns what failed.
+fn wait_all(children: &mut [Child], timeout: Duration) -> Vec<String> {
+    let start = Instant::now();
+    let mut failures = Vec::new();
+    let mut done = vec![false; children.len()];
+    while done.iter().any(|d| !d) {
+        for (p, child) in children.iter_mut().enumerate() {
+            if done[p] {
+                continue;
+            }
+            match child.try_wait() {
+                Ok(Some(status)) => {
+                    done[p] = true;
+                    if !status.success() {
+                        failures.push(format!("agent process {p} ended with {status}"));
+                    }
+                }
+                Ok(None) => {}
+                Err(e) => {
+                    done[p] = true;
+                    failures.push(format!("agent process {p}: {e}"));
+                }
+            }
+        }
+        if start.elapsed() > timeout {
+            stop_all(children);
+            failures.push(format!("stopped the agent processes after {timeout:?}"));
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    failures
+}
+
+fn stop_all(children: &mut [Child]) {
+    for child in children.iter_mut() {
+        let _ = child.kill();
+        let _ = child.wait();
+    }
+}

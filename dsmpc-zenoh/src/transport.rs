@@ -1,0 +1,495 @@
+//! [`Exchange`] over Zenoh: each agent publishes its reports under
+//! `<prefix>/plan/<agent>` and `<prefix>/estimate/<agent>`, and holds a
+//! liveliness token `<prefix>/alive/<agent>` while it runs.
+//!
+//! A process subscribes to every agent's plan reports (a stop is decided by
+//! all alike) and to the estimates of the agents its agents hear
+//! (`dsmpc::heard_by`). It starts only when every agent's token is up (puts
+//! made before a subscriber is known are lost, so the tokens, declared after
+//! the subscribers, are the start barrier), and it closes only when every
+//! agent has finished (a `<prefix>/done/<agent>` token each), so nobody
+//! leaves while a peer still waits for its last report.
+//!
+//! A received message is checked before it is used: it must decode, be
+//! published under the key of the agent it names, be of the round awaited
+//! (a later one is kept for its round; an earlier one or a second copy is
+//! dropped), have the dimensions of that agent and finite values. What is
+//! rejected, late or missing is logged with the reason; a round waits for
+//! its reports until its deadline, and an agent whose token goes away is
+//! reported lost and no longer awaited.
+
+use crate::wire::{self, Message};
+use dsmpc::{EstimateReport, Exchange, PlanReport, Problem};
+use std::collections::{BTreeMap, BTreeSet, VecDeque};
+use std::sync::mpsc::{channel, Receiver, RecvTimeoutError, Sender};
+use std::time::{Duration, Instant};
+use zenoh::qos::CongestionControl;
+use zenoh::sample::{Sample, SampleKind};
+use zenoh::Wait;
+
+/// Where a process listens and whom it connects to.
+#[derive(Clone, Debug, Default)]
+pub struct Endpoints {
+    /// Zenoh endpoints to listen on, e.g. `tcp/127.0.0.1:7447`.
+    pub listen: Vec<String>,
+    /// Endpoints of other processes to connect to.
+    pub connect: Vec<String>,
+}
+
+/// What the transport needs to know besides the problem.
+#[derive(Clone, Debug)]
+pub struct Link {
+    pub endpoints: Endpoints,
+    /// Key prefix of this run: processes of other runs do not hear it.
+    pub prefix: String,
+    /// How long a round waits for its reports.
+    pub deadline: Duration,
+    /// How long the start waits for every agent to come up.
+    pub start_timeout: Duration,
+}
+
+/// What arrives from the network, in one queue.
+enum Event {
+    Data { key: String, bytes: Vec<u8> },
+    Alive { key: String, up: bool },
+}
+
+/// Why a process could not join its run.
+#[derive(Debug, thiserror::Error)]
+pub enum TransportError {
+    #[error("zenoh: {0}")]
+    Zenoh(String),
+    #[error("agents {0} did not come up within {1:?}")]
+    Start(String, Duration),
+}
+
+fn zenoh_error(e: impl std::fmt::Display) -> TransportError {
+    TransportError::Zenoh(e.to_string())
+}
+
+/// A process's Zenoh session and what it has heard.
+pub struct ZenohExchange<'p> {
+    problem: &'p Problem,
+    link: Link,
+    session: zenoh::Session,
+    events: Receiver<Event>,
+    /// Kept alive for the run: dropping them undeclares them.
+    _subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
+    _tokens: Vec<zenoh::liveliness::LivelinessToken>,
+    local: Vec<usize>,
+    heard: BTreeSet<usize>,
+    /// Events that came during the handshake, to be read first.
+    pending: VecDeque<Event>,
+    /// Messages of rounds not yet awaited, by (kind, step, agent).
+    early: BTreeMap<(u8, usize, usize), Message>,
+    /// Agents whose token went away.
+    lost: BTreeSet<usize>,
+    /// Agents that have finished the run.
+    done: BTreeSet<usize>,
+    /// What was rejected, late, missing or lost, one line each.
+    pub log: Vec<String>,
+}
+
+const PLAN: u8 = 0;
+const ESTIMATE: u8 = 1;
+
+impl<'p> ZenohExchange<'p> {
+    /// Opens the session, subscribes, raises the local agents' tokens and
+    /// waits until every agent of the problem is up.
+    pub fn join(problem: &'p Problem, local: Vec<usize>, link: Link) -> Result<Self, TransportError> {
+        let session = zenoh::open(config(&link.endpoints)?).wait().map_err(zenoh_error)?;
+        let (tx, events) = channel();
+        let heard: BTreeSet<usize> = dsmpc::heard_by(problem, &local).into_iter().collect();
+        let mut subscribers = Vec::new();
+        let data = |tx: &Sender<Event>| {
+            let tx = tx.clone();
+            move |sample: Sample| {
+                let bytes = sample.payload().to_bytes().into_owned();
+                let _ = tx.send(Event::Data {
+                    key: sample.key_expr().as_str().to_string(),
+                    bytes,
+                });
+            }
+        };
+        let prefix = &link.prefix;
+        subscribers.push(
+            (session.declare_subscriber(format!("{prefix}/plan/*")))
+                .callback(data(&tx))
+                .wait()
+                .map_err(zenoh_error)?,
+        );
+        for &j in &heard {
+            subscribers.push(
+                (session.declare_subscriber(format!("{prefix}/estimate/{j}")))
+                    .callback(data(&tx))
+                    .wait()
+                    .map_err(zenoh_error)?,
+            );
+        }
+        // Declared last: a peer that hears on it has our other subscriptions too.
+        subscribers.push(
+            (session.declare_subscriber(format!("{prefix}/ready/*")))
+                .callback(data(&tx))
+                .wait()
+                .map_err(zenoh_error)?,
+        );
+        for kind in ["alive", "done"] {
+            let tokens = tx.clone();
+            subscribers.push(
+                (session.liveliness().declare_subscriber(format!("{prefix}/{kind}/*")))
+                    .history(true)
+                    .callback(move |sample: Sample| {
+                        let _ = tokens.send(Event::Alive {
+                            key: sample.key_expr().as_str().to_string(),
+                            up: sample.kind() == SampleKind::Put,
+                        });
+                    })
+                    .wait()
+                    .map_err(zenoh_error)?,
+            );
+        }
+        let tokens = (local.iter())
+            .map(|i| session.liveliness().declare_token(format!("{prefix}/alive/{i}")).wait())
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(zenoh_error)?;
+        let mut exchange = ZenohExchange {
+            problem,
+            link,
+            session,
+            events,
+            _subscribers: subscribers,
+            _tokens: tokens,
+            local,
+            heard,
+            pending: VecDeque::new(),
+            early: BTreeMap::new(),
+            lost: BTreeSet::new(),
+            done: BTreeSet::new(),
+            log: Vec::new(),
+        };
+        exchange.await_everyone()?;
+        exchange.handshake()?;
+        Ok(exchange)
+    }
+
+    /// After the tokens: every agent says `ready` (with whether it has heard
+    /// every other agent) every 20 ms until every other agent has said it
+    /// heard everyone. Then every route of the run carries messages (a put
+    /// is lost while its subscriber is not yet known where it is made).
+    fn handshake(&mut self) -> Result<(), TransportError> {
+        let n = self.problem.agents().len();
+        let others: BTreeSet<usize> = (0..n).filter(|i| !self.local.contains(i)).collect();
+        let (mut heard, mut heard_all) = (BTreeSet::new(), BTreeSet::new());
+        let until = Instant::now() + self.link.start_timeout;
+        loop {
+            let flag = u8::from(heard.len() == others.len());
+            for &i in &self.local {
+                let key = format!("{}/ready/{i}", self.link.prefix);
+                let put = self.session.put(key, vec![flag]).express(true);
+                put.congestion_control(CongestionControl::Block)
+                    .wait()
+                    .map_err(zenoh_error)?;
+            }
+            if flag == 1 && heard_all.len() == others.len() {
+                return Ok(());
+            }
+            let tick = Instant::now() + Duration::from_millis(20);
+            while let Ok(event) = self.events.recv_timeout(tick.saturating_duration_since(Instant::now())) {
+                match event {
+                    Event::Data { key, bytes } => match self.agent_of(&key, "ready") {
+                        Some(j) if others.contains(&j) => {
+                            heard.insert(j);
+                            if bytes == [1] {
+                                heard_all.insert(j);
+                            }
+                        }
+                        Some(_) => {}
+                        // A faster peer's first report: kept for its round.
+                        None => self.pending.push_back(Event::Data { key, bytes }),
+                    },
+                    Event::Alive { key, up } => self.token(&key, up, 0),
+                }
+            }
+            if Instant::now() > until {
+                let missing: Vec<String> = (others.difference(&heard_all))
+                    .map(|&i| format!("`{}`", self.problem.agents()[i].name))
+                    .collect();
+                return Err(TransportError::Start(missing.join(", "), self.link.start_timeout));
+            }
+        }
+    }
+
+    /// The start barrier: every agent's token seen.
+    fn await_everyone(&mut self) -> Result<(), TransportError> {
+        let n = self.problem.agents().len();
+        let mut up: BTreeSet<usize> = self.local.iter().copied().collect();
+        let until = Instant::now() + self.link.start_timeout;
+        while up.len() < n {
+            let left = until.saturating_duration_since(Instant::now());
+            match self.events.recv_timeout(left) {
+                Ok(Event::Alive { key, up: true }) => {
+                    if let Some(i) = self.agent_of(&key, "alive") {
+                        up.insert(i);
+                    }
+                    self.token(&key, true, 0);
+                }
+                Ok(Event::Alive { .. }) => {}
+                // A faster peer's first messages: kept.
+                Ok(data) => self.pending.push_back(data),
+                Err(_) => {
+                    let missing: Vec<String> = (0..n)
+                        .filter(|i| !up.contains(i))
+                        .map(|i| format!("`{}`", self.problem.agents()[i].name))
+                        .collect();
+                    return Err(TransportError::Start(missing.join(", "), self.link.start_timeout));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Notes an agent's token coming or going: `done` when it has finished,
+    /// lost when its `alive` token goes before that.
+    fn token(&mut self, key: &str, up: bool, step: usize) {
+        if let (Some(j), true) = (self.agent_of(key, "done"), up) {
+            self.done.insert(j);
+        }
+        if let (Some(j), false) = (self.agent_of(key, "alive"), up) {
+            if !self.done.contains(&j) && self.lost.insert(j) {
+                let agent = &self.problem.agents()[j].name;
+                self.log.push(format!(
+                    "step {step}: agent `{agent}` lost (its process left the network)"
+                ));
+            }
+        }
+    }
+
+    /// The agent index at the end of `key` under `<prefix>/<kind>/`.
+    fn agent_of(&self, key: &str, kind: &str) -> Option<usize> {
+        let rest = key.strip_prefix(&self.link.prefix)?.strip_prefix('/')?;
+        let index = rest.strip_prefix(kind)?.strip_prefix('/')?;
+        index.parse().ok().filter(|&i| i < self.problem.agents().len())
+    }
+
+    fn publish(&mut self, kind: &str, agent: usize, message: &Message) {
+        let key = format!("{}/{kind}/{agent}", self.link.prefix);
+        // Express: sent at once, not held back for batching (a round waits for it).
+        let put = self.session.put(key, wire::encode(message)).express(true);
+        if let Err(e) = put.congestion_control(CongestionControl::Block).wait() {
+            self.log.push(format!("could not publish {kind} of agent {agent}: {e}"));
+        }
+    }
+
+    /// A message that names `agent` and has the shape of its reports, or why not.
+    fn check(&self, message: &Message, from_key: usize) -> Result<(), String> {
+        let agent = message.agent();
+        if agent != from_key {
+            return Err(format!(
+                "names agent {agent} but was published under agent {from_key}'s key"
+            ));
+        }
+        let a = &self.problem.agents()[agent];
+        let tp = self.problem.tuning().tp;
+        let (values, expected): (Vec<&Vec<f64>>, Vec<usize>) = match message {
+            Message::Plan { report, .. } if report.stop.is_some() => (Vec::new(), Vec::new()),
+            Message::Plan { report, .. } => (vec![&report.terminal], vec![a.nx()]),
+            Message::Estimate { report, .. } => (
+                vec![&report.states, &report.inputs, &report.applied],
+                vec![(tp + 1) * a.nx(), tp * a.nu(), a.nu()],
+            ),
+        };
+        for (v, n) in values.iter().zip(expected) {
+            if v.len() != n {
+                return Err(format!("a vector of {} values where {n} belong", v.len()));
+            }
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err("non-finite values (NaN or infinite)".into());
+            }
+        }
+        Ok(())
+    }
+
+    /// Waits for the `kind` messages of `step` from `awaited`, until the deadline.
+    fn gather(&mut self, kind: u8, step: usize, awaited: &BTreeSet<usize>) -> Vec<Message> {
+        let mut got: BTreeMap<usize, Message> = BTreeMap::new();
+        let keys: Vec<_> = self
+            .early
+            .range((kind, step, 0)..(kind, step + 1, 0))
+            .map(|(k, _)| *k)
+            .collect();
+        for k in keys {
+            if let Some(m) = self.early.remove(&k) {
+                got.insert(k.2, m);
+            }
+        }
+        let until = Instant::now() + self.link.deadline;
+        let name = if kind == PLAN { "plan" } else { "estimate" };
+        while awaited.iter().any(|j| !got.contains_key(j) && !self.lost.contains(j)) {
+            let event = match self.pending.pop_front() {
+                Some(e) => e,
+                None => match self
+                    .events
+                    .recv_timeout(until.saturating_duration_since(Instant::now()))
+                {
+                    Ok(e) => e,
+                    Err(RecvTimeoutError::Timeout | RecvTimeoutError::Disconnected) => break,
+                },
+            };
+            match event {
+                Event::Alive { key, up } => self.token(&key, up, step),
+                Event::Data { key, bytes } => {
+                    let (kind_of, from) = match (self.agent_of(&key, "plan"), self.agent_of(&key, "estimate")) {
+                        (Some(j), _) => (PLAN, j),
+                        (None, Some(j)) => (ESTIMATE, j),
+                        // The last handshake messages of slower peers.
+                        _ if self.agent_of(&key, "ready").is_some() => continue,
+                        (None, None) => {
+                            self.log.push(format!(
+                                "step {step}: rejected a message on `{key}`: not a key of this run"
+                            ));
+                            continue;
+                        }
+                    };
+                    if self.local.contains(&from) {
+                        // Our own report, back from the subscription to every plan.
+                        continue;
+                    }
+                    let message = match wire::decode(&bytes) {
+                        Ok(m) => m,
+                        Err(e) => {
+                            self.log
+                                .push(format!("step {step}: rejected a message on `{key}`: {e}"));
+                            continue;
+                        }
+                    };
+                    if let Err(why) = self.check(&message, from) {
+                        self.log
+                            .push(format!("step {step}: rejected a message on `{key}`: {why}"));
+                        continue;
+                    }
+                    let at = message.step();
+                    let duplicate = if kind_of == kind && at == step {
+                        got.insert(from, message).is_some()
+                    } else if at > step || (at == step && kind_of > kind) {
+                        self.early.insert((kind_of, at, from), message).is_some()
+                    } else {
+                        self.log
+                            .push(format!("step {step}: dropped a late message on `{key}` of step {at}"));
+                        false
+                    };
+                    if duplicate {
+                        self.log
+                            .push(format!("step {step}: dropped a second copy of `{key}` of step {at}"));
+                    }
+                }
+            }
+        }
+        for j in awaited
+            .iter()
+            .filter(|j| !got.contains_key(j) && !self.lost.contains(j))
+        {
+            let agent = &self.problem.agents()[*j].name;
+            self.log.push(format!(
+                "step {step}: no {name} report of agent `{agent}` within {:?}",
+                self.link.deadline
+            ));
+        }
+        got.into_values().collect()
+    }
+}
+
+impl Exchange for ZenohExchange<'_> {
+    fn plans(&mut self, step: usize, local: &[PlanReport]) -> Vec<PlanReport> {
+        for r in local {
+            let message = Message::Plan {
+                step,
+                report: r.clone(),
+            };
+            self.publish("plan", r.agent, &message);
+        }
+        let awaited: BTreeSet<usize> = (0..self.problem.agents().len())
+            .filter(|i| !self.local.contains(i))
+            .collect();
+        let messages = self.gather(PLAN, step, &awaited);
+        (messages.into_iter())
+            .filter_map(|m| match m {
+                Message::Plan { report, .. } => Some(report),
+                Message::Estimate { .. } => None,
+            })
+            .collect()
+    }
+
+    fn estimates(&mut self, step: usize, local: &[EstimateReport]) -> Vec<EstimateReport> {
+        for r in local {
+            let message = Message::Estimate {
+                step,
+                report: r.clone(),
+            };
+            self.publish("estimate", r.agent, &message);
+        }
+        let awaited = self.heard.clone();
+        let messages = self.gather(ESTIMATE, step, &awaited);
+        (messages.into_iter())
+            .filter_map(|m| match m {
+                Message::Estimate { report, .. } => Some(report),
+                Message::Plan { .. } => None,
+            })
+            .collect()
+    }
+
+    /// The end barrier: raises the local agents' `done` tokens and waits (at
+    /// most the start timeout) for every agent's, then closes the session.
+    fn close(&mut self) -> Vec<String> {
+        let prefix = &self.link.prefix;
+        let done: Vec<_> = (self.local.iter())
+            .filter_map(|i| {
+                self.session
+                    .liveliness()
+                    .declare_token(format!("{prefix}/done/{i}"))
+                    .wait()
+                    .ok()
+            })
+            .collect();
+        self.done.extend(self.local.iter().copied());
+        let (n, until) = (self.problem.agents().len(), Instant::now() + self.link.start_timeout);
+        while self.done.len() + self.lost.len() < n {
+            match self
+                .events
+                .recv_timeout(until.saturating_duration_since(Instant::now()))
+            {
+                Ok(Event::Alive { key, up }) => self.token(&key, up, usize::MAX),
+                Ok(Event::Data { .. }) => {}
+                Err(_) => {
+                    let count = self.done.len();
+                    self.log.push(format!(
+                        "only {count} of {n} agents finished within {:?}",
+                        self.link.start_timeout
+                    ));
+                    break;
+                }
+            }
+        }
+        drop(done);
+        if let Err(e) = self.session.close().wait() {
+            self.log.push(format!("closing the session: {e}"));
+        }
+        std::mem::take(&mut self.log)
+    }
+}
+
+/// Peer mode on the given endpoints only: no multicast scouting, no wait for it.
+fn config(endpoints: &Endpoints) -> Result<zenoh::Config, TransportError> {
+    let mut c = zenoh::Config::default();
+    let list = |v: &[String]| serde_json::to_string(v).map_err(zenoh_error);
+    let settings = [
+        ("mode", "\"peer\"".to_string()),
+        ("listen/endpoints", list(&endpoints.listen)?),
+        ("connect/endpoints", list(&endpoints.connect)?),
+        ("scouting/multicast/enabled", "false".into()),
+        ("scouting/delay", "0".into()),
+    ];
+    for (key, value) in settings {
+        c.insert_json5(key, &value).map_err(zenoh_error)?;
+    }
+    Ok(c)
+}

@@ -1,0 +1,123 @@
+//! Command-line options shared by the `dsmpc` tool and the agent processes
+//! of `dsmpc-zenoh` (feature `cli`): how programs are solved, what a failing
+//! one does, and the scenario's overrides.
+
+use crate::{ConicSettings, InitialEstimate, OnInfeasible, Problem, RunSettings};
+use clap::ValueEnum;
+
+/// What a failing subproblem does.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum InfeasiblePolicy {
+    /// Stop the run at the failing step (as Table 1 reports it).
+    Stop,
+    /// Apply the failing agent's shifted previous plan and go on.
+    Fallback,
+}
+
+impl InfeasiblePolicy {
+    /// The runtime's policy.
+    pub fn runtime(self) -> OnInfeasible {
+        match self {
+            InfeasiblePolicy::Stop => OnInfeasible::Stop,
+            InfeasiblePolicy::Fallback => OnInfeasible::Fallback,
+        }
+    }
+}
+
+/// How the programs are solved.
+#[derive(Clone, Debug, clap::Args)]
+pub struct SolverArgs {
+    /// Real-time iteration: one convex solve per program and step (more only
+    /// while the rollout violates a constraint).
+    #[arg(long)]
+    pub rti: bool,
+    /// The measured fast solver settings (tolerances 1e-4, no iterative refinement).
+    #[arg(long)]
+    pub fast: bool,
+    /// Clarabel's gap and feasibility tolerances (default 1e-8).
+    #[arg(long)]
+    pub tolerance: Option<f64>,
+    /// Stop the convex iteration once an accepted iterate meets the KKT
+    /// conditions to this (relative) tolerance; 0: only on a vanishing step.
+    #[arg(long)]
+    pub kkt_tolerance: Option<f64>,
+    /// Turn Clarabel's iterative refinement off.
+    #[arg(long)]
+    pub no_refinement: bool,
+    /// Turn Clarabel's equilibration off (faster on swarms; a failing solve
+    /// is retried equilibrated; see BENCHMARKS.md for its closed-loop effect).
+    #[arg(long)]
+    pub no_equilibration: bool,
+    /// Decay-rate relaxation of the DHCBF: where no plan meets the obstacle
+    /// barriers, their top psi level may decay faster (h >= 0 still holds).
+    #[arg(long)]
+    pub relax_decay: bool,
+    /// No deadlock resolution (by default a DSMPC agent that stalls away
+    /// from its target takes a temporary detour of its leader reference).
+    #[arg(long)]
+    pub no_deadlock_resolution: bool,
+    /// The estimates before the first step: the input-free rollout from x(0)
+    /// (default) or x(0) held at every stage (the paper's literal choice).
+    #[arg(long, value_enum, default_value_t = InitialEstimateArg::Rollout)]
+    pub initial_estimate: InitialEstimateArg,
+}
+
+/// The estimates before the first step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum InitialEstimateArg {
+    /// The input-free rollout from x(0).
+    Rollout,
+    /// x(0) at every stage.
+    Hold,
+}
+
+impl SolverArgs {
+    /// Puts the options into `settings`, checked.
+    pub fn apply(&self, settings: &mut RunSettings) -> Result<(), String> {
+        settings.iteration.real_time = self.rti;
+        settings.iteration.decay_relaxation = self.relax_decay;
+        settings.deadlock_resolution = !self.no_deadlock_resolution;
+        if self.fast {
+            settings.iteration.conic = ConicSettings::fast();
+        }
+        if let Some(tol) = self.tolerance {
+            let conic = &mut settings.iteration.conic;
+            (conic.tol_gap_abs, conic.tol_gap_rel, conic.tol_feas) = (tol, tol, tol);
+        }
+        if let Some(tol) = self.kkt_tolerance {
+            settings.iteration.kkt_tolerance = tol;
+        }
+        if self.no_refinement {
+            settings.iteration.conic.iterative_refinement = false;
+        }
+        if self.no_equilibration {
+            settings.iteration.conic.equilibrate = false;
+        }
+        settings.initial_estimate = match self.initial_estimate {
+            InitialEstimateArg::Rollout => InitialEstimate::Rollout,
+            InitialEstimateArg::Hold => InitialEstimate::Hold,
+        };
+        settings
+            .iteration
+            .validate()
+            .map_err(|e| format!("solver settings: {e}"))
+    }
+}
+
+/// The problem with the command line's `--tp`, `--gamma` and `--steps`,
+/// checked as the problem builder checks them.
+pub fn overridden(
+    problem: Problem,
+    tp: Option<usize>,
+    gamma: Option<f64>,
+    steps: Option<usize>,
+) -> Result<Problem, String> {
+    let mut tuning = problem.tuning().clone();
+    tuning.tp = tp.unwrap_or(tuning.tp);
+    tuning.gamma = gamma.unwrap_or(tuning.gamma);
+    let problem = problem.with_tuning(tuning).map_err(|e| format!("--tp/--gamma: {e}"))?;
+    Ok(match steps {
+        Some(steps) => problem.with_steps(steps),
+        None => problem,
+    })
+}
