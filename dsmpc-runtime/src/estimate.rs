@@ -59,6 +59,9 @@ pub struct Estimates {
     pub states: Vec<Vec<f64>>,
     /// u_i^a(k|t), k = 0..Tp-1, flattened per agent.
     pub inputs: Vec<Vec<f64>>,
+    /// Rounds since each agent's estimate was made: 0 unless a report of
+    /// another process did not arrive (a stale estimate).
+    pub ages: Vec<usize>,
 }
 
 impl Estimates {
@@ -72,7 +75,8 @@ impl Estimates {
                 InitialEstimate::Rollout => rollout(a, &a.x0, u),
             })
             .collect();
-        Estimates { states, inputs }
+        let ages = vec![0; problem.agents.len()];
+        Estimates { states, inputs, ages }
     }
 
     /// The new estimates of the agents `agents` after applying their plans

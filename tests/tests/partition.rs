@@ -17,8 +17,8 @@ struct Board {
     barrier: Barrier,
 }
 
-/// One partition's view of the board.
-struct Member(Arc<Board>);
+/// One partition's view of the board; `lossy` loses some estimate reports.
+struct Member(Arc<Board>, bool);
 
 /// Posts `local` under `step`, waits for every partition, returns the others' reports.
 fn swap<R: Clone>(
@@ -46,12 +46,18 @@ impl Exchange for Member {
     }
 
     fn estimates(&mut self, step: usize, local: &[EstimateReport]) -> Vec<EstimateReport> {
-        swap(&self.0, &self.0.estimates, step, local, |r| r.agent)
+        let mut heard = swap(&self.0, &self.0.estimates, step, local, |r| r.agent);
+        if self.1 {
+            // A third of the others' reports never arrive.
+            heard.retain(|r| (step + r.agent) % 3 != 0);
+        }
+        heard
     }
 }
 
-/// Runs `problem` split into `parts`, one thread each; returns each part's agents and run.
-fn partitioned(problem: &Problem, settings: &RunSettings, parts: &[Vec<usize>]) -> Vec<(Vec<usize>, Run)> {
+/// Runs `problem` split into `parts`, one thread each (losing reports when
+/// `lossy`); returns each part's agents and run.
+fn partitioned(problem: &Problem, settings: &RunSettings, parts: &[Vec<usize>], lossy: bool) -> Vec<(Vec<usize>, Run)> {
     let board = Arc::new(Board {
         plans: Mutex::default(),
         estimates: Mutex::default(),
@@ -60,7 +66,7 @@ fn partitioned(problem: &Problem, settings: &RunSettings, parts: &[Vec<usize>]) 
     std::thread::scope(|s| {
         let handles: Vec<_> = (parts.iter())
             .map(|local| {
-                let member = Box::new(Member(board.clone()));
+                let member = Box::new(Member(board.clone(), lossy));
                 s.spawn(move || {
                     let mut d = Distributed::partition(problem, SafetyForm::Dhcbf, settings, local.clone(), member);
                     for _ in 0..problem.steps() {
@@ -80,7 +86,7 @@ fn partitioned(problem: &Problem, settings: &RunSettings, parts: &[Vec<usize>]) 
 /// returns the run of the one loop.
 fn assert_same(problem: &Problem, settings: &RunSettings, parts: &[Vec<usize>]) -> Run {
     let whole = dsmpc::run_controller(problem, dsmpc::Controller::Dsmpc, settings);
-    for (local, run) in partitioned(problem, settings, parts) {
+    for (local, run) in partitioned(problem, settings, parts, false) {
         assert_eq!(run.outcome, whole.outcome, "partition {local:?}");
         assert_eq!(run.steps(), whole.steps(), "partition {local:?}");
         for &i in &local {
@@ -131,8 +137,7 @@ fn a_stop_and_fallbacks_are_decided_alike() {
     assert!(went_on.steps() == 80 && !went_on.fallbacks.is_empty());
 }
 
-#[test]
-fn a_swarm_with_avoidance_over_three_partitions_is_bit_identical() {
+fn swarm_of_16() -> Problem {
     let spec = SwarmSpec {
         agents: 16,
         obstacles: 3,
@@ -147,6 +152,12 @@ fn a_swarm_with_avoidance_over_three_partitions_is_bit_identical() {
         .agents()
         .iter()
         .any(|a| a.barriers.iter().any(|b| b.neighbour.is_some())));
+    problem
+}
+
+#[test]
+fn a_swarm_with_avoidance_over_three_partitions_is_bit_identical() {
+    let problem = swarm_of_16();
     let mut rti = RunSettings::default();
     rti.iteration.real_time = true;
     let parts: [Vec<usize>; 3] = [(0..5).collect(), (5..11).collect(), (11..16).collect()];
@@ -162,4 +173,39 @@ fn a_partition_hears_only_its_neighbours() {
     assert_eq!(dsmpc::heard_by(&problem, &[0]), vec![1, 2]);
     assert_eq!(dsmpc::heard_by(&problem, &[1]), Vec::<usize>::new());
     assert_eq!(dsmpc::heard_by(&problem, &[0, 1]), vec![2]);
+}
+
+#[test]
+fn lost_estimate_reports_are_stale_estimates_and_the_guard_keeps_agents_apart() {
+    let problem = swarm_of_16();
+    let mut rti = RunSettings::default();
+    rti.iteration.real_time = true;
+    let parts: [Vec<usize>; 2] = [(0..8).collect(), (8..16).collect()];
+    let runs = partitioned(&problem, &rti, &parts, true);
+    let whole = dsmpc::run_controller(&problem, dsmpc::Controller::Dsmpc, &rti);
+    // Each agent's states from the partition that ran it.
+    let steps = runs.iter().map(|(_, r)| r.steps()).min().unwrap();
+    assert!(steps > 10, "stopped at step {steps}");
+    let state = |t: usize, i: usize| -> &Vec<f64> {
+        let (_, run) = runs.iter().find(|(local, _)| local.contains(&i)).unwrap();
+        &run.states[t][i]
+    };
+    let mut differs = false;
+    for t in 0..=steps {
+        for (i, a) in problem.agents().iter().enumerate() {
+            differs |= t < whole.states.len() && state(t, i) != &whole.states[t][i];
+            for n in a.barriers.iter().filter_map(|b| b.neighbour) {
+                let gap = (a.position_indices().iter())
+                    .map(|&k| (state(t, i)[k] - state(t, n.agent)[k]).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                assert!(
+                    gap >= n.distance - 1e-9,
+                    "step {t}: agents {i} and {} {gap} apart",
+                    n.agent
+                );
+            }
+        }
+    }
+    assert!(differs, "losing reports changed nothing");
 }

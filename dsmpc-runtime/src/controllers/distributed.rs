@@ -63,11 +63,19 @@ pub fn agent_program(problem: &Problem, i: usize, safety: SafetyForm) -> Program
     }
 }
 
-/// Agent j's estimate as the others receive it: `delay` rounds old (or the
-/// oldest kept), advanced by its age (its last state held at the end).
+/// How many rounds old agent j's estimate is as the others receive it:
+/// `delay` rounds (or the oldest kept), plus its age then (stale when a
+/// report did not arrive); and the set it is in.
+fn age_of(history: &VecDeque<Estimates>, delay: usize, j: usize) -> (usize, &Estimates) {
+    let kept = delay.min(history.len() - 1);
+    (kept + history[kept].ages[j], &history[kept])
+}
+
+/// Agent j's estimate as the others receive it, advanced by its age (its
+/// last state held at the end).
 fn delayed(history: &VecDeque<Estimates>, delay: usize, j: usize, nx: usize) -> Vec<f64> {
-    let age = delay.min(history.len() - 1);
-    let x = &history[age].states[j];
+    let (age, estimates) = age_of(history, delay, j);
+    let x = &estimates.states[j];
     let len = x.len() / nx;
     (0..len)
         .flat_map(|k| {
@@ -112,14 +120,14 @@ fn safe_first_input(a: &crate::problem::Agent, x: &[f64], u: &[f64], input: &Ste
 /// The reaches of agent i's neighbours at its guards (`program/guard.rs`), from
 /// the states their estimates were rolled out from, `age` rounds ago.
 fn neighbour_reaches(problem: &Problem, history: &VecDeque<Estimates>, delay: usize, i: usize) -> Vec<Reach> {
-    let age = delay.min(history.len() - 1);
     problem.agents[i]
         .barriers
         .iter()
         .filter_map(|b| b.neighbour.map(|n| (b, n)))
         .map(|(b, n)| {
             let other = &problem.agents[n.agent];
-            let start = &history[age].states[n.agent][..other.nx()];
+            let (age, estimates) = age_of(history, delay, n.agent);
+            let start = &estimates.states[n.agent][..other.nx()];
             crate::guard::of_neighbour(b, other, start, age)
         })
         .collect()
@@ -270,12 +278,21 @@ impl<'p> Distributed<'p> {
                 applied: self.run.inputs[t][i].clone(),
             })
             .collect();
+        // Every other agent's estimate ages a round unless its report comes.
+        for (j, age) in self.estimates.ages.iter_mut().enumerate() {
+            *age = if self.local.binary_search(&j).is_ok() {
+                0
+            } else {
+                *age + 1
+            };
+        }
         for r in self.exchange.estimates(t, &reports) {
             let nx = self.problem.agents[r.agent].nx();
             self.run.states[t + 1][r.agent].copy_from_slice(&r.states[..nx]);
             self.run.inputs[t][r.agent] = r.applied;
             self.estimates.states[r.agent] = r.states;
             self.estimates.inputs[r.agent] = r.inputs;
+            self.estimates.ages[r.agent] = 0;
         }
     }
 
