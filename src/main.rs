@@ -37,6 +37,14 @@ enum Command {
     },
     /// Measures a DSMPC run: step, solve and round times, memory.
     Bench(BenchArgs),
+    /// Runs some agents of a scenario as one process of a run over Zenoh
+    /// (the `dsmpc-agent` program: `dsmpc agent --help` lists its options).
+    #[command(disable_help_flag = true)]
+    Agent {
+        /// The options of `dsmpc-agent agent`.
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        args: Vec<String>,
+    },
     /// Runs DSMPC on every scenario of a directory (the zoo) and writes one table.
     Zoo {
         /// The directory of scenario files.
@@ -166,6 +174,11 @@ struct RunArgs {
     on_infeasible: InfeasiblePolicy,
     #[command(flatten)]
     solver: SolverArgs,
+    /// Run DSMPC's agents in N processes that exchange over Zenoh on
+    /// loopback (the `dsmpc-agent` program, `cargo build --release -p
+    /// dsmpc-zenoh`); the records are those of the in-process run.
+    #[arg(long)]
+    processes: Option<usize>,
     /// Output directory.
     #[arg(long)]
     out: PathBuf,
@@ -229,6 +242,7 @@ fn main() -> ExitCode {
         } => gen_zoo(&out),
         Command::Bench(args) => bench(args),
         Command::Zoo { dir, out, solver } => zoo(&dir, &out, &solver),
+        Command::Agent { args } => agent_program(&["agent".to_string()], &args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -287,6 +301,24 @@ fn output_dir(out: &Path) -> Result<(), String> {
 }
 
 fn run(args: RunArgs) -> Result<(), String> {
+    if args.processes.is_some() {
+        if args.controller != dsmpc::Controller::Dsmpc {
+            return Err("--processes: only DSMPC runs in separate processes".into());
+        }
+        // `dsmpc-agent launch` takes run's options, but the controller.
+        let mut forwarded = Vec::new();
+        let mut raw = std::env::args().skip(2);
+        while let Some(arg) = raw.next() {
+            match arg.as_str() {
+                "--controller" => {
+                    raw.next();
+                }
+                a if a.starts_with("--controller=") => {}
+                _ => forwarded.push(arg),
+            }
+        }
+        return agent_program(&["launch".to_string()], &forwarded);
+    }
     let problem = overridden(load(&args.scenario)?, args.tp, args.gamma, args.steps)?;
     let mut settings = RunSettings {
         on_infeasible: args.on_infeasible.runtime(),
@@ -300,6 +332,29 @@ fn run(args: RunArgs) -> Result<(), String> {
         println!("  cause: {cause}");
     }
     Ok(())
+}
+
+/// Runs the `dsmpc-agent` program (beside this one, else on PATH) with
+/// `command` and `args`; its output is this program's.
+fn agent_program(command: &[String], args: &[String]) -> Result<(), String> {
+    let beside = std::env::current_exe().ok().map(|e| e.with_file_name("dsmpc-agent"));
+    let program = beside
+        .filter(|p| p.exists())
+        .unwrap_or_else(|| PathBuf::from("dsmpc-agent"));
+    let status = std::process::Command::new(&program)
+        .args(command)
+        .args(args)
+        .status()
+        .map_err(|e| {
+            format!(
+                "{}: {e} (agents in separate processes need the dsmpc-agent program: cargo build --release -p dsmpc-zenoh)",
+                program.display()
+            )
+        })?;
+    match status.success() {
+        true => Ok(()),
+        false => Err(format!("dsmpc-agent {}: {status}", command.join(" "))),
+    }
 }
 
 fn table(args: TableArgs) -> Result<(), String> {
