@@ -5,14 +5,8 @@
 //! `dsmpc-agent merge` puts together the parts of processes that ran on
 //! other hosts. `dsmpc agent ...` and `dsmpc run ... --processes N` call it.
 
-mod agent;
-mod launch;
-mod options;
-mod records;
-mod transport;
-mod wire;
-
 use clap::{Parser, Subcommand};
+use dsmpc_zenoh::{agent, launch, options};
 use std::path::PathBuf;
 use std::process::ExitCode;
 

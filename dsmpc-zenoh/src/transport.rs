@@ -12,8 +12,9 @@
 //!
 //! A received message is checked before it is used: it must decode, be
 //! published under the key of the agent it names, be of the round awaited
-//! (a later one is kept for its round; an earlier one or a second copy is
-//! dropped), have the dimensions of that agent and finite values. What is
+//! (one of the next two rounds is kept for its round; an earlier one, a
+//! second copy or one further ahead is dropped), have the dimensions of
+//! that agent and finite values. What is
 //! rejected, late or missing is logged with the reason; a round waits for
 //! its reports until its deadline, and an agent whose token goes away is
 //! reported lost and no longer awaited.
@@ -89,6 +90,10 @@ pub struct ZenohExchange<'p> {
     /// What was rejected, late, missing or lost, one line each.
     pub log: Vec<String>,
 }
+
+/// How many rounds ahead a kept message may be (peers wait for each other
+/// every round, so one is the most a genuine message can be).
+const AHEAD: usize = 2;
 
 const PLAN: u8 = 0;
 const ESTIMATE: u8 = 1;
@@ -368,6 +373,14 @@ impl<'p> ZenohExchange<'p> {
                         continue;
                     }
                     let at = message.step();
+                    if at > step + AHEAD {
+                        // No peer is ever more than a round ahead: keeping it would let
+                        // anyone fill this process's memory.
+                        self.log.push(format!(
+                            "step {step}: rejected a message on `{key}` of step {at}: too far ahead"
+                        ));
+                        continue;
+                    }
                     let duplicate = if kind_of == kind && at == step {
                         got.insert(from, message).is_some()
                     } else if at > step || (at == step && kind_of > kind) {

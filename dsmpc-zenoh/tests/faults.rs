@@ -1,0 +1,234 @@
+//! Faults between agent processes on loopback, each bounded in time and
+//! stopping every process it starts: messages that are malformed, forged
+//! under another agent's key, duplicated or late are rejected with a
+//! logged reason and change nothing; a killed process is reported lost by
+//! the others, which finish the run. (A second copy that arrives while its
+//! round still waits is dropped as such; one that arrives later, as late.)
+
+use dsmpc::{EstimateReport, PlanReport};
+use dsmpc_zenoh::records::Part;
+use dsmpc_zenoh::wire::{encode, Message};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc::channel;
+use std::time::{Duration, Instant};
+use zenoh::Wait;
+
+/// Every test's bound.
+const BOUND: Duration = Duration::from_secs(120);
+
+fn scenario() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenarios/paper-3v.toml")
+}
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+/// Processes of one run, stopped when dropped.
+struct Run {
+    children: Vec<Child>,
+    dirs: Vec<PathBuf>,
+    ports: Vec<u16>,
+    prefix: String,
+}
+
+impl Drop for Run {
+    fn drop(&mut self) {
+        for c in &mut self.children {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+/// Starts one agent process per group of agent names.
+fn start(name: &str, groups: &[&str], deadline_ms: u64) -> Run {
+    let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("zenoh-faults-{name}"));
+    let _ = std::fs::remove_dir_all(&out);
+    let ports: Vec<u16> = groups.iter().map(|_| free_port()).collect();
+    let prefix = format!("dsmpc-test/{name}-{}", std::process::id());
+    let mut run = Run {
+        children: Vec::new(),
+        dirs: Vec::new(),
+        ports: ports.clone(),
+        prefix: prefix.clone(),
+    };
+    for (p, agents) in groups.iter().enumerate() {
+        let dir = out.join(p.to_string());
+        std::fs::create_dir_all(&dir).unwrap();
+        let log = std::fs::File::create(dir.join("log.txt")).unwrap();
+        let mut command = Command::new(env!("CARGO_BIN_EXE_dsmpc-agent"));
+        command
+            .arg("agent")
+            .arg(scenario())
+            .args(["--agents", agents, "--prefix", &prefix])
+            .args(["--listen", &format!("tcp/127.0.0.1:{}", ports[p])])
+            .args(["--deadline-ms", &deadline_ms.to_string(), "--start-timeout-s", "30"])
+            .arg("--out")
+            .arg(&dir);
+        for port in &ports[..p] {
+            command.args(["--connect", &format!("tcp/127.0.0.1:{port}")]);
+        }
+        let err = log.try_clone().unwrap();
+        run.children
+            .push(command.stdout(log).stderr(err).stdin(Stdio::null()).spawn().unwrap());
+        run.dirs.push(dir);
+    }
+    run
+}
+
+/// A Zenoh session of the test itself, connected to every process of `run`.
+fn observer(run: &Run) -> zenoh::Session {
+    let mut c = zenoh::Config::default();
+    let endpoints: Vec<String> = run.ports.iter().map(|p| format!("tcp/127.0.0.1:{p}")).collect();
+    c.insert_json5("mode", "\"peer\"").unwrap();
+    c.insert_json5("connect/endpoints", &serde_json::to_string(&endpoints).unwrap())
+        .unwrap();
+    c.insert_json5("listen/endpoints", "[]").unwrap();
+    c.insert_json5("scouting/multicast/enabled", "false").unwrap();
+    zenoh::open(c).wait().unwrap()
+}
+
+/// Whether every process has ended, by the bound.
+fn ended(run: &mut Run, start: Instant) -> bool {
+    assert!(start.elapsed() < BOUND, "the run took more than {BOUND:?}");
+    run.children.iter_mut().all(|c| c.try_wait().unwrap().is_some())
+}
+
+fn log_of(dir: &Path) -> String {
+    std::fs::read_to_string(dir.join("log.txt")).unwrap_or_default()
+}
+
+#[test]
+fn bad_messages_are_rejected_with_a_reason_and_change_nothing() {
+    let started = Instant::now();
+    let mut run = start("bad", &["1", "2,3"], 10_000);
+    let session = observer(&run);
+    let (tx, seen) = channel::<(String, Vec<u8>)>();
+    let _sub = session
+        .declare_subscriber(format!("{}/**", run.prefix))
+        .callback(move |s| {
+            let _ = tx.send((s.key_expr().as_str().to_string(), s.payload().to_bytes().into_owned()));
+        })
+        .wait()
+        .unwrap();
+    let plan_of_0 = format!("{}/plan/0", run.prefix);
+    // Agent 2 (index 1) is heard by agent 1's process.
+    let estimate_of_1 = format!("{}/estimate/1", run.prefix);
+    let put = |key: &str, bytes: Vec<u8>| session.put(key, bytes).wait().unwrap();
+    let far = 1_000_000;
+    let estimate = |states: Vec<f64>| Message::Estimate {
+        step: far,
+        report: EstimateReport {
+            agent: 1,
+            states,
+            inputs: vec![0.0; 10],
+            applied: vec![0.0; 2],
+        },
+    };
+    let mut kept: Vec<(String, Vec<u8>)> = Vec::new();
+    // What this session has put comes back to it: each message is copied once.
+    let mut copied = std::collections::HashSet::new();
+    while !ended(&mut run, started) {
+        // Every real message twice, and an old one again (late).
+        while let Ok((key, bytes)) = seen.try_recv() {
+            let agents_message = key.contains("/plan/") || key.contains("/estimate/");
+            if agents_message && copied.insert(bytes.clone()) {
+                put(&key, bytes.clone());
+                kept.push((key, bytes));
+            }
+        }
+        if kept.len() > 6 {
+            let (key, bytes) = kept.remove(0);
+            put(&key, bytes);
+        }
+        put(&plan_of_0, b"garbage".to_vec());
+        let mut version = encode(&estimate(vec![0.0; 24]));
+        version[4] = 9;
+        put(&estimate_of_1, version);
+        put(&estimate_of_1, encode(&estimate(vec![f64::NAN; 24])));
+        put(&estimate_of_1, encode(&estimate(vec![0.0; 5])));
+        // Well-formed, but for a round far ahead.
+        put(&estimate_of_1, encode(&estimate(vec![0.0; 24])));
+        let forged = Message::Plan {
+            step: far,
+            report: PlanReport {
+                agent: 1,
+                terminal: vec![0.0; 4],
+                stop: None,
+            },
+        };
+        put(&plan_of_0, encode(&forged));
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    for (p, c) in run.children.iter_mut().enumerate() {
+        assert!(c.wait().unwrap().success(), "process {p}:\n{}", log_of(&run.dirs[p]));
+    }
+    // The records are those of the run without the noise.
+    let problem = dsmpc::load_scenario(&scenario(), &dsmpc::Catalog::built_in()).unwrap();
+    let parts: Vec<Part> = (run.dirs.iter())
+        .map(|d| Part::decode(&std::fs::read(d.join("part.bin")).unwrap(), &problem).unwrap())
+        .collect();
+    let apart = dsmpc_zenoh::records::merge(&problem, &parts).unwrap();
+    let alone = dsmpc::run_controller(&problem, dsmpc::Controller::Dsmpc, &Default::default());
+    assert_eq!(apart.states, alone.states);
+    let logs: String = run.dirs.iter().map(|d| log_of(d)).collect();
+    for reason in [
+        "bad magic",
+        "encoding version 9",
+        "non-finite values",
+        "where 24 belong",
+        "names agent 1 but was published under agent 0's key",
+        "too far ahead",
+        "late message",
+    ] {
+        assert!(
+            logs.contains(reason),
+            "no `{reason}` in the logs:\n{}",
+            &logs[..logs.len().min(3000)]
+        );
+    }
+}
+
+#[test]
+fn a_killed_process_is_reported_and_the_others_finish() {
+    let started = Instant::now();
+    let mut run = start("killed", &["1", "2", "3"], 2_000);
+    let session = observer(&run);
+    // Kill agent 3's process (index 2) once it has reported step 20.
+    let (tx, seen) = channel::<Vec<u8>>();
+    let _sub = session
+        .declare_subscriber(format!("{}/plan/2", run.prefix))
+        .callback(move |s| {
+            let _ = tx.send(s.payload().to_bytes().into_owned());
+        })
+        .wait()
+        .unwrap();
+    loop {
+        assert!(started.elapsed() < BOUND, "agent 3 never reached step 20");
+        let bytes = seen.recv_timeout(BOUND).unwrap();
+        if dsmpc_zenoh::wire::decode(&bytes).is_ok_and(|m| m.step() >= 20) {
+            break;
+        }
+    }
+    run.children[2].kill().unwrap();
+    run.children[2].wait().unwrap();
+    while !ended(&mut run, started) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    for p in 0..2 {
+        let status = run.children[p].wait().unwrap();
+        let log = log_of(&run.dirs[p]);
+        assert!(status.success(), "process {p}:\n{log}");
+        assert!(
+            log.contains("agent `3` lost"),
+            "process {p} did not report agent 3:\n{log}"
+        );
+        assert!(run.dirs[p].join("part.bin").exists());
+    }
+}
