@@ -1,0 +1,86 @@
+//! What the exchange over Zenoh adds to a round: the same DSMPC run in one
+//! process and over N agent processes on loopback, back to back, with the
+//! median and p99 of the round time (a process's round: solving its agents
+//! and waiting for the reports it needs; a step's, the slowest process's).
+//!
+//!   cargo bench -p dsmpc-zenoh --bench rounds
+
+use dsmpc::{Distributed, Problem, RunSettings, SafetyForm};
+use dsmpc_zenoh::records::{merge, Part};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn quantiles(mut v: Vec<f64>) -> (f64, f64) {
+    v.sort_by(f64::total_cmp);
+    let at = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize] * 1e3;
+    (at(0.5), at(0.99))
+}
+
+fn in_process(problem: &Problem, settings: &RunSettings) -> Vec<f64> {
+    let mut d = Distributed::new(problem, SafetyForm::Dhcbf, settings);
+    for _ in 0..problem.steps() {
+        d.step();
+    }
+    d.run.timings.iter().map(|t| t.round).collect()
+}
+
+fn over_processes(problem: &Problem, scenario: &Path, processes: usize, flags: &[&str], out: &Path) -> Vec<f64> {
+    let _ = std::fs::remove_dir_all(out);
+    let status = Command::new(env!("CARGO_BIN_EXE_dsmpc-agent"))
+        .arg("launch")
+        .arg(scenario)
+        .args(flags)
+        .args(["--processes", &processes.to_string(), "--timeout-s", "900"])
+        .arg("--out")
+        .arg(out)
+        .stdout(std::process::Stdio::null())
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let parts: Vec<Part> = (0..processes)
+        .map(|p| {
+            let file = out.join("processes").join(p.to_string()).join("part.bin");
+            Part::decode(&std::fs::read(file).unwrap(), problem).unwrap()
+        })
+        .collect();
+    merge(problem, &parts).unwrap().timings.iter().map(|t| t.round).collect()
+}
+
+fn main() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let out = root.join("target/bench-rounds");
+    std::fs::create_dir_all(&out).unwrap();
+    let swarm = out.join("swarm-1000.toml");
+    let spec = dsmpc::generate::SwarmSpec {
+        agents: 1000,
+        obstacles: 100,
+        seed: 1,
+        tp: 5,
+        steps: 20,
+        formation: dsmpc::generate::Formation::Grid,
+    };
+    std::fs::write(&swarm, dsmpc::generate::swarm(&spec).to_toml()).unwrap();
+    let paper = root.join("scenarios/paper-3v.toml");
+    let cases: [(&str, &Path, usize, &[&str]); 3] = [
+        ("paper-3v, 3 agents", &paper, 3, &[]),
+        ("swarm, 1000 agents, --rti --fast", &swarm, 2, &["--rti", "--fast"]),
+        ("swarm, 1000 agents, --rti --fast", &swarm, 4, &["--rti", "--fast"]),
+    ];
+    println!("| run | processes | steps | in one process: median / p99 (ms) | over Zenoh: median / p99 (ms) | added (median) |");
+    println!("|---|---|---|---|---|---|");
+    for (name, scenario, processes, flags) in cases {
+        let problem = dsmpc::load_scenario(scenario, &dsmpc::Catalog::built_in()).unwrap();
+        let mut settings = RunSettings::default();
+        settings.iteration.real_time = flags.contains(&"--rti");
+        if flags.contains(&"--fast") {
+            settings.iteration.conic = dsmpc::ConicSettings::fast();
+        }
+        let (one, one_p99) = quantiles(in_process(&problem, &settings));
+        let (apart, apart_p99) = quantiles(over_processes(&problem, scenario, processes, flags, &out.join("run")));
+        println!(
+            "| {name} | {processes} | {} | {one:.2} / {one_p99:.2} | {apart:.2} / {apart_p99:.2} | {:+.2} ms |",
+            problem.steps(),
+            apart - one
+        );
+    }
+}
