@@ -179,6 +179,10 @@ struct RunArgs {
     /// dsmpc-zenoh`); the records are those of the in-process run.
     #[arg(long)]
     processes: Option<usize>,
+    /// With --processes: authenticate every link (one random password per
+    /// process in OUT/credentials.txt).
+    #[arg(long, requires = "processes")]
+    authenticate: bool,
     /// Output directory.
     #[arg(long)]
     out: PathBuf,

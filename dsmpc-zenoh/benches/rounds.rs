@@ -43,7 +43,12 @@ fn over_processes(problem: &Problem, scenario: &Path, processes: usize, flags: &
             Part::decode(&std::fs::read(file).unwrap(), problem).unwrap()
         })
         .collect();
-    merge(problem, &parts).unwrap().timings.iter().map(|t| t.round).collect()
+    merge(problem, &parts)
+        .unwrap()
+        .timings
+        .iter()
+        .map(|t| t.round)
+        .collect()
 }
 
 fn main() {

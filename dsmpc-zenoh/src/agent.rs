@@ -4,7 +4,7 @@
 
 use crate::options::RunOptions;
 use crate::records::Part;
-use crate::transport::{Endpoints, Link, ZenohExchange};
+use crate::transport::{credentials, Endpoints, Link, ZenohExchange};
 use dsmpc::{Distributed, SafetyForm};
 use std::path::PathBuf;
 use std::time::Duration;
@@ -32,6 +32,13 @@ pub struct AgentArgs {
     /// How long the start waits for every agent of the scenario (s).
     #[arg(long, default_value_t = 60)]
     pub start_timeout_s: u64,
+    /// Authenticate as this user (feature `auth`), with its password from `--credentials`.
+    #[arg(long, requires = "credentials")]
+    pub user: Option<String>,
+    /// File of the run's users, `user:password` per line: links are accepted
+    /// only from them.
+    #[arg(long, requires = "user")]
+    pub credentials: Option<PathBuf>,
     /// Output directory: part.bin.
     #[arg(long)]
     pub out: PathBuf,
@@ -54,6 +61,10 @@ pub fn run_agent(args: &AgentArgs) -> Result<String, String> {
         endpoints: Endpoints {
             listen: args.listen.clone(),
             connect: args.connect.clone(),
+            credentials: match (&args.user, &args.credentials) {
+                (Some(user), Some(file)) => Some(credentials(file, user)?),
+                _ => None,
+            },
         },
         prefix: args.prefix.clone(),
         deadline: Duration::from_millis(args.deadline_ms),

@@ -28,6 +28,40 @@ pub struct LaunchArgs {
     /// How long a round waits for the reports it needs (ms).
     #[arg(long, default_value_t = 10_000)]
     pub deadline_ms: u64,
+    /// Authenticate every link (feature `auth`): one user per process with a
+    /// random password, in DIR/credentials.txt.
+    #[arg(long)]
+    pub authenticate: bool,
+}
+
+/// A random password: 128 bits from the standard library's randomly keyed hasher.
+fn password() -> String {
+    use std::hash::{BuildHasher, Hasher};
+    let half = || {
+        let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+        h.write_u128(
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_nanos()),
+        );
+        h.finish()
+    };
+    format!("{:016x}{:016x}", half(), half())
+}
+
+/// Writes one `process-<p>:<password>` line per process to `file` (readable by its owner only).
+fn write_credentials(file: &Path, processes: usize) -> Result<(), String> {
+    let text: String = (0..processes)
+        .map(|p| format!("process-{p}:{}\n", password()))
+        .collect();
+    std::fs::write(file, text).map_err(|e| format!("{}: {e}", file.display()))?;
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let owner_only = std::fs::Permissions::from_mode(0o600);
+        std::fs::set_permissions(file, owner_only).map_err(|e| format!("{}: {e}", file.display()))?;
+    }
+    Ok(())
 }
 
 /// The agents of each of `processes` processes: contiguous blocks by index.
@@ -69,6 +103,11 @@ pub fn launch(args: &LaunchArgs) -> Result<String, String> {
     let dirs: Vec<PathBuf> = (0..parts.len())
         .map(|p| args.out.join("processes").join(p.to_string()))
         .collect();
+    let credentials = args.out.join("credentials.txt");
+    if args.authenticate {
+        std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
+        write_credentials(&credentials, parts.len())?;
+    }
     let mut children: Vec<Child> = Vec::new();
     for (p, agents) in parts.iter().enumerate() {
         std::fs::create_dir_all(&dirs[p]).map_err(|e| format!("{}: {e}", dirs[p].display()))?;
@@ -85,6 +124,12 @@ pub fn launch(args: &LaunchArgs) -> Result<String, String> {
             .arg(&dirs[p]);
         for port in &ports[..p] {
             command.args(["--connect", &format!("tcp/127.0.0.1:{port}")]);
+        }
+        if args.authenticate {
+            command
+                .args(["--user", &format!("process-{p}")])
+                .arg("--credentials")
+                .arg(&credentials);
         }
         let stderr = log.try_clone().map_err(|e| e.to_string())?;
         match command.stdout(log).stderr(stderr).stdin(Stdio::null()).spawn() {

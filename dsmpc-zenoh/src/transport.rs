@@ -28,13 +28,24 @@ use zenoh::qos::CongestionControl;
 use zenoh::sample::{Sample, SampleKind};
 use zenoh::Wait;
 
-/// Where a process listens and whom it connects to.
+/// Where a process listens, whom it connects to, and how it proves who it is.
 #[derive(Clone, Debug, Default)]
 pub struct Endpoints {
     /// Zenoh endpoints to listen on, e.g. `tcp/127.0.0.1:7447`.
     pub listen: Vec<String>,
     /// Endpoints of other processes to connect to.
     pub connect: Vec<String>,
+    /// User/password authentication of every link (feature `auth`).
+    pub credentials: Option<Credentials>,
+}
+
+/// This process's user and password, and the file of every user of the run
+/// (`user:password` per line) that links are accepted from.
+#[derive(Clone, Debug)]
+pub struct Credentials {
+    pub user: String,
+    pub password: String,
+    pub dictionary: std::path::PathBuf,
 }
 
 /// What the transport needs to know besides the problem.
@@ -504,5 +515,37 @@ fn config(endpoints: &Endpoints) -> Result<zenoh::Config, TransportError> {
     for (key, value) in settings {
         c.insert_json5(key, &value).map_err(zenoh_error)?;
     }
+    if let Some(cred) = &endpoints.credentials {
+        let json = |v: &str| serde_json::to_string(v).map_err(zenoh_error);
+        let dictionary = cred.dictionary.to_string_lossy();
+        for (key, value) in [
+            ("transport/auth/usrpwd/user", json(&cred.user)?),
+            ("transport/auth/usrpwd/password", json(&cred.password)?),
+            ("transport/auth/usrpwd/dictionary_file", json(&dictionary)?),
+        ] {
+            c.insert_json5(key, &value).map_err(zenoh_error)?;
+        }
+    }
     Ok(c)
+}
+
+/// `user`'s credentials from a `user:password` file, which is also the
+/// dictionary of the users links are accepted from.
+pub fn credentials(file: &std::path::Path, user: &str) -> Result<Credentials, String> {
+    if !cfg!(feature = "auth") {
+        return Err("authentication needs dsmpc-agent built with the `auth` feature".into());
+    }
+    let text = std::fs::read_to_string(file).map_err(|e| format!("{}: {e}", file.display()))?;
+    let password = (text.lines())
+        .find_map(|line| {
+            line.split_once(':')
+                .filter(|(u, _)| *u == user)
+                .map(|(_, p)| p.to_string())
+        })
+        .ok_or_else(|| format!("{}: no line `{user}:PASSWORD`", file.display()))?;
+    Ok(Credentials {
+        user: user.to_string(),
+        password,
+        dictionary: file.to_path_buf(),
+    })
 }

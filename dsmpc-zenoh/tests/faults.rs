@@ -48,6 +48,17 @@ impl Drop for Run {
 
 /// Starts one agent process per group of agent names.
 fn start(name: &str, groups: &[&str], deadline_ms: u64) -> Run {
+    start_with(name, groups, deadline_ms, &vec![None; groups.len()], 300)
+}
+
+/// [`start`], each process with its user and credentials file, if any.
+fn start_with(
+    name: &str,
+    groups: &[&str],
+    deadline_ms: u64,
+    credentials: &[Option<(&str, &Path)>],
+    steps: usize,
+) -> Run {
     let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("zenoh-faults-{name}"));
     let _ = std::fs::remove_dir_all(&out);
     let ports: Vec<u16> = groups.iter().map(|_| free_port()).collect();
@@ -69,10 +80,14 @@ fn start(name: &str, groups: &[&str], deadline_ms: u64) -> Run {
             .args(["--agents", agents, "--prefix", &prefix])
             .args(["--listen", &format!("tcp/127.0.0.1:{}", ports[p])])
             .args(["--deadline-ms", &deadline_ms.to_string(), "--start-timeout-s", "30"])
+            .args(["--steps", &steps.to_string()])
             .arg("--out")
             .arg(&dir);
         for port in &ports[..p] {
             command.args(["--connect", &format!("tcp/127.0.0.1:{port}")]);
+        }
+        if let Some((user, file)) = credentials[p] {
+            command.args(["--user", user]).arg("--credentials").arg(file);
         }
         let err = log.try_clone().unwrap();
         run.children
@@ -82,8 +97,9 @@ fn start(name: &str, groups: &[&str], deadline_ms: u64) -> Run {
     run
 }
 
-/// A Zenoh session of the test itself, connected to every process of `run`.
-fn observer(run: &Run) -> zenoh::Session {
+/// A Zenoh session of the test itself, connected to every process of
+/// `run`, authenticated as `user` with the password in a file, if given.
+fn session_with(run: &Run, credentials: Option<(&str, &Path)>) -> zenoh::Session {
     let mut c = zenoh::Config::default();
     let endpoints: Vec<String> = run.ports.iter().map(|p| format!("tcp/127.0.0.1:{p}")).collect();
     c.insert_json5("mode", "\"peer\"").unwrap();
@@ -91,7 +107,18 @@ fn observer(run: &Run) -> zenoh::Session {
         .unwrap();
     c.insert_json5("listen/endpoints", "[]").unwrap();
     c.insert_json5("scouting/multicast/enabled", "false").unwrap();
+    if let Some((user, password)) = credentials {
+        c.insert_json5("transport/auth/usrpwd/user", &format!("{user:?}"))
+            .unwrap();
+        let password = std::fs::read_to_string(password).unwrap();
+        c.insert_json5("transport/auth/usrpwd/password", &format!("{:?}", password.trim()))
+            .unwrap();
+    }
     zenoh::open(c).wait().unwrap()
+}
+
+fn observer(run: &Run) -> zenoh::Session {
+    session_with(run, None)
 }
 
 /// Whether every process has ended, by the bound.
@@ -231,4 +258,86 @@ fn a_killed_process_is_reported_and_the_others_finish() {
         );
         assert!(run.dirs[p].join("part.bin").exists());
     }
+}
+
+/// Publishes, until `run` ends, estimates of agent `2` (index 1) for the
+/// next two rounds of the run (followed from its plan reports) from a
+/// session with the given credentials (if any): well-formed and finite, so
+/// a run that took one in would change.
+fn forge_estimates(run: &mut Run, started: Instant, credentials: Option<(&str, &Path)>) {
+    let session = session_with(run, credentials);
+    let now = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    let seen = now.clone();
+    let _plans = session
+        .declare_subscriber(format!("{}/plan/*", run.prefix))
+        .callback(move |s| {
+            if let Ok(m) = dsmpc_zenoh::wire::decode(&s.payload().to_bytes()) {
+                seen.fetch_max(m.step(), std::sync::atomic::Ordering::Relaxed);
+            }
+        })
+        .wait()
+        .unwrap();
+    let key = format!("{}/estimate/1", run.prefix);
+    while !ended(run, started) {
+        let step = now.load(std::sync::atomic::Ordering::Relaxed);
+        for step in [step + 1, step + 2] {
+            let forged = Message::Estimate {
+                step,
+                report: EstimateReport {
+                    agent: 1,
+                    states: vec![0.5; 24],
+                    inputs: vec![0.0; 10],
+                    applied: vec![0.0; 2],
+                },
+            };
+            session.put(&key, encode(&forged)).wait().unwrap();
+        }
+        std::thread::sleep(Duration::from_micros(200));
+    }
+}
+
+/// Steps of the runs with a forger: long enough for it to be heard.
+const FORGED_STEPS: usize = 1500;
+
+/// Starts paper-3v over two processes, with `--authenticate`-style
+/// credentials when `authenticated`, forges estimates, and returns whether
+/// the run's states are those of the run without the forger.
+fn run_with_forger(name: &str, authenticated: bool) -> bool {
+    let started = Instant::now();
+    let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("zenoh-faults-{name}-credentials.txt"));
+    std::fs::write(&out, "process-0:secret-zero\nprocess-1:secret-one\n").unwrap();
+    let users = ["process-0", "process-1"];
+    let credentials: Vec<Option<(&str, &Path)>> = (0..2)
+        .map(|p| authenticated.then_some((users[p], out.as_path())))
+        .collect();
+    let mut run = start_with(name, &["1", "2,3"], 10_000, &credentials, FORGED_STEPS);
+    let wrong = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("zenoh-faults-{name}-wrong.txt"));
+    std::fs::write(&wrong, "guess").unwrap();
+    forge_estimates(
+        &mut run,
+        started,
+        authenticated.then_some(("process-0", wrong.as_path())),
+    );
+    for (p, c) in run.children.iter_mut().enumerate() {
+        assert!(c.wait().unwrap().success(), "process {p}:\n{}", log_of(&run.dirs[p]));
+    }
+    let problem = dsmpc::load_scenario(&scenario(), &dsmpc::Catalog::built_in()).unwrap();
+    let problem = problem.with_steps(FORGED_STEPS);
+    let parts: Vec<Part> = (run.dirs.iter())
+        .map(|d| Part::decode(&std::fs::read(d.join("part.bin")).unwrap(), &problem).unwrap())
+        .collect();
+    let apart = dsmpc_zenoh::records::merge(&problem, &parts).unwrap();
+    let alone = dsmpc::run_controller(&problem, dsmpc::Controller::Dsmpc, &Default::default());
+    apart.states == alone.states
+}
+
+#[test]
+fn without_credentials_no_forged_estimate_is_used() {
+    // Without authentication the forger's estimates change the run ...
+    assert!(
+        !run_with_forger("open", false),
+        "the forged estimates changed nothing: the test cannot fail"
+    );
+    // ... with it (and a wrong password) not one gets in.
+    assert!(run_with_forger("closed", true), "a forged estimate was used");
 }
