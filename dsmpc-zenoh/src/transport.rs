@@ -13,7 +13,8 @@
 //! A received message is checked before it is used: it must decode, be
 //! published under the key of the agent it names, be of the round awaited
 //! (one of the next two rounds is kept for its round; an earlier one, a
-//! second copy or one further ahead is dropped), have the dimensions of
+//! second copy (the first to arrive is kept) or one further ahead is
+//! dropped), have the dimensions of
 //! that agent and finite values. What is
 //! rejected, late or missing is logged with the reason; a round waits for
 //! its reports until its deadline, and an agent whose token goes away is
@@ -393,9 +394,9 @@ impl<'p> ZenohExchange<'p> {
                         continue;
                     }
                     let duplicate = if kind_of == kind && at == step {
-                        got.insert(from, message).is_some()
+                        keep_first(&mut got, from, message)
                     } else if at > step || (at == step && kind_of > kind) {
-                        self.early.insert((kind_of, at, from), message).is_some()
+                        keep_first(&mut self.early, (kind_of, at, from), message)
                     } else {
                         self.log
                             .push(format!("step {step}: dropped a late message on `{key}` of step {at}"));
@@ -498,6 +499,17 @@ impl Exchange for ZenohExchange<'_> {
             self.log.push(format!("closing the session: {e}"));
         }
         std::mem::take(&mut self.log)
+    }
+}
+
+/// Keeps the first message under `key`; says whether this one is a second copy.
+fn keep_first<K: Ord>(map: &mut BTreeMap<K, Message>, key: K, message: Message) -> bool {
+    match map.entry(key) {
+        std::collections::btree_map::Entry::Occupied(_) => true,
+        std::collections::btree_map::Entry::Vacant(slot) => {
+            slot.insert(message);
+            false
+        }
     }
 }
 

@@ -100,6 +100,15 @@ fn start_with(
 /// A Zenoh session of the test itself, connected to every process of
 /// `run`, authenticated as `user` with the password in a file, if given.
 fn session_with(run: &Run, credentials: Option<(&str, &Path)>) -> zenoh::Session {
+    // Linked at once, not after a connection retry's back-off: wait until
+    // every process listens.
+    for port in &run.ports {
+        let until = Instant::now() + Duration::from_secs(30);
+        while std::net::TcpStream::connect(("127.0.0.1", *port)).is_err() {
+            assert!(Instant::now() < until, "port {port} never listened");
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
     let mut c = zenoh::Config::default();
     let endpoints: Vec<String> = run.ports.iter().map(|p| format!("tcp/127.0.0.1:{p}")).collect();
     c.insert_json5("mode", "\"peer\"").unwrap();
