@@ -1,7 +1,7 @@
 //! The `dsmpc` command-line tool.
 
 use clap::{Parser, Subcommand, ValueEnum};
-use dsmpc::cli::{overridden, InfeasiblePolicy, SolverArgs};
+use dsmpc::cli::{overridden, RunOptions, SolverArgs};
 use dsmpc::{load_scenario, Problem, RunSettings};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -155,25 +155,11 @@ impl Formation {
 
 #[derive(clap::Args)]
 struct RunArgs {
-    /// Scenario file (TOML).
-    scenario: PathBuf,
+    #[command(flatten)]
+    run: RunOptions,
     /// dsmpc, mpc-dc, nc-dhcbf, clf-cbf, clf-cbf-relaxed or centralized.
     #[arg(long, value_parser = controller, default_value = "dsmpc")]
     controller: dsmpc::Controller,
-    /// Prediction horizon (overrides the scenario).
-    #[arg(long)]
-    tp: Option<usize>,
-    /// Compatibility gain gamma in [0, 1) (overrides the scenario).
-    #[arg(long)]
-    gamma: Option<f64>,
-    /// Number of steps (overrides the scenario).
-    #[arg(long)]
-    steps: Option<usize>,
-    /// What to do when a subproblem fails.
-    #[arg(long, value_enum, default_value = "stop")]
-    on_infeasible: InfeasiblePolicy,
-    #[command(flatten)]
-    solver: SolverArgs,
     /// Run DSMPC's agents in N processes that exchange over Zenoh on
     /// loopback (the `dsmpc-agent` program, `cargo build --release -p
     /// dsmpc-zenoh`); the records are those of the in-process run.
@@ -323,12 +309,7 @@ fn run(args: RunArgs) -> Result<(), String> {
         }
         return agent_program(&["launch".to_string()], &forwarded);
     }
-    let problem = overridden(load(&args.scenario)?, args.tp, args.gamma, args.steps)?;
-    let mut settings = RunSettings {
-        on_infeasible: args.on_infeasible.runtime(),
-        ..RunSettings::default()
-    };
-    args.solver.apply(&mut settings)?;
+    let (problem, settings) = args.run.load()?;
     let (_, metrics) =
         dsmpc::run_and_write(&problem, args.controller, &settings, &args.out).map_err(|e| e.to_string())?;
     println!("{}", metrics.summary());

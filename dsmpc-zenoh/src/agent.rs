@@ -2,9 +2,9 @@
 //! the other processes over Zenoh, and writes its part of the record
 //! (`part.bin`) for the launcher (or `dsmpc-agent merge`) to put together.
 
-use crate::options::RunOptions;
 use crate::records::Part;
 use crate::transport::{credentials, Endpoints, Link, ZenohExchange};
+use dsmpc::cli::RunOptions;
 use dsmpc::{Distributed, SafetyForm};
 use std::path::PathBuf;
 use std::time::Duration;

@@ -3,8 +3,8 @@
 //! every earlier one), waits for them within a time bound, and puts their
 //! parts together into the records an in-process run writes.
 
-use crate::options::RunOptions;
 use crate::records::{merge, Part};
+use dsmpc::cli::RunOptions;
 use dsmpc::{Controller, Metrics, Problem, Run};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};

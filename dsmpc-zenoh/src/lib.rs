@@ -7,7 +7,6 @@
 
 pub mod agent;
 pub mod launch;
-pub mod options;
 pub mod records;
 pub mod transport;
 pub mod wire;

@@ -6,7 +6,8 @@
 //! other hosts. `dsmpc agent ...` and `dsmpc run ... --processes N` call it.
 
 use clap::{Parser, Subcommand};
-use dsmpc_zenoh::{agent, launch, options};
+use dsmpc::cli::RunOptions;
+use dsmpc_zenoh::{agent, launch};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -30,7 +31,7 @@ enum Command {
     /// Puts the parts of a run's processes together into its records.
     Merge {
         #[command(flatten)]
-        run: options::RunOptions,
+        run: RunOptions,
         /// The processes' part.bin files.
         #[arg(long = "part", required = true)]
         parts: Vec<PathBuf>,

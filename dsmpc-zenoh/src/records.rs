@@ -223,52 +223,23 @@ pub fn merge(problem: &Problem, parts: &[Part]) -> Result<Run, MergeError> {
             other.run.steps()
         )));
     }
-    let pick = |t: usize, column: &dyn Fn(&Run, usize, usize) -> Vec<f64>| -> Vec<Vec<f64>> {
-        (0..owner.len()).map(|i| column(&parts[owner[i]].run, t, i)).collect()
-    };
-    let by_agent = |f: fn(&Run) -> &Vec<Vec<f64>>| -> Vec<Vec<f64>> {
-        (0..first.steps())
-            .map(|t| (0..owner.len()).map(|i| f(&parts[owner[i]].run)[t][i]).collect())
-            .collect()
-    };
-    let by_agent_count = |f: fn(&Run) -> &Vec<Vec<usize>>| -> Vec<Vec<usize>> {
-        (0..first.steps())
-            .map(|t| (0..owner.len()).map(|i| f(&parts[owner[i]].run)[t][i]).collect())
-            .collect()
-    };
     let mut fallbacks: Vec<Fallback> = parts.iter().flat_map(|p| p.run.fallbacks.iter().cloned()).collect();
     let index = |name: &str| problem.agents().iter().position(|a| a.name == name);
     fallbacks.sort_by_key(|f| (f.step, index(&f.agent)));
     let mut detours: Vec<(usize, usize)> = parts.iter().flat_map(|p| p.run.detours.iter().copied()).collect();
     detours.sort_unstable();
     Ok(Run {
-        states: (0..=first.steps())
-            .map(|t| pick(t, &|r, t, i| r.states[t][i].clone()))
-            .collect(),
-        inputs: (0..first.steps())
-            .map(|t| pick(t, &|r, t, i| r.inputs[t][i].clone()))
-            .collect(),
-        barrier_values: (0..first.steps())
-            .map(|t| {
-                (0..owner.len())
-                    .map(|i| parts[owner[i]].run.barrier_values[t][i].clone())
-                    .collect()
-            })
-            .collect(),
-        solve_times: by_agent(|r| &r.solve_times),
-        statuses: (0..first.steps())
-            .map(|t| {
-                (0..owner.len())
-                    .map(|i| parts[owner[i]].run.statuses[t][i].clone())
-                    .collect()
-            })
-            .collect(),
-        solves: by_agent_count(|r| &r.solves),
-        ipm_iterations: by_agent_count(|r| &r.ipm_iterations),
-        decay_relaxations: by_agent(|r| &r.decay_relaxations),
-        etas: by_agent(|r| &r.etas),
-        safety_margins: by_agent(|r| &r.safety_margins),
-        compat_margins: by_agent(|r| &r.compat_margins),
+        states: columns(parts, &owner, |r| &r.states),
+        inputs: columns(parts, &owner, |r| &r.inputs),
+        barrier_values: columns(parts, &owner, |r| &r.barrier_values),
+        solve_times: columns(parts, &owner, |r| &r.solve_times),
+        statuses: columns(parts, &owner, |r| &r.statuses),
+        solves: columns(parts, &owner, |r| &r.solves),
+        ipm_iterations: columns(parts, &owner, |r| &r.ipm_iterations),
+        decay_relaxations: columns(parts, &owner, |r| &r.decay_relaxations),
+        etas: columns(parts, &owner, |r| &r.etas),
+        safety_margins: columns(parts, &owner, |r| &r.safety_margins),
+        compat_margins: columns(parts, &owner, |r| &r.compat_margins),
         timings: (0..first.steps())
             .map(|t| Timing {
                 round: parts.iter().map(|p| p.run.timings[t].round).fold(0.0, f64::max),
@@ -282,9 +253,20 @@ pub fn merge(problem: &Problem, parts: &[Part]) -> Result<Run, MergeError> {
             .collect(),
         fallbacks,
         detours,
-        predictions: (0..first.steps())
-            .map(|t| pick(t, &|r, t, i| r.predictions[t][i].clone()))
-            .collect(),
+        predictions: columns(parts, &owner, |r| &r.predictions),
         outcome: first.outcome.clone(),
     })
+}
+
+/// One record of every step (`[t][agent]`), each agent's entry from the
+/// part of the process that ran it (`owner`).
+fn columns<T: Clone>(parts: &[Part], owner: &[usize], field: fn(&Run) -> &Vec<Vec<T>>) -> Vec<Vec<T>> {
+    let steps = field(&parts[0].run).len();
+    (0..steps)
+        .map(|t| {
+            (0..owner.len())
+                .map(|i| field(&parts[owner[i]].run)[t][i].clone())
+                .collect()
+        })
+        .collect()
 }

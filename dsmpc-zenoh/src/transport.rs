@@ -90,6 +90,8 @@ pub struct ZenohExchange<'p> {
     _subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
     _tokens: Vec<zenoh::liveliness::LivelinessToken>,
     local: Vec<usize>,
+    /// Every agent this process does not run, and those whose estimates it hears.
+    others: BTreeSet<usize>,
     heard: BTreeSet<usize>,
     /// Events that came during the handshake, to be read first.
     pending: VecDeque<Event>,
@@ -176,6 +178,7 @@ impl<'p> ZenohExchange<'p> {
             events,
             _subscribers: subscribers,
             _tokens: tokens,
+            others: (0..problem.agents().len()).filter(|i| !local.contains(i)).collect(),
             local,
             heard,
             pending: VecDeque::new(),
@@ -194,8 +197,7 @@ impl<'p> ZenohExchange<'p> {
     /// heard everyone. Then every route of the run carries messages (a put
     /// is lost while its subscriber is not yet known where it is made).
     fn handshake(&mut self) -> Result<(), TransportError> {
-        let n = self.problem.agents().len();
-        let others: BTreeSet<usize> = (0..n).filter(|i| !self.local.contains(i)).collect();
+        let others = self.others.clone();
         let (mut heard, mut heard_all) = (BTreeSet::new(), BTreeSet::new());
         let until = Instant::now() + self.link.start_timeout;
         loop {
@@ -326,6 +328,21 @@ impl<'p> ZenohExchange<'p> {
         Ok(())
     }
 
+    /// Publishes the local agents' `kind` messages of `step` and gathers the
+    /// others' that are awaited: every agent's plans, the heard agents' estimates.
+    fn swap(&mut self, kind: u8, step: usize, local: Vec<Message>) -> Vec<Message> {
+        let name = if kind == PLAN { "plan" } else { "estimate" };
+        for m in &local {
+            self.publish(name, m.agent(), m);
+        }
+        let awaited = if kind == PLAN {
+            self.others.clone()
+        } else {
+            self.heard.clone()
+        };
+        self.gather(kind, step, &awaited)
+    }
+
     /// Waits for the `kind` messages of `step` from `awaited`, until the deadline.
     fn gather(&mut self, kind: u8, step: usize, awaited: &BTreeSet<usize>) -> Vec<Message> {
         let mut got: BTreeMap<usize, Message> = BTreeMap::new();
@@ -425,18 +442,12 @@ impl<'p> ZenohExchange<'p> {
 
 impl Exchange for ZenohExchange<'_> {
     fn plans(&mut self, step: usize, local: &[PlanReport]) -> Vec<PlanReport> {
-        for r in local {
-            let message = Message::Plan {
-                step,
-                report: r.clone(),
-            };
-            self.publish("plan", r.agent, &message);
-        }
-        let awaited: BTreeSet<usize> = (0..self.problem.agents().len())
-            .filter(|i| !self.local.contains(i))
-            .collect();
-        let messages = self.gather(PLAN, step, &awaited);
-        (messages.into_iter())
+        let sent = local.iter().map(|r| Message::Plan {
+            step,
+            report: r.clone(),
+        });
+        let got = self.swap(PLAN, step, sent.collect());
+        (got.into_iter())
             .filter_map(|m| match m {
                 Message::Plan { report, .. } => Some(report),
                 Message::Estimate { .. } => None,
@@ -445,16 +456,12 @@ impl Exchange for ZenohExchange<'_> {
     }
 
     fn estimates(&mut self, step: usize, local: &[EstimateReport]) -> Vec<EstimateReport> {
-        for r in local {
-            let message = Message::Estimate {
-                step,
-                report: r.clone(),
-            };
-            self.publish("estimate", r.agent, &message);
-        }
-        let awaited = self.heard.clone();
-        let messages = self.gather(ESTIMATE, step, &awaited);
-        (messages.into_iter())
+        let sent = local.iter().map(|r| Message::Estimate {
+            step,
+            report: r.clone(),
+        });
+        let got = self.swap(ESTIMATE, step, sent.collect());
+        (got.into_iter())
             .filter_map(|m| match m {
                 Message::Estimate { report, .. } => Some(report),
                 Message::Plan { .. } => None,

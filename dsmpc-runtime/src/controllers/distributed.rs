@@ -270,6 +270,10 @@ impl<'p> Distributed<'p> {
     /// Shares the local agents' new estimates and takes in the others'
     /// (their states and applied inputs go into the record).
     fn hear_estimates(&mut self, t: usize) {
+        if self.local.len() == self.problem.agents.len() {
+            // No other agent to tell or to hear: no copies of every estimate.
+            return;
+        }
         let reports: Vec<EstimateReport> = (self.local.iter())
             .map(|&i| EstimateReport {
                 agent: i,
