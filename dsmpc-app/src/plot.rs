@@ -166,8 +166,11 @@ fn draw_plane(area: &DrawingArea<SVGBackend, Shift>, problem: &Problem, run: &Ru
     Ok(())
 }
 
+/// Points (time, value) of one curve.
+type Curve = Vec<(f64, f64)>;
+
 /// Time series of a run: smallest barrier value h and largest formation error.
-fn series(problem: &Problem, run: &Run) -> (Vec<(f64, f64)>, Vec<(f64, f64)>) {
+fn series(problem: &Problem, run: &Run) -> (Curve, Curve) {
     let mut barrier = Vec::new();
     let mut formation = Vec::new();
     for t in 0..run.states.len() {

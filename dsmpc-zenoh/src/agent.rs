@@ -32,13 +32,18 @@ pub struct AgentArgs {
     /// How long the start waits for every agent of the scenario (s).
     #[arg(long, default_value_t = 60)]
     pub start_timeout_s: u64,
-    /// Authenticate as this user (feature `auth`), with its password from `--credentials`.
-    #[arg(long, requires = "credentials")]
+    /// Authenticate as this user (feature `auth`), with its password from
+    /// `--credentials`; it must own `--agents` in `--owners`.
+    #[arg(long, requires_all = ["credentials", "owners"])]
     pub user: Option<String>,
     /// File of the run's users, `user:password` per line: links are accepted
     /// only from them.
     #[arg(long, requires = "user")]
     pub credentials: Option<PathBuf>,
+    /// Which agents each user of the run speaks for (TOML, `user = ["agent", ...]`):
+    /// what arrives under another agent's key from a user is dropped.
+    #[arg(long, requires = "user")]
+    pub owners: Option<PathBuf>,
     /// Output directory: part.bin.
     #[arg(long)]
     pub out: PathBuf,
@@ -61,8 +66,8 @@ pub fn run_agent(args: &AgentArgs) -> Result<String, String> {
         endpoints: Endpoints {
             listen: args.listen.clone(),
             connect: args.connect.clone(),
-            credentials: match (&args.user, &args.credentials) {
-                (Some(user), Some(file)) => Some(credentials(file, user)?),
+            credentials: match (&args.user, &args.credentials, &args.owners) {
+                (Some(user), Some(file), Some(owners)) => Some(credentials(file, user, owners, &problem, &local)?),
                 _ => None,
             },
         },

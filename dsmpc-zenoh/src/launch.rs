@@ -3,6 +3,7 @@
 //! every earlier one), waits for them within a time bound, and puts their
 //! parts together into the records an in-process run writes.
 
+use crate::owners::Owners;
 use crate::records::{merge, Part};
 use dsmpc::cli::RunOptions;
 use dsmpc::{Controller, Metrics, Problem, Run};
@@ -29,7 +30,8 @@ pub struct LaunchArgs {
     #[arg(long, default_value_t = 10_000)]
     pub deadline_ms: u64,
     /// Authenticate every link (feature `auth`): one user per process with a
-    /// random password, in DIR/credentials.txt.
+    /// random password, in DIR/credentials.txt, speaking only for its agents
+    /// (DIR/owners.toml).
     #[arg(long)]
     pub authenticate: bool,
 }
@@ -49,10 +51,15 @@ fn password() -> String {
     format!("{:016x}{:016x}", half(), half())
 }
 
+/// The user of process `p` of an authenticated launch.
+fn user(p: usize) -> String {
+    format!("process-{p}")
+}
+
 /// Writes one `process-<p>:<password>` line per process to `file` (readable by its owner only).
 fn write_credentials(file: &Path, processes: usize) -> Result<(), String> {
     let text: String = (0..processes)
-        .map(|p| format!("process-{p}:{}\n", password()))
+        .map(|p| format!("{}:{}\n", user(p), password()))
         .collect();
     std::fs::write(file, text).map_err(|e| format!("{}: {e}", file.display()))?;
     #[cfg(unix)]
@@ -103,10 +110,13 @@ pub fn launch(args: &LaunchArgs) -> Result<String, String> {
     let dirs: Vec<PathBuf> = (0..parts.len())
         .map(|p| args.out.join("processes").join(p.to_string()))
         .collect();
-    let credentials = args.out.join("credentials.txt");
+    let (credentials, owners) = (args.out.join("credentials.txt"), args.out.join("owners.toml"));
     if args.authenticate {
         std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
         write_credentials(&credentials, parts.len())?;
+        let by_user = (parts.iter().enumerate()).map(|(p, agents)| (user(p), agents.clone()));
+        let text = Owners::new(by_user.collect()).to_toml(&problem);
+        std::fs::write(&owners, text).map_err(|e| format!("{}: {e}", owners.display()))?;
     }
     let mut children: Vec<Child> = Vec::new();
     for (p, agents) in parts.iter().enumerate() {
@@ -127,9 +137,10 @@ pub fn launch(args: &LaunchArgs) -> Result<String, String> {
         }
         if args.authenticate {
             command
-                .args(["--user", &format!("process-{p}")])
+                .args(["--user", &user(p)])
                 .arg("--credentials")
                 .arg(&credentials);
+            command.arg("--owners").arg(&owners);
         }
         let stderr = log.try_clone().map_err(|e| e.to_string())?;
         match command.stdout(log).stderr(stderr).stdin(Stdio::null()).spawn() {

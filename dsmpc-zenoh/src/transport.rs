@@ -20,6 +20,7 @@
 //! its reports until its deadline, and an agent whose token goes away is
 //! reported lost and no longer awaited.
 
+use crate::owners::Owners;
 use crate::wire::{self, Message};
 use dsmpc::{EstimateReport, Exchange, PlanReport, Problem};
 use std::collections::{BTreeMap, BTreeSet, VecDeque};
@@ -40,13 +41,17 @@ pub struct Endpoints {
     pub credentials: Option<Credentials>,
 }
 
-/// This process's user and password, and the file of every user of the run
-/// (`user:password` per line) that links are accepted from.
+/// This process's user and password, the file of every user of the run
+/// (`user:password` per line) that links are accepted from, and which
+/// agents each of them may speak for.
 #[derive(Clone, Debug)]
 pub struct Credentials {
     pub user: String,
     pub password: String,
     pub dictionary: std::path::PathBuf,
+    /// The users of the dictionary.
+    pub users: BTreeSet<String>,
+    pub owners: Owners,
 }
 
 /// What the transport needs to know besides the problem.
@@ -116,7 +121,8 @@ impl<'p> ZenohExchange<'p> {
     /// Opens the session, subscribes, raises the local agents' tokens and
     /// waits until every agent of the problem is up.
     pub fn join(problem: &'p Problem, local: Vec<usize>, link: Link) -> Result<Self, TransportError> {
-        let session = zenoh::open(config(&link.endpoints)?).wait().map_err(zenoh_error)?;
+        let config = config(&link.endpoints, &link.prefix, problem.agents().len())?;
+        let session = zenoh::open(config).wait().map_err(zenoh_error)?;
         let (tx, events) = channel();
         let heard: BTreeSet<usize> = dsmpc::heard_by(problem, &local).into_iter().collect();
         let mut subscribers = Vec::new();
@@ -520,8 +526,9 @@ fn keep_first<K: Ord>(map: &mut BTreeMap<K, Message>, key: K, message: Message) 
     }
 }
 
-/// Peer mode on the given endpoints only: no multicast scouting, no wait for it.
-fn config(endpoints: &Endpoints) -> Result<zenoh::Config, TransportError> {
+/// Peer mode on the given endpoints only: no multicast scouting, no wait
+/// for it; with credentials, authenticated links and the owners' access control.
+fn config(endpoints: &Endpoints, prefix: &str, agents: usize) -> Result<zenoh::Config, TransportError> {
     let mut c = zenoh::Config::default();
     let list = |v: &[String]| serde_json::to_string(v).map_err(zenoh_error);
     let settings = [
@@ -544,27 +551,47 @@ fn config(endpoints: &Endpoints) -> Result<zenoh::Config, TransportError> {
         ] {
             c.insert_json5(key, &value).map_err(zenoh_error)?;
         }
+        let acl = cred.owners.access_control(prefix, agents, &cred.users);
+        c.insert_json5("access_control", &acl.to_string())
+            .map_err(zenoh_error)?;
     }
     Ok(c)
 }
 
 /// `user`'s credentials from a `user:password` file, which is also the
-/// dictionary of the users links are accepted from.
-pub fn credentials(file: &std::path::Path, user: &str) -> Result<Credentials, String> {
+/// dictionary of the users links are accepted from, with what each user
+/// owns read from `owners` (see [`crate::owners`]); `local` must be `user`'s.
+pub fn credentials(
+    file: &std::path::Path,
+    user: &str,
+    owners: &std::path::Path,
+    problem: &Problem,
+    local: &[usize],
+) -> Result<Credentials, String> {
     if !cfg!(feature = "auth") {
         return Err("authentication needs dsmpc-agent built with the `auth` feature".into());
     }
     let text = std::fs::read_to_string(file).map_err(|e| format!("{}: {e}", file.display()))?;
-    let password = (text.lines())
-        .find_map(|line| {
-            line.split_once(':')
-                .filter(|(u, _)| *u == user)
-                .map(|(_, p)| p.to_string())
-        })
-        .ok_or_else(|| format!("{}: no line `{user}:PASSWORD`", file.display()))?;
+    // As Zenoh reads the dictionary: up to the first `:`, trimmed.
+    let entries: BTreeMap<String, String> = (text.lines())
+        .filter_map(|line| line.split_once(':'))
+        .map(|(u, p)| (u.trim().to_string(), p.trim().to_string()))
+        .collect();
+    let password =
+        (entries.get(user).cloned()).ok_or_else(|| format!("{}: no line `{user}:PASSWORD`", file.display()))?;
+    let users: BTreeSet<String> = entries.into_keys().collect();
+    let owners = Owners::read(owners, problem, &users)?;
+    if let Some(&i) = local.iter().find(|i| !owners.of(user).contains(i)) {
+        return Err(format!(
+            "--agents: user `{user}` does not own agent `{}` in the owners file",
+            problem.agents()[i].name
+        ));
+    }
     Ok(Credentials {
         user: user.to_string(),
         password,
         dictionary: file.to_path_buf(),
+        users,
+        owners,
     })
 }

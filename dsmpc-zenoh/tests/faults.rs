@@ -51,14 +51,11 @@ fn start(name: &str, groups: &[&str], deadline_ms: u64) -> Run {
     start_with(name, groups, deadline_ms, &vec![None; groups.len()], 300)
 }
 
-/// [`start`], each process with its user and credentials file, if any.
-fn start_with(
-    name: &str,
-    groups: &[&str],
-    deadline_ms: u64,
-    credentials: &[Option<(&str, &Path)>],
-    steps: usize,
-) -> Run {
+/// A process's user, its credentials file and the run's owners file.
+type Login<'a> = (&'a str, &'a Path, &'a Path);
+
+/// [`start`], each process with its login, if any.
+fn start_with(name: &str, groups: &[&str], deadline_ms: u64, logins: &[Option<Login>], steps: usize) -> Run {
     let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("zenoh-faults-{name}"));
     let _ = std::fs::remove_dir_all(&out);
     let ports: Vec<u16> = groups.iter().map(|_| free_port()).collect();
@@ -86,8 +83,9 @@ fn start_with(
         for port in &ports[..p] {
             command.args(["--connect", &format!("tcp/127.0.0.1:{port}")]);
         }
-        if let Some((user, file)) = credentials[p] {
-            command.args(["--user", user]).arg("--credentials").arg(file);
+        if let Some((user, credentials, owners)) = logins[p] {
+            command.args(["--user", user]).arg("--credentials").arg(credentials);
+            command.arg("--owners").arg(owners);
         }
         let err = log.try_clone().unwrap();
         run.children
@@ -271,8 +269,8 @@ fn a_killed_process_is_reported_and_the_others_finish() {
 
 /// Publishes, until `run` ends, estimates of agent `2` (index 1) for the
 /// next two rounds of the run (followed from its plan reports) from a
-/// session with the given credentials (if any): well-formed and finite, so
-/// a run that took one in would change.
+/// session with the given user and password file (if any): well-formed and
+/// finite, so a run that took one in would change.
 fn forge_estimates(run: &mut Run, started: Instant, credentials: Option<(&str, &Path)>) {
     let session = session_with(run, credentials);
     let now = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
@@ -308,25 +306,41 @@ fn forge_estimates(run: &mut Run, started: Instant, credentials: Option<(&str, &
 /// Steps of the runs with a forger: long enough for it to be heard.
 const FORGED_STEPS: usize = 1500;
 
-/// Starts paper-3v over two processes, with `--authenticate`-style
-/// credentials when `authenticated`, forges estimates, and returns whether
-/// the run's states are those of the run without the forger.
-fn run_with_forger(name: &str, authenticated: bool) -> bool {
+/// Who forges agent `2`'s estimates.
+#[derive(Clone, Copy, PartialEq)]
+enum Forger {
+    /// A session of a run without authentication.
+    Open,
+    /// A session with a wrong password for a user of an authenticated run.
+    WrongPassword,
+    /// The user of the process that runs agent `1`, with its password.
+    Impostor,
+}
+
+/// Starts paper-3v over two processes (agent `1`; agents `2`, `3`), with
+/// `--authenticate`-style credentials and owners unless the forger is
+/// `Open`, forges estimates, and returns whether the run's states are those
+/// of the run without the forger.
+fn run_with_forger(name: &str, forger: Forger) -> bool {
     let started = Instant::now();
-    let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("zenoh-faults-{name}-credentials.txt"));
-    std::fs::write(&out, "process-0:secret-zero\nprocess-1:secret-one\n").unwrap();
+    let file = |what: &str, text: &str| {
+        let path = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("zenoh-faults-{name}-{what}"));
+        std::fs::write(&path, text).unwrap();
+        path
+    };
+    let credentials = file("credentials.txt", "process-0:secret-zero\nprocess-1:secret-one\n");
+    let owners = file("owners.toml", "process-0 = [\"1\"]\nprocess-1 = [\"2\", \"3\"]\n");
     let users = ["process-0", "process-1"];
-    let credentials: Vec<Option<(&str, &Path)>> = (0..2)
-        .map(|p| authenticated.then_some((users[p], out.as_path())))
+    let logins: Vec<Option<Login>> = (0..2)
+        .map(|p| (forger != Forger::Open).then_some((users[p], credentials.as_path(), owners.as_path())))
         .collect();
-    let mut run = start_with(name, &["1", "2,3"], 10_000, &credentials, FORGED_STEPS);
-    let wrong = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("zenoh-faults-{name}-wrong.txt"));
-    std::fs::write(&wrong, "guess").unwrap();
-    forge_estimates(
-        &mut run,
-        started,
-        authenticated.then_some(("process-0", wrong.as_path())),
-    );
+    let mut run = start_with(name, &["1", "2,3"], 10_000, &logins, FORGED_STEPS);
+    let password = match forger {
+        Forger::Open => None,
+        Forger::WrongPassword => Some(file("password", "guess")),
+        Forger::Impostor => Some(file("password", "secret-zero")),
+    };
+    forge_estimates(&mut run, started, password.as_deref().map(|p| ("process-0", p)));
     for (p, c) in run.children.iter_mut().enumerate() {
         assert!(c.wait().unwrap().success(), "process {p}:\n{}", log_of(&run.dirs[p]));
     }
@@ -344,9 +358,21 @@ fn run_with_forger(name: &str, authenticated: bool) -> bool {
 fn without_credentials_no_forged_estimate_is_used() {
     // Without authentication the forger's estimates change the run ...
     assert!(
-        !run_with_forger("open", false),
+        !run_with_forger("open", Forger::Open),
         "the forged estimates changed nothing: the test cannot fail"
     );
     // ... with it (and a wrong password) not one gets in.
-    assert!(run_with_forger("closed", true), "a forged estimate was used");
+    assert!(
+        run_with_forger("closed", Forger::WrongPassword),
+        "a forged estimate was used"
+    );
+}
+
+#[test]
+fn a_user_of_the_run_cannot_speak_for_another_users_agent() {
+    // Linked with valid credentials, but agent `2` belongs to the other user.
+    assert!(
+        run_with_forger("impostor", Forger::Impostor),
+        "an estimate published by the owner of another agent was used"
+    );
 }
