@@ -130,7 +130,9 @@ mod tests {
     }
 
     fn read(text: &str) -> Result<Owners, String> {
-        let file = std::env::temp_dir().join(format!("dsmpc-owners-{}-{:x}.toml", std::process::id(), text.len()));
+        static FILES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let n = FILES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let file = std::env::temp_dir().join(format!("dsmpc-owners-{}-{n}.toml", std::process::id()));
         std::fs::write(&file, text).unwrap();
         let users = ["a", "b", "c"].map(String::from).into_iter().collect();
         let result = Owners::read(&file, &paper_3v(), &users);

@@ -12,13 +12,13 @@
 //!
 //! A received message is checked before it is used: it must decode, be
 //! published under the key of the agent it names, be of the round awaited
-//! (one of the next two rounds is kept for its round; an earlier one, a
-//! second copy (the first to arrive is kept) or one further ahead is
-//! dropped), have the dimensions of
-//! that agent and finite values. What is
-//! rejected, late or missing is logged with the reason; a round waits for
-//! its reports until its deadline, and an agent whose token goes away is
-//! reported lost and no longer awaited.
+//! (one of the next [`AHEAD`] rounds is kept for its round, so a process
+//! that fell behind catches up; an earlier one, a second copy (the first to
+//! arrive is kept) or one further ahead is dropped), have the dimensions of
+//! that agent and finite values. What is rejected, late or missing is
+//! logged with the reason; a round waits for its reports until its
+//! deadline (a report missing then is a stale estimate), and an agent whose
+//! token goes away is reported lost and no longer awaited.
 
 use crate::owners::Owners;
 use crate::wire::{self, Message};
@@ -110,9 +110,13 @@ pub struct ZenohExchange<'p> {
     pub log: Vec<String>,
 }
 
-/// How many rounds ahead a kept message may be (peers wait for each other
-/// every round, so one is the most a genuine message can be).
-const AHEAD: usize = 2;
+/// How many rounds ahead a kept message may be. Peers that hear each other
+/// in time are at most a round apart; a process that stalled (or whose
+/// messages were late) finds the others up to (stall / deadline) rounds
+/// ahead, and with their messages of those rounds kept it runs through them
+/// without waiting and catches up. Bounded, so that nobody can fill this
+/// process's memory: at most `AHEAD` rounds of two messages per agent.
+const AHEAD: usize = 32;
 
 const PLAN: u8 = 0;
 const ESTIMATE: u8 = 1;
@@ -409,8 +413,6 @@ impl<'p> ZenohExchange<'p> {
                     }
                     let at = message.step();
                     if at > step + AHEAD {
-                        // No peer is ever more than a round ahead: keeping it would let
-                        // anyone fill this process's memory.
                         self.log.push(format!(
                             "step {step}: rejected a message on `{key}` of step {at}: too far ahead"
                         ));

@@ -48,14 +48,22 @@ impl Drop for Run {
 
 /// Starts one agent process per group of agent names.
 fn start(name: &str, groups: &[&str], deadline_ms: u64) -> Run {
-    start_with(name, groups, deadline_ms, &vec![None; groups.len()], 300)
+    start_with(name, &scenario(), groups, deadline_ms, &vec![None; groups.len()], &[])
 }
 
 /// A process's user, its credentials file and the run's owners file.
 type Login<'a> = (&'a str, &'a Path, &'a Path);
 
-/// [`start`], each process with its login, if any.
-fn start_with(name: &str, groups: &[&str], deadline_ms: u64, logins: &[Option<Login>], steps: usize) -> Run {
+/// [`start`] on `scenario`, each process with its login, if any, and the
+/// further agent `options`.
+fn start_with(
+    name: &str,
+    scenario: &Path,
+    groups: &[&str],
+    deadline_ms: u64,
+    logins: &[Option<Login>],
+    options: &[&str],
+) -> Run {
     let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("zenoh-faults-{name}"));
     let _ = std::fs::remove_dir_all(&out);
     let ports: Vec<u16> = groups.iter().map(|_| free_port()).collect();
@@ -73,11 +81,11 @@ fn start_with(name: &str, groups: &[&str], deadline_ms: u64, logins: &[Option<Lo
         let mut command = Command::new(env!("CARGO_BIN_EXE_dsmpc-agent"));
         command
             .arg("agent")
-            .arg(scenario())
+            .arg(scenario)
             .args(["--agents", agents, "--prefix", &prefix])
             .args(["--listen", &format!("tcp/127.0.0.1:{}", ports[p])])
             .args(["--deadline-ms", &deadline_ms.to_string(), "--start-timeout-s", "30"])
-            .args(["--steps", &steps.to_string()])
+            .args(options)
             .arg("--out")
             .arg(&dir);
         for port in &ports[..p] {
@@ -334,7 +342,8 @@ fn run_with_forger(name: &str, forger: Forger) -> bool {
     let logins: Vec<Option<Login>> = (0..2)
         .map(|p| (forger != Forger::Open).then_some((users[p], credentials.as_path(), owners.as_path())))
         .collect();
-    let mut run = start_with(name, &["1", "2,3"], 10_000, &logins, FORGED_STEPS);
+    let steps = FORGED_STEPS.to_string();
+    let mut run = start_with(name, &scenario(), &["1", "2,3"], 10_000, &logins, &["--steps", &steps]);
     let password = match forger {
         Forger::Open => None,
         Forger::WrongPassword => Some(file("password", "guess")),
@@ -375,4 +384,101 @@ fn a_user_of_the_run_cannot_speak_for_another_users_agent() {
         run_with_forger("impostor", Forger::Impostor),
         "an estimate published by the owner of another agent was used"
     );
+}
+
+/// A 16-agent swarm with inter-agent avoidance (`tests/tests/partition.rs`
+/// loses reports in it), written for the agent processes.
+fn swarm_of_16(name: &str) -> (PathBuf, dsmpc::Problem) {
+    let spec = dsmpc::generate::SwarmSpec {
+        agents: 16,
+        obstacles: 3,
+        seed: 2,
+        tp: 5,
+        steps: 40,
+        formation: dsmpc::generate::Formation::Grid,
+    };
+    let file = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("zenoh-faults-{name}.toml"));
+    std::fs::write(&file, dsmpc::generate::swarm(&spec).to_toml()).unwrap();
+    let problem = dsmpc::load_scenario(&file, &dsmpc::Catalog::built_in()).unwrap();
+    (file, problem)
+}
+
+/// The steps of the `no ... report` lines of a log.
+fn missing_steps(log: &str) -> Vec<usize> {
+    (log.lines())
+        .filter(|l| l.contains(": no estimate report"))
+        .filter_map(|l| l.strip_prefix("step ")?.split(':').next()?.parse().ok())
+        .collect()
+}
+
+#[cfg(unix)]
+#[test]
+fn a_stalled_process_is_heard_as_stale_estimates_agents_stay_apart_and_it_catches_up() {
+    let started = Instant::now();
+    let (file, problem) = swarm_of_16("stalled");
+    let names = |r: std::ops::Range<usize>| r.map(|i| format!("a{i}")).collect::<Vec<_>>().join(",");
+    let groups = [names(0..8), names(8..16)];
+    let groups = [groups[0].as_str(), groups[1].as_str()];
+    let mut run = start_with("stalled", &file, &groups, 250, &[None, None], &["--rti"]);
+    // Stop the second process for 2.5 s (10 deadlines) once it has reported step 10.
+    let session = observer(&run);
+    let (tx, seen) = channel::<Vec<u8>>();
+    let _sub = session
+        .declare_subscriber(format!("{}/plan/8", run.prefix))
+        .callback(move |s| {
+            let _ = tx.send(s.payload().to_bytes().into_owned());
+        })
+        .wait()
+        .unwrap();
+    loop {
+        assert!(started.elapsed() < BOUND, "agent a8 never reached step 10");
+        let bytes = seen.recv_timeout(BOUND).unwrap();
+        if dsmpc_zenoh::wire::decode(&bytes).is_ok_and(|m| m.step() >= 10) {
+            break;
+        }
+    }
+    let signal = |name: &str| {
+        let pid = run.children[1].id().to_string();
+        assert!(Command::new("kill").args([name, &pid]).status().unwrap().success());
+    };
+    signal("-STOP");
+    std::thread::sleep(Duration::from_millis(2500));
+    signal("-CONT");
+    while !ended(&mut run, started) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    for (p, c) in run.children.iter_mut().enumerate() {
+        assert!(c.wait().unwrap().success(), "process {p}:\n{}", log_of(&run.dirs[p]));
+    }
+    // The first process went on without the second's estimates ...
+    let log = log_of(&run.dirs[0]);
+    let missing = missing_steps(&log);
+    assert!(missing.len() >= 3, "few stale rounds:\n{log}");
+    // ... until the second caught up: the last rounds are heard in time.
+    assert!(missing.iter().all(|&t| t < 30), "never caught up:\n{log}");
+    let parts: Vec<Part> = (run.dirs.iter())
+        .map(|d| Part::decode(&std::fs::read(d.join("part.bin")).unwrap(), &problem).unwrap())
+        .collect();
+    let apart = dsmpc_zenoh::records::merge(&problem, &parts).unwrap();
+    assert_eq!(apart.steps(), 40, "the run stopped");
+    let mut rti = dsmpc::RunSettings::default();
+    rti.iteration.real_time = true;
+    let alone = dsmpc::run_controller(&problem, dsmpc::Controller::Dsmpc, &rti);
+    assert_ne!(apart.states, alone.states, "the stale estimates changed nothing");
+    // Every avoiding pair at least its distance apart at every step.
+    for (t, states) in apart.states.iter().enumerate() {
+        for (i, a) in problem.agents().iter().enumerate() {
+            for n in a.barriers.iter().filter_map(|b| b.neighbour) {
+                let gap = (a.position_indices().iter())
+                    .map(|&k| (states[i][k] - states[n.agent][k]).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                assert!(
+                    gap >= n.distance - 1e-9,
+                    "step {t}: agents {i} and {} {gap} apart",
+                    n.agent
+                );
+            }
+        }
+    }
 }
