@@ -45,6 +45,10 @@ pub struct SolverArgs {
     /// Turn Clarabel's iterative refinement off.
     #[arg(long)]
     pub no_refinement: bool,
+    /// Leave the dynamics' curvature out of the conic program's Hessian
+    /// (a Gauss-Newton iteration: more solves on nonlinear models).
+    #[arg(long)]
+    pub no_curvature: bool,
     /// Turn Clarabel's equilibration off (faster on swarms; a failing solve
     /// is retried equilibrated; see BENCHMARKS.md for its closed-loop effect).
     #[arg(long)]
@@ -77,6 +81,7 @@ impl SolverArgs {
     pub fn apply(&self, settings: &mut RunSettings) -> Result<(), String> {
         settings.iteration.real_time = self.rti;
         settings.iteration.decay_relaxation = self.relax_decay;
+        settings.iteration.curvature = !self.no_curvature;
         settings.deadlock_resolution = !self.no_deadlock_resolution;
         if self.fast {
             settings.iteration.conic = ConicSettings::fast();
@@ -186,6 +191,7 @@ impl RunOptions {
             (s.rti, "--rti"),
             (s.fast, "--fast"),
             (s.no_refinement, "--no-refinement"),
+            (s.no_curvature, "--no-curvature"),
             (s.no_equilibration, "--no-equilibration"),
             (s.relax_decay, "--relax-decay"),
             (s.no_deadlock_resolution, "--no-deadlock-resolution"),

@@ -50,6 +50,13 @@ pub struct IterationSettings {
     /// still holds along the plan (`Program::relax_decay`), the decay rate
     /// the paper's DHCBF promises does not.
     pub decay_relaxation: bool,
+    /// The dynamics' curvature in the conic program's Hessian (default on;
+    /// off: the cost's Hessian alone, a Gauss-Newton iteration; see
+    /// `program/curvature.rs`). Not with real-time iteration: its one solve
+    /// would take the previous step's multipliers, and measured on
+    /// paper-3v-b (`--rti --fast`) that moves its closed-loop cost from
+    /// 0.17 % to 0.47 % above the converged run's.
+    pub curvature: bool,
     /// The conic solver's settings.
     pub conic: ConicSettings,
 }
@@ -64,6 +71,7 @@ impl Default for IterationSettings {
             real_time: false,
             kkt_tolerance: 1e-4,
             decay_relaxation: false,
+            curvature: true,
             conic: ConicSettings::default(),
         }
     }
@@ -242,7 +250,7 @@ impl ConvexIteration {
             work: Buffers::default(),
             iterates: Iterates::default(),
             full: spec.blocks.iter().map(width).collect(),
-            program: Program::new(spec, settings.conic.clone()),
+            program: Program::new(spec, settings.conic.clone(), settings.curvature && !settings.real_time),
             settings,
             exact,
         }

@@ -122,6 +122,7 @@ fn session_with(run: &Run, credentials: Option<(&str, &Path)>) -> zenoh::Session
         .unwrap();
     c.insert_json5("listen/endpoints", "[]").unwrap();
     c.insert_json5("scouting/multicast/enabled", "false").unwrap();
+    c.insert_json5("scouting/delay", "0").unwrap();
     if let Some((user, password)) = credentials {
         c.insert_json5("transport/auth/usrpwd/user", &format!("{user:?}"))
             .unwrap();
@@ -386,6 +387,10 @@ fn a_user_of_the_run_cannot_speak_for_another_users_agent() {
     );
 }
 
+/// Steps of the stalled run: long enough for the test's session to join
+/// before the run is past the step it waits for.
+const STALLED_STEPS: usize = 150;
+
 /// A 16-agent swarm with inter-agent avoidance (`tests/tests/partition.rs`
 /// loses reports in it), written for the agent processes.
 fn swarm_of_16(name: &str) -> (PathBuf, dsmpc::Problem) {
@@ -394,7 +399,7 @@ fn swarm_of_16(name: &str) -> (PathBuf, dsmpc::Problem) {
         obstacles: 3,
         seed: 2,
         tp: 5,
-        steps: 40,
+        steps: STALLED_STEPS,
         formation: dsmpc::generate::Formation::Grid,
     };
     let file = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("zenoh-faults-{name}.toml"));
@@ -420,7 +425,7 @@ fn a_stalled_process_is_heard_as_stale_estimates_agents_stay_apart_and_it_catche
     let groups = [names(0..8), names(8..16)];
     let groups = [groups[0].as_str(), groups[1].as_str()];
     let mut run = start_with("stalled", &file, &groups, 250, &[None, None], &["--rti"]);
-    // Stop the second process for 2.5 s (10 deadlines) once it has reported step 10.
+    // Stop the second process for 2.5 s (10 deadlines) once it has reported step 10 (or later).
     let session = observer(&run);
     let (tx, seen) = channel::<Vec<u8>>();
     let _sub = session
@@ -430,13 +435,15 @@ fn a_stalled_process_is_heard_as_stale_estimates_agents_stay_apart_and_it_catche
         })
         .wait()
         .unwrap();
-    loop {
+    let stalled_at = loop {
         assert!(started.elapsed() < BOUND, "agent a8 never reached step 10");
         let bytes = seen.recv_timeout(BOUND).unwrap();
-        if dsmpc_zenoh::wire::decode(&bytes).is_ok_and(|m| m.step() >= 10) {
-            break;
+        match dsmpc_zenoh::wire::decode(&bytes) {
+            Ok(m) if m.step() >= 10 => break m.step(),
+            _ => {}
         }
-    }
+    };
+    assert!(stalled_at + 40 < STALLED_STEPS, "joined too late, at step {stalled_at}");
     let signal = |name: &str| {
         let pid = run.children[1].id().to_string();
         assert!(Command::new("kill").args([name, &pid]).status().unwrap().success());
@@ -454,13 +461,17 @@ fn a_stalled_process_is_heard_as_stale_estimates_agents_stay_apart_and_it_catche
     let log = log_of(&run.dirs[0]);
     let missing = missing_steps(&log);
     assert!(missing.len() >= 3, "few stale rounds:\n{log}");
-    // ... until the second caught up: the last rounds are heard in time.
-    assert!(missing.iter().all(|&t| t < 30), "never caught up:\n{log}");
+    // ... until the second caught up: the rounds after are heard in time.
+    let caught_up = stalled_at + 20;
+    assert!(
+        missing.iter().all(|&t| t < caught_up),
+        "not caught up by step {caught_up}:\n{log}"
+    );
     let parts: Vec<Part> = (run.dirs.iter())
         .map(|d| Part::decode(&std::fs::read(d.join("part.bin")).unwrap(), &problem).unwrap())
         .collect();
     let apart = dsmpc_zenoh::records::merge(&problem, &parts).unwrap();
-    assert_eq!(apart.steps(), 40, "the run stopped");
+    assert_eq!(apart.steps(), STALLED_STEPS, "the run stopped");
     let mut rti = dsmpc::RunSettings::default();
     rti.iteration.real_time = true;
     let alone = dsmpc::run_controller(&problem, dsmpc::Controller::Dsmpc, &rti);

@@ -97,8 +97,14 @@ pub struct Conic {
     step_b: Vec<f64>,
     /// Interior-point iterations of the last solve, retries included.
     iterations: u32,
-    /// The multipliers z of the last solve that succeeded (empty: none).
+    /// The multipliers z of this solve, if it succeeded (empty: it did not).
     duals: Vec<f64>,
+    /// Those of the last solve that succeeded, kept from step to step.
+    last_duals: Vec<f64>,
+    /// P's values as Clarabel gets them: the cost's with the dynamics'
+    /// curvature (`curvature.rs`; empty: the cost's), and whether they changed.
+    model_p: Vec<f64>,
+    model_p_changed: bool,
 }
 
 impl Conic {
@@ -113,7 +119,28 @@ impl Conic {
             step_b: Vec::new(),
             iterations: 0,
             duals: Vec::new(),
+            last_duals: Vec::new(),
+            model_p: Vec::new(),
+            model_p_changed: false,
         }
+    }
+
+    /// The multipliers of the last solve that succeeded (empty: none yet).
+    pub fn last_duals(&self) -> &[f64] {
+        &self.last_duals
+    }
+
+    /// The cost's Hessian P (upper triangle): the stationarity test and the
+    /// gradient at the linearisation point take it, not the curvature.
+    pub fn cost_hessian(&self) -> &CscMatrix<f64> {
+        &self.p
+    }
+
+    /// P's values for the next solves: the cost's plus the curvature.
+    pub fn set_model_hessian(&mut self, values: &[f64]) {
+        self.model_p.clear();
+        self.model_p.extend_from_slice(values);
+        self.model_p_changed = true;
     }
 
     /// The KKT conditions of the program at the step 0 from `origin`, with
@@ -206,8 +233,12 @@ impl Conic {
         add_symmetric_product(&self.p, origin, &mut self.step_q);
         add_product(&a.matrix, origin, -1.0, &mut self.step_b);
         let (step_q, step_b) = (&self.step_q, &self.step_b);
+        let model_p_changed = std::mem::take(&mut self.model_p_changed);
         let solver = match &mut self.solver {
             Some(solver) => {
+                if model_p_changed && solver.update_P(&self.model_p).is_err() {
+                    return ConicStatus::Failed(ConicFailure::UpdateRejected);
+                }
                 let updated = solver
                     .update_q(step_q)
                     .and_then(|_| solver.update_A(&a.matrix.nzval))
@@ -230,7 +261,11 @@ impl Conic {
                     iterative_refinement_enable: self.settings.iterative_refinement,
                     ..DefaultSettings::default()
                 };
-                match DefaultSolver::new(&self.p, step_q, &a.matrix, step_b, &self.cones, settings) {
+                let mut p = self.p.clone();
+                if !self.model_p.is_empty() {
+                    p.nzval.copy_from_slice(&self.model_p);
+                }
+                match DefaultSolver::new(&p, step_q, &a.matrix, step_b, &self.cones, settings) {
                     Ok(s) => self.solver.insert(s),
                     Err(_) => return ConicStatus::Failed(ConicFailure::SetupRejected),
                 }
@@ -258,6 +293,8 @@ impl Conic {
             }
             self.duals.clear();
             self.duals.extend_from_slice(&solver.solution.z);
+            self.last_duals.clear();
+            self.last_duals.extend_from_slice(&solver.solution.z);
         }
         status
     }

@@ -1,6 +1,6 @@
 //! The objective: ||u - u_ref||_R^2 over the inputs, ||x_b - x_o - d||_Q^2
 //! over the coupling terms, weight rho^2 over the terminal slacks, and the
-//! avoidance slacks' linear cost. P is fixed; q changes with the references.
+//! avoidance slacks' linear cost. P's pattern is fixed; q changes with the references.
 
 use super::layout::Columns;
 use super::spec::{Other, ProgramSpec, StepInput};
@@ -10,8 +10,9 @@ use crate::sparse::PatternBuilder;
 use clarabel::algebra::CscMatrix;
 use std::collections::BTreeMap;
 
-/// P (upper triangle) of the whole program.
-pub fn hessian(spec: &ProgramSpec, cols: &Columns) -> CscMatrix<f64> {
+/// P (upper triangle) of the whole program; with every stage's (x(k), u(k))
+/// block in its pattern when `curvature` (the dynamics' curvature goes there).
+pub fn hessian(spec: &ProgramSpec, cols: &Columns, curvature: bool) -> CscMatrix<f64> {
     let tp = spec.tp;
     // Accumulated: coupled edges add to shared entries. Only the upper
     // triangle is stored: entries below it are skipped here and arrive as
@@ -44,6 +45,17 @@ pub fn hessian(spec: &ProgramSpec, cols: &Columns) -> CscMatrix<f64> {
                         add_p(xb, cols.x(o, k, j), -2.0 * q[(i, j)]);
                         add_p(cols.x(o, k, i), xbj, -2.0 * q[(i, j)]);
                     }
+                }
+            }
+        }
+    }
+    // Each stage's (x(k), u(k)) block, for the dynamics' curvature (`curvature.rs`).
+    for (bi, b) in spec.blocks.iter().enumerate().filter(|_| curvature) {
+        for k in 0..tp {
+            let stage = super::curvature::stage_columns(cols, bi, k, b.agent.nx(), b.agent.nu());
+            for &r in &stage {
+                for &c in &stage {
+                    add_p(r, c, 0.0);
                 }
             }
         }

@@ -35,6 +35,7 @@ pub mod bounds;
 pub mod compatibility;
 mod conic;
 pub mod cost;
+mod curvature;
 mod dynamics;
 pub mod guard;
 mod layout;
@@ -113,11 +114,14 @@ pub struct Program {
     /// The linearisation point as a z: Clarabel solves for the step z - origin.
     origin: Vec<f64>,
     work: Work,
+    /// The dynamics' curvature in P (`curvature.rs`), when on.
+    curvature: Option<curvature::Curvature>,
 }
 
 impl Program {
-    /// Lays out the program of `spec`: every family declares its rows, in cone order.
-    pub fn new(spec: ProgramSpec, settings: ConicSettings) -> Self {
+    /// Lays out the program of `spec`: every family declares its rows, in
+    /// cone order; with the dynamics' curvature in P when `curvature`.
+    pub fn new(spec: ProgramSpec, settings: ConicSettings, curvature: bool) -> Self {
         let tp = spec.tp;
         let cols = Columns::new(&spec);
         let mut rows = Rows::default();
@@ -156,7 +160,8 @@ impl Program {
         let terminal = (spec.terminal.iter().zip(&cols.rho))
             .map(|(g, rho)| Terminal::layout(&mut rows, &cols, &spec, g, *rho))
             .collect();
-        let p = cost::hessian(&spec, &cols);
+        let p = cost::hessian(&spec, &cols, curvature);
+        let curvature = curvature.then(|| curvature::Curvature::new(&spec, &cols, &p));
         let n = cols.n;
         let (a, b, cones) = rows.build(n);
         let nominal_decay = (spec.blocks.iter())
@@ -180,6 +185,7 @@ impl Program {
             conic: Conic::new(p, cones, settings),
             origin: vec![0.0; n],
             work: Work::default(),
+            curvature,
         }
     }
 
@@ -250,6 +256,11 @@ impl Program {
             self.origin[self.cols.states(bi)].copy_from_slice(&xb[blk.agent.nx()..]);
         }
         cost::linear(&self.spec, &self.cols, input, self.avoidance_soft, &mut self.q);
+        if let Some(curvature) = &mut self.curvature {
+            let (cost, duals) = (self.conic.cost_hessian(), self.conic.last_duals());
+            let values = curvature.assemble(&self.spec, ubar, xbar, duals, cost);
+            self.conic.set_model_hessian(values);
+        }
         for (gi, (t, g)) in self.terminal.iter().zip(&self.spec.terminal).enumerate() {
             let nx = self.spec.blocks[g.block].agent.nx();
             let beta = input.beta[gi];

@@ -86,7 +86,7 @@ fn program(agent: Agent, target: bool, terminal: bool) -> Program {
             .into_iter()
             .collect(),
     };
-    Program::new(spec, ConicSettings::default())
+    Program::new(spec, ConicSettings::default(), true)
 }
 
 /// The step input at x(0) = x0 from the guess u = 0, with the target
