@@ -1,5 +1,6 @@
 //! The scenario zoo: its files are what `dsmpc gen zoo` writes, every one
-//! loads, and the decay relaxation turns a DHCBF stop into a safe run.
+//! loads, the decay relaxation turns a DHCBF stop into a safe run, and the
+//! dynamics' curvature speeds up a nonlinear model's convex iteration.
 
 mod common;
 
@@ -46,4 +47,20 @@ fn decay_relaxation_keeps_going_where_the_dhcbf_stops() {
         .map(|psi| psi[0])
         .fold(f64::INFINITY, f64::min);
     assert!(smallest_h >= 0.0, "h = {smallest_h}");
+}
+
+#[test]
+fn the_dynamics_curvature_cuts_the_solves_on_a_nonlinear_model_and_not_the_result() {
+    // The unicycle's heading makes its dynamics nonlinear: without their
+    // curvature the convex iteration is Gauss-Newton and converges slowly.
+    let p = scenario("zoo/unicycle-detour.toml").with_steps(60);
+    let with = Metrics::of(&p, &run_dsmpc(&p, &RunSettings::default()), "dsmpc", None, None);
+    let mut settings = RunSettings::default();
+    settings.iteration.curvature = false;
+    let without = Metrics::of(&p, &run_dsmpc(&p, &settings), "dsmpc", None, None);
+    assert_eq!((with.status, without.status), (RunStatus::Solved, RunStatus::Solved));
+    let (fewer, more) = (with.solves_mean.unwrap(), without.solves_mean.unwrap());
+    assert!(fewer < 0.5 * more, "{fewer} vs {more} solves per step");
+    let (a, b) = (with.cost.unwrap(), without.cost.unwrap());
+    assert!((a / b - 1.0).abs() < 1e-5, "cost {a} vs {b}");
 }

@@ -206,3 +206,62 @@ fn settings_out_of_range_are_named() {
     };
     assert_eq!(s.validate().unwrap_err().setting, "step_tolerance");
 }
+
+/// x+ = x + (u x - x^3) / 10: Hess f = [[-0.6 x, 0.1], [0.1, 0]] in (x, u).
+#[crate::model]
+mod bend {
+    pub struct State {
+        pub x: f64,
+    }
+    pub struct Input {
+        pub u: f64,
+    }
+    pub fn step(x: &State, u: &Input) -> State {
+        State {
+            x: x.x + 0.1 * (u.u * x.x - x.x * x.x * x.x),
+        }
+    }
+}
+
+#[test]
+fn the_curvature_is_the_dynamics_lagrangian_hessian_made_positive_semidefinite() {
+    let spec = ProgramSpec {
+        tp: 2,
+        blocks: vec![Block {
+            agent: Agent {
+                model: &bend::Model,
+                ..agent(10.0, Vec::new())
+            },
+            safety: SafetyForm::Dhcbf,
+            compatibility: false,
+        }],
+        cost_edges: Vec::new(),
+        terminal: Vec::new(),
+    };
+    let cols = layout::Columns::new(&spec);
+    let p = cost::hessian(&spec, &cols, true);
+    let mut curvature = curvature::Curvature::new(&spec, &cols, &p);
+    let (x1, y1) = (0.7, -3.0);
+    // Multipliers of x(1) - f(x(0), u(0)) = 0 and x(2) - f(x(1), u(1)) = 0.
+    let duals = [2.0, y1];
+    let values = curvature
+        .assemble(&spec, &[vec![0.2, -0.4]], &[vec![0.5, x1, 0.0]], &duals, &p)
+        .to_vec();
+    let added = |r: usize, c: usize| {
+        let (r, c) = (r.min(c), r.max(c));
+        let at = (p.colptr[c]..p.colptr[c + 1]).find(|&k| p.rowval[k] == r).unwrap();
+        values[at] - p.nzval[at]
+    };
+    // Stage 0 has only u(0), whose second derivative vanishes.
+    assert_eq!(added(cols.u(0, 0, 0), cols.u(0, 0, 0)), 0.0);
+    // Stage 1: -y Hess f(x(1)), its negative eigenvalue clipped.
+    let h = DMatrix::from_row_slice(2, 2, &[-0.6 * x1, 0.1, 0.1, 0.0]) * -y1;
+    let eig = h.symmetric_eigen();
+    let clipped = eig.eigenvalues.map(|l| l.max(0.0));
+    let expected = &eig.eigenvectors * DMatrix::from_diagonal(&clipped) * eig.eigenvectors.transpose();
+    assert!(eig.eigenvalues.min() < 0.0, "the test must clip an eigenvalue");
+    let (x, u) = (cols.x(0, 1, 0), cols.u(0, 1, 0));
+    assert_relative_eq!(added(x, x), expected[(0, 0)], epsilon = 1e-7);
+    assert_relative_eq!(added(x, u), expected[(0, 1)], epsilon = 1e-7);
+    assert_relative_eq!(added(u, u), expected[(1, 1)], epsilon = 1e-7);
+}
