@@ -50,7 +50,8 @@ pub fn hessian(spec: &ProgramSpec, cols: &Columns, curvature: bool) -> CscMatrix
         }
     }
     // Each stage's (x(k), u(k)) block, for the dynamics' curvature (`curvature.rs`).
-    for (bi, b) in spec.blocks.iter().enumerate().filter(|_| curvature) {
+    let curved = |b: &&super::spec::Block| curvature && super::curvature::curved(b);
+    for (bi, b) in spec.blocks.iter().enumerate().filter(|(_, b)| curved(b)) {
         for k in 0..tp {
             let stage = super::curvature::stage_columns(cols, bi, k, b.agent.nx(), b.agent.nu());
             for &r in &stage {

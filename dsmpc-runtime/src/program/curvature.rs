@@ -18,11 +18,18 @@
 //! way). Clarabel needs a convex program, so each stage's block is projected
 //! onto the positive semidefinite matrices (eigenvalues clipped at 0). The
 //! barriers' curvature is left out: their rows are inequalities whose
-//! multipliers vanish unless they bind.
+//! multipliers vanish unless they bind. Affine dynamics have none, and their
+//! blocks keep the cost's pattern.
 
 use super::layout::Columns;
-use super::spec::ProgramSpec;
+use super::spec::{Block, ProgramSpec};
+use crate::declarations::Structure;
 use clarabel::algebra::CscMatrix;
+
+/// Whether a block's dynamics have curvature: not when they are affine.
+pub fn curved(b: &Block) -> bool {
+    !matches!(b.agent.model.structure(), Structure::Constant | Structure::Affine)
+}
 
 /// The columns of stage k's variables: x(k) (none at k = 0: data), then u(k).
 pub fn stage_columns(cols: &Columns, bi: usize, k: usize, nx: usize, nu: usize) -> Vec<usize> {
@@ -69,7 +76,7 @@ impl Curvature {
         let mut row = 0;
         for (bi, b) in spec.blocks.iter().enumerate() {
             let (nx, nu) = (b.agent.nx(), b.agent.nu());
-            for k in 0..spec.tp {
+            for k in (0..spec.tp).filter(|_| curved(b)) {
                 let c = stage_columns(cols, bi, k, nx, nu);
                 let mut entries = Vec::new();
                 for (i, &ci) in c.iter().enumerate() {

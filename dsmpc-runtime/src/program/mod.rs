@@ -161,7 +161,8 @@ impl Program {
             .map(|(g, rho)| Terminal::layout(&mut rows, &cols, &spec, g, *rho))
             .collect();
         let p = cost::hessian(&spec, &cols, curvature);
-        let curvature = curvature.then(|| curvature::Curvature::new(&spec, &cols, &p));
+        let curved = curvature && spec.blocks.iter().any(curvature::curved);
+        let curvature = curved.then(|| curvature::Curvature::new(&spec, &cols, &p));
         let n = cols.n;
         let (a, b, cones) = rows.build(n);
         let nominal_decay = (spec.blocks.iter())
