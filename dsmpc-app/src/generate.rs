@@ -301,6 +301,7 @@ pub fn swarm(spec: &SwarmSpec) -> Scenario {
             distance: spanned(MIN_DISTANCE),
             phi: spanned(0.5),
             barrier: None,
+            margin: None,
         })),
     }
 }
@@ -322,6 +323,8 @@ pub struct RandomOptions {
     /// (inside a safe set's complement, bound to collide) is slowed down,
     /// halving the speeds until the scenario is valid.
     pub moving: bool,
+    /// The avoidance margin (m, `[avoidance] margin`; 0: none, the field is left out).
+    pub margin: f64,
 }
 
 /// A planar model's generated settings: state bounds, gain, parameters,
@@ -425,6 +428,7 @@ pub fn random_with(seed: u64, options: &RandomOptions) -> Scenario {
         distance: spanned(0.3),
         phi: spanned(rounded(rng.uniform(0.05, 1.0), 3)),
         barrier: None,
+        margin: (options.margin > 0.0).then(|| spanned(options.margin)),
     };
     // Obstacles on the way: around the segment from the starts to the targets.
     let obstacles = pick(&mut rng, 9);

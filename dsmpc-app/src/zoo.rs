@@ -198,6 +198,7 @@ fn formation(kit: &Kit) -> Scenario {
         distance: spanned(0.3),
         phi: spanned(0.5),
         barrier: None,
+        margin: None,
     }));
     s
 }

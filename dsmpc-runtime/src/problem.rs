@@ -82,7 +82,8 @@ pub struct BarrierUse {
     /// Inter-agent avoidance (the paper's Remark after eq. `nominalu_revised`):
     /// the other agent, whose position fills the first parameters at every
     /// stage (its estimate in DSMPC, its state in a run); the last parameter
-    /// is the distance (the guard of `program/guard.rs` replaces both).
+    /// is the distance the plans keep, the avoidance margin included (the
+    /// guard of `program/guard.rs` replaces both).
     pub neighbour: Option<Neighbour>,
 }
 
@@ -94,8 +95,8 @@ pub struct Neighbour {
     /// Index of its trajectory among the agent's targets: the in-edges' sources
     /// first, then the agents it only avoids (they exchange estimates for it).
     pub slot: usize,
-    /// The distance the two must keep (the barrier's last parameter; its
-    /// guard keeps more, `program/guard.rs`).
+    /// The distance the two must keep (the barrier's last parameter less the
+    /// avoidance margin; its guard keeps more, `program/guard.rs`).
     pub distance: f64,
 }
 

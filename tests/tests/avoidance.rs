@@ -5,7 +5,10 @@
 mod common;
 
 use approx::assert_relative_eq;
-use dsmpc::{guard, moving_chain, run_dsmpc, BarrierUse, Fault, FaultKind, Metrics, OnInfeasible, RunSettings};
+use dsmpc::generate::{random_with, RandomOptions};
+use dsmpc::{
+    guard, moving_chain, run_dsmpc, BarrierUse, Fault, FaultKind, Metrics, OnInfeasible, Outcome, RunSettings,
+};
 
 fn random(seed: u64) -> dsmpc::Problem {
     dsmpc::build_scenario(dsmpc::generate::random(seed), "random", &dsmpc::Catalog::built_in()).unwrap()
@@ -144,4 +147,30 @@ fn stale_estimates_are_covered_by_the_guard() {
             );
         }
     }
+}
+
+/// Plans that keep a margin leave the guard room: on seed 19 the guard of
+/// plans that only keep the distance cannot be met at step 15; with the
+/// distance (0.3 m) as margin the run completes, and no two agents come
+/// closer than the distance.
+#[test]
+fn an_avoidance_margin_leaves_the_guard_room() {
+    let run_with = |margin: f64| {
+        let options = RandomOptions {
+            margin,
+            ..RandomOptions::default()
+        };
+        let p = dsmpc::build_scenario(random_with(19, &options), "random", &dsmpc::Catalog::built_in()).unwrap();
+        let run = run_dsmpc(&p, &RunSettings::default());
+        let m = Metrics::of(&p, &run, "dsmpc", None, None);
+        (run.outcome, m)
+    };
+    let (outcome, _) = run_with(0.0);
+    assert!(
+        matches!(&outcome, Outcome::Infeasible { step: 15, cause, .. } if cause.to_string().contains("inter-agent guard")),
+        "{outcome:?}"
+    );
+    let (outcome, m) = run_with(0.3);
+    assert!(!matches!(outcome, Outcome::Infeasible { .. }), "{outcome:?}");
+    assert!(m.min_agent_d.unwrap() >= -1e-6, "{:?}", m.min_agent_d);
 }

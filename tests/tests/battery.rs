@@ -8,11 +8,17 @@
 mod common;
 
 use common::bound_violation;
+use dsmpc::generate::RandomOptions;
 use dsmpc::{run_dsmpc, Metrics, OnInfeasible, Outcome, Problem, RunSettings};
 
-fn problem(seed: u64) -> Problem {
+/// `dsmpc gen random --seed S [--margin M]`, through its TOML text.
+fn problem(seed: u64, margin: f64) -> Problem {
+    let options = RandomOptions {
+        margin,
+        ..RandomOptions::default()
+    };
     dsmpc::parse_scenario(
-        &dsmpc::generate::random(seed).to_toml(),
+        &dsmpc::generate::random_with(seed, &options).to_toml(),
         &format!("random-{seed}"),
         &dsmpc::Catalog::built_in(),
     )
@@ -33,8 +39,8 @@ struct Tally {
     causes: std::collections::BTreeMap<String, usize>,
 }
 
-fn check(seed: u64, settings: &RunSettings, tally: &mut Tally) {
-    let p = problem(seed);
+fn check(seed: u64, margin: f64, settings: &RunSettings, tally: &mut Tally) {
+    let p = problem(seed, margin);
     let run = run_dsmpc(&p, settings);
     let m = Metrics::of(&p, &run, "dsmpc", None, None);
     tally.runs += 1;
@@ -85,7 +91,7 @@ fn check(seed: u64, settings: &RunSettings, tally: &mut Tally) {
 fn random_scenarios_are_safe_or_stop_with_a_cause() {
     let mut tally = Tally::default();
     for seed in 1..=12 {
-        check(seed, &RunSettings::default(), &mut tally);
+        check(seed, 0.0, &RunSettings::default(), &mut tally);
     }
     assert_eq!(tally.obstacle_collisions, 0);
     assert_eq!(tally.agent_collisions, 0, "{tally:?}");
@@ -94,7 +100,7 @@ fn random_scenarios_are_safe_or_stop_with_a_cause() {
 #[test]
 fn generated_random_scenarios_are_valid_and_reproducible() {
     for seed in 1..=200 {
-        let p = problem(seed);
+        let p = problem(seed, 0.0);
         assert!((2..=20).contains(&p.agents().len()));
         assert!(p.obstacles().len() <= 8);
         assert!((2..=10).contains(&p.tuning().tp) && (0.0..1.0).contains(&p.tuning().gamma));
@@ -109,12 +115,19 @@ fn generated_random_scenarios_are_valid_and_reproducible() {
 #[ignore = "a longer sweep: its figures are in README.md"]
 fn sweep_report() {
     // Collisions are asserted to be 0 in stop mode; the rest is counted.
+    // The avoidance margin of the generated scenarios: none, or the
+    // distance (0.3 m) once or twice.
     let modes = [
-        ("stop", OnInfeasible::Stop, false),
-        ("stop, decay relaxation", OnInfeasible::Stop, true),
-        ("fallback", OnInfeasible::Fallback, false),
+        ("stop", OnInfeasible::Stop, false, 0.0),
+        ("stop, decay relaxation", OnInfeasible::Stop, true, 0.0),
+        ("fallback", OnInfeasible::Fallback, false, 0.0),
+        ("stop, margin 0.3", OnInfeasible::Stop, false, 0.3),
+        ("stop, margin 0.3, decay relaxation", OnInfeasible::Stop, true, 0.3),
+        ("stop, margin 0.6", OnInfeasible::Stop, false, 0.6),
+        ("stop, margin 0.6, decay relaxation", OnInfeasible::Stop, true, 0.6),
+        ("fallback, margin 0.3", OnInfeasible::Fallback, false, 0.3),
     ];
-    for (mode, on_infeasible, decay_relaxation) in modes {
+    for (mode, on_infeasible, decay_relaxation, margin) in modes {
         let mut settings = RunSettings {
             on_infeasible,
             ..RunSettings::default()
@@ -122,7 +135,7 @@ fn sweep_report() {
         settings.iteration.decay_relaxation = decay_relaxation;
         let mut tally = Tally::default();
         for seed in 1..=100 {
-            check(seed, &settings, &mut tally);
+            check(seed, margin, &settings, &mut tally);
         }
         println!("{mode}: {tally:?}");
     }

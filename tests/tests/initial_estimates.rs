@@ -25,6 +25,7 @@ fn a_moving_start_is_rolled_out_without_input() {
     let options = RandomOptions {
         model: Some("double_integrator".into()),
         moving: true,
+        ..RandomOptions::default()
     };
     let p = dsmpc::build_scenario(random_with(3, &options), "moving", &dsmpc::Catalog::built_in()).unwrap();
     let e = Estimates::initial(&p, InitialEstimate::Rollout);
@@ -48,6 +49,7 @@ fn moving_random_starts_are_valid_for_every_planar_model() {
             let options = RandomOptions {
                 model: Some(model.into()),
                 moving: true,
+                ..RandomOptions::default()
             };
             let scenario = random_with(seed, &options);
             let text = scenario.to_toml();

@@ -61,6 +61,7 @@ impl Context<'_> {
             distance: *a.distance.get_ref(),
             phi: *a.phi.get_ref(),
             barriers,
+            margin: a.margin.as_ref().map_or(0.0, |m| *m.get_ref()),
         })
     }
 }

@@ -54,6 +54,10 @@ pub struct AvoidanceSpec {
     /// `between_agents(..)`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub barrier: Option<Spanned<String>>,
+    /// How much farther apart than `distance` the plans keep the agents, >= 0
+    /// (default 0: the paper's barrier; the guards keep `distance`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub margin: Option<Spanned<f64>>,
 }
 
 #[derive(Serialize, Deserialize)]

@@ -80,6 +80,7 @@ impl Scenario {
                     "distance" => spec.distance.span(),
                     "phi" => spec.phi.span(),
                     "barrier" => span(&spec.barrier).unwrap_or(a.span()),
+                    "margin" => span(&spec.margin).unwrap_or(a.span()),
                     _ => a.span(),
                 }
             }),

@@ -18,6 +18,13 @@ pub struct AvoidanceBuilder {
     pub phi: f64,
     /// One inter-agent barrier per model of the agents.
     pub barriers: Vec<&'static dyn SafetyBarrier>,
+    /// How much farther apart than `distance` the plans keep the agents, >= 0
+    /// (the psi chains' distance is `distance + margin`; the guards keep
+    /// `distance`). The guard keeps the distance against everything the
+    /// other agent can do, and plans that only keep the distance from the
+    /// others' estimates leave it no room once those deviate: a margin
+    /// keeps room for it (README, Inter-agent avoidance, measured).
+    pub margin: f64,
 }
 
 /// The horizon must reach the stage each inter-agent guard constrains.
@@ -97,6 +104,12 @@ impl AvoidanceBuilder {
                 format!("must be in (0, 1], found {}", self.phi),
             );
         }
+        if !(self.margin.is_finite() && self.margin >= 0.0) {
+            return error(
+                Place::Avoidance("margin"),
+                format!("must be finite and >= 0, found {}", self.margin),
+            );
+        }
         let barriers = agents.iter().map(|a| self.barrier_for(a)).collect::<Result<Vec<_>>>()?;
         for i in 0..agents.len() {
             let barrier = barriers[i];
@@ -141,11 +154,12 @@ impl AvoidanceBuilder {
                     return error(Place::Avoidance("distance"), message);
                 }
                 // The other's position is filled in at every stage; its psi
-                // chain follows the other's estimate (`moving_chain.rs`), and
-                // the guard (`program/guard.rs`) covers where it really goes.
+                // chain follows the other's estimate (`moving_chain.rs`) at
+                // the planning distance, and the guard (`program/guard.rs`)
+                // covers where it really goes at `distance`.
                 let mut params = vec![0.0; barrier.param_names().len()];
                 if let BarrierRole::BetweenAgents { distance: d, .. } = barrier.role() {
-                    params[d] = distance;
+                    params[d] = distance + self.margin;
                 }
                 let label = format!("agent_{}", agents[j].name);
                 agents[i].barriers.push(BarrierUse {

@@ -127,12 +127,14 @@ impl ProblemBuilder {
 
     /// Inter-agent avoidance: the agents of every edge between agents keep
     /// `distance`, each through its model's inter-agent barrier among
-    /// `barriers` (declared `between_agents(..)`), with class-K gain `phi`.
+    /// `barriers` (declared `between_agents(..)`), with class-K gain `phi`,
+    /// and no margin (`AvoidanceBuilder::margin`).
     pub fn avoidance(mut self, distance: f64, phi: f64, barriers: &[&'static dyn SafetyBarrier]) -> Self {
         self.avoidance = Some(AvoidanceBuilder {
             distance,
             phi,
             barriers: barriers.to_vec(),
+            margin: 0.0,
         });
         self
     }
