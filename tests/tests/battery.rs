@@ -87,14 +87,20 @@ fn check(seed: u64, margin: f64, settings: &RunSettings, tally: &mut Tally) {
     }
 }
 
+/// With the defaults, and with decay relaxation and the distance as
+/// avoidance margin: safe on every seed, or stopped with a cause.
 #[test]
 fn random_scenarios_are_safe_or_stop_with_a_cause() {
-    let mut tally = Tally::default();
-    for seed in 1..=12 {
-        check(seed, 0.0, &RunSettings::default(), &mut tally);
+    for (margin, decay_relaxation) in [(0.0, false), (0.3, true)] {
+        let mut settings = RunSettings::default();
+        settings.iteration.decay_relaxation = decay_relaxation;
+        let mut tally = Tally::default();
+        for seed in 1..=12 {
+            check(seed, margin, &settings, &mut tally);
+        }
+        assert_eq!(tally.obstacle_collisions, 0, "margin {margin}: {tally:?}");
+        assert_eq!(tally.agent_collisions, 0, "margin {margin}: {tally:?}");
     }
-    assert_eq!(tally.obstacle_collisions, 0);
-    assert_eq!(tally.agent_collisions, 0, "{tally:?}");
 }
 
 #[test]
