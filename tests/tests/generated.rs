@@ -118,6 +118,7 @@ fn model_jacobians_match_central_differences() {
 }
 
 /// psi_l through the generated f, straight from eq. `psi`.
+#[allow(clippy::too_many_arguments)]
 fn psi_by_recursion(
     m: &dyn VehicleModel,
     b: &dyn SafetyBarrier,
@@ -173,17 +174,17 @@ fn psi_chains_and_gradients_of_every_barrier() {
                 assert_relative_eq!(v, psi[deg], epsilon = 1e-14);
                 let psi_m_x = |xx: &[f64]| psi_by_recursion(m, *b, xx, &u, &mp, &p, &phi, deg);
                 let psi_m_u = |uu: &[f64]| psi_by_recursion(m, *b, &x, uu, &mp, &p, &phi, deg);
-                for j in 0..nx {
-                    assert_relative_eq!(gx[j], central(&psi_m_x, &x, j), epsilon = 1e-7);
+                for (j, g) in gx.iter().enumerate() {
+                    assert_relative_eq!(*g, central(&psi_m_x, &x, j), epsilon = 1e-7);
                 }
-                for j in 0..nu {
-                    assert_relative_eq!(gu[j], central(&psi_m_u, &u, j), epsilon = 1e-7);
+                for (j, g) in gu.iter().enumerate() {
+                    assert_relative_eq!(*g, central(&psi_m_u, &u, j), epsilon = 1e-7);
                 }
                 let mut hx = vec![0.0; nx];
                 b.h_gradient(&x, &p, &mut hx);
                 let h = |xx: &[f64]| b.h_gradient(xx, &p, &mut vec![0.0; nx]);
-                for j in 0..nx {
-                    assert_relative_eq!(hx[j], central(&h, &x, j), epsilon = 1e-7);
+                for (j, g) in hx.iter().enumerate() {
+                    assert_relative_eq!(*g, central(&h, &x, j), epsilon = 1e-7);
                 }
             }
         }

@@ -49,7 +49,7 @@ impl Exchange for Member {
         let mut heard = swap(&self.0, &self.0.estimates, step, local, |r| r.agent);
         if self.1 {
             // A third of the others' reports never arrive.
-            heard.retain(|r| (step + r.agent) % 3 != 0);
+            heard.retain(|r| !(step + r.agent).is_multiple_of(3));
         }
         heard
     }

@@ -47,9 +47,11 @@ fn allocations_per_conic_solve(p: &dsmpc::Problem, i: usize, settings: Iteration
 #[test]
 fn an_agent_step_allocates_only_inside_clarabel() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let mut rti = IterationSettings::default();
-    rti.real_time = true;
-    rti.conic = dsmpc::ConicSettings::fast();
+    let rti = IterationSettings {
+        real_time: true,
+        conic: dsmpc::ConicSettings::fast(),
+        ..IterationSettings::default()
+    };
     // paper-3v's first agent (an obstacle), and the middle agent of a
     // generated swarm (obstacles, inter-agent avoidance with guard rows).
     let paper = common::scenario("paper-3v.toml");
