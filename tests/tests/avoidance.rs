@@ -174,3 +174,22 @@ fn an_avoidance_margin_leaves_the_guard_room() {
     assert!(!matches!(outcome, Outcome::Infeasible { .. }), "{outcome:?}");
     assert!(m.min_agent_d.unwrap() >= -1e-6, "{:?}", m.min_agent_d);
 }
+
+/// The margin moves the psi chains' distance, not the guards'.
+#[test]
+fn the_margin_is_in_the_planning_distance_only() {
+    let options = RandomOptions {
+        margin: 0.2,
+        ..RandomOptions::default()
+    };
+    let p = dsmpc::build_scenario(random_with(3, &options), "random", &dsmpc::Catalog::built_in()).unwrap();
+    let mut checked = 0;
+    for b in p.agents().iter().flat_map(|a| &a.barriers) {
+        if let (Some(n), dsmpc::BarrierRole::BetweenAgents { distance, .. }) = (b.neighbour, b.barrier.role()) {
+            assert_relative_eq!(n.distance, 0.3);
+            assert_relative_eq!(b.params[distance], 0.5, epsilon = 1e-12);
+            checked += 1;
+        }
+    }
+    assert!(checked > 0);
+}
