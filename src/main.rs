@@ -279,6 +279,9 @@ fn gen_random(seed: u64, options: RandomOptions, out: &Path) -> Result<(), Strin
             PLANAR_MODELS.join(", ")
         ));
     }
+    if !(options.margin.is_finite() && options.margin >= 0.0) {
+        return Err(format!("--margin: must be finite and >= 0, found {}", options.margin));
+    }
     let mut command = format!("dsmpc gen random --seed {seed}");
     if let Some(m) = &options.model {
         command += &format!(" --model {m}");
