@@ -145,8 +145,12 @@ proptest! {
         let expected = t.eval(&x);
         let got = g.eval(&[id], &x)[0];
         // Identities such as (a^-3)^3 = a are exact, the reference's
-        // rounding is not: allow for it, amplified by what follows.
-        prop_assert!(close(got, expected, 1e-9, 1e-9), "got {got}, expected {expected} for {t:?}");
+        // rounding is not: allow for it, amplified by what follows. At a
+        // pole (tanh(0)^-1 is infinite) identities such as 0 a = 0 part
+        // from IEEE arithmetic (0 inf is NaN): only finite values compare.
+        if expected.is_finite() {
+            prop_assert!(close(got, expected, 1e-9, 1e-9), "got {got}, expected {expected} for {t:?}");
+        }
     }
 
     #[test]
