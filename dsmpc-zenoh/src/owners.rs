@@ -16,14 +16,10 @@ pub struct Owners {
     by_user: BTreeMap<String, Vec<usize>>,
 }
 
-/// The keys under which only an agent's owner may publish: `(kind, is a token)`.
-const KEYS: [(&str, bool); 5] = [
-    ("plan", false),
-    ("estimate", false),
-    ("ready", false),
-    ("alive", true),
-    ("done", true),
-];
+/// The keys under which only an agent's owner may put messages ...
+const PUTS: [&str; 3] = ["plan", "estimate", "ready"];
+/// ... and declare liveliness tokens.
+const TOKENS: [&str; 2] = ["alive", "done"];
 
 impl Owners {
     /// Each user with its agents, as the launcher assigns them.
@@ -86,17 +82,13 @@ impl Owners {
         let (mut rules, mut subjects, mut policies) = (Vec::new(), Vec::new(), Vec::new());
         for (n, user) in users.iter().enumerate() {
             let owned = self.of(user);
-            let keys = |token: bool| -> Vec<String> {
+            let keys = |kinds: &[&str]| -> Vec<String> {
                 (0..agents)
                     .filter(|i| !owned.contains(i))
-                    .flat_map(|i| {
-                        (KEYS.iter())
-                            .filter(move |(_, t)| *t == token)
-                            .map(move |(kind, _)| format!("{prefix}/{kind}/{i}"))
-                    })
+                    .flat_map(|i| kinds.iter().map(move |kind| format!("{prefix}/{kind}/{i}")))
                     .collect()
             };
-            let (puts, tokens) = (keys(false), keys(true));
+            let (puts, tokens) = (keys(&PUTS), keys(&TOKENS));
             if puts.is_empty() {
                 continue;
             }

@@ -137,6 +137,31 @@ fn observer(run: &Run) -> zenoh::Session {
     session_with(run, None)
 }
 
+/// Waits, within [`BOUND`] of `started`, until agent index `agent`'s plan
+/// for step `step` or a later one is heard; returns its step.
+fn plan_heard(run: &Run, agent: usize, step: usize, started: Instant) -> usize {
+    let session = observer(run);
+    let (tx, seen) = channel::<Vec<u8>>();
+    let _sub = session
+        .declare_subscriber(format!("{}/plan/{agent}", run.prefix))
+        .callback(move |s| {
+            let _ = tx.send(s.payload().to_bytes().into_owned());
+        })
+        .wait()
+        .unwrap();
+    loop {
+        assert!(
+            started.elapsed() < BOUND,
+            "agent index {agent} never reached step {step}"
+        );
+        let bytes = seen.recv_timeout(BOUND).unwrap();
+        match dsmpc_zenoh::wire::decode(&bytes) {
+            Ok(m) if m.step() >= step => return m.step(),
+            _ => {}
+        }
+    }
+}
+
 /// Whether every process has ended, by the bound.
 fn ended(run: &mut Run, start: Instant) -> bool {
     assert!(start.elapsed() < BOUND, "the run took more than {BOUND:?}");
@@ -242,23 +267,8 @@ fn bad_messages_are_rejected_with_a_reason_and_change_nothing() {
 fn a_killed_process_is_reported_and_the_others_finish() {
     let started = Instant::now();
     let mut run = start("killed", &["1", "2", "3"], 2_000);
-    let session = observer(&run);
     // Kill agent 3's process (index 2) once it has reported step 20.
-    let (tx, seen) = channel::<Vec<u8>>();
-    let _sub = session
-        .declare_subscriber(format!("{}/plan/2", run.prefix))
-        .callback(move |s| {
-            let _ = tx.send(s.payload().to_bytes().into_owned());
-        })
-        .wait()
-        .unwrap();
-    loop {
-        assert!(started.elapsed() < BOUND, "agent 3 never reached step 20");
-        let bytes = seen.recv_timeout(BOUND).unwrap();
-        if dsmpc_zenoh::wire::decode(&bytes).is_ok_and(|m| m.step() >= 20) {
-            break;
-        }
-    }
+    plan_heard(&run, 2, 20, started);
     run.children[2].kill().unwrap();
     run.children[2].wait().unwrap();
     while !ended(&mut run, started) {
@@ -426,23 +436,7 @@ fn a_stalled_process_is_heard_as_stale_estimates_agents_stay_apart_and_it_catche
     let groups = [groups[0].as_str(), groups[1].as_str()];
     let mut run = start_with("stalled", &file, &groups, 250, &[None, None], &["--rti"]);
     // Stop the second process for 2.5 s (10 deadlines) once it has reported step 10 (or later).
-    let session = observer(&run);
-    let (tx, seen) = channel::<Vec<u8>>();
-    let _sub = session
-        .declare_subscriber(format!("{}/plan/8", run.prefix))
-        .callback(move |s| {
-            let _ = tx.send(s.payload().to_bytes().into_owned());
-        })
-        .wait()
-        .unwrap();
-    let stalled_at = loop {
-        assert!(started.elapsed() < BOUND, "agent a8 never reached step 10");
-        let bytes = seen.recv_timeout(BOUND).unwrap();
-        match dsmpc_zenoh::wire::decode(&bytes) {
-            Ok(m) if m.step() >= 10 => break m.step(),
-            _ => {}
-        }
-    };
+    let stalled_at = plan_heard(&run, 8, 10, started);
     assert!(stalled_at + 40 < STALLED_STEPS, "joined too late, at step {stalled_at}");
     let signal = |name: &str| {
         let pid = run.children[1].id().to_string();
@@ -477,19 +471,6 @@ fn a_stalled_process_is_heard_as_stale_estimates_agents_stay_apart_and_it_catche
     let alone = dsmpc::run_controller(&problem, dsmpc::Controller::Dsmpc, &rti);
     assert_ne!(apart.states, alone.states, "the stale estimates changed nothing");
     // Every avoiding pair at least its distance apart at every step.
-    for (t, states) in apart.states.iter().enumerate() {
-        for (i, a) in problem.agents().iter().enumerate() {
-            for n in a.barriers.iter().filter_map(|b| b.neighbour) {
-                let gap = (a.position_indices().iter())
-                    .map(|&k| (states[i][k] - states[n.agent][k]).powi(2))
-                    .sum::<f64>()
-                    .sqrt();
-                assert!(
-                    gap >= n.distance - 1e-9,
-                    "step {t}: agents {i} and {} {gap} apart",
-                    n.agent
-                );
-            }
-        }
-    }
+    let m = dsmpc::Metrics::of(&problem, &apart, "dsmpc", None, None);
+    assert!(m.min_agent_d.unwrap() >= -1e-9, "min agent d {:?}", m.min_agent_d);
 }
