@@ -57,6 +57,11 @@ pub struct SolverArgs {
     /// barriers, their top psi level may decay faster (h >= 0 still holds).
     #[arg(long)]
     pub relax_decay: bool,
+    /// Look this many steps beyond the horizon (0: not; else at least 6):
+    /// soft rows prefer plans from whose end the obstacles can still be
+    /// avoided under the input bounds (hard rows unchanged).
+    #[arg(long, default_value_t = 0)]
+    pub lookahead: usize,
     /// No deadlock resolution (by default a DSMPC agent that stalls away
     /// from its target takes a temporary detour of its leader reference).
     #[arg(long)]
@@ -81,6 +86,7 @@ impl SolverArgs {
     pub fn apply(&self, settings: &mut RunSettings) -> Result<(), String> {
         settings.iteration.real_time = self.rti;
         settings.iteration.decay_relaxation = self.relax_decay;
+        settings.iteration.lookahead = self.lookahead;
         settings.iteration.curvature = !self.no_curvature;
         settings.deadlock_resolution = !self.no_deadlock_resolution;
         if self.fast {

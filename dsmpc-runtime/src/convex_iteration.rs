@@ -9,6 +9,7 @@ use crate::declarations::Structure;
 use crate::evaluation::{evaluate, Evaluation};
 use crate::fallback::safest_input;
 use crate::moving_chain::Buffers;
+use crate::program::lookahead::{CHECKPOINTS, LOOKAHEAD_WEIGHT};
 use crate::program::terminal;
 use crate::program::{ConicSettings, Program, ProgramSpec, SafetyForm, StepInput};
 use crate::status::{ConicStatus, Failure, Group, SolveStatus, StageZeroFinding};
@@ -57,6 +58,12 @@ pub struct IterationSettings {
     /// paper-3v-b (`--rti --fast`) that moves its closed-loop cost from
     /// 0.17 % to 0.47 % above the converged run's.
     pub curvature: bool,
+    /// Steps of the look-ahead beyond the horizon (default 0: none, the
+    /// paper's method; else at least [`CHECKPOINTS`]): soft rows that
+    /// prefer plans from whose end the obstacles can still be avoided
+    /// (`program/lookahead.rs`). They change which plan is chosen, never
+    /// whether one exists, and leave every hard row as it is.
+    pub lookahead: usize,
     /// The conic solver's settings.
     pub conic: ConicSettings,
 }
@@ -72,6 +79,7 @@ impl Default for IterationSettings {
             kkt_tolerance: 1e-4,
             decay_relaxation: false,
             curvature: true,
+            lookahead: 0,
             conic: ConicSettings::default(),
         }
     }
@@ -123,6 +131,12 @@ impl IterationSettings {
             "merit_penalty",
             "positive",
             self.merit_penalty,
+        )?;
+        check(
+            self.lookahead == 0 || self.lookahead >= CHECKPOINTS,
+            "lookahead",
+            "0 or at least 6 steps",
+            self.lookahead as f64,
         )?;
         self.conic.validate()
     }
@@ -185,6 +199,12 @@ struct Iterates {
     xbar: Vec<Vec<f64>>,
     u_new: Vec<Vec<f64>>,
     x_new: Vec<Vec<f64>>,
+    /// The look-aheads' inputs (`program/lookahead.rs`), kept from step to step, and a candidate's.
+    wbar: Vec<Vec<f64>>,
+    w_new: Vec<Vec<f64>>,
+    /// The look-aheads' largest violation at the current iterate and at the candidate.
+    tail: f64,
+    tail_new: f64,
     z: Vec<f64>,
     radius: Vec<f64>,
     /// Whether the program is assembled at the current iterate and radius
@@ -250,7 +270,12 @@ impl ConvexIteration {
             work: Buffers::default(),
             iterates: Iterates::default(),
             full: spec.blocks.iter().map(width).collect(),
-            program: Program::new(spec, settings.conic.clone(), settings.curvature && !settings.real_time),
+            program: Program::new(
+                spec,
+                settings.conic.clone(),
+                settings.curvature && !settings.real_time,
+                settings.lookahead,
+            ),
             settings,
             exact,
         }
@@ -292,11 +317,23 @@ impl ConvexIteration {
         terminal::value(spec, &spec.terminal[g], x, input)
     }
 
-    fn merit(&self, e: &Evaluation) -> f64 {
-        e.cost + self.settings.merit_penalty * e.total_violation()
+    /// Cost, the look-ahead's soft violation `tail` and the hard rows' violations.
+    fn merit(&self, e: &Evaluation, tail: f64) -> f64 {
+        e.cost + LOOKAHEAD_WEIGHT * tail + self.settings.merit_penalty * e.total_violation()
     }
 
-    /// u clamped into block b's input box, written to `out`.
+    /// The look-aheads' largest violation for trajectories (x, w) of every block.
+    fn tail(&mut self, x: &[Vec<f64>], w: &[Vec<f64>]) -> f64 {
+        let tp = self.program.spec.tp;
+        (0..x.len())
+            .map(|b| {
+                let nx = self.program.spec.blocks[b].agent.nx();
+                self.program.lookahead_violation(b, &x[b][tp * nx..], &w[b])
+            })
+            .fold(0.0, f64::max)
+    }
+
+    /// u (or a look-ahead's w) clamped into block b's input box, written to `out`.
     fn clamp_into(&self, b: usize, u: &[f64], out: &mut Vec<f64>) {
         let a = &self.program.spec.blocks[b].agent;
         let nu = a.nu();
@@ -366,7 +403,7 @@ impl ConvexIteration {
                 // Hard avoidance rows first; soft ones if that fails (`program/`).
                 ConicStatus::Infeasible | ConicStatus::Failed(_) if self.program.soften_avoidance(true) => continue,
                 ConicStatus::Infeasible => {
-                    failure = Some(self.diagnose(&it.ubar, &it.xbar, input));
+                    failure = Some(self.diagnose(&it, input));
                     break;
                 }
                 ConicStatus::IterationLimit => {
@@ -401,15 +438,32 @@ impl ConvexIteration {
     fn start(&mut self, input: &StepInput, it: &mut Iterates, work: &mut Buffers) {
         let nb = self.program.spec.blocks.len();
         it.assembled = false;
-        for v in [&mut it.ubar, &mut it.xbar, &mut it.u_new, &mut it.x_new] {
+        for v in [
+            &mut it.ubar,
+            &mut it.xbar,
+            &mut it.u_new,
+            &mut it.x_new,
+            &mut it.wbar,
+            &mut it.w_new,
+        ] {
             v.resize_with(nb, Vec::new);
         }
         for b in 0..nb {
             self.clamp_into(b, &input.u_guess[b], &mut it.ubar[b]);
+            // The previous step's look-ahead inputs (zero at first) start
+            // this one's, and its first phase the guess's last stage: a
+            // shifted plan whose look-ahead held meets the rows with it.
+            it.wbar[b].resize(self.program.lookahead_columns(b).len(), 0.0);
+            let nu = it.wbar[b].len() / crate::program::lookahead::BLOCKS;
+            if nu > 0 {
+                let last = it.ubar[b].len() - nu;
+                it.ubar[b][last..].copy_from_slice(&it.wbar[b][..nu]);
+            }
             self.rollout_into(b, &input.x0[b], &it.ubar[b], &mut it.xbar[b]);
         }
         self.program.soften_avoidance(false);
         evaluate(&self.program.spec, work, &it.ubar, &it.xbar, input, &mut it.current);
+        it.tail = self.tail(&it.xbar, &it.wbar);
         it.z.resize(self.program.n(), 0.0);
     }
 
@@ -439,7 +493,7 @@ impl ConvexIteration {
         it.radius.clear();
         it.radius.extend(self.full.iter().map(|r| r * p.scale));
         let assembly = Instant::now();
-        self.program.assemble(&it.ubar, &it.xbar, input, &it.radius);
+        self.program.assemble(&it.ubar, &it.xbar, &it.wbar, input, &it.radius);
         p.assembly_seconds += assembly.elapsed().as_secs_f64();
     }
 
@@ -464,12 +518,14 @@ impl ConvexIteration {
         for b in 0..self.program.spec.blocks.len() {
             self.clamp_into(b, &it.z[self.program.input_columns(b)], &mut it.u_new[b]);
             self.rollout_into(b, &input.x0[b], &it.u_new[b], &mut it.x_new[b]);
+            self.clamp_into(b, &it.z[self.program.lookahead_columns(b)], &mut it.w_new[b]);
         }
         evaluate(&self.program.spec, work, &it.u_new, &it.x_new, input, &mut it.candidate);
+        it.tail_new = self.tail(&it.x_new, &it.w_new);
         let step = (it.u_new.iter().flatten().zip(it.ubar.iter().flatten()))
             .map(|(n, o)| (n - o).abs())
             .fold(0.0, f64::max);
-        let (m_new, m_old) = (self.merit(&it.candidate), self.merit(&it.current));
+        let (m_new, m_old) = (self.merit(&it.candidate, it.tail_new), self.merit(&it.current, it.tail));
         // Real-time iteration: the first step is taken as it is; more
         // solves follow only while the rollout violates a constraint.
         let rti_step = self.settings.real_time && p.solves == 1;
@@ -477,6 +533,8 @@ impl ConvexIteration {
             std::mem::swap(&mut it.ubar, &mut it.u_new);
             std::mem::swap(&mut it.xbar, &mut it.x_new);
             std::mem::swap(&mut it.current, &mut it.candidate);
+            std::mem::swap(&mut it.wbar, &mut it.w_new);
+            it.tail = it.tail_new;
             p.last_step = step;
             p.scale = (2.0 * p.scale).min(1.0);
             let rti_done =
@@ -544,7 +602,7 @@ impl ConvexIteration {
     /// The constraint group that makes the linearised program infeasible
     /// (the first whose relaxation restores feasibility), with what the
     /// stage-zero test finds for safety groups.
-    fn diagnose(&mut self, ubar: &[Vec<f64>], xbar: &[Vec<f64>], input: &StepInput) -> SolveStatus {
+    fn diagnose(&mut self, it: &Iterates, input: &StepInput) -> SolveStatus {
         let safety = self.program.spec.blocks[0].safety;
         let mut z = vec![0.0; self.program.n()];
         for group in [
@@ -554,7 +612,7 @@ impl ConvexIteration {
             Group::Guard,
             Group::StateBounds,
         ] {
-            self.program.assemble(ubar, xbar, input, &self.full);
+            self.program.assemble(&it.ubar, &it.xbar, &it.wbar, input, &self.full);
             let saved = self.program.relax(group);
             let status = self.program.solve(&mut z);
             self.program.restore(saved);

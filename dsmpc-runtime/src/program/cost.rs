@@ -1,6 +1,6 @@
 //! The objective: ||u - u_ref||_R^2 over the inputs, ||x_b - x_o - d||_Q^2
 //! over the coupling terms, weight rho^2 over the terminal slacks, and the
-//! avoidance slacks' linear cost. P's pattern is fixed; q changes with the references.
+//! avoidance and look-ahead slacks' linear costs. P's pattern is fixed; q changes with the references.
 
 use super::layout::Columns;
 use super::spec::{Other, ProgramSpec, StepInput};
@@ -87,6 +87,11 @@ pub fn linear(spec: &ProgramSpec, cols: &Columns, input: &StepInput, soft: bool,
     let weight = if soft { AVOIDANCE_WEIGHT } else { 1.0 };
     for &c in cols.sigma.iter().flatten() {
         q[c] = weight;
+    }
+    for (w, blk) in cols.lookahead.iter().zip(&spec.blocks) {
+        if let Some(w) = w {
+            q[w + super::lookahead::BLOCKS * blk.agent.nu()] = super::lookahead::LOOKAHEAD_WEIGHT;
+        }
     }
     for (bi, blk) in spec.blocks.iter().enumerate() {
         let (u0, nu) = (cols.u(bi, 0, 0), blk.agent.nu());

@@ -6,7 +6,8 @@ use crate::sparse::{Pattern, PatternBuilder, Slot};
 use clarabel::solver::SupportedConeT;
 
 /// The columns of z = [for each block: u(0..Tp-1), x(1..Tp); one rho per
-/// soft terminal group; one sigma per block with avoidance barriers].
+/// soft terminal group; one sigma per block with avoidance barriers; per
+/// block with a look-ahead its inputs w and slack tau (`lookahead.rs`)].
 pub struct Columns {
     tp: usize,
     /// (first u column, first x column, nx, nu) of each block.
@@ -15,12 +16,15 @@ pub struct Columns {
     pub rho: Vec<Option<usize>>,
     /// The sigma column of each block (`None`: no avoidance barrier).
     pub sigma: Vec<Option<usize>>,
+    /// The first w column of each block's look-ahead (`None`: none); its tau follows the w's.
+    pub lookahead: Vec<Option<usize>>,
     /// Number of columns.
     pub n: usize,
 }
 
 impl Columns {
-    pub fn new(spec: &ProgramSpec) -> Columns {
+    /// The columns of `spec` with a look-ahead of `lookahead` steps.
+    pub fn new(spec: &ProgramSpec, lookahead: usize) -> Columns {
         let mut n = 0;
         let mut blocks = Vec::new();
         for b in &spec.blocks {
@@ -36,13 +40,29 @@ impl Columns {
         let sigma = (spec.blocks.iter())
             .map(|b| b.agent.barriers.iter().any(|u| u.neighbour.is_some()).then(&mut next))
             .collect();
+        let mut first_w = Vec::new();
+        for b in &spec.blocks {
+            let applies = super::lookahead::applies(b, lookahead);
+            first_w.push(applies.then_some(n));
+            if applies {
+                n += super::lookahead::BLOCKS * b.agent.nu() + 1;
+            }
+        }
         Columns {
             tp: spec.tp,
             blocks,
             rho,
             sigma,
+            lookahead: first_w,
             n,
         }
+    }
+
+    /// The slack columns: rho, sigma and the look-ahead's tau.
+    pub fn slacks<'a>(&'a self, spec: &'a ProgramSpec) -> impl Iterator<Item = usize> + 'a {
+        let tau = (self.lookahead.iter().zip(&spec.blocks))
+            .filter_map(|(w, b)| w.map(|w| w + super::lookahead::BLOCKS * b.agent.nu()));
+        self.rho.iter().chain(&self.sigma).flatten().copied().chain(tau)
     }
 
     /// Column of x_i(k) of block b, k = 1..=Tp.

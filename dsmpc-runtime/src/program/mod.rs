@@ -7,12 +7,13 @@
 //! reference), CLF-CBF and centralised MPC (all agents, coupled terms).
 //!
 //! z = [for each block: u(0..Tp-1), x(1..Tp); one rho per soft terminal
-//! group; one sigma per block with avoidance barriers] (`layout.rs`). Each
+//! group; one sigma per block with avoidance barriers; the [`lookahead`]'s
+//! inputs and slack per block that has one] (`layout.rs`). Each
 //! constraint family owns its rows' layout, their assembly at each iterate
 //! and their evaluation on the true rollout; in cone order:
 //! - zero cone: [`dynamics`] of every block;
 //! - nonnegative cone, per block: input and state [`bounds`], [`safety`]
-//!   rows, [`guard`] rows; then rho >= 0 and sigma >= 0;
+//!   rows, [`guard`] rows, [`lookahead`] rows; then rho, sigma, tau >= 0;
 //! - second-order cones: [`compatibility`] of every block, then the
 //!   [`terminal`] groups.
 //!
@@ -39,6 +40,7 @@ mod curvature;
 mod dynamics;
 pub mod guard;
 mod layout;
+pub mod lookahead;
 pub mod safety;
 mod spec;
 pub mod terminal;
@@ -57,6 +59,7 @@ use conic::Conic;
 use dynamics::Dynamics;
 use guard::Guards;
 use layout::{Columns, Rows, Sink};
+use lookahead::Lookahead;
 use safety::Safety;
 use terminal::Terminal;
 
@@ -82,6 +85,7 @@ pub struct Work {
     chain: crate::moving_chain::Buffers,
     /// A terminal group's columns at the linearisation point.
     wbar: Vec<f64>,
+    lookahead: lookahead::Buffers,
 }
 
 /// The rows of one block, family by family.
@@ -91,6 +95,7 @@ struct BlockRows {
     states: StateBounds,
     safety: Safety,
     guards: Guards,
+    lookahead: Option<Lookahead>,
     compatibility: Option<Compatibility>,
 }
 
@@ -113,6 +118,8 @@ pub struct Program {
     conic: Conic,
     /// The linearisation point as a z: Clarabel solves for the step z - origin.
     origin: Vec<f64>,
+    /// Steps of each block's look-ahead (0: none).
+    lookahead_steps: usize,
     work: Work,
     /// The dynamics' curvature in P (`curvature.rs`), when on.
     curvature: Option<curvature::Curvature>,
@@ -120,10 +127,11 @@ pub struct Program {
 
 impl Program {
     /// Lays out the program of `spec`: every family declares its rows, in
-    /// cone order; with the dynamics' curvature in P when `curvature`.
-    pub fn new(spec: ProgramSpec, settings: ConicSettings, curvature: bool) -> Self {
+    /// cone order; with the dynamics' curvature in P when `curvature`, and
+    /// a look-ahead of `lookahead` steps (0: none).
+    pub fn new(spec: ProgramSpec, settings: ConicSettings, curvature: bool, lookahead: usize) -> Self {
         let tp = spec.tp;
-        let cols = Columns::new(&spec);
+        let cols = Columns::new(&spec, lookahead);
         let mut rows = Rows::default();
         let dynamics: Vec<Dynamics> = (spec.blocks.iter().enumerate())
             .map(|(bi, blk)| Dynamics::layout(&mut rows, &cols, bi, blk, tp))
@@ -138,24 +146,28 @@ impl Program {
                 StateBounds::layout(&mut rows, &cols, bi, a, tp),
                 Safety::layout(&mut rows, &cols, bi, blk, tp, &mut sigma_slots),
                 Guards::layout(&mut rows, &cols, bi, a, tp),
+                (cols.lookahead[bi].is_some()).then(|| Lookahead::layout(&mut rows, &cols, bi, a, tp, lookahead)),
             ));
         }
-        for c in cols.rho.iter().chain(&cols.sigma).flatten() {
+        for c in cols.slacks(&spec) {
             let r = rows.push(0.0);
-            rows.constant(r, *c, -1.0);
+            rows.constant(r, c, -1.0);
         }
         rows.close(SupportedConeT::NonnegativeConeT);
         let blocks = (spec.blocks.iter().enumerate().zip(dynamics).zip(nonnegative))
-            .map(|(((bi, blk), dynamics), (inputs, states, safety, guards))| BlockRows {
-                dynamics,
-                inputs,
-                states,
-                safety,
-                guards,
-                compatibility: blk
-                    .compatibility
-                    .then(|| Compatibility::layout(&mut rows, &cols, bi, &blk.agent, tp)),
-            })
+            .map(
+                |(((bi, blk), dynamics), (inputs, states, safety, guards, lookahead))| BlockRows {
+                    dynamics,
+                    inputs,
+                    states,
+                    safety,
+                    guards,
+                    lookahead,
+                    compatibility: blk
+                        .compatibility
+                        .then(|| Compatibility::layout(&mut rows, &cols, bi, &blk.agent, tp)),
+                },
+            )
             .collect();
         let terminal = (spec.terminal.iter().zip(&cols.rho))
             .map(|(g, rho)| Terminal::layout(&mut rows, &cols, &spec, g, *rho))
@@ -185,6 +197,7 @@ impl Program {
             b,
             conic: Conic::new(p, cones, settings),
             origin: vec![0.0; n],
+            lookahead_steps: lookahead,
             work: Work::default(),
             curvature,
         }
@@ -234,9 +247,34 @@ impl Program {
         self.cols.inputs(b)
     }
 
-    /// Writes the program linearised at (ubar, xbar) of every block, with the
-    /// trust region |u - ubar| <= radius[b].
-    pub fn assemble(&mut self, ubar: &[Vec<f64>], xbar: &[Vec<f64>], input: &StepInput, radius: &[f64]) {
+    /// The columns of block `b`'s look-ahead inputs w (empty: it has none).
+    pub fn lookahead_columns(&self, b: usize) -> std::ops::Range<usize> {
+        let nu = self.spec.blocks[b].agent.nu();
+        self.blocks[b].lookahead.as_ref().map_or(0..0, |l| l.columns(nu))
+    }
+
+    /// The largest violation of block `b`'s look-ahead from `x_end` under
+    /// `w` on the true rollout (0 without one).
+    pub fn lookahead_violation(&mut self, b: usize, x_end: &[f64], w: &[f64]) -> f64 {
+        match (&self.blocks[b].lookahead, self.lookahead_steps) {
+            (Some(_), steps) => {
+                lookahead::violation(&self.spec.blocks[b].agent, steps, x_end, w, &mut self.work.lookahead)
+            }
+            (None, _) => 0.0,
+        }
+    }
+
+    /// Writes the program linearised at (ubar, xbar) and the look-aheads'
+    /// wbar of every block, with the trust regions |u - ubar| <= radius[b]
+    /// and |w - wbar| <= radius[b].
+    pub fn assemble(
+        &mut self,
+        ubar: &[Vec<f64>],
+        xbar: &[Vec<f64>],
+        wbar: &[Vec<f64>],
+        input: &StepInput,
+        radius: &[f64],
+    ) {
         let tp = self.spec.tp;
         self.origin.iter_mut().for_each(|v| *v = 0.0);
         let mut out = Sink {
@@ -252,6 +290,12 @@ impl Program {
             rows.inputs.assemble(&mut out, &blk.agent, ub, radius[bi]);
             if let Some(c) = &rows.compatibility {
                 c.assemble(&mut out, input.eta[bi], &input.estimates[bi]);
+            }
+            if let Some(l) = &rows.lookahead {
+                let a = &blk.agent;
+                let x_end = &xb[tp * a.nx()..];
+                l.assemble(&mut out, a, x_end, &wbar[bi], radius[bi], &mut self.work.lookahead);
+                self.origin[l.columns(a.nu())].copy_from_slice(&wbar[bi]);
             }
             self.origin[self.cols.inputs(bi)].copy_from_slice(ub);
             self.origin[self.cols.states(bi)].copy_from_slice(&xb[blk.agent.nx()..]);
@@ -303,12 +347,11 @@ impl Program {
     /// sigma) of the last solution `z`, with that solve's multipliers
     /// (`Conic::kkt`).
     pub fn kkt(&mut self, z: &[f64]) -> Option<(f64, f64)> {
-        let slacks = || self.cols.rho.iter().chain(&self.cols.sigma).flatten().copied();
-        for c in slacks() {
+        for c in self.cols.slacks(&self.spec) {
             self.origin[c] = z[c];
         }
         let residuals = self.conic.kkt(&self.q, &self.a, &self.b, &self.origin);
-        for c in slacks() {
+        for c in self.cols.slacks(&self.spec) {
             self.origin[c] = 0.0;
         }
         residuals

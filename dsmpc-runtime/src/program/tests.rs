@@ -86,7 +86,7 @@ fn program(agent: Agent, target: bool, terminal: bool) -> Program {
             .into_iter()
             .collect(),
     };
-    Program::new(spec, ConicSettings::default(), true)
+    Program::new(spec, ConicSettings::default(), true, 0)
 }
 
 /// The step input at x(0) = x0 from the guess u = 0, with the target
@@ -107,7 +107,7 @@ fn step_input(x0: f64, target: f64, beta: Vec<f64>) -> StepInput {
 /// Solves at x(0) = x0 from the guess u = 0: returns (u(0), x(1)).
 fn solve(p: &mut Program, x0: f64, beta: f64) -> (f64, f64) {
     let input = step_input(x0, 1.0, vec![beta]);
-    p.assemble(&[vec![0.0]], &[vec![x0, x0]], &input, &[100.0]);
+    p.assemble(&[vec![0.0]], &[vec![x0, x0]], &[Vec::new()], &input, &[100.0]);
     let mut z = vec![0.0; p.n()];
     assert_eq!(p.solve(&mut z), ConicStatus::Solved);
     (z[0], z[1])
@@ -142,7 +142,7 @@ fn the_dhcbf_row_stops_the_descent_where_psi_1_is_zero() {
     };
     let mut p = program(agent(10.0, vec![floor]), true, false);
     let input = step_input(0.5, -1.0, Vec::new());
-    p.assemble(&[vec![0.0]], &[vec![0.5, 0.5]], &input, &[100.0]);
+    p.assemble(&[vec![0.0]], &[vec![0.5, 0.5]], &[Vec::new()], &input, &[100.0]);
     let mut z = vec![0.0; p.n()];
     assert_eq!(p.solve(&mut z), ConicStatus::Solved);
     assert_relative_eq!(z[0], -0.1, epsilon = 1e-7);
@@ -170,7 +170,7 @@ fn a_terminal_bound_out_of_reach_is_infeasible() {
     // |x(1) - 1| <= 0.1 with |u| <= 0.2 from x(0) = 0.
     let mut p = program(agent(0.2, Vec::new()), false, true);
     let input = step_input(0.0, 1.0, vec![0.01]);
-    p.assemble(&[vec![0.0]], &[vec![0.0, 0.0]], &input, &[100.0]);
+    p.assemble(&[vec![0.0]], &[vec![0.0, 0.0]], &[Vec::new()], &input, &[100.0]);
     let mut z = vec![0.0; p.n()];
     assert_eq!(p.solve(&mut z), ConicStatus::Infeasible);
     p.relax(Group::Terminal);
@@ -238,7 +238,7 @@ fn the_curvature_is_the_dynamics_lagrangian_hessian_made_positive_semidefinite()
         cost_edges: Vec::new(),
         terminal: Vec::new(),
     };
-    let cols = layout::Columns::new(&spec);
+    let cols = layout::Columns::new(&spec, 0);
     let p = cost::hessian(&spec, &cols, true);
     let mut curvature = curvature::Curvature::new(&spec, &cols, &p);
     let (x1, y1) = (0.7, -3.0);
@@ -264,4 +264,118 @@ fn the_curvature_is_the_dynamics_lagrangian_hessian_made_positive_semidefinite()
     assert_relative_eq!(added(x, x), expected[(0, 0)], epsilon = 1e-7);
     assert_relative_eq!(added(x, u), expected[(0, 1)], epsilon = 1e-7);
     assert_relative_eq!(added(u, u), expected[(1, 1)], epsilon = 1e-7);
+}
+
+#[test]
+fn the_lookahead_rows_are_the_linearised_continuation() {
+    // One step per segment: each row constrains a known step. bend is
+    // nonlinear, so the sensitivities through the continuation matter.
+    let steps = lookahead::CHECKPOINTS;
+    let floor = BarrierUse {
+        label: "floor".into(),
+        barrier: &above::Barrier,
+        params: vec![-2.0],
+        phi: vec![0.4],
+        neighbour: None,
+    };
+    let bounded = Agent {
+        model: &bend::Model,
+        x_min: vec![-3.0],
+        x_max: vec![3.0],
+        ..agent(2.0, vec![floor])
+    };
+    let spec = ProgramSpec {
+        tp: 2,
+        blocks: vec![Block {
+            agent: bounded.clone(),
+            safety: SafetyForm::Dhcbf,
+            compatibility: false,
+        }],
+        cost_edges: Vec::new(),
+        terminal: Vec::new(),
+    };
+    let mut p = Program::new(spec, ConicSettings::default(), true, steps);
+    let input = StepInput {
+        u_guess: vec![vec![0.0; 2]],
+        u_ref: vec![vec![0.0; 2]],
+        targets: vec![vec![0.0; 3]],
+        ..step_input(0.9, 0.0, Vec::new())
+    };
+    let (ubar, wbar) = (vec![0.3, -0.2], vec![0.5, -1.0, 1.5]);
+    let rollout = |x0: f64, u: &[f64]| {
+        let mut x = vec![x0];
+        for &u in u {
+            let mut next = [0.0];
+            crate::declarations::VehicleModel::step(&bend::Model, &[*x.last().unwrap()], &[u], &[], &mut next);
+            x.push(next[0]);
+        }
+        x
+    };
+    let xbar = rollout(0.9, &ubar);
+    use std::slice::from_ref;
+    p.assemble(from_ref(&ubar), from_ref(&xbar), from_ref(&wbar), &input, &[10.0]);
+    // The rows' values: per segment c, psi_1 at continuation step c - 1
+    // and the bounds 3 - x, x + 3 after step c.
+    let values = |x_end: f64, w: &[f64]| -> Vec<f64> {
+        let inputs: Vec<f64> = (0..steps).map(|t| w[t * lookahead::BLOCKS / steps]).collect();
+        let x = rollout(x_end, &inputs);
+        let mut out = Vec::new();
+        for c in 1..=steps {
+            let (xt, ut) = (x[c - 1], inputs[c - 1]);
+            let (mut gx, mut gu) = ([0.0], [0.0]);
+            let psi = crate::declarations::SafetyBarrier::psi_m_gradient(
+                &above::Barrier,
+                &[xt],
+                &[ut],
+                &[],
+                &[-2.0],
+                &[0.4],
+                &mut gx,
+                &mut gu,
+            );
+            out.extend([psi, 3.0 - x[c], x[c] + 3.0]);
+        }
+        out
+    };
+    let l = p.blocks[0].lookahead.as_ref().unwrap();
+    let (x_col, w_cols) = (p.cols.x(0, 2, 0), l.columns(1));
+    // s = b - A z at z = (x(Tp), w) and tau = 0: the rows' linearisation.
+    let linearised = |x_end: f64, w: &[f64]| -> Vec<f64> {
+        let mut z = vec![0.0; p.n()];
+        z[x_col] = x_end;
+        z[w_cols.clone()].copy_from_slice(w);
+        let mut s = p.b.clone();
+        crate::sparse::add_product(&p.a.matrix, &z, -1.0, &mut s);
+        s[l.rows()].to_vec()
+    };
+    let (x_end, eps) = (xbar[2], 1e-6);
+    for (a, b) in linearised(x_end, &wbar).iter().zip(values(x_end, &wbar)) {
+        assert_relative_eq!(*a, b, epsilon = 1e-12);
+    }
+    // Each direction of d = (x(Tp), w): the rows' slope against central differences.
+    for j in 0..=wbar.len() {
+        let shifted = |e: f64| {
+            let (mut x, mut w) = (x_end, wbar.clone());
+            if j == 0 {
+                x += e
+            } else {
+                w[j - 1] += e
+            }
+            (x, w)
+        };
+        let ((xp, wp), (xm, wm)) = (shifted(eps), shifted(-eps));
+        let slope: Vec<f64> = (linearised(xp, &wp).iter().zip(linearised(xm, &wm)))
+            .map(|(p, m)| (p - m) / (2.0 * eps))
+            .collect();
+        let fd: Vec<f64> = (values(xp, &wp).iter().zip(values(xm, &wm)))
+            .map(|(p, m)| (p - m) / (2.0 * eps))
+            .collect();
+        for (r, (a, b)) in slope.iter().zip(&fd).enumerate() {
+            assert_relative_eq!(*a, *b, epsilon = 1e-6, max_relative = 1e-6);
+            // Segment c's rows end at step c - 1's input: later phases do not enter.
+            if j > 0 && j - 1 > (r / 3) * lookahead::BLOCKS / steps {
+                assert_eq!(*a, 0.0, "row {r} does not see phase {}", j - 1);
+            }
+        }
+    }
 }
