@@ -191,6 +191,7 @@ impl RunOptions {
             InitialEstimateArg::Rollout => "rollout",
             InitialEstimateArg::Hold => "hold",
         };
+        args.extend(["--lookahead".into(), s.lookahead.to_string()]);
         args.extend(["--on-infeasible".into(), policy.into()]);
         args.extend(["--initial-estimate".into(), estimate.into()]);
         let flags = [
@@ -209,4 +210,53 @@ impl RunOptions {
 
 fn path(p: &Path) -> String {
     p.to_string_lossy().into_owned()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::RunOptions;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Command {
+        #[command(flatten)]
+        run: RunOptions,
+    }
+
+    /// An agent process started with `to_args` runs with every option of its launcher.
+    #[test]
+    fn the_arguments_of_an_agent_process_carry_every_option() {
+        let given = [
+            "dsmpc",
+            "s.toml",
+            "--tp",
+            "4",
+            "--gamma",
+            "0.2",
+            "--steps",
+            "9",
+            "--on-infeasible",
+            "fallback",
+            "--rti",
+            "--fast",
+            "--tolerance",
+            "1e-5",
+            "--kkt-tolerance",
+            "0.001",
+            "--no-refinement",
+            "--no-curvature",
+            "--no-equilibration",
+            "--relax-decay",
+            "--lookahead",
+            "20",
+            "--no-deadlock-resolution",
+            "--initial-estimate",
+            "hold",
+        ];
+        let launcher = Command::parse_from(given).run;
+        let args = std::iter::once("dsmpc".to_string()).chain(launcher.to_args());
+        let agent = Command::parse_from(args).run;
+        assert_eq!(format!("{agent:?}"), format!("{launcher:?}"));
+        assert_eq!(agent.solver.lookahead, 20);
+    }
 }

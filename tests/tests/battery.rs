@@ -87,13 +87,15 @@ fn check(seed: u64, margin: f64, settings: &RunSettings, tally: &mut Tally) {
     }
 }
 
-/// With the defaults, and with decay relaxation and the distance as
-/// avoidance margin: safe on every seed, or stopped with a cause.
+/// With the defaults; with decay relaxation and the distance as avoidance
+/// margin; with that margin and 20 steps of look-ahead: safe on every
+/// seed, or stopped with a cause.
 #[test]
 fn random_scenarios_are_safe_or_stop_with_a_cause() {
-    for (margin, decay_relaxation) in [(0.0, false), (0.3, true)] {
+    for (margin, decay_relaxation, lookahead) in [(0.0, false, 0), (0.3, true, 0), (0.3, false, 20)] {
         let mut settings = RunSettings::default();
         settings.iteration.decay_relaxation = decay_relaxation;
+        settings.iteration.lookahead = lookahead;
         let mut tally = Tally::default();
         for seed in 1..=12 {
             check(seed, margin, &settings, &mut tally);
@@ -117,32 +119,77 @@ fn generated_random_scenarios_are_valid_and_reproducible() {
     }
 }
 
+/// One configuration of a sweep.
+struct Mode {
+    name: &'static str,
+    on_infeasible: OnInfeasible,
+    decay_relaxation: bool,
+    margin: f64,
+    lookahead: usize,
+}
+
+impl Mode {
+    const fn stop(name: &'static str, decay_relaxation: bool, margin: f64, lookahead: usize) -> Mode {
+        Mode {
+            name,
+            on_infeasible: OnInfeasible::Stop,
+            decay_relaxation,
+            margin,
+            lookahead,
+        }
+    }
+
+    const fn fallback(name: &'static str, margin: f64, lookahead: usize) -> Mode {
+        Mode {
+            on_infeasible: OnInfeasible::Fallback,
+            ..Mode::stop(name, false, margin, lookahead)
+        }
+    }
+}
+
+/// Seeds 1-100 in each mode; prints each mode's tally. Collisions and
+/// bound violations are asserted to be 0 in stop mode; the rest is
+/// counted. The avoidance margin of the generated scenarios: none, or the
+/// distance (0.3 m) once or twice.
+fn sweep(modes: &[Mode]) {
+    for mode in modes {
+        let mut settings = RunSettings {
+            on_infeasible: mode.on_infeasible,
+            ..RunSettings::default()
+        };
+        settings.iteration.decay_relaxation = mode.decay_relaxation;
+        settings.iteration.lookahead = mode.lookahead;
+        let mut tally = Tally::default();
+        for seed in 1..=100 {
+            check(seed, mode.margin, &settings, &mut tally);
+        }
+        println!("{}: {tally:?}", mode.name);
+    }
+}
+
 #[test]
 #[ignore = "a longer sweep: its figures are in README.md"]
 fn sweep_report() {
-    // Collisions are asserted to be 0 in stop mode; the rest is counted.
-    // The avoidance margin of the generated scenarios: none, or the
-    // distance (0.3 m) once or twice.
-    let modes = [
-        ("stop", OnInfeasible::Stop, false, 0.0),
-        ("stop, decay relaxation", OnInfeasible::Stop, true, 0.0),
-        ("fallback", OnInfeasible::Fallback, false, 0.0),
-        ("stop, margin 0.3", OnInfeasible::Stop, false, 0.3),
-        ("stop, margin 0.3, decay relaxation", OnInfeasible::Stop, true, 0.3),
-        ("stop, margin 0.6", OnInfeasible::Stop, false, 0.6),
-        ("stop, margin 0.6, decay relaxation", OnInfeasible::Stop, true, 0.6),
-        ("fallback, margin 0.3", OnInfeasible::Fallback, false, 0.3),
-    ];
-    for (mode, on_infeasible, decay_relaxation, margin) in modes {
-        let mut settings = RunSettings {
-            on_infeasible,
-            ..RunSettings::default()
-        };
-        settings.iteration.decay_relaxation = decay_relaxation;
-        let mut tally = Tally::default();
-        for seed in 1..=100 {
-            check(seed, margin, &settings, &mut tally);
-        }
-        println!("{mode}: {tally:?}");
-    }
+    sweep(&[
+        Mode::stop("stop", false, 0.0, 0),
+        Mode::stop("stop, decay relaxation", true, 0.0, 0),
+        Mode::fallback("fallback", 0.0, 0),
+        Mode::stop("stop, margin 0.3", false, 0.3, 0),
+        Mode::stop("stop, margin 0.3, decay relaxation", true, 0.3, 0),
+        Mode::stop("stop, margin 0.6", false, 0.6, 0),
+        Mode::stop("stop, margin 0.6, decay relaxation", true, 0.6, 0),
+        Mode::fallback("fallback, margin 0.3", 0.3, 0),
+    ]);
+}
+
+#[test]
+#[ignore = "a longer sweep: its figures are in README.md"]
+fn lookahead_sweep_report() {
+    sweep(&[
+        Mode::stop("stop, look-ahead 20", false, 0.0, 20),
+        Mode::stop("stop, margin 0.3, look-ahead 20", false, 0.3, 20),
+        Mode::stop("stop, margin 0.3, look-ahead 20, decay relaxation", true, 0.3, 20),
+        Mode::stop("stop, margin 0.3, look-ahead 40", false, 0.3, 40),
+        Mode::fallback("fallback, margin 0.3, look-ahead 20", 0.3, 20),
+    ]);
 }

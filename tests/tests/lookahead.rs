@@ -1,0 +1,44 @@
+//! The look-ahead beyond the horizon (`--lookahead`): where a short horizon
+//! runs a vehicle into states past the DHCBF's reach, the look-ahead keeps
+//! it out of them, and the run stays safe.
+
+use dsmpc::generate::{random_with, RandomOptions};
+use dsmpc::{run_dsmpc, Metrics, Outcome, RunSettings};
+
+/// Battery seed 77 with the avoidance margin 0.3 (`dsmpc gen random --seed
+/// 77 --margin 0.3`): agent a0 closes on an obstacle at up to 1.7 m/s with
+/// |u| <= 0.5 and Tp = 6, and the DHCBF stops it at step 33; 20 steps of
+/// look-ahead see it coming and the run completes.
+#[test]
+fn the_lookahead_carries_a_run_past_its_dhcbf_stop() {
+    let options = RandomOptions {
+        margin: 0.3,
+        ..RandomOptions::default()
+    };
+    let p = dsmpc::build_scenario(random_with(77, &options), "random", &dsmpc::Catalog::built_in()).unwrap();
+    let run_with = |lookahead: usize| {
+        let mut settings = RunSettings::default();
+        settings.iteration.lookahead = lookahead;
+        let run = run_dsmpc(&p, &settings);
+        let m = Metrics::of(&p, &run, "dsmpc", None, None);
+        (run.outcome, m)
+    };
+    let (outcome, _) = run_with(0);
+    assert!(
+        matches!(&outcome, Outcome::Infeasible { step: 33, cause, .. } if cause.to_string().contains("DHCBF")),
+        "{outcome:?}"
+    );
+    let (outcome, m) = run_with(20);
+    assert!(!matches!(outcome, Outcome::Infeasible { .. }), "{outcome:?}");
+    assert!(m.min_d.unwrap() >= -1e-6, "{:?}", m.min_d);
+    assert!(m.min_agent_d.unwrap() >= -1e-6, "{:?}", m.min_agent_d);
+}
+
+/// A look-ahead shorter than its six segments is refused with its name.
+#[test]
+fn a_lookahead_shorter_than_its_segments_is_refused() {
+    let mut settings = RunSettings::default();
+    settings.iteration.lookahead = 5;
+    let e = settings.iteration.validate().unwrap_err();
+    assert_eq!(e.to_string(), "lookahead: must be 0 or at least 6 steps, found 5");
+}
