@@ -525,11 +525,19 @@ impl ConvexIteration {
         let step = (it.u_new.iter().flatten().zip(it.ubar.iter().flatten()))
             .map(|(n, o)| (n - o).abs())
             .fold(0.0, f64::max);
+        let decreases = |new: f64, old: f64| new <= old + 1e-9 * (1.0 + old.abs());
         let (m_new, m_old) = (self.merit(&it.candidate, it.tail_new), self.merit(&it.current, it.tail));
+        // The hard rows come first: from a rollout that violates them, a
+        // step that improves the merit without the look-ahead's soft term
+        // is taken even where that term grows (its linearisation over the
+        // continuation is the coarsest of the program's). Without a
+        // look-ahead both terms are 0 and this is the merit test above.
+        let restores = it.current.total_violation() > self.settings.feasibility_tolerance
+            && decreases(self.merit(&it.candidate, 0.0), self.merit(&it.current, 0.0));
         // Real-time iteration: the first step is taken as it is; more
         // solves follow only while the rollout violates a constraint.
         let rti_step = self.settings.real_time && p.solves == 1;
-        if m_new <= m_old + 1e-9 * (1.0 + m_old.abs()) || rti_step {
+        if decreases(m_new, m_old) || restores || rti_step {
             std::mem::swap(&mut it.ubar, &mut it.u_new);
             std::mem::swap(&mut it.xbar, &mut it.x_new);
             std::mem::swap(&mut it.current, &mut it.candidate);

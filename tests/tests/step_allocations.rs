@@ -67,9 +67,14 @@ fn an_agent_step_allocates_only_inside_clarabel() {
         .unwrap_or_else(|e| panic!("{e}"));
     assert!(swarm.agents()[4].barriers.iter().any(|b| b.neighbour.is_some()));
     for (problem, i) in [(&paper, 0), (&swarm, 4)] {
+        let lookahead = IterationSettings {
+            lookahead: 20,
+            ..IterationSettings::default()
+        };
         for (label, settings) in [
             ("converged", IterationSettings::default()),
             ("real-time iteration", rti.clone()),
+            ("converged, 20 steps of look-ahead", lookahead),
         ] {
             let (allocations, solves) = allocations_per_conic_solve(problem, i, settings);
             println!(
