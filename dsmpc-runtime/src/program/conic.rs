@@ -147,16 +147,21 @@ impl Conic {
     /// the multipliers z of the last solve: stationarity |q + P origin + A'z|
     /// and complementarity |z_i s_i| (s = b - A origin; per cone for the
     /// second-order ones), each the largest entry relative to 1 + |q + P
-    /// origin|. `None` without multipliers. The primal side is the rollout's
-    /// (the convex iteration checks it there).
-    pub fn kkt(&mut self, q: &[f64], a: &Pattern, b: &[f64], origin: &[f64]) -> Option<(f64, f64)> {
+    /// origin| over the columns marked `scaled` (a slack's large linear
+    /// cost would loosen the test by its weight). `None` without
+    /// multipliers. The primal side is the rollout's (the convex iteration
+    /// checks it there).
+    pub fn kkt(&mut self, q: &[f64], a: &Pattern, b: &[f64], origin: &[f64], scaled: &[bool]) -> Option<(f64, f64)> {
         if self.duals.len() != b.len() {
             return None;
         }
         self.step_q.clear();
         self.step_q.extend_from_slice(q);
         add_symmetric_product(&self.p, origin, &mut self.step_q);
-        let scale = 1.0 + self.step_q.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
+        let scale = 1.0
+            + (self.step_q.iter().zip(scaled))
+                .filter(|(_, &s)| s)
+                .fold(0.0, |m: f64, (v, _)| m.max(v.abs()));
         add_transpose_product(&a.matrix, &self.duals, &mut self.step_q);
         let stationarity = self.step_q.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
         self.step_b.clear();

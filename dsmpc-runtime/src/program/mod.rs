@@ -120,6 +120,8 @@ pub struct Program {
     origin: Vec<f64>,
     /// Steps of each block's look-ahead (0: none).
     lookahead_steps: usize,
+    /// The columns that set the KKT test's scale: all but the slacks.
+    scaled: Vec<bool>,
     work: Work,
     /// The dynamics' curvature in P (`curvature.rs`), when on.
     curvature: Option<curvature::Curvature>,
@@ -176,6 +178,8 @@ impl Program {
         let curved = curvature && spec.blocks.iter().any(curvature::curved);
         let curvature = curved.then(|| curvature::Curvature::new(&spec, &cols, &p));
         let n = cols.n;
+        let mut scaled = vec![true; n];
+        cols.slacks(&spec).for_each(|c| scaled[c] = false);
         let (a, b, cones) = rows.build(n);
         let nominal_decay = (spec.blocks.iter())
             .map(|blk| {
@@ -198,6 +202,7 @@ impl Program {
             conic: Conic::new(p, cones, settings),
             origin: vec![0.0; n],
             lookahead_steps: lookahead,
+            scaled,
             work: Work::default(),
             curvature,
         }
@@ -350,7 +355,7 @@ impl Program {
         for c in self.cols.slacks(&self.spec) {
             self.origin[c] = z[c];
         }
-        let residuals = self.conic.kkt(&self.q, &self.a, &self.b, &self.origin);
+        let residuals = self.conic.kkt(&self.q, &self.a, &self.b, &self.origin, &self.scaled);
         for c in self.cols.slacks(&self.spec) {
             self.origin[c] = 0.0;
         }
