@@ -9,7 +9,7 @@ use crate::declarations::Structure;
 use crate::evaluation::{evaluate, Evaluation};
 use crate::fallback::safest_input;
 use crate::moving_chain::Buffers;
-use crate::program::lookahead::{CHECKPOINTS, LOOKAHEAD_WEIGHT};
+use crate::program::lookahead::{LOOKAHEAD_WEIGHT, SEGMENTS};
 use crate::program::terminal;
 use crate::program::{ConicSettings, Program, ProgramSpec, SafetyForm, StepInput};
 use crate::status::{ConicStatus, Failure, Group, SolveStatus, StageZeroFinding};
@@ -59,7 +59,7 @@ pub struct IterationSettings {
     /// 0.17 % to 0.47 % above the converged run's.
     pub curvature: bool,
     /// Steps of the look-ahead beyond the horizon (default 0: none, the
-    /// paper's method; else at least [`CHECKPOINTS`]): soft rows that
+    /// paper's method; else at least [`SEGMENTS`]): soft rows that
     /// prefer plans from whose end the obstacles can still be avoided
     /// (`program/lookahead.rs`). They change which plan is chosen, never
     /// whether one exists, and leave every hard row as it is.
@@ -133,7 +133,7 @@ impl IterationSettings {
             self.merit_penalty,
         )?;
         check(
-            self.lookahead == 0 || self.lookahead >= CHECKPOINTS,
+            self.lookahead == 0 || self.lookahead >= SEGMENTS,
             "lookahead",
             "0 or at least 6 steps",
             self.lookahead as f64,

@@ -7,7 +7,7 @@
 //! rows over the horizon (measured with `benches/clearance_after_stop.py`).
 //! The look-ahead continues each plan from x(Tp) for `steps` more steps
 //! under [`BLOCKS`] constant inputs w (variables of the program, within the
-//! input box) and asks, over each of [`CHECKPOINTS`] equal segments at the
+//! input box) and asks, over each of [`SEGMENTS`] equal segments at the
 //! step where it is closest to failing, for the nearest obstacle's DHCBF
 //! condition psi_m >= 0 and every finite state bound, up to one slack
 //! tau >= 0 costed [`LOOKAHEAD_WEIGHT`] tau. Met, the shifted plan with the
@@ -29,7 +29,7 @@ use crate::sparse::Slot;
 pub const BLOCKS: usize = 3;
 
 /// Segments of the continuation, each with its rows.
-pub const CHECKPOINTS: usize = 6;
+pub const SEGMENTS: usize = 6;
 
 /// Cost per unit of the continuation's largest violation, the merit's
 /// penalty on hard rows (`IterationSettings::merit_penalty`). Measured on
@@ -56,7 +56,7 @@ enum Ask {
 pub struct Lookahead {
     steps: usize,
     first_row: usize,
-    /// Per row: its segment (1..=CHECKPOINTS) and what it asks.
+    /// Per row: its segment (1..=SEGMENTS) and what it asks.
     asks: Vec<(usize, Ask)>,
     /// Per row: slots of x(Tp) (nx) then of w (BLOCKS nu).
     slots: Vec<Vec<Slot>>,
@@ -87,12 +87,12 @@ fn block_of(t: usize, steps: usize) -> usize {
     t * BLOCKS / steps
 }
 
-/// The segment (1..=CHECKPOINTS) of continuation step t (1-based): the
-/// steps up to its checkpoint ceil(c steps / CHECKPOINTS).
+/// The segment (1..=SEGMENTS) of continuation step t (1-based): the
+/// steps after the previous segment up to ceil(c steps / SEGMENTS).
 fn segment_of(t: usize, steps: usize) -> usize {
-    (1..=CHECKPOINTS)
-        .find(|&c| t <= (c * steps).div_ceil(CHECKPOINTS))
-        .unwrap_or(CHECKPOINTS)
+    (1..=SEGMENTS)
+        .find(|&c| t <= (c * steps).div_ceil(SEGMENTS))
+        .unwrap_or(SEGMENTS)
 }
 
 /// Gradients of the nearest obstacle's DHCBF condition, and scratch for the others'.
@@ -132,7 +132,7 @@ impl Lookahead {
         let tau = w + BLOCKS * nu;
         let first_row = rows.next();
         let mut asks = Vec::new();
-        for c in 1..=CHECKPOINTS {
+        for c in 1..=SEGMENTS {
             asks.push((c, Ask::Obstacles));
             for i in 0..nx {
                 for (sign, bound) in [(1.0, a.x_max[i]), (-1.0, -a.x_min[i])] {
@@ -181,7 +181,7 @@ impl Lookahead {
     /// Writes the rows linearised at (xbar(Tp), wbar), with w within
     /// `radius` of wbar and in the input box. Each row constrains the step
     /// of its segment where what it asks is closest to failing, so that no
-    /// obstacle hides between checkpoints.
+    /// obstacle hides between the steps the rows constrain.
     pub fn assemble(&self, out: &mut Sink, a: &Agent, x_end: &[f64], wbar: &[f64], radius: f64, buf: &mut Buffers) {
         let (nx, nu) = (a.nx(), a.nu());
         let width = nx + BLOCKS * nu;

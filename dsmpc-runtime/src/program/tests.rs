@@ -270,7 +270,7 @@ fn the_curvature_is_the_dynamics_lagrangian_hessian_made_positive_semidefinite()
 fn the_lookahead_rows_are_the_linearised_continuation() {
     // One step per segment: each row constrains a known step. bend is
     // nonlinear, so the sensitivities through the continuation matter.
-    let steps = lookahead::CHECKPOINTS;
+    let steps = lookahead::SEGMENTS;
     let floor = BarrierUse {
         label: "floor".into(),
         barrier: &above::Barrier,
