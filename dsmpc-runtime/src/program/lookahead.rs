@@ -31,11 +31,12 @@ pub const BLOCKS: usize = 3;
 /// Segments of the continuation, each with its rows.
 pub const SEGMENTS: usize = 6;
 
-/// Cost per unit of the continuation's largest violation, the merit's
-/// penalty on hard rows (`IterationSettings::merit_penalty`). Measured on
-/// battery seeds 1-100 (avoidance margin 0.3, 20 steps): 1e4 leaves 12
-/// runs stopped infeasible, 1e5 9, 1e6 stops some runs earlier on the
-/// iteration limit (seeds 49 and 73).
+/// Cost per unit of the continuation's largest violation: the merit's
+/// default penalty on hard rows (`IterationSettings::merit_penalty`), so
+/// that the convex program and the merit weigh a unit of it as they weigh
+/// one of a hard row's. With it 10 of battery seeds 1-100 stop infeasible
+/// (avoidance margin 0.3, 20 steps; `lookahead_sweep_report`), 25 without
+/// the look-ahead.
 pub const LOOKAHEAD_WEIGHT: f64 = 1e5;
 
 /// Whether a block gets a look-ahead: it has obstacle barriers to look for.
