@@ -5,7 +5,6 @@
 mod common;
 
 use approx::assert_relative_eq;
-use dsmpc::generate::{random_with, RandomOptions};
 use dsmpc::{
     guard, moving_chain, run_dsmpc, BarrierUse, Fault, FaultKind, Metrics, OnInfeasible, Outcome, RunSettings,
 };
@@ -156,11 +155,7 @@ fn stale_estimates_are_covered_by_the_guard() {
 #[test]
 fn an_avoidance_margin_leaves_the_guard_room() {
     let run_with = |margin: f64| {
-        let options = RandomOptions {
-            margin,
-            ..RandomOptions::default()
-        };
-        let p = dsmpc::build_scenario(random_with(19, &options), "random", &dsmpc::Catalog::built_in()).unwrap();
+        let p = common::random_with_margin(19, margin);
         let run = run_dsmpc(&p, &RunSettings::default());
         let m = Metrics::of(&p, &run, "dsmpc", None, None);
         (run.outcome, m)
@@ -178,11 +173,7 @@ fn an_avoidance_margin_leaves_the_guard_room() {
 /// The margin moves the psi chains' distance, not the guards'.
 #[test]
 fn the_margin_is_in_the_planning_distance_only() {
-    let options = RandomOptions {
-        margin: 0.2,
-        ..RandomOptions::default()
-    };
-    let p = dsmpc::build_scenario(random_with(3, &options), "random", &dsmpc::Catalog::built_in()).unwrap();
+    let p = common::random_with_margin(3, 0.2);
     let mut checked = 0;
     for b in p.agents().iter().flat_map(|a| &a.barriers) {
         if let (Some(n), dsmpc::BarrierRole::BetweenAgents { distance, .. }) = (b.neighbour, b.barrier.role()) {

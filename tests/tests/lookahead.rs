@@ -2,7 +2,8 @@
 //! runs a vehicle into states past the DHCBF's reach, the look-ahead keeps
 //! it out of them, and the run stays safe.
 
-use dsmpc::generate::{random_with, RandomOptions};
+mod common;
+
 use dsmpc::{run_dsmpc, Metrics, Outcome, RunSettings};
 
 /// Battery seed 77 with the avoidance margin 0.3 (`dsmpc gen random --seed
@@ -11,11 +12,7 @@ use dsmpc::{run_dsmpc, Metrics, Outcome, RunSettings};
 /// look-ahead see it coming and the run completes.
 #[test]
 fn the_lookahead_carries_a_run_past_its_dhcbf_stop() {
-    let options = RandomOptions {
-        margin: 0.3,
-        ..RandomOptions::default()
-    };
-    let p = dsmpc::build_scenario(random_with(77, &options), "random", &dsmpc::Catalog::built_in()).unwrap();
+    let p = common::random_with_margin(77, 0.3);
     let run_with = |lookahead: usize| {
         let mut settings = RunSettings::default();
         settings.iteration.lookahead = lookahead;

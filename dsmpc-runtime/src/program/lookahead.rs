@@ -271,25 +271,26 @@ impl Lookahead {
             out.b[self.bounds_row + 2 * j + 1] = (radius - w).min(-a.u_min[i]);
         }
     }
-}
 
-/// The continuation's largest violation (0: none) on the true rollout from
-/// `x_end` under `w`: of the obstacles' psi_m and of the state bounds, at every step.
-pub fn violation(a: &Agent, steps: usize, x_end: &[f64], w: &[f64], buf: &mut Buffers) -> f64 {
-    let nx = a.nx();
-    let nu = a.nu();
-    buf.x.clear();
-    buf.x.extend_from_slice(x_end);
-    buf.next.resize(nx, 0.0);
-    let mut worst = 0.0_f64;
-    for t in 0..steps {
-        let wt = &w[block_of(t, steps) * nu..][..nu];
-        worst = worst.max(-nearest_obstacle(a, &buf.x, wt, &mut buf.g));
-        a.model.step(&buf.x, wt, &a.params, &mut buf.next);
-        std::mem::swap(&mut buf.x, &mut buf.next);
-        for (i, v) in buf.x.iter().enumerate() {
-            worst = worst.max(v - a.x_max[i]).max(a.x_min[i] - v);
+    /// The continuation's largest violation (0: none) on the true rollout from
+    /// `x_end` under `w`: of the obstacles' psi_m and of the state bounds, at every step.
+    pub fn violation(&self, a: &Agent, x_end: &[f64], w: &[f64], buf: &mut Buffers) -> f64 {
+        let steps = self.steps;
+        let nx = a.nx();
+        let nu = a.nu();
+        buf.x.clear();
+        buf.x.extend_from_slice(x_end);
+        buf.next.resize(nx, 0.0);
+        let mut worst = 0.0_f64;
+        for t in 0..steps {
+            let wt = &w[block_of(t, steps) * nu..][..nu];
+            worst = worst.max(-nearest_obstacle(a, &buf.x, wt, &mut buf.g));
+            a.model.step(&buf.x, wt, &a.params, &mut buf.next);
+            std::mem::swap(&mut buf.x, &mut buf.next);
+            for (i, v) in buf.x.iter().enumerate() {
+                worst = worst.max(v - a.x_max[i]).max(a.x_min[i] - v);
+            }
         }
+        worst
     }
-    worst
 }

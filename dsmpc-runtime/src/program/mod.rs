@@ -118,8 +118,6 @@ pub struct Program {
     conic: Conic,
     /// The linearisation point as a z: Clarabel solves for the step z - origin.
     origin: Vec<f64>,
-    /// Steps of each block's look-ahead (0: none).
-    lookahead_steps: usize,
     /// The columns that set the KKT test's scale: all but the slacks.
     scaled: Vec<bool>,
     work: Work,
@@ -201,7 +199,6 @@ impl Program {
             b,
             conic: Conic::new(p, cones, settings),
             origin: vec![0.0; n],
-            lookahead_steps: lookahead,
             scaled,
             work: Work::default(),
             curvature,
@@ -261,11 +258,9 @@ impl Program {
     /// The largest violation of block `b`'s look-ahead from `x_end` under
     /// `w` on the true rollout (0 without one).
     pub fn lookahead_violation(&mut self, b: usize, x_end: &[f64], w: &[f64]) -> f64 {
-        match (&self.blocks[b].lookahead, self.lookahead_steps) {
-            (Some(_), steps) => {
-                lookahead::violation(&self.spec.blocks[b].agent, steps, x_end, w, &mut self.work.lookahead)
-            }
-            (None, _) => 0.0,
+        match &self.blocks[b].lookahead {
+            Some(l) => l.violation(&self.spec.blocks[b].agent, x_end, w, &mut self.work.lookahead),
+            None => 0.0,
         }
     }
 

@@ -64,3 +64,17 @@ pub fn min_invariant_psi(run: &Run) -> f64 {
 pub fn final_formation_error(p: &Problem, run: &Run) -> f64 {
     dsmpc::formation_error(p, run, run.states.len() - 1)
 }
+
+/// `dsmpc gen random --seed S --margin M`, built in memory.
+pub fn random_with_margin(seed: u64, margin: f64) -> Problem {
+    let options = dsmpc::generate::RandomOptions {
+        margin,
+        ..dsmpc::generate::RandomOptions::default()
+    };
+    dsmpc::build_scenario(
+        dsmpc::generate::random_with(seed, &options),
+        "random",
+        &dsmpc::Catalog::built_in(),
+    )
+    .unwrap()
+}
