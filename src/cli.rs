@@ -53,6 +53,10 @@ pub struct SolverArgs {
     /// is retried equilibrated; see BENCHMARKS.md for its closed-loop effect).
     #[arg(long)]
     pub no_equilibration: bool,
+    /// Keep every row in the conic solves (by default rows that cannot bind
+    /// within the input box are left out; the optimum is the same).
+    #[arg(long)]
+    pub no_screening: bool,
     /// Decay-rate relaxation of the DHCBF: where no plan meets the obstacle
     /// barriers, their top psi level may decay faster (h >= 0 still holds).
     #[arg(long)]
@@ -104,6 +108,9 @@ impl SolverArgs {
         }
         if self.no_equilibration {
             settings.iteration.conic.equilibrate = false;
+        }
+        if self.no_screening {
+            settings.iteration.conic.screening = false;
         }
         settings.initial_estimate = match self.initial_estimate {
             InitialEstimateArg::Rollout => InitialEstimate::Rollout,
@@ -200,6 +207,7 @@ impl RunOptions {
             (s.no_refinement, "--no-refinement"),
             (s.no_curvature, "--no-curvature"),
             (s.no_equilibration, "--no-equilibration"),
+            (s.no_screening, "--no-screening"),
             (s.relax_decay, "--relax-decay"),
             (s.no_deadlock_resolution, "--no-deadlock-resolution"),
         ];
@@ -246,6 +254,7 @@ mod tests {
             "--no-refinement",
             "--no-curvature",
             "--no-equilibration",
+            "--no-screening",
             "--relax-decay",
             "--lookahead",
             "20",

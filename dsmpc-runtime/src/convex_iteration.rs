@@ -165,6 +165,9 @@ pub struct Solution {
     pub decay_relaxation: f64,
     /// Clarabel's interior-point iterations, summed over the conic solves.
     pub ipm_iterations: usize,
+    /// Clarabel setups: when the rows left out of the solves change (the
+    /// first step's, retries).
+    pub setups: usize,
     /// Smallest safety value (psi_m or h) over the horizon, per block (infinite without barriers).
     pub safety_margin: Vec<f64>,
     /// Smallest eta - ||x(k) - x^a(k)||_Q, per block (infinite if inactive).
@@ -185,6 +188,7 @@ impl Default for Solution {
             solve_seconds: Vec::new(),
             decay_relaxation: 0.0,
             ipm_iterations: 0,
+            setups: 0,
             safety_margin: Vec::new(),
             compat_margin: Vec::new(),
         }
@@ -364,7 +368,15 @@ impl ConvexIteration {
         out.solve_seconds.clear();
         out.ipm_iterations = 0;
         out.decay_relaxation = 0.0;
+        let setups = self.program.setups();
         self.iterate_into(input, out);
+        self.relax_into(input, out);
+        out.setups = self.program.setups() - setups;
+    }
+
+    /// With decay relaxation on, the step again with faster top decays
+    /// when the DHCBF blocked it.
+    fn relax_into(&mut self, input: &StepInput, out: &mut Solution) {
         if !(self.settings.decay_relaxation && blocked_by_dhcbf(&out.status)) {
             return;
         }
@@ -579,6 +591,7 @@ impl ConvexIteration {
             solve_seconds: Vec::new(),
             decay_relaxation: 0.0,
             ipm_iterations: 0,
+            setups: 0,
             safety_margin: vec![f64::NAN; nb],
             compat_margin: vec![f64::NAN; nb],
         }

@@ -62,6 +62,11 @@ impl Pattern {
         self.matrix.nzval[self.position[slot.0]] = value;
     }
 
+    /// Where `slot`'s value sits in the matrix's values.
+    pub fn position(&self, slot: Slot) -> usize {
+        self.position[slot.0]
+    }
+
     #[cfg(test)]
     pub fn values(&self) -> &[f64] {
         &self.matrix.nzval
@@ -77,6 +82,70 @@ pub fn add_symmetric_product(upper: &CscMatrix<f64>, x: &[f64], y: &mut [f64]) {
             if row != col {
                 y[col] += v * x[row];
             }
+        }
+    }
+}
+
+/// The rows of a matrix that a mask keeps, as a matrix of their own whose
+/// values are gathered from the full one's. Its buffers are reused when the
+/// mask changes, so selecting allocates only while they grow.
+pub struct RowSubset {
+    /// The kept rows' matrix (row i: the i-th kept row).
+    pub matrix: CscMatrix<f64>,
+    /// The full row of each kept row.
+    pub rows: Vec<usize>,
+    /// The full matrix's value index of each of `matrix`'s values.
+    source: Vec<usize>,
+    /// Each full row's row in `matrix` (`usize::MAX`: left out).
+    renumber: Vec<usize>,
+}
+
+impl Default for RowSubset {
+    fn default() -> Self {
+        RowSubset {
+            matrix: CscMatrix::new(0, 0, vec![0], Vec::new(), Vec::new()),
+            rows: Vec::new(),
+            source: Vec::new(),
+            renumber: Vec::new(),
+        }
+    }
+}
+
+impl RowSubset {
+    /// Keeps the rows of `full` where `kept` is true.
+    pub fn select(&mut self, full: &CscMatrix<f64>, kept: &[bool]) {
+        self.rows.clear();
+        self.renumber.clear();
+        for (r, &k) in kept.iter().enumerate() {
+            self.renumber.push(if k { self.rows.len() } else { usize::MAX });
+            if k {
+                self.rows.push(r);
+            }
+        }
+        let m = &mut self.matrix;
+        (m.m, m.n) = (self.rows.len(), full.n);
+        m.colptr.clear();
+        m.rowval.clear();
+        self.source.clear();
+        m.colptr.push(0);
+        for col in 0..full.n {
+            for k in full.colptr[col]..full.colptr[col + 1] {
+                let row = self.renumber[full.rowval[k]];
+                if row != usize::MAX {
+                    m.rowval.push(row);
+                    self.source.push(k);
+                }
+            }
+            m.colptr.push(m.rowval.len());
+        }
+        m.nzval.resize(self.source.len(), 0.0);
+        self.gather(full);
+    }
+
+    /// Copies the kept rows' values from `full` (same pattern as at `select`).
+    pub fn gather(&mut self, full: &CscMatrix<f64>) {
+        for (v, &k) in self.matrix.nzval.iter_mut().zip(&self.source) {
+            *v = full.nzval[k];
         }
     }
 }
@@ -114,6 +183,24 @@ mod tests {
         assert_eq!(p.matrix.colptr, vec![0, 1, 3]);
         assert_eq!(p.matrix.rowval, vec![0, 0, 1]);
         assert_eq!(p.values(), &[0.0, 2.0, 4.0]);
+    }
+
+    #[test]
+    fn a_row_subset_keeps_the_masked_rows_values_and_follows_updates() {
+        // [[1, 0], [2, 3], [0, 4]] without its middle row: [[1, 0], [0, 4]].
+        let mut full = CscMatrix::new(3, 2, vec![0, 2, 4], vec![0, 1, 1, 2], vec![1.0, 2.0, 3.0, 4.0]);
+        let mut subset = RowSubset::default();
+        subset.select(&full, &[true, false, true]);
+        assert_eq!((subset.matrix.m, subset.matrix.n), (2, 2));
+        assert_eq!(subset.matrix.colptr, vec![0, 1, 2]);
+        assert_eq!(subset.matrix.rowval, vec![0, 1]);
+        assert_eq!(subset.matrix.nzval, vec![1.0, 4.0]);
+        assert_eq!(subset.rows, vec![0, 2]);
+        full.nzval[3] = -4.0;
+        subset.gather(&full);
+        assert_eq!(subset.matrix.nzval, vec![1.0, -4.0]);
+        subset.select(&full, &[true, true, true]);
+        assert_eq!(subset.matrix.nzval, full.nzval);
     }
 
     #[test]

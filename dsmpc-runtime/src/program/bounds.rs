@@ -61,6 +61,11 @@ impl StateBounds {
         }
     }
 
+    #[cfg(test)]
+    pub fn rows(&self) -> std::ops::Range<usize> {
+        self.rows.clone()
+    }
+
     /// Switches the rows off (`super::RELAXED` added to their bounds).
     pub fn relax(&self, b: &mut [f64]) {
         b[self.rows.clone()].iter_mut().for_each(|v| *v += super::RELAXED);

@@ -4,7 +4,7 @@
 //! distance from the origin (its stopping tests are relative to the size of
 //! the data and of the cost, whose constant part is dropped).
 
-use crate::sparse::{add_product, add_symmetric_product, add_transpose_product, Pattern};
+use crate::sparse::{add_product, add_symmetric_product, add_transpose_product, Pattern, RowSubset};
 use crate::status::{ConicFailure, ConicStatus};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
@@ -26,6 +26,9 @@ pub struct ConicSettings {
     /// Clarabel's Ruiz equilibration of the data at setup (the other choice
     /// is tried when a solve fails).
     pub equilibrate: bool,
+    /// Leave the rows that cannot bind within the input box out of the
+    /// solve (`screen.rs`; exact: the optimum does not change).
+    pub screening: bool,
 }
 
 impl Default for ConicSettings {
@@ -38,6 +41,7 @@ impl Default for ConicSettings {
             tol_feas: 1e-8,
             iterative_refinement: true,
             equilibrate: true,
+            screening: true,
         }
     }
 }
@@ -60,6 +64,7 @@ impl ConicSettings {
             tol_feas: 1e-4,
             iterative_refinement: false,
             equilibrate: true,
+            screening: true,
         }
     }
 }
@@ -105,6 +110,14 @@ pub struct Conic {
     /// curvature (`curvature.rs`; empty: the cost's), and whether they changed.
     model_p: Vec<f64>,
     model_p_changed: bool,
+    /// The rows the solver is set up with (`screen.rs`), as a matrix, their
+    /// right-hand side and their cones.
+    kept: Vec<bool>,
+    subset: RowSubset,
+    subset_b: Vec<f64>,
+    subset_cones: Vec<SupportedConeT<f64>>,
+    /// Clarabel setups so far.
+    setups: usize,
 }
 
 impl Conic {
@@ -122,7 +135,18 @@ impl Conic {
             last_duals: Vec::new(),
             model_p: Vec::new(),
             model_p_changed: false,
+            kept: Vec::new(),
+            subset: RowSubset::default(),
+            subset_b: Vec::new(),
+            subset_cones: Vec::new(),
+            setups: 0,
         }
+    }
+
+    /// Clarabel setups so far: the first solve's, one per change of the
+    /// rows kept, and the retries'.
+    pub fn setups(&self) -> usize {
+        self.setups
     }
 
     /// The multipliers of the last solve that succeeded (empty: none yet).
@@ -198,8 +222,42 @@ impl Conic {
     }
 
     /// Solves min 1/2 z'Pz + q'z s.t. Az + s = b, s in K for the step from
-    /// `origin`, into `z`.
-    pub fn solve(&mut self, q: &[f64], a: &Pattern, b: &[f64], origin: &[f64], z: &mut [f64]) -> ConicStatus {
+    /// `origin`, into `z`, with the rows where `kept` is false left out
+    /// (only nonnegative-cone rows may be).
+    pub fn solve(
+        &mut self,
+        q: &[f64],
+        a: &Pattern,
+        b: &[f64],
+        origin: &[f64],
+        kept: &[bool],
+        z: &mut [f64],
+    ) -> ConicStatus {
+        if self.kept != kept {
+            self.kept.clear();
+            self.kept.extend_from_slice(kept);
+            self.subset.select(&a.matrix, kept);
+            self.subset_cones.clear();
+            let mut row = 0;
+            for cone in &self.cones {
+                let n = rows_of(cone);
+                let rows = kept[row..row + n].iter().filter(|&&k| k).count();
+                match cone {
+                    SupportedConeT::NonnegativeConeT(_) if rows > 0 => {
+                        self.subset_cones.push(SupportedConeT::NonnegativeConeT(rows))
+                    }
+                    SupportedConeT::NonnegativeConeT(_) => {}
+                    _ => {
+                        debug_assert_eq!(rows, n, "only nonnegative-cone rows may be left out");
+                        self.subset_cones.push(cone.clone());
+                    }
+                }
+                row += n;
+            }
+            self.solver = None;
+        } else {
+            self.subset.gather(&a.matrix);
+        }
         // A solver set up (and equilibrated) for earlier data can lose accuracy
         // on very different values: then set up afresh for these values, and
         // as a last resort with the other equilibration choice. Measured:
@@ -237,7 +295,9 @@ impl Conic {
         self.step_b.extend_from_slice(b);
         add_symmetric_product(&self.p, origin, &mut self.step_q);
         add_product(&a.matrix, origin, -1.0, &mut self.step_b);
-        let (step_q, step_b) = (&self.step_q, &self.step_b);
+        self.subset_b.clear();
+        self.subset_b.extend(self.subset.rows.iter().map(|&r| self.step_b[r]));
+        let (step_q, step_b, a) = (&self.step_q, &self.subset_b, &self.subset.matrix);
         let model_p_changed = std::mem::take(&mut self.model_p_changed);
         let solver = match &mut self.solver {
             Some(solver) => {
@@ -246,7 +306,7 @@ impl Conic {
                 }
                 let updated = solver
                     .update_q(step_q)
-                    .and_then(|_| solver.update_A(&a.matrix.nzval))
+                    .and_then(|_| solver.update_A(&a.nzval))
                     .and_then(|_| solver.update_b(step_b));
                 if updated.is_err() {
                     return ConicStatus::Failed(ConicFailure::UpdateRejected);
@@ -270,8 +330,11 @@ impl Conic {
                 if !self.model_p.is_empty() {
                     p.nzval.copy_from_slice(&self.model_p);
                 }
-                match DefaultSolver::new(&p, step_q, &a.matrix, step_b, &self.cones, settings) {
-                    Ok(s) => self.solver.insert(s),
+                match DefaultSolver::new(&p, step_q, a, step_b, &self.subset_cones, settings) {
+                    Ok(s) => {
+                        self.setups += 1;
+                        self.solver.insert(s)
+                    }
                     Err(_) => return ConicStatus::Failed(ConicFailure::SetupRejected),
                 }
             }
@@ -296,11 +359,23 @@ impl Conic {
             for ((z, step), origin) in z.iter_mut().zip(&solver.solution.x).zip(origin) {
                 *z = step + origin;
             }
+            // A row left out has multiplier zero.
             self.duals.clear();
-            self.duals.extend_from_slice(&solver.solution.z);
+            self.duals.resize(self.kept.len(), 0.0);
+            for (&r, &y) in self.subset.rows.iter().zip(&solver.solution.z) {
+                self.duals[r] = y;
+            }
             self.last_duals.clear();
-            self.last_duals.extend_from_slice(&solver.solution.z);
+            self.last_duals.extend_from_slice(&self.duals);
         }
         status
+    }
+}
+
+/// The rows of a cone of the kinds a program has.
+fn rows_of(cone: &SupportedConeT<f64>) -> usize {
+    match cone {
+        SupportedConeT::ZeroConeT(n) | SupportedConeT::NonnegativeConeT(n) | SupportedConeT::SecondOrderConeT(n) => *n,
+        _ => unreachable!("programs have zero, nonnegative and second-order cones only"),
     }
 }

@@ -8,6 +8,9 @@ use super::spec::Block;
 use super::Work;
 use crate::sparse::Slot;
 
+/// Jacobian entries of one stage: (index into the column-major Jacobian, slot).
+pub type StageSlots = [(usize, Slot)];
+
 /// The dynamics rows of one block.
 pub struct Dynamics {
     row: usize,
@@ -49,6 +52,17 @@ impl Dynamics {
             rows.push(0.0);
         }
         Dynamics { row, a, b }
+    }
+
+    /// The first row: stage k's rows follow at `row() + k nx`.
+    pub fn row(&self) -> usize {
+        self.row
+    }
+
+    /// Stage k's Jacobian entries, as (index into the column-major df/dx,
+    /// slot) and (index into df/du, slot); their values are -A_k and -B_k.
+    pub fn stage(&self, k: usize) -> (&StageSlots, &StageSlots) {
+        (&self.a[k], &self.b[k])
     }
 
     /// Writes the rows linearised at (ubar, xbar).

@@ -42,6 +42,7 @@ pub mod guard;
 mod layout;
 pub mod lookahead;
 pub mod safety;
+mod screen;
 mod spec;
 pub mod terminal;
 #[cfg(test)]
@@ -61,6 +62,7 @@ use guard::Guards;
 use layout::{Columns, Rows, Sink};
 use lookahead::Lookahead;
 use safety::Safety;
+use screen::Screen;
 use terminal::Terminal;
 
 /// Cost per unit of the largest violation of an avoidance barrier's safety
@@ -116,6 +118,8 @@ pub struct Program {
     a: Pattern,
     b: Vec<f64>,
     conic: Conic,
+    /// Which rows the next solve leaves out.
+    screen: Screen,
     /// The linearisation point as a z: Clarabel solves for the step z - origin.
     origin: Vec<f64>,
     /// The columns that set the KKT test's scale: all but the slacks.
@@ -139,22 +143,27 @@ impl Program {
         rows.close(SupportedConeT::ZeroConeT);
         let mut sigma_slots = Vec::new();
         let mut nonnegative = Vec::new();
+        // The rows that may be left out of a solve: all inequality rows but
+        // the input bounds (they make the box) and the look-ahead's.
+        let mut screened = Vec::new();
         for (bi, blk) in spec.blocks.iter().enumerate() {
             let a = &blk.agent;
-            nonnegative.push((
-                InputBounds::layout(&mut rows, &cols, bi, a, tp),
-                StateBounds::layout(&mut rows, &cols, bi, a, tp),
-                Safety::layout(&mut rows, &cols, bi, blk, tp, &mut sigma_slots),
-                Guards::layout(&mut rows, &cols, bi, a, tp),
-                (cols.lookahead[bi].is_some()).then(|| Lookahead::layout(&mut rows, &cols, bi, a, tp, lookahead)),
-            ));
+            let inputs = InputBounds::layout(&mut rows, &cols, bi, a, tp);
+            let first = rows.next();
+            let states = StateBounds::layout(&mut rows, &cols, bi, a, tp);
+            let safety = Safety::layout(&mut rows, &cols, bi, blk, tp, &mut sigma_slots);
+            let guards = Guards::layout(&mut rows, &cols, bi, a, tp);
+            screened.push(first..rows.next());
+            let lookahead =
+                (cols.lookahead[bi].is_some()).then(|| Lookahead::layout(&mut rows, &cols, bi, a, tp, lookahead));
+            nonnegative.push((inputs, states, safety, guards, lookahead));
         }
         for c in cols.slacks(&spec) {
             let r = rows.push(0.0);
             rows.constant(r, c, -1.0);
         }
         rows.close(SupportedConeT::NonnegativeConeT);
-        let blocks = (spec.blocks.iter().enumerate().zip(dynamics).zip(nonnegative))
+        let blocks: Vec<BlockRows> = (spec.blocks.iter().enumerate().zip(dynamics).zip(nonnegative))
             .map(
                 |(((bi, blk), dynamics), (inputs, states, safety, guards, lookahead))| BlockRows {
                     dynamics,
@@ -179,6 +188,11 @@ impl Program {
         let mut scaled = vec![true; n];
         cols.slacks(&spec).for_each(|c| scaled[c] = false);
         let (a, b, cones) = rows.build(n);
+        if !settings.screening {
+            screened.clear();
+        }
+        let dynamics: Vec<&Dynamics> = blocks.iter().map(|r| &r.dynamics).collect();
+        let screen = Screen::new(&spec, &cols, &dynamics, &a, screened.into_iter().flatten());
         let nominal_decay = (spec.blocks.iter())
             .map(|blk| {
                 (blk.agent.barriers.iter())
@@ -198,6 +212,7 @@ impl Program {
             a,
             b,
             conic: Conic::new(p, cones, settings),
+            screen,
             origin: vec![0.0; n],
             scaled,
             work: Work::default(),
@@ -339,7 +354,14 @@ impl Program {
 
     /// Solves the current program into `z`.
     pub fn solve(&mut self, z: &mut [f64]) -> ConicStatus {
-        self.conic.solve(&self.q, &self.a, &self.b, &self.origin, z)
+        self.screen.update(&self.a, &self.b, &self.origin, &self.cols);
+        let kept = self.screen.kept();
+        self.conic.solve(&self.q, &self.a, &self.b, &self.origin, kept, z)
+    }
+
+    /// Clarabel setups so far (`Conic::setups`).
+    pub fn setups(&self) -> usize {
+        self.conic.setups()
     }
 
     /// The KKT residuals (stationarity, complementarity) of the program as

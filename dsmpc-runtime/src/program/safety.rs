@@ -22,6 +22,11 @@ pub struct Safety {
 }
 
 impl Safety {
+    #[cfg(test)]
+    pub fn rows(&self) -> std::ops::Range<usize> {
+        self.rows.clone()
+    }
+
     /// Declares block `bi`'s rows; an avoidance barrier's rows get the
     /// block's slack column `sigma`, whose slots go to `sigma_slots`.
     pub fn layout(

@@ -266,11 +266,8 @@ fn the_curvature_is_the_dynamics_lagrangian_hessian_made_positive_semidefinite()
     assert_relative_eq!(added(u, u), expected[(1, 1)], epsilon = 1e-7);
 }
 
-#[test]
-fn the_lookahead_rows_are_the_linearised_continuation() {
-    // One step per segment: each row constrains a known step. bend is
-    // nonlinear, so the sensitivities through the continuation matter.
-    let steps = lookahead::SEGMENTS;
+/// bend with state bounds |x| <= 3, the floor x >= -2 (phi 0.4) and inputs in [-2, 2].
+fn bounded_bend() -> Agent {
     let floor = BarrierUse {
         label: "floor".into(),
         barrier: &above::Barrier,
@@ -278,16 +275,23 @@ fn the_lookahead_rows_are_the_linearised_continuation() {
         phi: vec![0.4],
         neighbour: None,
     };
-    let bounded = Agent {
+    Agent {
         model: &bend::Model,
         x_min: vec![-3.0],
         x_max: vec![3.0],
         ..agent(2.0, vec![floor])
-    };
+    }
+}
+
+#[test]
+fn the_lookahead_rows_are_the_linearised_continuation() {
+    // One step per segment: each row constrains a known step. bend is
+    // nonlinear, so the sensitivities through the continuation matter.
+    let steps = lookahead::SEGMENTS;
     let spec = ProgramSpec {
         tp: 2,
         blocks: vec![Block {
-            agent: bounded.clone(),
+            agent: bounded_bend(),
             safety: SafetyForm::Dhcbf,
             compatibility: false,
         }],
@@ -377,5 +381,158 @@ fn the_lookahead_rows_are_the_linearised_continuation() {
                 assert_eq!(*a, 0.0, "row {r} does not see phase {}", j - 1);
             }
         }
+    }
+}
+
+/// [`bounded_bend`] over Tp = 4, drawn to x = 2.5.
+fn screened_program(screening: bool) -> Program {
+    let spec = ProgramSpec {
+        tp: 4,
+        blocks: vec![Block {
+            agent: bounded_bend(),
+            safety: SafetyForm::Dhcbf,
+            compatibility: false,
+        }],
+        cost_edges: vec![CostEdge {
+            block: 0,
+            other: Other::Target(0),
+            offset: vec![0.0],
+        }],
+        terminal: Vec::new(),
+    };
+    let settings = ConicSettings {
+        screening,
+        ..ConicSettings::default()
+    };
+    Program::new(spec, settings, true, 0)
+}
+
+/// Assembles `p` at the rollout of u = 0.5 from x(0) = x0.
+fn assemble_screened(p: &mut Program, x0: f64) -> StepInput {
+    let input = StepInput {
+        u_guess: vec![vec![0.5; 4]],
+        u_ref: vec![vec![0.0; 4]],
+        targets: vec![vec![2.5; 5]],
+        ..step_input(x0, 2.5, Vec::new())
+    };
+    let mut x = vec![x0];
+    for _ in 0..4 {
+        let mut next = [0.0];
+        crate::declarations::VehicleModel::step(&bend::Model, &[*x.last().unwrap()], &[0.5], &[], &mut next);
+        x.push(next[0]);
+    }
+    p.assemble(&[vec![0.5; 4]], &[x], &[Vec::new()], &input, &[4.0]);
+    input
+}
+
+/// The largest and smallest value of each inequality row's slack b - a'z
+/// over the input box, the states given by the dynamics rows, from every
+/// vertex of the box (the rows are linear in the step).
+fn slack_range_over_the_box(p: &Program) -> Vec<(f64, f64)> {
+    let (a, tp) = (DMatrix::from_fn(p.rows(), p.n(), |_, _| 0.0), 4);
+    let mut a = a;
+    let m = &p.a.matrix;
+    for c in 0..m.n {
+        for k in m.colptr[c]..m.colptr[c + 1] {
+            a[(m.rowval[k], c)] = m.nzval[k];
+        }
+    }
+    let mut step_b = p.b.clone();
+    crate::sparse::add_product(m, &p.origin, -1.0, &mut step_b);
+    let (us, xs) = (p.cols.inputs(0), p.cols.states(0));
+    let dynamics = a.view((0, xs.start), (tp, tp)).into_owned().lu();
+    let mut range = vec![(f64::INFINITY, f64::NEG_INFINITY); p.rows()];
+    for vertex in 0..1 << tp {
+        let mut step = nalgebra::DVector::zeros(p.n());
+        for (k, c) in us.clone().enumerate() {
+            let u = if vertex >> k & 1 == 1 { 2.0 } else { -2.0 };
+            step[c] = u - p.origin[c];
+        }
+        let rhs = nalgebra::DVector::from_fn(tp, |i, _| step_b[i])
+            - a.view((0, us.start), (tp, tp)) * step.rows(us.start, tp);
+        step.rows_mut(xs.start, tp).copy_from(&dynamics.solve(&rhs).unwrap());
+        let values = &a * &step;
+        for (r, (lo, hi)) in range.iter_mut().enumerate() {
+            let s = step_b[r] - values[r];
+            (*lo, *hi) = (lo.min(s), hi.max(s));
+        }
+    }
+    range
+}
+
+#[test]
+fn screening_leaves_out_the_rows_that_cannot_bind_over_the_input_box_and_takes_them_back() {
+    let mut p = screened_program(true);
+    let rows = p.blocks[0]
+        .states
+        .rows()
+        .chain(p.blocks[0].safety.rows())
+        .collect::<Vec<_>>();
+    let (mut dropped, mut kept) = (0, 0);
+    // From x(0) = 0.9 the floor is out of reach; from -1.9 it is not.
+    for x0 in [0.9, -1.9] {
+        assemble_screened(&mut p, x0);
+        let before = p.screen.kept().to_vec();
+        p.screen.update(&p.a, &p.b, &p.origin, &p.cols);
+        let range = slack_range_over_the_box(&p);
+        for &r in &rows {
+            let (least, most) = range[r];
+            let reach = (most - least) / 2.0;
+            let (slack, screen_reach) = p.screen.slack_and_reach(&p.a, r).expect("a candidate row");
+            assert_relative_eq!(slack, least, epsilon = 1e-9, max_relative = 1e-9);
+            assert_relative_eq!(screen_reach, reach, epsilon = 1e-9, max_relative = 1e-9);
+            let leave_out = if before[r] {
+                least > screen::HYSTERESIS * reach + 1e-9
+            } else {
+                least >= -1e-9
+            };
+            let expected = !leave_out;
+            assert_eq!(
+                p.screen.kept()[r],
+                expected,
+                "x0 {x0}, row {r}: slack over the box in [{least}, {most}]"
+            );
+            if p.screen.kept()[r] {
+                kept += 1;
+            } else {
+                dropped += 1;
+                assert!(least >= 0.0, "row {r} left out though it can bind");
+            }
+        }
+    }
+    assert!(
+        dropped > 0 && kept > 0,
+        "{dropped} left out, {kept} kept: the test must see both"
+    );
+    // Taken back: nothing can be left out near the floor.
+    for r in p.blocks[0].safety.rows() {
+        assert!(p.screen.kept()[r], "floor row {r} near the floor");
+    }
+    // The rows that make the box, and the other cones, always stay.
+    for r in 0..4 {
+        assert!(p.screen.kept()[r]);
+    }
+}
+
+#[test]
+fn a_program_solved_without_the_rows_that_cannot_bind_has_the_same_optimum() {
+    let solve = |screening: bool| {
+        let mut p = screened_program(screening);
+        assemble_screened(&mut p, 0.9);
+        let mut z = vec![0.0; p.n()];
+        assert_eq!(p.solve(&mut z), ConicStatus::Solved);
+        let left_out = p.screen.kept().iter().filter(|k| !**k).count();
+        (z, p.conic.last_duals().to_vec(), left_out)
+    };
+    let ((z, duals, left_out), (z_all, duals_all, none)) = (solve(true), solve(false));
+    assert!(
+        left_out > 0 && none == 0,
+        "{left_out} rows left out with screening, {none} without"
+    );
+    for (a, b) in z.iter().zip(&z_all) {
+        assert_relative_eq!(*a, *b, epsilon = 1e-6);
+    }
+    for (a, b) in duals.iter().zip(&duals_all) {
+        assert_relative_eq!(*a, *b, epsilon = 1e-6);
     }
 }
