@@ -432,11 +432,14 @@ fn a_stalled_process_is_heard_as_stale_estimates_agents_stay_apart_and_it_catche
     let started = Instant::now();
     let (file, problem) = swarm_of_16("stalled");
     let names = |r: std::ops::Range<usize>| r.map(|i| format!("a{i}")).collect::<Vec<_>>().join(",");
-    let groups = [names(0..8), names(8..16)];
+    // The second process runs a0..a7, whose estimates the first's agents
+    // follow (edges run from lower to higher indices): stale ones move
+    // their formation targets, not only rows that cannot bind.
+    let groups = [names(8..16), names(0..8)];
     let groups = [groups[0].as_str(), groups[1].as_str()];
     let mut run = start_with("stalled", &file, &groups, 250, &[None, None], &["--rti"]);
     // Stop the second process for 2.5 s (10 deadlines) once it has reported step 10 (or later).
-    let stalled_at = plan_heard(&run, 8, 10, started);
+    let stalled_at = plan_heard(&run, 0, 10, started);
     assert!(stalled_at + 40 < STALLED_STEPS, "joined too late, at step {stalled_at}");
     let signal = |name: &str| {
         let pid = run.children[1].id().to_string();

@@ -22,6 +22,11 @@ pub struct Compatibility {
 }
 
 impl Compatibility {
+    #[cfg(test)]
+    pub fn rows(&self) -> std::ops::Range<usize> {
+        self.row..self.row + self.cones * (self.factor.nrows() + 1)
+    }
+
     /// Declares block `bi`'s cones.
     pub fn layout(rows: &mut Rows, cols: &Columns, bi: usize, a: &Agent, tp: usize) -> Compatibility {
         let nx = a.nx();

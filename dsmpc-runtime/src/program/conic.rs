@@ -223,7 +223,7 @@ impl Conic {
 
     /// Solves min 1/2 z'Pz + q'z s.t. Az + s = b, s in K for the step from
     /// `origin`, into `z`, with the rows where `kept` is false left out
-    /// (only nonnegative-cone rows may be).
+    /// (inequality rows, and whole second-order cones).
     pub fn solve(
         &mut self,
         q: &[f64],
@@ -243,12 +243,12 @@ impl Conic {
                 let n = rows_of(cone);
                 let rows = kept[row..row + n].iter().filter(|&&k| k).count();
                 match cone {
-                    SupportedConeT::NonnegativeConeT(_) if rows > 0 => {
+                    _ if rows == 0 => {}
+                    SupportedConeT::NonnegativeConeT(_) => {
                         self.subset_cones.push(SupportedConeT::NonnegativeConeT(rows))
                     }
-                    SupportedConeT::NonnegativeConeT(_) => {}
                     _ => {
-                        debug_assert_eq!(rows, n, "only nonnegative-cone rows may be left out");
+                        debug_assert_eq!(rows, n, "a second-order cone is left out whole or kept");
                         self.subset_cones.push(cone.clone());
                     }
                 }
@@ -373,7 +373,7 @@ impl Conic {
 }
 
 /// The rows of a cone of the kinds a program has.
-fn rows_of(cone: &SupportedConeT<f64>) -> usize {
+pub fn rows_of(cone: &SupportedConeT<f64>) -> usize {
     match cone {
         SupportedConeT::ZeroConeT(n) | SupportedConeT::NonnegativeConeT(n) | SupportedConeT::SecondOrderConeT(n) => *n,
         _ => unreachable!("programs have zero, nonnegative and second-order cones only"),

@@ -192,7 +192,17 @@ impl Program {
             screened.clear();
         }
         let dynamics: Vec<&Dynamics> = blocks.iter().map(|r| &r.dynamics).collect();
-        let screen = Screen::new(&spec, &cols, &dynamics, &a, screened.into_iter().flatten());
+        let mut second_order = Vec::new();
+        let mut row = 0;
+        for cone in &cones {
+            let n = conic::rows_of(cone);
+            if settings.screening && matches!(cone, SupportedConeT::SecondOrderConeT(_)) {
+                second_order.push(row..row + n);
+            }
+            row += n;
+        }
+        let rows = screened.into_iter().flatten();
+        let screen = Screen::new(&spec, &cols, &dynamics, &a, rows, second_order.into_iter());
         let nominal_decay = (spec.blocks.iter())
             .map(|blk| {
                 (blk.agent.barriers.iter())

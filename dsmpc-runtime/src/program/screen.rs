@@ -1,26 +1,30 @@
 //! Rows that cannot bind. An inequality row whose largest value over the
 //! input box, with the states the linearised dynamics give those inputs,
 //! stays below its right-hand side is implied by the input bounds and the
-//! dynamics: the conic solve leaves it out. That changes neither the feasible
-//! set nor the optimum (its multiplier is zero), and spares Clarabel the
-//! row's share of every factorisation and, measured, interior-point
-//! iterations: rows far from binding slow its central path (a far obstacle's,
-//! speed bounds a short horizon cannot reach; BENCHMARKS.md).
+//! dynamics: the conic solve leaves it out. So is a second-order cone
+//! [t; v] whose t over the box stays above the largest |v| there (a bound
+//! from each entry's range: sufficient, not necessary). That changes neither
+//! the feasible set nor the optimum (their multipliers are zero), and spares
+//! Clarabel their share of every factorisation and, measured,
+//! interior-point iterations: rows far from binding slow its central path
+//! (a far obstacle's, speed bounds a short horizon cannot reach, a
+//! compatibility cone whose estimate the plan cannot leave; BENCHMARKS.md).
 //!
 //! Everything is in the step from the linearisation point, as Clarabel sees
 //! it. The box is the inputs' bounds, which contain every trust region, so a
-//! shrinking trust region never changes what is left out. A row is left out
-//! once its slack over the box exceeds its reach by [`HYSTERESIS`] and taken
-//! back as soon as it could bind, so that a row near the edge does not make
-//! Clarabel set up afresh at every step.
+//! shrinking trust region never changes what is left out. A row or cone is
+//! left out once its margin over the box exceeds its reach by
+//! [`HYSTERESIS`] and taken back as soon as it could bind, so that one near
+//! the edge does not make Clarabel set up afresh at every step.
 
 use super::dynamics::{Dynamics, StageSlots};
 use super::layout::Columns;
 use super::spec::ProgramSpec;
 use crate::sparse::{add_product, Pattern};
 
-/// A row is left out when its slack over the box exceeds its reach (half
-/// the range of its value over the box) by this share of the reach.
+/// A row is left out when its least slack over the box exceeds its reach
+/// (half the range of its value over the box) by this share of the reach;
+/// a cone likewise, with the sum of t's reach and the norm of v's.
 pub const HYSTERESIS: f64 = 0.1;
 
 /// What a column of a screened row is.
@@ -30,14 +34,17 @@ enum Var {
     Input(usize),
     /// A state step of block b: (b, index into x(1..=Tp)).
     State(usize, usize),
-    /// A slack (rho, sigma, tau >= 0): a negative entry only loosens the row.
+    /// A slack (rho, sigma, tau >= 0): a negative entry only loosens an
+    /// inequality row (a cone with one is never left out).
     Slack,
 }
 
-/// A row that may be left out, with its entries (what, value index).
+/// Rows that may be left out together: one inequality row, or the rows of
+/// one second-order cone; with each row's entries (what, value index).
 struct Candidate {
-    row: usize,
-    entries: Vec<(Var, usize)>,
+    first: usize,
+    rows: Vec<Vec<(Var, usize)>>,
+    second_order: bool,
 }
 
 /// One block's linearised dynamics, read from the assembled matrix.
@@ -74,14 +81,17 @@ pub struct Screen {
 }
 
 impl Screen {
-    /// A screen of `rows` of the program laid out as `cols` with matrix `a`
-    /// (a row with a column that is no block's input, state or slack stays).
+    /// A screen of the inequality rows `rows` and the second-order cones
+    /// `cones` (their row ranges) of the program laid out as `cols` with
+    /// matrix `a`; a row or cone with a column that is no block's input,
+    /// state or slack always stays.
     pub fn new(
         spec: &ProgramSpec,
         cols: &Columns,
         dynamics: &[&Dynamics],
         a: &Pattern,
         rows: impl Iterator<Item = usize>,
+        cones: impl Iterator<Item = std::ops::Range<usize>>,
     ) -> Screen {
         let m = a.matrix.m;
         let mut var = vec![None; cols.n];
@@ -117,31 +127,37 @@ impl Screen {
             input += tpu;
         }
         cols.slacks(spec).for_each(|c| var[c] = Some(Var::Slack));
-        let mut index = vec![usize::MAX; m];
+        // Each screened row's (candidate, row within it).
+        let mut index = vec![(usize::MAX, 0); m];
         let mut candidates: Vec<Candidate> = Vec::new();
-        for row in rows {
-            index[row] = candidates.len();
+        let groups = rows.map(|r| (r..r + 1, false)).chain(cones.map(|c| (c, true)));
+        for (range, second_order) in groups {
+            for (i, r) in range.clone().enumerate() {
+                index[r] = (candidates.len(), i);
+            }
             candidates.push(Candidate {
-                row,
-                entries: Vec::new(),
+                first: range.start,
+                rows: vec![Vec::new(); range.len()],
+                second_order,
             });
         }
         let mut foreign = vec![false; candidates.len()];
         let mx = &a.matrix;
         for (col, var) in var.iter().enumerate() {
             for k in mx.colptr[col]..mx.colptr[col + 1] {
-                let c = index[mx.rowval[k]];
+                let (c, i) = index[mx.rowval[k]];
                 if c == usize::MAX {
                     continue;
                 }
                 match *var {
-                    Some(v) => candidates[c].entries.push((v, k)),
+                    Some(Var::Slack) if candidates[c].second_order => foreign[c] = true,
+                    Some(v) => candidates[c].rows[i].push((v, k)),
                     None => foreign[c] = true,
                 }
             }
         }
         let candidates = (candidates.into_iter().zip(foreign))
-            .filter(|(c, foreign)| !foreign && !c.entries.is_empty())
+            .filter(|(c, foreign)| !foreign && c.rows.iter().any(|r| !r.is_empty()))
             .map(|(c, _)| c)
             .collect();
         Screen {
@@ -180,36 +196,33 @@ impl Screen {
             blk.propagate(self.tp, values, &self.step_b);
         }
         for c in &self.candidates {
-            let leave_out = match slack_over_box(c, &self.blocks, values, &mut self.functional, &self.lo, &self.hi) {
-                None => false,
-                Some((largest, reach)) => {
-                    let slack = self.step_b[c.row] - largest;
-                    // (A NaN compares false: the row stays.)
-                    if self.kept[c.row] {
-                        slack > HYSTERESIS * reach
-                    } else {
-                        slack >= 0.0
-                    }
-                }
+            let range = |entries: &[(Var, usize)], functional: &mut [f64]| {
+                value_range(entries, &self.blocks, values, functional, &self.lo, &self.hi)
             };
-            self.kept[c.row] = !leave_out;
+            let margin = margin_over_box(c, &self.step_b, |e| range(e, &mut self.functional));
+            let kept = &mut self.kept[c.first..c.first + c.rows.len()];
+            // (A NaN compares false: the rows stay.)
+            let leave_out = margin.is_some_and(|(margin, reach)| {
+                if kept[0] {
+                    margin > HYSTERESIS * reach
+                } else {
+                    margin >= 0.0
+                }
+            });
+            kept.iter_mut().for_each(|k| *k = !leave_out);
         }
     }
 
-    /// Row `row`'s least slack over the box and its reach, as `update`
-    /// last computed them (`None`: not a candidate, or a slack tightens it).
+    /// The margin over the box and the reach of the candidate that starts
+    /// at `row`, as `update` last computed them (`None`: not a candidate, or
+    /// a slack tightens it).
     #[cfg(test)]
-    pub fn slack_and_reach(&mut self, a: &Pattern, row: usize) -> Option<(f64, f64)> {
-        let c = self.candidates.iter().find(|c| c.row == row)?;
-        let (largest, reach) = slack_over_box(
-            c,
-            &self.blocks,
-            &a.matrix.nzval,
-            &mut self.functional,
-            &self.lo,
-            &self.hi,
-        )?;
-        Some((self.step_b[row] - largest, reach))
+    pub fn margin_and_reach(&mut self, a: &Pattern, row: usize) -> Option<(f64, f64)> {
+        let c = self.candidates.iter().find(|c| c.first == row)?;
+        let (blocks, lo, hi, functional) = (&self.blocks, &self.lo, &self.hi, &mut self.functional);
+        margin_over_box(c, &self.step_b, |e| {
+            value_range(e, blocks, &a.matrix.nzval, functional, lo, hi)
+        })
     }
 }
 
@@ -244,10 +257,36 @@ fn step(a: &[(usize, usize)], values: &[f64], x: &mut [f64], k: usize, nx: usize
     }
 }
 
-/// The largest value of candidate `c`'s row over the box and its reach;
-/// `None` when a slack's entry tightens the row.
-fn slack_over_box(
+/// A candidate's margin over the box and its reach: an inequality row's
+/// least slack and half its range; a cone's least t less the largest |v|
+/// (each entry at the end of its range farther from zero), and the sum of
+/// t's reach and the norm of v's. `range` gives a row's value range over
+/// the box (`None`: a slack tightens it).
+fn margin_over_box(
     c: &Candidate,
+    step_b: &[f64],
+    mut range: impl FnMut(&[(Var, usize)]) -> Option<(f64, f64)>,
+) -> Option<(f64, f64)> {
+    let (low, high) = range(&c.rows[0])?;
+    let (mut margin, mut reach) = (step_b[c.first] - high, (high - low) / 2.0);
+    if c.second_order {
+        let (mut largest, mut spread) = (0.0, 0.0);
+        for (i, entries) in c.rows.iter().enumerate().skip(1) {
+            let (low, high) = range(entries)?;
+            let s = step_b[c.first + i];
+            largest += f64::max((s - high).abs(), (s - low).abs()).powi(2);
+            spread += ((high - low) / 2.0).powi(2);
+        }
+        margin -= f64::sqrt(largest);
+        reach += f64::sqrt(spread);
+    }
+    Some((margin, reach))
+}
+
+/// The range (least, largest) of a row's value over the box, its states
+/// given by the dynamics; `None` when a slack's entry tightens the row.
+fn value_range(
+    entries: &[(Var, usize)],
     blocks: &[BlockDynamics],
     values: &[f64],
     functional: &mut [f64],
@@ -256,7 +295,7 @@ fn slack_over_box(
 ) -> Option<(f64, f64)> {
     functional.iter_mut().for_each(|v| *v = 0.0);
     let mut constant = 0.0;
-    for &(var, nz) in &c.entries {
+    for &(var, nz) in entries {
         let v = values[nz];
         match var {
             Var::Input(j) => functional[j] += v,
@@ -274,12 +313,13 @@ fn slack_over_box(
             Var::Slack => {}
         }
     }
-    let (mut largest, mut reach) = (constant, 0.0);
+    let (mut least, mut largest) = (constant, constant);
     for ((&f, &l), &h) in functional.iter().zip(lo).zip(hi) {
         if f != 0.0 {
-            largest += f * if f > 0.0 { h } else { l };
-            reach += f.abs() * (h - l) / 2.0;
+            let (a, b) = (f * l, f * h);
+            least += a.min(b);
+            largest += a.max(b);
         }
     }
-    Some((largest, reach))
+    Some((least, largest))
 }

@@ -384,14 +384,15 @@ fn the_lookahead_rows_are_the_linearised_continuation() {
     }
 }
 
-/// [`bounded_bend`] over Tp = 4, drawn to x = 2.5.
-fn screened_program(screening: bool) -> Program {
+/// [`bounded_bend`] over Tp = 4, drawn to x = 2.5, with compatibility cones
+/// when `compatibility`.
+fn screened_program(screening: bool, compatibility: bool) -> Program {
     let spec = ProgramSpec {
         tp: 4,
         blocks: vec![Block {
             agent: bounded_bend(),
             safety: SafetyForm::Dhcbf,
-            compatibility: false,
+            compatibility,
         }],
         cost_edges: vec![CostEdge {
             block: 0,
@@ -407,30 +408,32 @@ fn screened_program(screening: bool) -> Program {
     Program::new(spec, settings, true, 0)
 }
 
-/// Assembles `p` at the rollout of u = 0.5 from x(0) = x0.
-fn assemble_screened(p: &mut Program, x0: f64) -> StepInput {
-    let input = StepInput {
-        u_guess: vec![vec![0.5; 4]],
-        u_ref: vec![vec![0.0; 4]],
-        targets: vec![vec![2.5; 5]],
-        ..step_input(x0, 2.5, Vec::new())
-    };
+/// Assembles `p` at the rollout of u = 0.5 from x(0) = x0, which is also
+/// the estimate the compatibility cones (bound `eta`) keep the plan near.
+fn assemble_screened(p: &mut Program, x0: f64, eta: f64) -> StepInput {
     let mut x = vec![x0];
     for _ in 0..4 {
         let mut next = [0.0];
         crate::declarations::VehicleModel::step(&bend::Model, &[*x.last().unwrap()], &[0.5], &[], &mut next);
         x.push(next[0]);
     }
+    let input = StepInput {
+        u_guess: vec![vec![0.5; 4]],
+        u_ref: vec![vec![0.0; 4]],
+        targets: vec![vec![2.5; 5]],
+        estimates: vec![x.clone()],
+        eta: vec![eta],
+        ..step_input(x0, 2.5, Vec::new())
+    };
     p.assemble(&[vec![0.5; 4]], &[x], &[Vec::new()], &input, &[4.0]);
     input
 }
 
-/// The largest and smallest value of each inequality row's slack b - a'z
-/// over the input box, the states given by the dynamics rows, from every
-/// vertex of the box (the rows are linear in the step).
-fn slack_range_over_the_box(p: &Program) -> Vec<(f64, f64)> {
-    let (a, tp) = (DMatrix::from_fn(p.rows(), p.n(), |_, _| 0.0), 4);
-    let mut a = a;
+/// Every row's slack b - a'z at each vertex of the input box, the states
+/// given by the dynamics rows (the rows are linear in the step, so their
+/// range over the box, and the least of a cone's t - |v|, is at a vertex).
+fn slacks_at_the_vertices(p: &Program) -> Vec<Vec<f64>> {
+    let (mut a, tp) = (DMatrix::zeros(p.rows(), p.n()), 4);
     let m = &p.a.matrix;
     for c in 0..m.n {
         for k in m.colptr[c]..m.colptr[c + 1] {
@@ -441,28 +444,24 @@ fn slack_range_over_the_box(p: &Program) -> Vec<(f64, f64)> {
     crate::sparse::add_product(m, &p.origin, -1.0, &mut step_b);
     let (us, xs) = (p.cols.inputs(0), p.cols.states(0));
     let dynamics = a.view((0, xs.start), (tp, tp)).into_owned().lu();
-    let mut range = vec![(f64::INFINITY, f64::NEG_INFINITY); p.rows()];
-    for vertex in 0..1 << tp {
+    let vertex = |v: usize| {
         let mut step = nalgebra::DVector::zeros(p.n());
         for (k, c) in us.clone().enumerate() {
-            let u = if vertex >> k & 1 == 1 { 2.0 } else { -2.0 };
+            let u = if v >> k & 1 == 1 { 2.0 } else { -2.0 };
             step[c] = u - p.origin[c];
         }
         let rhs = nalgebra::DVector::from_fn(tp, |i, _| step_b[i])
             - a.view((0, us.start), (tp, tp)) * step.rows(us.start, tp);
         step.rows_mut(xs.start, tp).copy_from(&dynamics.solve(&rhs).unwrap());
         let values = &a * &step;
-        for (r, (lo, hi)) in range.iter_mut().enumerate() {
-            let s = step_b[r] - values[r];
-            (*lo, *hi) = (lo.min(s), hi.max(s));
-        }
-    }
-    range
+        (0..p.rows()).map(|r| step_b[r] - values[r]).collect()
+    };
+    (0..1 << tp).map(vertex).collect()
 }
 
 #[test]
 fn screening_leaves_out_the_rows_that_cannot_bind_over_the_input_box_and_takes_them_back() {
-    let mut p = screened_program(true);
+    let mut p = screened_program(true, false);
     let rows = p.blocks[0]
         .states
         .rows()
@@ -471,14 +470,15 @@ fn screening_leaves_out_the_rows_that_cannot_bind_over_the_input_box_and_takes_t
     let (mut dropped, mut kept) = (0, 0);
     // From x(0) = 0.9 the floor is out of reach; from -1.9 it is not.
     for x0 in [0.9, -1.9] {
-        assemble_screened(&mut p, x0);
+        assemble_screened(&mut p, x0, f64::INFINITY);
         let before = p.screen.kept().to_vec();
         p.screen.update(&p.a, &p.b, &p.origin, &p.cols);
-        let range = slack_range_over_the_box(&p);
+        let vertices = slacks_at_the_vertices(&p);
         for &r in &rows {
-            let (least, most) = range[r];
+            let least = vertices.iter().map(|s| s[r]).fold(f64::INFINITY, f64::min);
+            let most = vertices.iter().map(|s| s[r]).fold(f64::NEG_INFINITY, f64::max);
             let reach = (most - least) / 2.0;
-            let (slack, screen_reach) = p.screen.slack_and_reach(&p.a, r).expect("a candidate row");
+            let (slack, screen_reach) = p.screen.margin_and_reach(&p.a, r).expect("a candidate row");
             assert_relative_eq!(slack, least, epsilon = 1e-9, max_relative = 1e-9);
             assert_relative_eq!(screen_reach, reach, epsilon = 1e-9, max_relative = 1e-9);
             let leave_out = if before[r] {
@@ -517,8 +517,8 @@ fn screening_leaves_out_the_rows_that_cannot_bind_over_the_input_box_and_takes_t
 #[test]
 fn a_program_solved_without_the_rows_that_cannot_bind_has_the_same_optimum() {
     let solve = |screening: bool| {
-        let mut p = screened_program(screening);
-        assemble_screened(&mut p, 0.9);
+        let mut p = screened_program(screening, true);
+        assemble_screened(&mut p, 0.9, 0.3);
         let mut z = vec![0.0; p.n()];
         assert_eq!(p.solve(&mut z), ConicStatus::Solved);
         let left_out = p.screen.kept().iter().filter(|k| !**k).count();
@@ -535,4 +535,55 @@ fn a_program_solved_without_the_rows_that_cannot_bind_has_the_same_optimum() {
     for (a, b) in duals.iter().zip(&duals_all) {
         assert_relative_eq!(*a, *b, epsilon = 1e-6);
     }
+}
+
+#[test]
+fn a_compatibility_cone_the_plan_cannot_leave_is_left_out_whole() {
+    let mut p = screened_program(true, true);
+    let first = p.blocks[0].compatibility.as_ref().unwrap().rows().start;
+    // Three cones [eta; x(k) - x^a(k)], k = 1..3; over the box x(k) moves by
+    // less than 0.3 from the estimate at k = 1 and by more at k = 3.
+    let cones: Vec<usize> = (0..3).map(|k| first + 2 * k).collect();
+    let mut left_out = 0;
+    for eta in [0.3, 5.0, 1e-3] {
+        assemble_screened(&mut p, 0.9, eta);
+        let before = p.screen.kept().to_vec();
+        p.screen.update(&p.a, &p.b, &p.origin, &p.cols);
+        let vertices = slacks_at_the_vertices(&p);
+        for &r in &cones {
+            // The least of t - |v| over the box, at a vertex (concave).
+            let least = (vertices.iter())
+                .map(|s| s[r] - s[r + 1].abs())
+                .fold(f64::INFINITY, f64::min);
+            let (margin, _) = p.screen.margin_and_reach(&p.a, r).expect("a candidate cone");
+            assert!(
+                margin <= least + 1e-12,
+                "eta {eta}, cone {r}: margin {margin} above the least {least}"
+            );
+            let kept = p.screen.kept();
+            assert_eq!(kept[r], kept[r + 1], "a cone is left out whole");
+            if !kept[r] {
+                left_out += 1;
+                assert!(least >= 0.0, "eta {eta}: cone {r} left out though it can bind");
+            }
+            if before[r] && !kept[r] {
+                assert!(margin > 0.0);
+            }
+        }
+        match eta {
+            5.0 => assert!(
+                cones.iter().all(|&r| !p.screen.kept()[r]),
+                "eta 5: every cone out of reach"
+            ),
+            1e-3 => assert!(
+                cones.iter().all(|&r| p.screen.kept()[r]),
+                "eta 1e-3: every cone can bind"
+            ),
+            _ => assert!(
+                !p.screen.kept()[cones[0]] && p.screen.kept()[cones[2]],
+                "eta 0.3: k = 1 out, k = 3 in"
+            ),
+        }
+    }
+    assert!(left_out > 0);
 }
