@@ -26,6 +26,11 @@ impl InputBounds {
         InputBounds { row }
     }
 
+    #[cfg(test)]
+    pub fn rows(&self, nu: usize, tp: usize) -> std::ops::Range<usize> {
+        self.row..self.row + 2 * tp * nu
+    }
+
     /// Writes the bounds within `radius` of the iterate `ubar`.
     pub fn assemble(&self, out: &mut Sink, a: &Agent, ubar: &[f64], radius: f64) {
         let nu = a.nu();

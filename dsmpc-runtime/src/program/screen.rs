@@ -60,7 +60,7 @@ struct BlockDynamics {
     /// The bounds of its inputs, per stage: u_min, u_max.
     u_min: Vec<f64>,
     u_max: Vec<f64>,
-    /// dx(1..=Tp)/du(0..Tp-1), one column of Tp nx per input, and the
+    /// dx(1..=Tp)/du(0..Tp-1), one row of Tp nu per state, and the
     /// states' step with the inputs held (nonzero only off a rollout).
     sensitivity: Vec<f64>,
     free: Vec<f64>,
@@ -230,20 +230,22 @@ impl BlockDynamics {
     /// The sensitivities and free response of x(1..=Tp) at these values.
     fn propagate(&mut self, tp: usize, values: &[f64], step_b: &[f64]) {
         let (nx, nu) = (self.nx, self.nu);
-        let tpx = tp * nx;
+        let tpu = tp * nu;
         self.sensitivity.iter_mut().for_each(|v| *v = 0.0);
-        for m in 0..tp {
-            for l in 0..nu {
-                let s = &mut self.sensitivity[(m * nu + l) * tpx..(m * nu + l + 1) * tpx];
-                for &(e, nz) in self.b[m].iter().filter(|(e, _)| e / nx == l) {
-                    s[m * nx + e % nx] = -values[nz];
-                }
-                for k in m + 1..tp {
-                    step(&self.a[k], values, s, k, nx);
-                }
+        for k in 0..tp {
+            // x(k+1) = A_k x(k) + B_k u(k): the rows of x(k+1) from those of x(k).
+            let (earlier, later) = self.sensitivity.split_at_mut(k * nx * tpu);
+            for &(e, nz) in &self.b[k] {
+                later[(e % nx) * tpu + k * nu + e / nx] = -values[nz];
+            }
+            // (Stage 0 has no A: x(0) is data.)
+            for &(e, nz) in &self.a[k] {
+                let from = &earlier[((k - 1) * nx + e / nx) * tpu..][..k * nu];
+                let to = &mut later[(e % nx) * tpu..][..k * nu];
+                to.iter_mut().zip(from).for_each(|(t, f)| *t -= values[nz] * f);
             }
         }
-        self.free.copy_from_slice(&step_b[self.row..self.row + tpx]);
+        self.free.copy_from_slice(&step_b[self.row..self.row + tp * nx]);
         for k in 1..tp {
             step(&self.a[k], values, &mut self.free, k, nx);
         }
@@ -301,12 +303,12 @@ fn value_range(
             Var::Input(j) => functional[j] += v,
             Var::State(bi, idx) => {
                 let blk = &blocks[bi];
-                let tpx = blk.free.len();
+                let tpu = blk.sensitivity.len() / blk.free.len();
                 // x(k) depends on the inputs of stages 0..k-1 only.
-                let k = idx / blk.nx + 1;
-                for j in 0..k * blk.nu {
-                    functional[blk.input + j] += v * blk.sensitivity[j * tpx + idx];
-                }
+                let inputs = (idx / blk.nx + 1) * blk.nu;
+                let row = &blk.sensitivity[idx * tpu..][..inputs];
+                let f = &mut functional[blk.input..][..inputs];
+                f.iter_mut().zip(row).for_each(|(f, s)| *f += v * s);
                 constant += v * blk.free[idx];
             }
             Var::Slack if v > 0.0 => return None,

@@ -384,20 +384,72 @@ fn the_lookahead_rows_are_the_linearised_continuation() {
     }
 }
 
-/// [`bounded_bend`] over Tp = 4, drawn to x = 2.5, with compatibility cones
-/// when `compatibility`.
-fn screened_program(screening: bool, compatibility: bool) -> Program {
+/// x+ = (p + v / 10, v + (u - v^2 / 4) / 10): two states, a barrier on p
+/// of relative degree 2.
+#[crate::model]
+mod cart {
+    pub struct State {
+        pub p: f64,
+        pub v: f64,
+    }
+    pub struct Input {
+        pub u: f64,
+    }
+    pub fn step(x: &State, u: &Input) -> State {
+        State {
+            p: x.p + 0.1 * x.v,
+            v: x.v + 0.1 * (u.u - 0.25 * x.v * x.v),
+        }
+    }
+}
+
+/// h = p - floor >= 0.
+#[crate::barrier(model = cart)]
+mod cart_floor {
+    use super::cart::State;
+    pub struct Params {
+        pub floor: f64,
+    }
+    pub fn h(x: &State, p: &Params) -> f64 {
+        x.p - p.floor
+    }
+}
+
+/// cart with |p| <= 3, |v| <= 1.5, the floor p >= -2 and inputs in [-2, 2].
+fn bounded_cart() -> Agent {
+    let floor = BarrierUse {
+        label: "floor".into(),
+        barrier: &cart_floor::Barrier,
+        params: vec![-2.0],
+        phi: vec![0.4, 0.4],
+        neighbour: None,
+    };
+    Agent {
+        model: &cart::Model,
+        x0: vec![0.0, 0.0],
+        x_min: vec![-3.0, -1.5],
+        x_max: vec![3.0, 1.5],
+        q: Weight::identity(2),
+        k: DMatrix::zeros(1, 2),
+        ..agent(2.0, vec![floor])
+    }
+}
+
+/// `agent` over Tp = 4, drawn to the origin shifted by 2.5, with
+/// compatibility cones when `compatibility`.
+fn screened_program(agent: Agent, screening: bool, compatibility: bool) -> Program {
+    let offset = vec![0.0; agent.nx()];
     let spec = ProgramSpec {
         tp: 4,
         blocks: vec![Block {
-            agent: bounded_bend(),
+            agent,
             safety: SafetyForm::Dhcbf,
             compatibility,
         }],
         cost_edges: vec![CostEdge {
             block: 0,
             other: Other::Target(0),
-            offset: vec![0.0],
+            offset,
         }],
         terminal: Vec::new(),
     };
@@ -410,22 +462,25 @@ fn screened_program(screening: bool, compatibility: bool) -> Program {
 
 /// Assembles `p` at the rollout of u = 0.5 from x(0) = x0, which is also
 /// the estimate the compatibility cones (bound `eta`) keep the plan near.
-fn assemble_screened(p: &mut Program, x0: f64, eta: f64) -> StepInput {
-    let mut x = vec![x0];
-    for _ in 0..4 {
-        let mut next = [0.0];
-        crate::declarations::VehicleModel::step(&bend::Model, &[*x.last().unwrap()], &[0.5], &[], &mut next);
-        x.push(next[0]);
+fn assemble_screened(p: &mut Program, x0: &[f64], eta: f64) -> StepInput {
+    let a = &p.spec.blocks[0].agent;
+    let (nx, tp) = (a.nx(), 4);
+    let mut x = x0.to_vec();
+    for k in 0..tp {
+        let mut next = vec![0.0; nx];
+        a.model.step(&x[k * nx..], &[0.5], &a.params, &mut next);
+        x.extend(next);
     }
     let input = StepInput {
-        u_guess: vec![vec![0.5; 4]],
-        u_ref: vec![vec![0.0; 4]],
-        targets: vec![vec![2.5; 5]],
+        x0: vec![x0.to_vec()],
+        u_guess: vec![vec![0.5; tp]],
+        u_ref: vec![vec![0.0; tp]],
+        targets: vec![vec![2.5; (tp + 1) * nx]],
         estimates: vec![x.clone()],
         eta: vec![eta],
-        ..step_input(x0, 2.5, Vec::new())
+        ..step_input(0.0, 2.5, Vec::new())
     };
-    p.assemble(&[vec![0.5; 4]], &[x], &[Vec::new()], &input, &[4.0]);
+    p.assemble(&[vec![0.5; tp]], &[x], &[Vec::new()], &input, &[4.0]);
     input
 }
 
@@ -433,7 +488,7 @@ fn assemble_screened(p: &mut Program, x0: f64, eta: f64) -> StepInput {
 /// given by the dynamics rows (the rows are linear in the step, so their
 /// range over the box, and the least of a cone's t - |v|, is at a vertex).
 fn slacks_at_the_vertices(p: &Program) -> Vec<Vec<f64>> {
-    let (mut a, tp) = (DMatrix::zeros(p.rows(), p.n()), 4);
+    let mut a = DMatrix::zeros(p.rows(), p.n());
     let m = &p.a.matrix;
     for c in 0..m.n {
         for k in m.colptr[c]..m.colptr[c + 1] {
@@ -443,33 +498,37 @@ fn slacks_at_the_vertices(p: &Program) -> Vec<Vec<f64>> {
     let mut step_b = p.b.clone();
     crate::sparse::add_product(m, &p.origin, -1.0, &mut step_b);
     let (us, xs) = (p.cols.inputs(0), p.cols.states(0));
-    let dynamics = a.view((0, xs.start), (tp, tp)).into_owned().lu();
+    let (nu, nx) = (us.len(), xs.len());
+    let dynamics = a.view((0, xs.start), (nx, nx)).into_owned().lu();
+    let agent = &p.spec.blocks[0].agent;
     let vertex = |v: usize| {
         let mut step = nalgebra::DVector::zeros(p.n());
         for (k, c) in us.clone().enumerate() {
-            let u = if v >> k & 1 == 1 { 2.0 } else { -2.0 };
+            let j = k % agent.nu();
+            let u = if v >> k & 1 == 1 {
+                agent.u_max[j]
+            } else {
+                agent.u_min[j]
+            };
             step[c] = u - p.origin[c];
         }
-        let rhs = nalgebra::DVector::from_fn(tp, |i, _| step_b[i])
-            - a.view((0, us.start), (tp, tp)) * step.rows(us.start, tp);
-        step.rows_mut(xs.start, tp).copy_from(&dynamics.solve(&rhs).unwrap());
+        let rhs = nalgebra::DVector::from_fn(nx, |i, _| step_b[i])
+            - a.view((0, us.start), (nx, nu)) * step.rows(us.start, nu);
+        step.rows_mut(xs.start, nx).copy_from(&dynamics.solve(&rhs).unwrap());
         let values = &a * &step;
         (0..p.rows()).map(|r| step_b[r] - values[r]).collect()
     };
-    (0..1 << tp).map(vertex).collect()
+    (0..1 << nu).map(vertex).collect()
 }
 
-#[test]
-fn screening_leaves_out_the_rows_that_cannot_bind_over_the_input_box_and_takes_them_back() {
-    let mut p = screened_program(true, false);
-    let rows = p.blocks[0]
-        .states
-        .rows()
-        .chain(p.blocks[0].safety.rows())
-        .collect::<Vec<_>>();
+/// Screens `agent`'s state bound and safety rows at each start in turn and
+/// checks each against its slack over the box from the vertices; returns
+/// how many were left out and kept, and the program.
+fn screen_rows_from(agent: Agent, starts: &[&[f64]]) -> (usize, usize, Program) {
+    let mut p = screened_program(agent, true, false);
+    let rows: Vec<usize> = p.blocks[0].states.rows().chain(p.blocks[0].safety.rows()).collect();
     let (mut dropped, mut kept) = (0, 0);
-    // From x(0) = 0.9 the floor is out of reach; from -1.9 it is not.
-    for x0 in [0.9, -1.9] {
+    for x0 in starts {
         assemble_screened(&mut p, x0, f64::INFINITY);
         let before = p.screen.kept().to_vec();
         p.screen.update(&p.a, &p.b, &p.origin, &p.cols);
@@ -486,11 +545,11 @@ fn screening_leaves_out_the_rows_that_cannot_bind_over_the_input_box_and_takes_t
             } else {
                 least >= -1e-9
             };
-            let expected = !leave_out;
+            let x0 = x0.to_vec();
             assert_eq!(
                 p.screen.kept()[r],
-                expected,
-                "x0 {x0}, row {r}: slack over the box in [{least}, {most}]"
+                !leave_out,
+                "x0 {x0:?}, row {r}: slack over the box in [{least}, {most}]"
             );
             if p.screen.kept()[r] {
                 kept += 1;
@@ -499,26 +558,38 @@ fn screening_leaves_out_the_rows_that_cannot_bind_over_the_input_box_and_takes_t
                 assert!(least >= 0.0, "row {r} left out though it can bind");
             }
         }
+        // The rows that make the box always stay.
+        assert!(p.blocks[0]
+            .inputs
+            .rows(p.spec.blocks[0].agent.nu(), 4)
+            .all(|r| p.screen.kept()[r]));
     }
-    assert!(
-        dropped > 0 && kept > 0,
-        "{dropped} left out, {kept} kept: the test must see both"
-    );
-    // Taken back: nothing can be left out near the floor.
+    (dropped, kept, p)
+}
+
+#[test]
+fn screening_leaves_out_the_rows_that_cannot_bind_over_the_input_box_and_takes_them_back() {
+    // bend from 0.9, where the floor is out of reach, then from -1.9, where
+    // it is not; cart (two states, the floor's psi chain of degree 2)
+    // standing, then moving towards the floor.
+    let (dropped, kept, p) = screen_rows_from(bounded_bend(), &[&[0.9], &[-1.9]]);
+    assert!(dropped > 0 && kept > 0, "bend: {dropped} left out, {kept} kept");
     for r in p.blocks[0].safety.rows() {
-        assert!(p.screen.kept()[r], "floor row {r} near the floor");
+        assert!(p.screen.kept()[r], "bend: floor row {r} near the floor");
     }
-    // The rows that make the box, and the other cones, always stay.
-    for r in 0..4 {
-        assert!(p.screen.kept()[r]);
-    }
+    let (dropped, kept, p) = screen_rows_from(bounded_cart(), &[&[0.5, 0.0], &[-1.2, -1.0]]);
+    assert!(dropped > 0 && kept > 0, "cart: {dropped} left out, {kept} kept");
+    assert!(
+        p.blocks[0].safety.rows().any(|r| p.screen.kept()[r]),
+        "cart: a floor row kept near the floor"
+    );
 }
 
 #[test]
 fn a_program_solved_without_the_rows_that_cannot_bind_has_the_same_optimum() {
     let solve = |screening: bool| {
-        let mut p = screened_program(screening, true);
-        assemble_screened(&mut p, 0.9, 0.3);
+        let mut p = screened_program(bounded_bend(), screening, true);
+        assemble_screened(&mut p, &[0.9], 0.3);
         let mut z = vec![0.0; p.n()];
         assert_eq!(p.solve(&mut z), ConicStatus::Solved);
         let left_out = p.screen.kept().iter().filter(|k| !**k).count();
@@ -539,14 +610,14 @@ fn a_program_solved_without_the_rows_that_cannot_bind_has_the_same_optimum() {
 
 #[test]
 fn a_compatibility_cone_the_plan_cannot_leave_is_left_out_whole() {
-    let mut p = screened_program(true, true);
+    let mut p = screened_program(bounded_bend(), true, true);
     let first = p.blocks[0].compatibility.as_ref().unwrap().rows().start;
     // Three cones [eta; x(k) - x^a(k)], k = 1..3; over the box x(k) moves by
     // less than 0.3 from the estimate at k = 1 and by more at k = 3.
     let cones: Vec<usize> = (0..3).map(|k| first + 2 * k).collect();
     let mut left_out = 0;
     for eta in [0.3, 5.0, 1e-3] {
-        assemble_screened(&mut p, 0.9, eta);
+        assemble_screened(&mut p, &[0.9], eta);
         let before = p.screen.kept().to_vec();
         p.screen.update(&p.a, &p.b, &p.origin, &p.cols);
         let vertices = slacks_at_the_vertices(&p);
