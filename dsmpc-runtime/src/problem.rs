@@ -235,7 +235,7 @@ impl Reference {
 }
 
 /// A node of the communication graph.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Node {
     /// An agent, by index.
     Agent(usize),

@@ -24,7 +24,7 @@ impl PatternBuilder {
     /// The compressed-column pattern of an `m` x `n` matrix.
     pub fn build(self, m: usize, n: usize) -> Pattern {
         let mut order: Vec<usize> = (0..self.entries.len()).collect();
-        order.sort_by_key(|&i| (self.entries[i].1, self.entries[i].0));
+        order.sort_unstable_by_key(|&i| (self.entries[i].1, self.entries[i].0));
         let mut colptr = vec![0usize; n + 1];
         let mut rowval = Vec::with_capacity(order.len());
         let mut position = vec![0usize; order.len()];

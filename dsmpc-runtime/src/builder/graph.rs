@@ -60,6 +60,17 @@ pub(super) fn check_leader(index: usize, l: &Leader) -> Result<()> {
 /// The edges, resolved to nodes and checked.
 pub(super) fn edges(specs: &[EdgeBuilder], agents: &[Agent], leaders: &[Leader]) -> Result<Vec<Edge>> {
     let mut edges: Vec<Edge> = Vec::new();
+    // By name (an agent's before a leader's of the same name), and the
+    // pairs seen: swarms have thousands of edges.
+    let mut nodes = std::collections::HashMap::new();
+    let named = (agents.iter().enumerate()).map(|(i, a)| (a.name.as_str(), Node::Agent(i)));
+    for (name, node) in (leaders.iter().enumerate())
+        .map(|(l, x)| (x.name.as_str(), Node::Leader(l)))
+        .chain(named)
+    {
+        nodes.insert(name, node);
+    }
+    let mut seen = std::collections::HashSet::new();
     for (index, e) in specs.iter().enumerate() {
         let at = |field| Place::Edge {
             index,
@@ -67,10 +78,7 @@ pub(super) fn edges(specs: &[EdgeBuilder], agents: &[Agent], leaders: &[Leader])
             to: e.to.clone(),
             field,
         };
-        let node = |name: &str| -> Option<Node> {
-            (agents.iter().position(|a| a.name == name).map(Node::Agent))
-                .or_else(|| leaders.iter().position(|l| l.name == name).map(Node::Leader))
-        };
+        let node = |name: &str| nodes.get(name).copied();
         let Some(from) = node(&e.from) else {
             return error(at("from"), format!("unknown agent or leader `{}`", e.from));
         };
@@ -82,7 +90,7 @@ pub(super) fn edges(specs: &[EdgeBuilder], agents: &[Agent], leaders: &[Leader])
         if from == Node::Agent(to) {
             return error(at("from"), "an agent is not its own neighbour");
         }
-        if edges.iter().any(|x| x.from == from && x.to == to) {
+        if !seen.insert((from, to)) {
             return error(at("from"), "duplicate edge");
         }
         if !(e.weight.is_finite() && e.weight > 0.0) {

@@ -222,13 +222,14 @@ impl Conic {
     }
 
     /// Solves min 1/2 z'Pz + q'z s.t. Az + s = b, s in K for the step from
-    /// `origin`, into `z`, with the rows where `kept` is false left out
-    /// (inequality rows, and whole second-order cones).
+    /// `origin`, whose right-hand side b - A origin is `step_b`, into `z`,
+    /// with the rows where `kept` is false left out (inequality rows, and
+    /// whole second-order cones).
     pub fn solve(
         &mut self,
         q: &[f64],
         a: &Pattern,
-        b: &[f64],
+        step_b: &[f64],
         origin: &[f64],
         kept: &[bool],
         z: &mut [f64],
@@ -267,14 +268,14 @@ impl Conic {
         let reused = self.solver.is_some();
         self.iterations = 0;
         self.duals.clear();
-        let mut status = self.solve_once(q, a, b, origin, z, preferred);
+        let mut status = self.solve_once(q, step_b, origin, z, preferred);
         if reused && matches!(status, ConicStatus::Failed(_)) {
             self.solver = None;
-            status = self.solve_once(q, a, b, origin, z, preferred);
+            status = self.solve_once(q, step_b, origin, z, preferred);
         }
         if matches!(status, ConicStatus::Failed(_)) {
             self.solver = None;
-            status = self.solve_once(q, a, b, origin, z, !preferred);
+            status = self.solve_once(q, step_b, origin, z, !preferred);
             self.solver = None;
         }
         status
@@ -283,20 +284,16 @@ impl Conic {
     fn solve_once(
         &mut self,
         q: &[f64],
-        a: &Pattern,
-        b: &[f64],
+        step_b: &[f64],
         origin: &[f64],
         z: &mut [f64],
         equilibrate: bool,
     ) -> ConicStatus {
         self.step_q.clear();
         self.step_q.extend_from_slice(q);
-        self.step_b.clear();
-        self.step_b.extend_from_slice(b);
         add_symmetric_product(&self.p, origin, &mut self.step_q);
-        add_product(&a.matrix, origin, -1.0, &mut self.step_b);
         self.subset_b.clear();
-        self.subset_b.extend(self.subset.rows.iter().map(|&r| self.step_b[r]));
+        self.subset_b.extend(self.subset.rows.iter().map(|&r| step_b[r]));
         let (step_q, step_b, a) = (&self.step_q, &self.subset_b, &self.subset.matrix);
         let model_p_changed = std::mem::take(&mut self.model_p_changed);
         let solver = match &mut self.solver {

@@ -365,8 +365,8 @@ impl Program {
     /// Solves the current program into `z`.
     pub fn solve(&mut self, z: &mut [f64]) -> ConicStatus {
         self.screen.update(&self.a, &self.b, &self.origin, &self.cols);
-        let kept = self.screen.kept();
-        self.conic.solve(&self.q, &self.a, &self.b, &self.origin, kept, z)
+        let (kept, step_b) = (self.screen.kept(), self.screen.step_b());
+        self.conic.solve(&self.q, &self.a, step_b, &self.origin, kept, z)
     }
 
     /// Clarabel setups so far (`Conic::setups`).

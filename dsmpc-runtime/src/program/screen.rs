@@ -40,11 +40,18 @@ enum Var {
 }
 
 /// Rows that may be left out together: one inequality row, or the rows of
-/// one second-order cone; with each row's entries (what, value index).
+/// one second-order cone; its first row, and its rows among the screen's.
 struct Candidate {
     first: usize,
-    rows: Vec<Vec<(Var, usize)>>,
+    rows: std::ops::Range<usize>,
     second_order: bool,
+}
+
+/// A screened row: its entries among the screen's, and the stacked inputs
+/// its value can depend on.
+struct Row {
+    entries: std::ops::Range<usize>,
+    span: std::ops::Range<usize>,
 }
 
 /// One block's linearised dynamics, read from the assembled matrix.
@@ -66,11 +73,14 @@ struct BlockDynamics {
     free: Vec<f64>,
 }
 
-/// Which rows the next conic solve keeps.
+/// Which rows the next conic solve keeps, and the right-hand side of its step.
 pub struct Screen {
     tp: usize,
     blocks: Vec<BlockDynamics>,
     candidates: Vec<Candidate>,
+    rows: Vec<Row>,
+    /// Every screened row's entries (what, value index), row by row.
+    entries: Vec<(Var, usize)>,
     kept: Vec<bool>,
     /// The input steps' box over all blocks.
     lo: Vec<f64>,
@@ -127,43 +137,83 @@ impl Screen {
             input += tpu;
         }
         cols.slacks(spec).for_each(|c| var[c] = Some(Var::Slack));
-        // Each screened row's (candidate, row within it).
-        let mut index = vec![(usize::MAX, 0); m];
+        // The screened rows, grouped, and their entries by row (the
+        // matrix's compressed columns transposed: counted, then placed).
+        let mut slot = vec![usize::MAX; m];
         let mut candidates: Vec<Candidate> = Vec::new();
+        let mut screened = Vec::new();
         let groups = rows.map(|r| (r..r + 1, false)).chain(cones.map(|c| (c, true)));
         for (range, second_order) in groups {
-            for (i, r) in range.clone().enumerate() {
-                index[r] = (candidates.len(), i);
+            let first = screened.len();
+            for r in range.clone() {
+                slot[r] = screened.len();
+                screened.push(r);
             }
             candidates.push(Candidate {
                 first: range.start,
-                rows: vec![Vec::new(); range.len()],
+                rows: first..screened.len(),
                 second_order,
             });
         }
-        let mut foreign = vec![false; candidates.len()];
         let mx = &a.matrix;
-        for (col, var) in var.iter().enumerate() {
-            for k in mx.colptr[col]..mx.colptr[col + 1] {
-                let (c, i) = index[mx.rowval[k]];
-                if c == usize::MAX {
-                    continue;
-                }
-                match *var {
-                    Some(Var::Slack) if candidates[c].second_order => foreign[c] = true,
-                    Some(v) => candidates[c].rows[i].push((v, k)),
-                    None => foreign[c] = true,
-                }
+        let mut start = vec![0; screened.len() + 1];
+        for &r in &mx.rowval {
+            if slot[r] != usize::MAX {
+                start[slot[r] + 1] += 1;
             }
         }
-        let candidates = (candidates.into_iter().zip(foreign))
-            .filter(|(c, foreign)| !foreign && c.rows.iter().any(|r| !r.is_empty()))
-            .map(|(c, _)| c)
+        for i in 0..screened.len() {
+            start[i + 1] += start[i];
+        }
+        let mut entries = vec![(Var::Slack, 0); start[screened.len()]];
+        let mut next = start.clone();
+        let mut foreign = vec![false; screened.len()];
+        for (col, var) in var.iter().enumerate() {
+            for k in mx.colptr[col]..mx.colptr[col + 1] {
+                let i = slot[mx.rowval[k]];
+                if i == usize::MAX {
+                    continue;
+                }
+                entries[next[i]] = (var.unwrap_or(Var::Slack), k);
+                next[i] += 1;
+                foreign[i] |= var.is_none();
+            }
+        }
+        let span = |entries: &[(Var, usize)]| {
+            let spans = entries.iter().filter_map(|&(var, _)| match var {
+                Var::Input(j) => Some(j..j + 1),
+                Var::State(bi, idx) => {
+                    let b = &blocks[bi];
+                    Some(b.input..b.input + (idx / b.nx + 1) * b.nu)
+                }
+                Var::Slack => None,
+            });
+            spans
+                .reduce(|a, b| a.start.min(b.start)..a.end.max(b.end))
+                .unwrap_or(0..0)
+        };
+        let rows: Vec<Row> = (0..screened.len())
+            .map(|i| Row {
+                entries: start[i]..start[i + 1],
+                span: span(&entries[start[i]..start[i + 1]]),
+            })
             .collect();
+        // A cone with a slack, or anything with a column of another kind, stays.
+        candidates.retain(|c| {
+            let slack = |i: usize| {
+                entries[rows[i].entries.clone()]
+                    .iter()
+                    .any(|e| matches!(e.0, Var::Slack))
+            };
+            let stays = c.rows.clone().any(|i| foreign[i] || (c.second_order && slack(i)));
+            !stays && c.rows.clone().any(|i| !rows[i].entries.is_empty())
+        });
         Screen {
             tp: spec.tp,
             blocks,
             candidates,
+            rows,
+            entries,
             kept: vec![true; m],
             lo: vec![0.0; input],
             hi: vec![0.0; input],
@@ -177,15 +227,20 @@ impl Screen {
         &self.kept
     }
 
+    /// The right-hand side b - A origin of the step, as `update` computed it.
+    pub fn step_b(&self) -> &[f64] {
+        &self.step_b
+    }
+
     /// Decides which rows the next solve of the program Az <= b, laid out
     /// as `cols` and linearised at `origin`, keeps.
     pub fn update(&mut self, a: &Pattern, b: &[f64], origin: &[f64], cols: &Columns) {
-        if self.candidates.is_empty() {
-            return;
-        }
         self.step_b.clear();
         self.step_b.extend_from_slice(b);
         add_product(&a.matrix, origin, -1.0, &mut self.step_b);
+        if self.candidates.is_empty() {
+            return;
+        }
         let values = &a.matrix.nzval;
         for (bi, blk) in self.blocks.iter_mut().enumerate() {
             let ubar = &origin[cols.inputs(bi)];
@@ -196,10 +251,10 @@ impl Screen {
             blk.propagate(self.tp, values, &self.step_b);
         }
         for c in &self.candidates {
-            let range = |entries: &[(Var, usize)], functional: &mut [f64]| {
-                value_range(entries, &self.blocks, values, functional, &self.lo, &self.hi)
-            };
-            let margin = margin_over_box(c, &self.step_b, |e| range(e, &mut self.functional));
+            let (entries, blocks, lo, hi, functional) =
+                (&self.entries, &self.blocks, &self.lo, &self.hi, &mut self.functional);
+            let range = |row: &Row| value_range(&entries[row.entries.clone()], row, blocks, values, functional, lo, hi);
+            let margin = margin_over_box(&self.rows[c.rows.clone()], c, &self.step_b, range);
             let kept = &mut self.kept[c.first..c.first + c.rows.len()];
             // (A NaN compares false: the rows stay.)
             let leave_out = margin.is_some_and(|(margin, reach)| {
@@ -219,10 +274,11 @@ impl Screen {
     #[cfg(test)]
     pub fn margin_and_reach(&mut self, a: &Pattern, row: usize) -> Option<(f64, f64)> {
         let c = self.candidates.iter().find(|c| c.first == row)?;
-        let (blocks, lo, hi, functional) = (&self.blocks, &self.lo, &self.hi, &mut self.functional);
-        margin_over_box(c, &self.step_b, |e| {
-            value_range(e, blocks, &a.matrix.nzval, functional, lo, hi)
-        })
+        let (entries, blocks, lo, hi, functional) =
+            (&self.entries, &self.blocks, &self.lo, &self.hi, &mut self.functional);
+        let values = &a.matrix.nzval;
+        let range = |row: &Row| value_range(&entries[row.entries.clone()], row, blocks, values, functional, lo, hi);
+        margin_over_box(&self.rows[c.rows.clone()], c, &self.step_b, range)
     }
 }
 
@@ -259,22 +315,23 @@ fn step(a: &[(usize, usize)], values: &[f64], x: &mut [f64], k: usize, nx: usize
     }
 }
 
-/// A candidate's margin over the box and its reach: an inequality row's
+/// A candidate's margin over the box and its reach (`rows`: its rows): an inequality row's
 /// least slack and half its range; a cone's least t less the largest |v|
 /// (each entry at the end of its range farther from zero), and the sum of
 /// t's reach and the norm of v's. `range` gives a row's value range over
 /// the box (`None`: a slack tightens it).
 fn margin_over_box(
+    rows: &[Row],
     c: &Candidate,
     step_b: &[f64],
-    mut range: impl FnMut(&[(Var, usize)]) -> Option<(f64, f64)>,
+    mut range: impl FnMut(&Row) -> Option<(f64, f64)>,
 ) -> Option<(f64, f64)> {
-    let (low, high) = range(&c.rows[0])?;
+    let (low, high) = range(&rows[0])?;
     let (mut margin, mut reach) = (step_b[c.first] - high, (high - low) / 2.0);
     if c.second_order {
         let (mut largest, mut spread) = (0.0, 0.0);
-        for (i, entries) in c.rows.iter().enumerate().skip(1) {
-            let (low, high) = range(entries)?;
+        for (i, row) in rows.iter().enumerate().skip(1) {
+            let (low, high) = range(row)?;
             let s = step_b[c.first + i];
             largest += f64::max((s - high).abs(), (s - low).abs()).powi(2);
             spread += ((high - low) / 2.0).powi(2);
@@ -285,17 +342,20 @@ fn margin_over_box(
     Some((margin, reach))
 }
 
-/// The range (least, largest) of a row's value over the box, its states
-/// given by the dynamics; `None` when a slack's entry tightens the row.
+/// The range (least, largest) of the value of `row`, with entries
+/// `entries`, over the box, its states given by the dynamics; `None` when a
+/// slack's entry tightens the row.
 fn value_range(
     entries: &[(Var, usize)],
+    row: &Row,
     blocks: &[BlockDynamics],
     values: &[f64],
     functional: &mut [f64],
     lo: &[f64],
     hi: &[f64],
 ) -> Option<(f64, f64)> {
-    functional.iter_mut().for_each(|v| *v = 0.0);
+    let span = row.span.clone();
+    functional[span.clone()].iter_mut().for_each(|v| *v = 0.0);
     let mut constant = 0.0;
     for &(var, nz) in entries {
         let v = values[nz];
@@ -316,7 +376,7 @@ fn value_range(
         }
     }
     let (mut least, mut largest) = (constant, constant);
-    for ((&f, &l), &h) in functional.iter().zip(lo).zip(hi) {
+    for ((&f, &l), &h) in functional[span.clone()].iter().zip(&lo[span.clone()]).zip(&hi[span]) {
         if f != 0.0 {
             let (a, b) = (f * l, f * h);
             least += a.min(b);
