@@ -33,6 +33,9 @@ fn allocations_per_conic_solve(p: &dsmpc::Problem, i: usize, settings: Iteration
         if step >= 5 {
             allocations += ALLOCATIONS.load(Ordering::SeqCst) - before;
             solves += out.solves;
+            // A change of the rows left out sets Clarabel up afresh, which
+            // allocates; these closed loops keep theirs after warm-up.
+            assert_eq!(out.setups, 0, "step {step}: Clarabel set up afresh");
         }
         assert!(out.status.is_usable(), "step {step}: {}", out.status);
         // Receding horizon: apply u(0), start from the shifted plan.
