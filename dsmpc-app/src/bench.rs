@@ -19,6 +19,8 @@ pub struct BenchReport {
     pub solve_median_us: f64,
     /// Convex (conic) solves per agent and step.
     pub solves_per_step: f64,
+    /// Their median: what one agent step needs most of the time.
+    pub solves_median: f64,
     /// Clarabel's interior-point iterations per conic solve.
     pub ipm_iterations_mean: f64,
     /// One synchronous round of all agents (parallel solves, estimates).
@@ -80,6 +82,7 @@ pub fn bench(problem: &Problem, settings: &RunSettings) -> BenchReport {
         step_p99_us: percentile(&steps, 0.99) * 1e6,
         solve_median_us: percentile(&solves, 0.5) * 1e6,
         solves_per_step: run.solves.iter().flatten().sum::<usize>() as f64 / count as f64,
+        solves_median: percentile(&sorted(run.solves.iter().flatten().map(|&n| n as f64).collect()), 0.5),
         ipm_iterations_mean: run.ipm_iterations.iter().flatten().sum::<usize>() as f64
             / run.solves.iter().flatten().sum::<usize>().max(1) as f64,
         round_median_ms: round_median * 1e3,
@@ -106,8 +109,8 @@ impl std::fmt::Display for BenchReport {
         )?;
         writeln!(
             f,
-            "agent step: median {:.1} us, p99 {:.1} us; one conic solve: median {:.1} us; {:.2} solves per step, {:.1} interior-point iterations per solve",
-            self.step_median_us, self.step_p99_us, self.solve_median_us, self.solves_per_step, self.ipm_iterations_mean
+            "agent step: median {:.1} us, p99 {:.1} us; one conic solve: median {:.1} us; {:.2} solves per step (median {}), {:.1} interior-point iterations per solve",
+            self.step_median_us, self.step_p99_us, self.solve_median_us, self.solves_per_step, self.solves_median, self.ipm_iterations_mean
         )?;
         writeln!(
             f,

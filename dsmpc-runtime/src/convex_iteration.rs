@@ -40,9 +40,11 @@ pub struct IterationSettings {
     pub real_time: bool,
     /// Stop when an accepted iterate meets the KKT conditions of the
     /// nonlinear program to this tolerance (stationarity and
-    /// complementarity with the last solve's multipliers, relative; the
-    /// rollout feasible to `feasibility_tolerance`), without a confirming
-    /// solve (default 1e-4; 0: off, stop only on a step below `step_tolerance`).
+    /// complementarity with the last solve's inequality multipliers and the
+    /// dynamics' adjoints at the iterate, relative; the rollout feasible to
+    /// `feasibility_tolerance`), without a confirming solve (default 3e-5,
+    /// measured: the largest at which Table 1's verdicts and shown costs
+    /// hold to 0.01 %; 0: off, stop only on a step below `step_tolerance`).
     pub kkt_tolerance: f64,
     /// Decay-rate relaxation of the DHCBF (default off: the paper's method).
     /// When no plan meets the obstacle barriers' rows, the top level of
@@ -76,7 +78,7 @@ impl Default for IterationSettings {
             feasibility_tolerance: 1e-6,
             merit_penalty: 1e5,
             real_time: false,
-            kkt_tolerance: 1e-4,
+            kkt_tolerance: 3e-5,
             decay_relaxation: false,
             curvature: true,
             lookahead: 0,

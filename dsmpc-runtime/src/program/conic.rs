@@ -154,6 +154,12 @@ impl Conic {
         &self.last_duals
     }
 
+    /// The multipliers of this solve, for the KKT test to express them in
+    /// the program as assembled at the next iterate (`Program::kkt`).
+    pub fn duals_mut(&mut self) -> &mut [f64] {
+        &mut self.duals
+    }
+
     /// The cost's Hessian P (upper triangle): the stationarity test and the
     /// gradient at the linearisation point take it, not the curvature.
     pub fn cost_hessian(&self) -> &CscMatrix<f64> {

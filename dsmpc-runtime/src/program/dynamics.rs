@@ -6,7 +6,7 @@
 use super::layout::{Columns, Rows, Sink};
 use super::spec::Block;
 use super::Work;
-use crate::sparse::Slot;
+use crate::sparse::{Pattern, Slot};
 
 /// Jacobian entries of one stage: (index into the column-major Jacobian, slot).
 pub type StageSlots = [(usize, Slot)];
@@ -14,6 +14,7 @@ pub type StageSlots = [(usize, Slot)];
 /// The dynamics rows of one block.
 pub struct Dynamics {
     row: usize,
+    nx: usize,
     /// Per stage: (index into the generated column-major df/dx, slot).
     a: Vec<Vec<(usize, Slot)>>,
     /// Per stage: (index into df/du, slot).
@@ -51,7 +52,7 @@ impl Dynamics {
         for _ in 0..tp * nx {
             rows.push(0.0);
         }
-        Dynamics { row, a, b }
+        Dynamics { row, nx, a, b }
     }
 
     /// The first row: stage k's rows follow at `row() + k nx`.
@@ -63,6 +64,39 @@ impl Dynamics {
     /// slot) and (index into df/du, slot); their values are -A_k and -B_k.
     pub fn stage(&self, k: usize) -> (&StageSlots, &StageSlots) {
         (&self.a[k], &self.b[k])
+    }
+
+    /// Sets the rows' multipliers in `duals` to zero.
+    pub fn clear(&self, duals: &mut [f64]) {
+        duals[self.row..self.row + self.nx * self.a.len()].fill(0.0);
+    }
+
+    /// Writes into `duals` the rows' multipliers that make the Lagrangian
+    /// stationary in every state column: given `gradient`, its gradient
+    /// without the dynamics' terms (and these rows' multipliers zero in
+    /// `duals`), backwards from x(Tp) (the adjoint recursion, each stage's
+    /// rows having the identity on x(k+1)). The convex iteration's iterates
+    /// are rollouts, so only the inputs are free: stationarity is then the
+    /// input columns' alone, as for the program in the inputs only.
+    /// Multipliers of equality rows are free, so this is a choice the KKT
+    /// test may make; the last solve's, taken at its own linearisation
+    /// point, leave residuals in the state columns of the order of the step
+    /// wherever the curvature in P is not the dynamics' own (its negative
+    /// part clipped).
+    pub fn adjoint(&self, a: &Pattern, cols: &Columns, bi: usize, gradient: &[f64], duals: &mut [f64]) {
+        let (nx, tp) = (self.nx, self.a.len());
+        for k in (1..=tp).rev() {
+            let previous = self.row + (k - 1) * nx;
+            for i in 0..nx {
+                duals[previous + i] = -gradient[cols.x(bi, k, i)];
+            }
+            if k < tp {
+                let r = self.row + k * nx;
+                for &(e, s) in &self.a[k] {
+                    duals[previous + e / nx] -= a.matrix.nzval[a.position(s)] * duals[r + e % nx];
+                }
+            }
+        }
     }
 
     /// Writes the rows linearised at (ubar, xbar).

@@ -51,7 +51,7 @@ mod tests;
 pub use conic::ConicSettings;
 pub use spec::{Block, CostEdge, Other, ProgramSpec, SafetyForm, StepInput, TerminalGroup};
 
-use crate::sparse::{Pattern, Slot};
+use crate::sparse::{add_symmetric_product, add_transpose_product, Pattern, Slot};
 use crate::status::{ConicStatus, Group};
 use bounds::{InputBounds, StateBounds};
 use clarabel::solver::SupportedConeT;
@@ -87,6 +87,8 @@ pub struct Work {
     chain: crate::moving_chain::Buffers,
     /// A terminal group's columns at the linearisation point.
     wbar: Vec<f64>,
+    /// The Lagrangian's gradient without the dynamics' terms (`Program::kkt`).
+    gradient: Vec<f64>,
     lookahead: lookahead::Buffers,
 }
 
@@ -377,10 +379,30 @@ impl Program {
     /// The KKT residuals (stationarity, complementarity) of the program as
     /// last assembled, at its linearisation point with the slacks (rho,
     /// sigma) of the last solution `z`, with that solve's multipliers
-    /// (`Conic::kkt`).
+    /// (`Conic::kkt`), those of the terminal cones expressed in the cones
+    /// as assembled ([`Terminal::transport`]) and those of the dynamics the
+    /// adjoints of this point ([`Dynamics::adjoint`]).
     pub fn kkt(&mut self, z: &[f64]) -> Option<(f64, f64)> {
         for c in self.cols.slacks(&self.spec) {
             self.origin[c] = z[c];
+        }
+        let duals = self.conic.duals_mut();
+        if duals.len() == self.b.len() {
+            for t in &self.terminal {
+                t.transport(duals);
+            }
+            for rows in &self.blocks {
+                rows.dynamics.clear(duals);
+            }
+            let gradient = &mut self.work.gradient;
+            gradient.clear();
+            gradient.extend_from_slice(&self.q);
+            add_symmetric_product(self.conic.cost_hessian(), &self.origin, gradient);
+            let duals = self.conic.duals_mut();
+            add_transpose_product(&self.a.matrix, duals, gradient);
+            for (bi, rows) in self.blocks.iter().enumerate() {
+                rows.dynamics.adjoint(&self.a, &self.cols, bi, gradient, duals);
+            }
         }
         let residuals = self.conic.kkt(&self.q, &self.a, &self.b, &self.origin, &self.scaled);
         for c in self.cols.slacks(&self.spec) {

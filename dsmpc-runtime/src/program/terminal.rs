@@ -190,6 +190,22 @@ impl Terminal {
         }
     }
 
+    /// Expresses the cone's multipliers z of a solve centred elsewhere in
+    /// this centre's cone. Its rows are centred at the linearisation point,
+    /// so the same constraint sum v <= beta + rho has other rows at another
+    /// point: its multiplier mu = (z0 - z1)/2 carries over, as
+    /// z = [mu, -mu, 0, ...] (the cone's point at the centre is [(1 + t)/2,
+    /// (1 - t)/2, 0]). Kept as they are, the vector part of z, which
+    /// stands for mu times the curvature of v along the last step, would
+    /// count that curvature twice, and the KKT test would find a residual
+    /// of the order of the step where the constraint binds.
+    pub fn transport(&self, z: &mut [f64]) {
+        let cone = &mut z[self.row..self.row + 2 + self.columns.len()];
+        let mu = 0.5 * (cone[0] - cone[1]);
+        cone.fill(0.0);
+        (cone[0], cone[1]) = (mu, -mu);
+    }
+
     /// Switches the cone off: t = beta + RELAXED holds for any reasonable w.
     pub fn relax(&self, b: &mut [f64]) {
         b[self.row] += 0.5 * RELAXED;

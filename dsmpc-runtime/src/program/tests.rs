@@ -658,3 +658,56 @@ fn a_compatibility_cone_the_plan_cannot_leave_is_left_out_whole() {
     }
     assert!(left_out > 0);
 }
+
+#[test]
+fn a_binding_terminal_cone_meets_the_kkt_test_at_the_solution_it_was_solved_for() {
+    // min u^2 s.t. (x(1) - 1)^2 <= 0.01 from x(0) = 0: u = 0.9 in one solve
+    // (affine), with mu = 9 on the cone. Assembled again at the solution,
+    // the cone is centred there: its multiplier carried over as it was
+    // would leave a residual of mu v'' (0.9 - 0) = 16.2 in x(1)'s column.
+    let mut p = program(agent(10.0, Vec::new()), false, true);
+    let (u, x1) = solve(&mut p, 0.0, 0.01);
+    assert_relative_eq!(u, 0.9, epsilon = 1e-7);
+    let input = step_input(0.0, 1.0, vec![0.01]);
+    p.assemble(&[vec![u]], &[vec![0.0, x1]], &[Vec::new()], &input, &[100.0]);
+    let z = [u, x1];
+    // Within the KKT test's default tolerance (the interior-point
+    // multipliers are accurate to about 1e-5 here).
+    let (stationarity, complementarity) = p.kkt(&z).expect("the solve's multipliers");
+    assert!(stationarity < 1e-4, "stationarity {stationarity}");
+    assert!(complementarity < 1e-4, "complementarity {complementarity}");
+}
+
+#[test]
+fn the_kkt_test_takes_the_adjoints_as_the_dynamics_multipliers() {
+    // bend over Tp = 4, solved at its own solution (the conic iteration
+    // run to a fixed point): its dynamics multipliers are the adjoints the
+    // KKT test computes there, and the point is stationary.
+    let mut p = screened_program(bounded_bend(), false, false);
+    let input = assemble_screened(&mut p, &[0.9], f64::INFINITY);
+    let agent = &p.spec.blocks[0].agent;
+    let (model, params) = (agent.model, agent.params.clone());
+    let rollout = |u: &[f64]| {
+        let mut x = vec![0.9];
+        for (k, uk) in u.iter().enumerate() {
+            let mut next = [0.0];
+            model.step(&x[k..], &[*uk], &params, &mut next);
+            x.push(next[0]);
+        }
+        x
+    };
+    let (mut u, mut z) = (vec![0.5; 4], vec![0.0; p.n()]);
+    for _ in 0..30 {
+        p.assemble(&[u.clone()], &[rollout(&u)], &[Vec::new()], &input, &[4.0]);
+        assert_eq!(p.solve(&mut z), ConicStatus::Solved);
+        u = z[p.input_columns(0)].to_vec();
+    }
+    let rows = p.blocks[0].dynamics.row()..p.blocks[0].dynamics.row() + 4;
+    let solved = p.conic.last_duals()[rows.clone()].to_vec();
+    assert!(solved.iter().all(|y| y.abs() > 1e-3), "the dynamics bind: {solved:?}");
+    let (stationarity, _) = p.kkt(&z).expect("the solve's multipliers");
+    assert!(stationarity < 1e-7, "stationarity {stationarity}");
+    for (adjoint, y) in p.conic.duals_mut()[rows].iter().zip(&solved) {
+        assert_relative_eq!(*adjoint, *y, epsilon = 1e-7, max_relative = 1e-6);
+    }
+}
