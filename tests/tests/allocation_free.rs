@@ -3,8 +3,7 @@
 use dsmpc::models::BUILT_IN;
 mod counting;
 
-use counting::ALLOCATIONS;
-use std::sync::atomic::Ordering;
+use counting::in_this_thread;
 
 #[test]
 fn generated_functions_do_not_allocate() {
@@ -18,7 +17,7 @@ fn generated_functions_do_not_allocate() {
     let mut b = [0.0; 256];
     let mut gu = [0.0; 16];
     let plan: Vec<_> = BUILT_IN.iter().map(|v| (v.model, v.barriers, v.lyapunov)).collect();
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = in_this_thread();
     for (m, bs, l) in &plan {
         let (nx, nu, np) = (m.nx(), m.nu(), m.param_names().len());
         m.step(&x[..nx], &u[..nu], &p[..np], &mut out[..nx]);
@@ -46,5 +45,5 @@ fn generated_functions_do_not_allocate() {
         }
         l.derivatives(&x[..nx], &[], &mut out[..nx], &mut a[..nx * nx]);
     }
-    assert_eq!(ALLOCATIONS.load(Ordering::SeqCst), before);
+    assert_eq!(in_this_thread(), before);
 }

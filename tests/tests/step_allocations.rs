@@ -11,7 +11,7 @@ use dsmpc::generate::{swarm, SwarmSpec};
 use dsmpc::{agent_program, ConvexIteration, Distributed, IterationSettings, RunSettings, SafetyForm, Solution};
 mod counting;
 
-use counting::ALLOCATIONS;
+use counting::{in_this_thread, ALLOCATIONS};
 use std::sync::atomic::Ordering;
 use std::sync::Mutex;
 
@@ -28,10 +28,10 @@ fn allocations_per_conic_solve(p: &dsmpc::Problem, i: usize, settings: Iteration
     let mut out = Solution::default();
     let (mut allocations, mut solves) = (0, 0);
     for step in 0..25 {
-        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        let before = in_this_thread();
         solver.solve_into(&input, &mut out);
         if step >= 5 {
-            allocations += ALLOCATIONS.load(Ordering::SeqCst) - before;
+            allocations += in_this_thread() - before;
             solves += out.solves;
             // A change of the rows left out sets Clarabel up afresh, which
             // allocates; these closed loops keep theirs after warm-up.
@@ -52,8 +52,7 @@ fn an_agent_step_allocates_only_inside_clarabel() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let rti = IterationSettings {
         real_time: true,
-        conic: dsmpc::ConicSettings::fast(),
-        ..IterationSettings::default()
+        ..IterationSettings::fast()
     };
     // paper-3v's first agent (an obstacle), and the middle agent of a
     // generated swarm (obstacles, inter-agent avoidance with guard rows).
