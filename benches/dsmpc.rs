@@ -56,10 +56,13 @@ fn warmed<'p>(problem: &'p Problem, settings: &RunSettings) -> Distributed<'p> {
 
 /// Real-time iteration with the measured fast solver settings.
 fn fast_rti() -> RunSettings {
-    let mut s = RunSettings::default();
-    s.iteration.real_time = true;
-    s.iteration.conic = dsmpc::ConicSettings::fast();
-    s
+    RunSettings {
+        iteration: dsmpc::IterationSettings {
+            real_time: true,
+            ..dsmpc::IterationSettings::fast()
+        },
+        ..RunSettings::default()
+    }
 }
 
 /// One agent's step on its own (`dsmpc::isolated_input`): with

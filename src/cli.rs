@@ -2,7 +2,7 @@
 //! of `dsmpc-zenoh` (feature `cli`): how programs are solved, what a failing
 //! one does, and the scenario's overrides.
 
-use crate::{ConicSettings, InitialEstimate, OnInfeasible, Problem, RunSettings};
+use crate::{InitialEstimate, IterationSettings, OnInfeasible, Problem, RunSettings};
 use clap::ValueEnum;
 use std::path::{Path, PathBuf};
 
@@ -32,7 +32,8 @@ pub struct SolverArgs {
     /// while the rollout violates a constraint).
     #[arg(long)]
     pub rti: bool,
-    /// The measured fast solver settings (tolerances 1e-4, no iterative refinement).
+    /// The measured fast solver settings (Clarabel's tolerances 1e-4, no
+    /// iterative refinement; the KKT stop at 1e-4).
     #[arg(long)]
     pub fast: bool,
     /// Clarabel's gap and feasibility tolerances (default 1e-8).
@@ -94,7 +95,9 @@ impl SolverArgs {
         settings.iteration.curvature = !self.no_curvature;
         settings.deadlock_resolution = !self.no_deadlock_resolution;
         if self.fast {
-            settings.iteration.conic = ConicSettings::fast();
+            let fast = IterationSettings::fast();
+            settings.iteration.conic = fast.conic;
+            settings.iteration.kkt_tolerance = fast.kkt_tolerance;
         }
         if let Some(tol) = self.tolerance {
             let conic = &mut settings.iteration.conic;

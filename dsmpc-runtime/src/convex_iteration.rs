@@ -87,6 +87,21 @@ impl Default for IterationSettings {
     }
 }
 
+impl IterationSettings {
+    /// The measured fast settings: Clarabel's ([`ConicSettings::fast`],
+    /// tolerances 1e-4) and a KKT test no tighter than those solves can
+    /// certify (1e-4: with the default 3e-5, paper-3v's converged `--fast`
+    /// step needed 1.74 solves, median 2, for a closed-loop cost 3.4e-5
+    /// lower; with 1e-4, 1.37, median 1; BENCHMARKS.md).
+    pub fn fast() -> Self {
+        IterationSettings {
+            kkt_tolerance: 1e-4,
+            conic: ConicSettings::fast(),
+            ..IterationSettings::default()
+        }
+    }
+}
+
 /// The relaxations s of the top decay tried in turn (`IterationSettings::decay_relaxation`).
 pub const DECAY_RELAXATIONS: [f64; 3] = [0.25, 0.5, 1.0];
 

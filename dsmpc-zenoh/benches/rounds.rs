@@ -76,10 +76,10 @@ fn main() {
     for (name, scenario, processes, flags) in cases {
         let problem = dsmpc::load_scenario(scenario, &dsmpc::Catalog::built_in()).unwrap();
         let mut settings = RunSettings::default();
-        settings.iteration.real_time = flags.contains(&"--rti");
         if flags.contains(&"--fast") {
-            settings.iteration.conic = dsmpc::ConicSettings::fast();
+            settings.iteration = dsmpc::IterationSettings::fast();
         }
+        settings.iteration.real_time = flags.contains(&"--rti");
         let (one, one_p99) = quantiles(in_process(&problem, &settings));
         let (apart, apart_p99) = quantiles(over_processes(&problem, scenario, processes, flags, &out.join("run")));
         println!(

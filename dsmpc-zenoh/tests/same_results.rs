@@ -30,11 +30,11 @@ fn assert_same(name: &str, scenario: &Path, processes: usize, options: &[&str]) 
     // The same run in one process, through the library.
     let problem = dsmpc::load_scenario(scenario, &dsmpc::Catalog::built_in()).unwrap();
     let mut settings = dsmpc::RunSettings::default();
+    if options.contains(&"--fast") {
+        settings.iteration = dsmpc::IterationSettings::fast();
+    }
     if options.contains(&"--rti") {
         settings.iteration.real_time = true;
-    }
-    if options.contains(&"--fast") {
-        settings.iteration.conic = dsmpc::ConicSettings::fast();
     }
     dsmpc::run_and_write(&problem, dsmpc::Controller::Dsmpc, &settings, &alone).unwrap();
     let read = |dir: &Path, file: &str| std::fs::read_to_string(dir.join(file)).unwrap();

@@ -219,8 +219,10 @@ fn fast_settings_and_real_time_iteration_stay_close_to_the_tight_run() {
         let p = scenario(name);
         let tight = Metrics::of(&p, &run_dsmpc(&p, &RunSettings::default()), "dsmpc", None, None);
         for (rti, equilibrate) in [(false, true), (true, true), (true, false)] {
-            let mut settings = RunSettings::default();
-            settings.iteration.conic = dsmpc::ConicSettings::fast();
+            let mut settings = RunSettings {
+                iteration: dsmpc::IterationSettings::fast(),
+                ..RunSettings::default()
+            };
             settings.iteration.conic.equilibrate = equilibrate;
             settings.iteration.real_time = rti;
             let run = run_dsmpc(&p, &settings);
@@ -291,7 +293,7 @@ fn moving_the_whole_scene_far_from_the_origin_changes_nothing() {
     for fast in [false, true] {
         let mut settings = RunSettings::default();
         if fast {
-            settings.iteration.conic = dsmpc::ConicSettings::fast();
+            settings.iteration = dsmpc::IterationSettings::fast();
             settings.iteration.real_time = true;
         }
         let here = run_dsmpc(&p, &settings);
