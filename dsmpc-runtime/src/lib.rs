@@ -38,8 +38,8 @@ pub use declarations::{BarrierRole, LyapunovFunction, SafetyBarrier, Structure, 
 pub use dsmpc_macros::{barrier, lyapunov, model};
 pub use estimate::{q_norm, Estimates, InitialEstimate};
 pub use metrics::{
-    deadlocks, edge_errors, formation_error, Deadlock, Metrics, RunStatus, CONVERGENCE_TOLERANCE, DEADLOCK_STEPS,
-    REST_DISTANCE,
+    deadlocks, edge_errors, formation_error, Deadlock, Metrics, NearestBarrier, RunStatus, CONVERGENCE_TOLERANCE,
+    DEADLOCK_STEPS, REST_DISTANCE,
 };
 pub use problem::{
     Agent, BarrierUse, Edge, Leader, Neighbour, Node, NotPositiveDefinite, Obstacle, Problem, Reference, Shape, Tuning,

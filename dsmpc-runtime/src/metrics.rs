@@ -26,6 +26,23 @@ pub struct Deadlock {
     pub agent: String,
     /// The first step of its first stall.
     pub step: usize,
+    /// Its barrier with the smallest top level psi_m there (what its
+    /// program's safety rows keep at or above 0), and that value: near 0 a
+    /// barrier holds it (a detour of the reference may free it, see
+    /// `controllers/detour.rs`); well above, the stall is the agent's own
+    /// (its cost, its horizon, or a sideways step a unicycle cannot take).
+    /// `None` without barriers.
+    pub nearest_barrier: Option<NearestBarrier>,
+}
+
+/// A barrier of a stalled agent and its top level psi_m ([`Deadlock`]).
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct NearestBarrier {
+    /// The barrier's label.
+    pub label: String,
+    /// psi_m at the stall's first step.
+    pub psi_m: f64,
 }
 
 /// The first deadlock of every agent that has one ([`DEADLOCK_STEPS`],
@@ -49,9 +66,19 @@ pub fn deadlocks(problem: &Problem, run: &Run) -> Vec<Deadlock> {
         };
         let stalled = |t0: usize| (t0..t0 + DEADLOCK_STEPS).all(|s| moved(t0, s) < REST_DISTANCE && away(s));
         if let Some(step) = (0..(n + 1).saturating_sub(DEADLOCK_STEPS)).find(|&t0| stalled(t0)) {
+            let values = run.barrier_values.get(step).map_or(&[][..], |v| &v[i][..]);
+            let nearest_barrier = (a.barriers.iter().zip(values))
+                .filter_map(|(b, psi)| {
+                    Some(NearestBarrier {
+                        label: b.label.clone(),
+                        psi_m: *psi.last()?,
+                    })
+                })
+                .min_by(|x, y| x.psi_m.total_cmp(&y.psi_m));
             found.push(Deadlock {
                 agent: a.name.clone(),
                 step,
+                nearest_barrier,
             });
         }
     }
@@ -303,7 +330,13 @@ impl Metrics {
             _ => self.status.to_string(),
         };
         let stalls: Vec<String> = (self.deadlocks.iter())
-            .map(|d| format!("agent {} from step {}", d.agent, d.step))
+            .map(|d| match &d.nearest_barrier {
+                Some(b) => format!(
+                    "agent {} from step {} (nearest barrier {}, psi_m {:.3})",
+                    d.agent, d.step, b.label, b.psi_m
+                ),
+                None => format!("agent {} from step {}", d.agent, d.step),
+            })
             .collect();
         let deadlocks = match stalls.is_empty() {
             true => String::new(),

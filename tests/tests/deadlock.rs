@@ -23,6 +23,10 @@ fn a_vehicle_braked_to_rest_on_the_obstacle_is_a_deadlock() {
     // At rest on the boundary, far from the target 3 m behind the disk.
     let x = &run.states[d.step + DEADLOCK_STEPS][0];
     assert!(x[0] < -0.4 && x[0] > -0.6, "stalled at px = {}", x[0]);
+    // The disk's barrier holds it: its DHCBF row binds.
+    let nearest = d.nearest_barrier.as_ref().expect("a barrier");
+    assert_eq!(nearest.label, "disk");
+    assert!(nearest.psi_m.abs() < 1e-3, "psi_m = {}", nearest.psi_m);
     assert!(
         m.summary().contains(&format!("deadlock: agent 1 from step {}", d.step)),
         "{}",
@@ -59,4 +63,21 @@ fn a_formation_that_converges_has_no_deadlock() {
     let m = Metrics::of(&p, &run, "dsmpc", Some(5), Some(0.1));
     assert!(m.converged_step.is_some());
     assert!(m.deadlocks.is_empty(), "{:?}", m.deadlocks);
+}
+
+#[test]
+fn a_stall_no_barrier_holds_is_told_apart() {
+    // The zoo's unicycle formation (decay relaxation: it runs to the end)
+    // comes to rest 0.1 m beside its places: a sideways step the unicycles
+    // cannot take within a horizon, while every barrier is far from binding.
+    let p = scenario("zoo/unicycle-formation.toml");
+    let mut settings = RunSettings::default();
+    settings.iteration.decay_relaxation = true;
+    let m = Metrics::of(&p, &run_dsmpc(&p, &settings), "dsmpc", None, None);
+    assert!(!m.deadlocks.is_empty(), "{}", m.summary());
+    for d in &m.deadlocks {
+        let nearest = d.nearest_barrier.as_ref().expect("avoidance barriers");
+        assert!(nearest.psi_m > 0.1, "{}: {nearest:?}", d.agent);
+    }
+    assert!(m.summary().contains("(nearest barrier "), "{}", m.summary());
 }

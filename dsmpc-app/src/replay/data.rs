@@ -282,7 +282,13 @@ fn events(run: &Run, metrics: &Metrics, problem: &Problem) -> Vec<Event> {
         step: d.step,
         kind: "deadlock",
         agent: d.agent.clone(),
-        text: "at rest away from its place in the formation".into(),
+        text: match &d.nearest_barrier {
+            Some(b) => format!(
+                "at rest away from its place in the formation (nearest barrier {}, psi_m {:.3})",
+                b.label, b.psi_m
+            ),
+            None => "at rest away from its place in the formation".into(),
+        },
     }));
     if let Outcome::Infeasible { step, agent, cause } = &run.outcome {
         events.push(Event {
