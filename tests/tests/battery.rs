@@ -106,6 +106,16 @@ fn random_scenarios_are_safe_or_stop_with_a_cause() {
 }
 
 #[test]
+fn a_conic_solve_that_fails_without_the_rows_that_cannot_bind_is_retried_with_them() {
+    // Seed 6 with margin 0.6: at step 124 agent a1's solve reaches
+    // Clarabel's iteration limit with its screened rows left out.
+    let p = problem(6, 0.6);
+    let run = run_dsmpc(&p, &RunSettings::default());
+    assert_eq!(run.outcome, Outcome::Completed, "{:?}", run.outcome);
+    assert_eq!(run.steps(), p.steps());
+}
+
+#[test]
 fn generated_random_scenarios_are_valid_and_reproducible() {
     for seed in 1..=200 {
         let p = problem(seed, 0.0);

@@ -364,9 +364,20 @@ impl Program {
         self.b = saved;
     }
 
-    /// Solves the current program into `z`.
+    /// Solves the current program into `z`. A solve without the rows that
+    /// cannot bind that reaches Clarabel's iteration limit or fails is
+    /// retried with every row: the feasible set is the same, Clarabel's
+    /// path is not (measured: battery seed 6 with margin 0.6, step 124,
+    /// hit the limit without them and solves with them).
     pub fn solve(&mut self, z: &mut [f64]) -> ConicStatus {
         self.screen.update(&self.a, &self.b, &self.origin, &self.cols);
+        let (kept, step_b) = (self.screen.kept(), self.screen.step_b());
+        let status = self.conic.solve(&self.q, &self.a, step_b, &self.origin, kept, z);
+        let retry = matches!(status, ConicStatus::IterationLimit | ConicStatus::Failed(_));
+        if !(retry && self.screen.leaves_out_any()) {
+            return status;
+        }
+        self.screen.keep_all();
         let (kept, step_b) = (self.screen.kept(), self.screen.step_b());
         self.conic.solve(&self.q, &self.a, step_b, &self.origin, kept, z)
     }

@@ -227,6 +227,16 @@ impl Screen {
         &self.kept
     }
 
+    /// Whether the next solve leaves any row out.
+    pub fn leaves_out_any(&self) -> bool {
+        self.kept.iter().any(|k| !k)
+    }
+
+    /// Keeps every row in the next solve (until `update` screens again).
+    pub fn keep_all(&mut self) {
+        self.kept.fill(true);
+    }
+
     /// The right-hand side b - A origin of the step, as `update` computed it.
     pub fn step_b(&self) -> &[f64] {
         &self.step_b
