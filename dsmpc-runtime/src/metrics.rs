@@ -45,6 +45,12 @@ pub struct NearestBarrier {
     pub psi_m: f64,
 }
 
+impl std::fmt::Display for NearestBarrier {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        write!(f, "nearest barrier {}, psi_m {:.3}", self.label, self.psi_m)
+    }
+}
+
 /// The first deadlock of every agent that has one ([`DEADLOCK_STEPS`],
 /// [`REST_DISTANCE`]).
 pub fn deadlocks(problem: &Problem, run: &Run) -> Vec<Deadlock> {
@@ -331,10 +337,7 @@ impl Metrics {
         };
         let stalls: Vec<String> = (self.deadlocks.iter())
             .map(|d| match &d.nearest_barrier {
-                Some(b) => format!(
-                    "agent {} from step {} (nearest barrier {}, psi_m {:.3})",
-                    d.agent, d.step, b.label, b.psi_m
-                ),
+                Some(b) => format!("agent {} from step {} ({b})", d.agent, d.step),
                 None => format!("agent {} from step {}", d.agent, d.step),
             })
             .collect();

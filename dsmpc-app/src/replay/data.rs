@@ -283,10 +283,7 @@ fn events(run: &Run, metrics: &Metrics, problem: &Problem) -> Vec<Event> {
         kind: "deadlock",
         agent: d.agent.clone(),
         text: match &d.nearest_barrier {
-            Some(b) => format!(
-                "at rest away from its place in the formation (nearest barrier {}, psi_m {:.3})",
-                b.label, b.psi_m
-            ),
+            Some(b) => format!("at rest away from its place in the formation ({b})"),
             None => "at rest away from its place in the formation".into(),
         },
     }));

@@ -260,11 +260,9 @@ impl Screen {
             }
             blk.propagate(self.tp, values, &self.step_b);
         }
-        for c in &self.candidates {
-            let (entries, blocks, lo, hi, functional) =
-                (&self.entries, &self.blocks, &self.lo, &self.hi, &mut self.functional);
-            let range = |row: &Row| value_range(&entries[row.entries.clone()], row, blocks, values, functional, lo, hi);
-            let margin = margin_over_box(&self.rows[c.rows.clone()], c, &self.step_b, range);
+        for i in 0..self.candidates.len() {
+            let margin = self.margin(i, values);
+            let c = &self.candidates[i];
             let kept = &mut self.kept[c.first..c.first + c.rows.len()];
             // (A NaN compares false: the rows stay.)
             let leave_out = margin.is_some_and(|(margin, reach)| {
@@ -283,10 +281,16 @@ impl Screen {
     /// a slack tightens it).
     #[cfg(test)]
     pub fn margin_and_reach(&mut self, a: &Pattern, row: usize) -> Option<(f64, f64)> {
-        let c = self.candidates.iter().find(|c| c.first == row)?;
+        let i = self.candidates.iter().position(|c| c.first == row)?;
+        self.margin(i, &a.matrix.nzval)
+    }
+
+    /// Candidate i's margin over the box and its reach ([`margin_over_box`])
+    /// for the matrix's values `values`.
+    fn margin(&mut self, i: usize, values: &[f64]) -> Option<(f64, f64)> {
+        let c = &self.candidates[i];
         let (entries, blocks, lo, hi, functional) =
             (&self.entries, &self.blocks, &self.lo, &self.hi, &mut self.functional);
-        let values = &a.matrix.nzval;
         let range = |row: &Row| value_range(&entries[row.entries.clone()], row, blocks, values, functional, lo, hi);
         margin_over_box(&self.rows[c.rows.clone()], c, &self.step_b, range)
     }
