@@ -61,7 +61,12 @@ fn kit(model: &'static str) -> Kit {
             vec![1.0, 0.5],
             vec![vec![0.0, 0.0, 1.0, 0.0], vec![0.5, 0.5, 0.0, 1.0]],
             vec![1.0, 1.0, 0.05, 0.2],
-            vec![0.5, 0.5],
+            // Steering is cheap: a unicycle corrects a sideways error only by
+            // steering while it drives. At a turn-rate weight of 0.5 that
+            // does not pay below about 3 m/s (beyond its speed bound) and
+            // the formation comes to rest 0.1-0.23 m beside its places, a
+            // stall of the quadratic cost (`controllers/detour.rs`).
+            vec![0.1, 0.5],
         ),
         "point_mass_3d" => {
             let mut k = vec![vec![0.0; 9]; 3];

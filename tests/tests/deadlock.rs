@@ -10,13 +10,7 @@ use std::path::PathBuf;
 
 #[test]
 fn a_vehicle_braked_to_rest_on_the_obstacle_is_a_deadlock() {
-    let p = head_on();
-    let settings = RunSettings {
-        deadlock_resolution: false,
-        ..RunSettings::default()
-    };
-    let run = run_dsmpc(&p, &settings);
-    let m = Metrics::of(&p, &run, "dsmpc", Some(5), Some(0.1));
+    let (run, m) = without_resolution(&head_on());
     assert_eq!(m.deadlocks.len(), 1, "{:?}", m.deadlocks);
     let d = &m.deadlocks[0];
     assert_eq!(d.agent, "1");
@@ -34,9 +28,24 @@ fn a_vehicle_braked_to_rest_on_the_obstacle_is_a_deadlock() {
     );
 }
 
-fn head_on() -> dsmpc::Problem {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/head-on-deadlock.toml");
+/// A DSMPC run of `p` with deadlock resolution off, and its metrics.
+fn without_resolution(p: &dsmpc::Problem) -> (dsmpc::Run, Metrics) {
+    let settings = RunSettings {
+        deadlock_resolution: false,
+        ..RunSettings::default()
+    };
+    let run = run_dsmpc(p, &settings);
+    let m = Metrics::of(p, &run, "dsmpc", Some(p.tuning().tp), Some(p.tuning().gamma));
+    (run, m)
+}
+
+fn test_scenario(file: &str) -> dsmpc::Problem {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(file);
     dsmpc::load_scenario(&path, &dsmpc::Catalog::built_in()).unwrap()
+}
+
+fn head_on() -> dsmpc::Problem {
+    test_scenario("head-on-deadlock.toml")
 }
 
 #[test]
@@ -65,19 +74,31 @@ fn a_formation_that_converges_has_no_deadlock() {
     assert!(m.deadlocks.is_empty(), "{:?}", m.deadlocks);
 }
 
+fn beside_target() -> dsmpc::Problem {
+    test_scenario("unicycle-beside-target.toml")
+}
+
 #[test]
-fn a_stall_no_barrier_holds_is_told_apart() {
-    // The zoo's unicycle formation (decay relaxation: it runs to the end)
-    // comes to rest 0.1 m beside its places: a sideways step the unicycles
-    // cannot take within a horizon, while every barrier is far from binding.
-    let p = scenario("zoo/unicycle-formation.toml");
-    let mut settings = RunSettings::default();
-    settings.iteration.decay_relaxation = true;
-    let m = Metrics::of(&p, &run_dsmpc(&p, &settings), "dsmpc", None, None);
-    assert!(!m.deadlocks.is_empty(), "{}", m.summary());
-    for d in &m.deadlocks {
-        let nearest = d.nearest_barrier.as_ref().expect("avoidance barriers");
-        assert!(nearest.psi_m > 0.1, "{}: {nearest:?}", d.agent);
-    }
-    assert!(m.summary().contains("(nearest barrier "), "{}", m.summary());
+fn a_unicycle_at_rest_beside_its_target_stalls_with_no_barrier_holding_it() {
+    let (run, m) = without_resolution(&beside_target());
+    assert_eq!(m.deadlocks.len(), 1, "{}", m.summary());
+    assert_eq!(m.deadlocks[0].step, 0);
+    // It never moves: staying is its program's optimum.
+    let (first, last) = (&run.states[0][0], run.states.last().unwrap().first().unwrap());
+    assert!((last[1] - first[1]).abs() < 1e-6, "py {} -> {}", first[1], last[1]);
+    // The disk is far from binding: the summary tells this stall apart.
+    let nearest = m.deadlocks[0].nearest_barrier.as_ref().expect("a barrier");
+    assert!(nearest.psi_m > 0.1, "{nearest:?}");
+    assert!(m.summary().contains("(nearest barrier disk, psi_m "), "{}", m.summary());
+}
+
+#[test]
+fn a_detour_along_the_way_it_can_move_brings_the_unicycle_to_its_place() {
+    let p = beside_target();
+    let run = run_dsmpc(&p, &RunSettings::default());
+    let m = Metrics::of(&p, &run, "dsmpc", None, None);
+    assert!(m.deadlocks.is_empty(), "{}", m.summary());
+    assert!(m.detours >= 1, "{}", m.summary());
+    assert!(m.converged_step.is_some(), "{}", m.summary());
+    assert!(m.min_d.unwrap() >= 0.0, "{}", m.summary());
 }
