@@ -38,7 +38,9 @@ struct Kit {
     input_tight: Vec<f64>,
     k: Vec<Vec<f64>>,
     q: Vec<f64>,
+    /// Input weights with the tight bounds, and with the wide ones.
     r: Vec<f64>,
+    r_wide: Vec<f64>,
     params: BTreeMap<String, f64>,
     spatial: bool,
 }
@@ -61,12 +63,7 @@ fn kit(model: &'static str) -> Kit {
             vec![1.0, 0.5],
             vec![vec![0.0, 0.0, 1.0, 0.0], vec![0.5, 0.5, 0.0, 1.0]],
             vec![1.0, 1.0, 0.05, 0.2],
-            // Steering is cheap: a unicycle corrects a sideways error only by
-            // steering while it drives. At a turn-rate weight of 0.5 that
-            // does not pay below about 3 m/s (beyond its speed bound) and
-            // the formation comes to rest 0.1-0.23 m beside its places, a
-            // stall of the quadratic cost (`controllers/detour.rs`).
-            vec![0.1, 0.5],
+            vec![0.5, 0.5],
         ),
         "point_mass_3d" => {
             let mut k = vec![vec![0.0; 9]; 3];
@@ -91,6 +88,15 @@ fn kit(model: &'static str) -> Kit {
             vec![0.5, 0.5],
         ),
     };
+    // A unicycle corrects a sideways error only by steering while it drives.
+    // The formation's places lie beside the approach lines, and at a turn-rate
+    // weight of 0.5 that steering does not pay: the vehicles come to rest
+    // 0.1-0.23 m beside their places, a stall of the quadratic cost
+    // (`controllers/detour.rs`). The detour's target lies on its approach line.
+    let r_wide = match model {
+        "unicycle" => vec![0.1, 0.5],
+        _ => r.clone(),
+    };
     let params = match model {
         "paper_vehicle" => BTreeMap::from([("a".to_string(), -3.0)]),
         _ => BTreeMap::new(),
@@ -103,6 +109,7 @@ fn kit(model: &'static str) -> Kit {
         k,
         q,
         r,
+        r_wide,
         params,
         spatial: model == "point_mass_3d",
     }
@@ -120,7 +127,10 @@ impl Kit {
     }
 
     fn defaults(&self, tight: bool) -> AgentSpec {
-        let input = if tight { &self.input_tight } else { &self.input_wide };
+        let (input, r) = match tight {
+            true => (&self.input_tight, &self.r),
+            false => (&self.input_wide, &self.r_wide),
+        };
         AgentSpec {
             model: Some(spanned(self.model.into())),
             params: Some(spanned(self.params.clone())),
@@ -129,7 +139,7 @@ impl Kit {
             input_min: Some(spanned(input.iter().map(|b| -b).collect())),
             input_max: Some(spanned(input.clone())),
             q: Some(spanned(MatrixSpec::Diagonal(self.q.clone()))),
-            r: Some(spanned(MatrixSpec::Diagonal(self.r.clone()))),
+            r: Some(spanned(MatrixSpec::Diagonal(r.clone()))),
             k: Some(spanned(self.k.clone())),
             phi: Some(spanned(PhiSpec::Same(0.4))),
             ..AgentSpec::default()
