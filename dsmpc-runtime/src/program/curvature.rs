@@ -15,14 +15,17 @@
 //! second derivatives are central differences of the generated Jacobians
 //! (relative error about 1e-10, and only the iteration's speed depends on
 //! them: its fixed points are the nonlinear program's KKT points either
-//! way). Clarabel needs a convex program, so each stage's block is projected
-//! onto the positive semidefinite matrices (eigenvalues clipped at 0). The
+//! way). Clarabel needs a convex program, so each stage's block, added to
+//! the cost's Hessian in that stage's variables alone (R on u(k), Q on x(k)
+//! per fixed target), is projected onto the positive semidefinite matrices
+//! (eigenvalues clipped at 0): negative curvature the stage's cost absorbs
+//! is kept, so going round a heading's turn is not Gauss-Newton there. The
 //! barriers' curvature is left out: their rows are inequalities whose
 //! multipliers vanish unless they bind. Affine dynamics have none, and their
 //! blocks keep the cost's pattern.
 
 use super::layout::Columns;
-use super::spec::{Block, ProgramSpec};
+use super::spec::{Block, Other, ProgramSpec};
 use crate::declarations::Structure;
 use clarabel::algebra::CscMatrix;
 
@@ -49,6 +52,10 @@ struct Stage {
     /// Offset of its dynamics rows' multipliers.
     row: usize,
     entries: Vec<(usize, usize, usize)>,
+    /// The Hessian of the cost's terms in this stage's variables alone (R on
+    /// u(k), Q on x(k) per fixed target), column-major: the projection keeps
+    /// the curvature this absorbs.
+    local: Vec<f64>,
 }
 
 /// P's values with the dynamics' curvature, and the buffers to make them.
@@ -91,6 +98,7 @@ impl Curvature {
                     k,
                     row: row + k * nx,
                     entries,
+                    local: local_cost(spec, bi, k),
                 });
             }
             row += spec.tp * nx;
@@ -173,13 +181,42 @@ impl Curvature {
                     (h[j * n + i], h[i * n + j]) = (mean, mean);
                 }
             }
+            h.iter_mut().zip(&s.local).for_each(|(h, l)| *h += l);
             clip_negative_eigenvalues(h, &mut self.v[..n * n], &mut self.lambda[..n], n);
+            h.iter_mut().zip(&s.local).for_each(|(h, l)| *h -= l);
             for &(i, j, at) in &s.entries {
                 self.values[at] += h[j * n + i];
             }
         }
         &self.values
     }
+}
+
+/// The Hessian of the cost's terms that lie in stage k's free variables of
+/// block `bi` alone: 2R on u(k) and, from k = 1, 2Q on x(k) for every edge
+/// to a fixed target (an edge to another block couples two blocks' states,
+/// so its Hessian stays outside the projection). Each is positive
+/// semidefinite, so projecting it with the curvature keeps P so.
+fn local_cost(spec: &ProgramSpec, bi: usize, k: usize) -> Vec<f64> {
+    let a = &spec.blocks[bi].agent;
+    let (nx, nu) = (a.nx(), a.nu());
+    let states = if k > 0 { nx } else { 0 };
+    let n = states + nu;
+    let targets = (spec.cost_edges.iter())
+        .filter(|e| e.block == bi && matches!(e.other, Other::Target(_)))
+        .count() as f64;
+    let mut local = vec![0.0; n * n];
+    for i in 0..states {
+        for j in 0..states {
+            local[j * n + i] = 2.0 * targets * a.q[(i, j)];
+        }
+    }
+    for i in 0..nu {
+        for j in 0..nu {
+            local[(states + j) * n + states + i] = 2.0 * a.r[(i, j)];
+        }
+    }
+    local
 }
 
 /// Projects the symmetric n x n matrix `h` (column-major) onto the positive

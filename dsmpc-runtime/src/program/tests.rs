@@ -224,46 +224,62 @@ mod bend {
 }
 
 #[test]
-fn the_curvature_is_the_dynamics_lagrangian_hessian_made_positive_semidefinite() {
-    let spec = ProgramSpec {
-        tp: 2,
-        blocks: vec![Block {
-            agent: Agent {
-                model: &bend::Model,
-                ..agent(10.0, Vec::new())
-            },
-            safety: SafetyForm::Dhcbf,
-            compatibility: false,
-        }],
-        cost_edges: Vec::new(),
-        terminal: Vec::new(),
-    };
-    let cols = layout::Columns::new(&spec, 0);
-    let p = cost::hessian(&spec, &cols, true);
-    let mut curvature = curvature::Curvature::new(&spec, &cols, &p);
+fn the_curvature_is_the_dynamics_lagrangian_hessian_made_positive_semidefinite_with_the_stage_cost() {
     let (x1, y1) = (0.7, -3.0);
-    // Multipliers of x(1) - f(x(0), u(0)) = 0 and x(2) - f(x(1), u(1)) = 0.
-    let duals = [2.0, y1];
-    let values = curvature
-        .assemble(&spec, &[vec![0.2, -0.4]], &[vec![0.5, x1, 0.0]], &duals, &p)
-        .to_vec();
-    let added = |r: usize, c: usize| {
-        let (r, c) = (r.min(c), r.max(c));
-        let at = (p.colptr[c]..p.colptr[c + 1]).find(|&k| p.rowval[k] == r).unwrap();
-        values[at] - p.nzval[at]
-    };
-    // Stage 0 has only u(0), whose second derivative vanishes.
-    assert_eq!(added(cols.u(0, 0, 0), cols.u(0, 0, 0)), 0.0);
-    // Stage 1: -y Hess f(x(1)), its negative eigenvalue clipped.
+    // Stage 1's -y Hess f(x(1)): one negative eigenvalue.
     let h = DMatrix::from_row_slice(2, 2, &[-0.6 * x1, 0.1, 0.1, 0.0]) * -y1;
-    let eig = h.symmetric_eigen();
-    let clipped = eig.eigenvalues.map(|l| l.max(0.0));
-    let expected = &eig.eigenvectors * DMatrix::from_diagonal(&clipped) * eig.eigenvectors.transpose();
-    assert!(eig.eigenvalues.min() < 0.0, "the test must clip an eigenvalue");
-    let (x, u) = (cols.x(0, 1, 0), cols.u(0, 1, 0));
-    assert_relative_eq!(added(x, x), expected[(0, 0)], epsilon = 1e-7);
-    assert_relative_eq!(added(x, u), expected[(0, 1)], epsilon = 1e-7);
-    assert_relative_eq!(added(u, u), expected[(1, 1)], epsilon = 1e-7);
+    assert!(h.clone().symmetric_eigen().eigenvalues.min() < 0.0);
+    // Without a target the stage's cost is 2R on u(1) alone, and the sum
+    // with it is indefinite: it is projected. With one, 2Q on x(1) as well
+    // makes the sum positive definite: the curvature is kept whole.
+    for target in [false, true] {
+        let spec = ProgramSpec {
+            tp: 2,
+            blocks: vec![Block {
+                agent: Agent {
+                    model: &bend::Model,
+                    ..agent(10.0, Vec::new())
+                },
+                safety: SafetyForm::Dhcbf,
+                compatibility: false,
+            }],
+            cost_edges: (target.then(|| CostEdge {
+                block: 0,
+                other: Other::Target(0),
+                offset: vec![0.0],
+            }))
+            .into_iter()
+            .collect(),
+            terminal: Vec::new(),
+        };
+        let cols = layout::Columns::new(&spec, 0);
+        let p = cost::hessian(&spec, &cols, true);
+        let mut curvature = curvature::Curvature::new(&spec, &cols, &p);
+        // Multipliers of x(1) - f(x(0), u(0)) = 0 and x(2) - f(x(1), u(1)) = 0.
+        let duals = [2.0, y1];
+        let values = curvature
+            .assemble(&spec, &[vec![0.2, -0.4]], &[vec![0.5, x1, 0.0]], &duals, &p)
+            .to_vec();
+        let added = |r: usize, c: usize| {
+            let (r, c) = (r.min(c), r.max(c));
+            let at = (p.colptr[c]..p.colptr[c + 1]).find(|&k| p.rowval[k] == r).unwrap();
+            values[at] - p.nzval[at]
+        };
+        // Stage 0 has only u(0), whose second derivative vanishes.
+        assert_eq!(added(cols.u(0, 0, 0), cols.u(0, 0, 0)), 0.0);
+        let local = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![if target { 2.0 } else { 0.0 }, 2.0]));
+        let eig = (&h + &local).symmetric_eigen();
+        let clipped = eig.eigenvalues.map(|l| l.max(0.0));
+        let expected = &eig.eigenvectors * DMatrix::from_diagonal(&clipped) * eig.eigenvectors.transpose() - &local;
+        assert_eq!(eig.eigenvalues.min() < 0.0, !target);
+        if target {
+            assert_relative_eq!(expected, h, epsilon = 1e-12);
+        }
+        let (x, u) = (cols.x(0, 1, 0), cols.u(0, 1, 0));
+        assert_relative_eq!(added(x, x), expected[(0, 0)], epsilon = 1e-7);
+        assert_relative_eq!(added(x, u), expected[(0, 1)], epsilon = 1e-7);
+        assert_relative_eq!(added(u, u), expected[(1, 1)], epsilon = 1e-7);
+    }
 }
 
 /// bend with state bounds |x| <= 3, the floor x >= -2 (phi 0.4) and inputs in [-2, 2].
