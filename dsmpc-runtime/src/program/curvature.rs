@@ -18,8 +18,9 @@
 //! way). Clarabel needs a convex program, so each stage's block, added to
 //! the cost's Hessian in that stage's variables alone (R on u(k), Q on x(k)
 //! per fixed target), is projected onto the positive semidefinite matrices
-//! (eigenvalues clipped at 0): negative curvature the stage's cost absorbs
-//! is kept, so going round a heading's turn is not Gauss-Newton there. The
+//! (eigenvalues clipped at 0), and the cost's part is taken off again:
+//! negative curvature that the stage's cost absorbs is kept (paper-3v's
+//! drag: 1.62 solves per step without the curvature, 1.35 with). The
 //! barriers' curvature is left out: their rows are inequalities whose
 //! multipliers vanish unless they bind. Affine dynamics have none, and their
 //! blocks keep the cost's pattern.
