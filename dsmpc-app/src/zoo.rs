@@ -38,8 +38,9 @@ struct Kit {
     input_tight: Vec<f64>,
     k: Vec<Vec<f64>>,
     q: Vec<f64>,
-    /// Input weights with the tight bounds, and with the wide ones.
+    /// Input weights with the tight bounds.
     r: Vec<f64>,
+    /// Input weights with the wide bounds.
     r_wide: Vec<f64>,
     params: BTreeMap<String, f64>,
     spatial: bool,
@@ -90,8 +91,8 @@ fn kit(model: &'static str) -> Kit {
     };
     // A unicycle corrects a sideways error only by steering while it drives.
     // The formation's places lie beside the approach lines, and at a turn-rate
-    // weight of 0.5 that steering does not pay: the vehicles come to rest
-    // 0.1-0.23 m beside their places, a stall of the quadratic cost
+    // weight of 0.5 that steering does not pay: the vehicles end 0.09-0.23 m
+    // beside their places, a stall of the quadratic cost
     // (`controllers/detour.rs`). The detour's target lies on its approach line.
     let r_wide = match model {
         "unicycle" => vec![0.1, 0.5],

@@ -6,7 +6,6 @@ mod common;
 
 use common::*;
 use dsmpc::{run_dsmpc, Metrics, RunSettings, DEADLOCK_STEPS};
-use std::path::PathBuf;
 
 #[test]
 fn a_vehicle_braked_to_rest_on_the_obstacle_is_a_deadlock() {
@@ -39,13 +38,8 @@ fn without_resolution(p: &dsmpc::Problem) -> (dsmpc::Run, Metrics) {
     (run, m)
 }
 
-fn test_scenario(file: &str) -> dsmpc::Problem {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(file);
-    dsmpc::load_scenario(&path, &dsmpc::Catalog::built_in()).unwrap()
-}
-
 fn head_on() -> dsmpc::Problem {
-    test_scenario("head-on-deadlock.toml")
+    scenario("../tests/scenarios/head-on-deadlock.toml")
 }
 
 #[test]
@@ -75,7 +69,7 @@ fn a_formation_that_converges_has_no_deadlock() {
 }
 
 fn beside_target() -> dsmpc::Problem {
-    test_scenario("unicycle-beside-target.toml")
+    scenario("../tests/scenarios/unicycle-beside-target.toml")
 }
 
 #[test]
