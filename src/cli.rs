@@ -119,10 +119,7 @@ impl SolverArgs {
             InitialEstimateArg::Rollout => InitialEstimate::Rollout,
             InitialEstimateArg::Hold => InitialEstimate::Hold,
         };
-        settings
-            .iteration
-            .validate()
-            .map_err(|e| format!("solver settings: {e}"))
+        settings.validate().map_err(|e| format!("solver settings: {e}"))
     }
 }
 

@@ -95,7 +95,8 @@ pub fn run_grid(base: &Problem, out: &Path) -> io::Result<Table> {
         ProgressStyle::with_template("{bar:30} {pos}/{len} {msg} ({elapsed})")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let settings = RunSettings::default();
+    // The paper's method, whatever the defaults of `dsmpc run` become.
+    let settings = RunSettings::paper();
     let mut runs: Vec<(Row, Problem, Run, String)> = Vec::new();
     let mut metrics = Vec::new();
     for row in rows {

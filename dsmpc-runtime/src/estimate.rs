@@ -7,26 +7,9 @@
 //! are their reference trajectories.
 
 use crate::problem::{Agent, Problem};
-use nalgebra::{DMatrix, DVector};
+use crate::solver::settings::InitialEstimate;
+use nalgebra::DVector;
 use rayon::prelude::*;
-
-/// sqrt(y'Qy).
-pub fn q_norm(q: &DMatrix<f64>, y: &[f64]) -> f64 {
-    q_norm_of(q, |i| y[i])
-}
-
-/// sqrt(y'Qy) for y_i = `y(i)`, without allocating (the hot loop's form).
-pub fn q_norm_of(q: &DMatrix<f64>, y: impl Fn(usize) -> f64) -> f64 {
-    let n = q.nrows();
-    let mut sum = 0.0;
-    for j in 0..n {
-        let yj = y(j);
-        for i in 0..n {
-            sum += y(i) * q[(i, j)] * yj;
-        }
-    }
-    sum.max(0.0).sqrt()
-}
 
 /// A leader's reference over the horizon from step t: r((t + k) delta), k = 0..=horizon.
 pub fn leader_trajectory(problem: &Problem, leader: usize, t: usize, horizon: usize) -> Vec<f64> {
@@ -34,22 +17,6 @@ pub fn leader_trajectory(problem: &Problem, leader: usize, t: usize, horizon: us
     (0..=horizon)
         .flat_map(|k| r.at((t + k) as f64 * problem.delta))
         .collect()
-}
-
-/// The estimates x^a(k|0) the agents start from (before anyone has planned).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub enum InitialEstimate {
-    /// The input-free rollout x^a(k+1|0) = f(x^a(k|0), 0) from x(0), u^a = 0:
-    /// where a moving vehicle goes if nobody acts. For a vehicle at rest
-    /// whose model keeps it there (every built-in one) it is x(0) at every
-    /// stage, the paper's choice; from a moving start the compatibility
-    /// constraint then asks the first plan to stay near a path the vehicle
-    /// can follow, not near a point it has already left.
-    #[default]
-    Rollout,
-    /// x^a(k|0) = x(0) at every stage, u^a = 0: the paper's initialisation
-    /// taken literally.
-    Hold,
 }
 
 /// The estimates every agent shares at the end of a step.

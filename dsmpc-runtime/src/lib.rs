@@ -11,20 +11,17 @@ extern crate self as dsmpc;
 
 mod builder;
 mod controllers;
-mod convex_iteration;
 mod declarations;
 mod estimate;
-mod evaluation;
-mod fallback;
 mod metrics;
 pub mod moving_chain;
 mod problem;
-mod program;
-/// The inter-agent guard: reaches and guard margins (`program/guard.rs`).
-pub use program::guard;
 mod simulation;
+mod solver;
 mod sparse;
-mod status;
+
+/// Where another agent can be: the reach balls of the inter-agent guards.
+pub use solver::reach;
 
 pub use builder::{
     AgentBuilder, AvoidanceBuilder, EdgeBuilder, Named, ObstacleBuilder, Parameters, Phi, Place, ProblemBuilder,
@@ -33,21 +30,27 @@ pub use builder::{
 pub use controllers::distributed::{agent_program, isolated_input, Distributed};
 pub use controllers::exchange::{heard_by, AllLocal, EstimateReport, Exchange, PlanReport};
 pub use controllers::{run as run_controller, Controller};
-pub use convex_iteration::{ConvexIteration, IterationSettings, SettingsError, Solution};
 pub use declarations::{BarrierRole, LyapunovFunction, SafetyBarrier, Structure, VehicleModel};
 pub use dsmpc_macros::{barrier, lyapunov, model};
-pub use estimate::{q_norm, Estimates, InitialEstimate};
+pub use estimate::Estimates;
 pub use metrics::{
     deadlocks, edge_errors, formation_error, Deadlock, Metrics, NearestBarrier, RunStatus, CONVERGENCE_TOLERANCE,
     DEADLOCK_STEPS, REST_DISTANCE,
 };
 pub use problem::{
-    Agent, BarrierUse, Edge, Leader, Neighbour, Node, NotPositiveDefinite, Obstacle, Problem, Reference, Shape, Tuning,
-    Weight,
+    q_norm, Agent, BarrierUse, Edge, Leader, Neighbour, Node, NotPositiveDefinite, Obstacle, Problem, Reference, Shape,
+    Tuning, Weight,
 };
-pub use program::{Block, ConicSettings, CostEdge, Other, ProgramSpec, SafetyForm, StepInput, TerminalGroup};
-pub use simulation::{node_state, Fallback, Fault, FaultKind, OnInfeasible, Outcome, Run, RunSettings, Timing};
-pub use status::{ConicFailure, ConicStatus, Failure, Group, SolveStatus, StageZeroFinding};
+pub use simulation::{node_state, Fallback, Outcome, Run, Timing};
+pub use solver::convex_iteration::ConvexIteration;
+pub use solver::program::{Block, BlockInput, CostEdge, Other, ProgramSpec, SafetyForm, StepInput, TerminalGroup};
+pub use solver::settings::{
+    ConicSettings, InitialEstimate, IterationSettings, OnInfeasible, RunSettings, SettingsError,
+};
+#[cfg(feature = "fault-injection")]
+pub use solver::settings::{Fault, FaultKind};
+pub use solver::solution::Solution;
+pub use solver::status::{ConicFailure, ConicStatus, Failure, Group, SolveStatus, StageZeroFinding};
 
 /// Runs DSMPC (the paper's method) on `problem`.
 pub fn run_dsmpc(problem: &Problem, settings: &RunSettings) -> Run {

@@ -1,11 +1,10 @@
 //! Table 1's columns, computed from the true simulated trajectories
 //! (definitions in `docs/paper-scenarios.md`).
 
-use crate::controllers::Controller;
-use crate::estimate::q_norm;
+use crate::problem::q_norm;
 use crate::problem::{Node, Problem};
 use crate::simulation::{node_state, Outcome, Run};
-use crate::status::SolveStatus;
+use crate::solver::status::SolveStatus;
 
 /// Formation and target errors below this count as converged.
 pub const CONVERGENCE_TOLERANCE: f64 = 0.05;
@@ -319,13 +318,6 @@ impl Metrics {
             deadlocks: deadlocks(problem, run),
             detours: run.detours.len(),
         }
-    }
-
-    /// Metrics of a run of `controller`, with tp and gamma where they apply.
-    pub fn for_controller(problem: &Problem, run: &Run, controller: Controller) -> Metrics {
-        let tp = controller.has_horizon().then_some(problem.tuning.tp);
-        let gamma = controller.has_gamma().then_some(problem.tuning.gamma);
-        Metrics::of(problem, run, controller.name(), tp, gamma)
     }
 
     /// The one-line summary printed by `dsmpc run`.

@@ -375,12 +375,22 @@ impl Problem {
         self.steps = steps;
         self
     }
+}
 
-    /// The same problem with other Tp, gamma, lambda, checked as the
-    /// builder checks them.
-    pub fn with_tuning(mut self, tuning: Tuning) -> Result<Problem, crate::ProblemError> {
-        crate::builder::check_tuning(&tuning, &self.agents)?;
-        self.tuning = tuning;
-        Ok(self)
+/// sqrt(y'Qy).
+pub fn q_norm(q: &DMatrix<f64>, y: &[f64]) -> f64 {
+    q_norm_of(q, |i| y[i])
+}
+
+/// sqrt(y'Qy) for y_i = `y(i)`, without allocating (the hot loop's form).
+pub fn q_norm_of(q: &DMatrix<f64>, y: impl Fn(usize) -> f64) -> f64 {
+    let n = q.nrows();
+    let mut sum = 0.0;
+    for j in 0..n {
+        let yj = y(j);
+        for i in 0..n {
+            sum += y(i) * q[(i, j)] * yj;
+        }
     }
+    sum.max(0.0).sqrt()
 }

@@ -1,79 +1,14 @@
 //! What a closed-loop run records, and the step every controller ends with:
 //! apply one input per agent to the true model.
 
-use crate::convex_iteration::{IterationSettings, Solution};
-use crate::estimate::InitialEstimate;
 use crate::problem::{Node, Problem};
-use crate::status::{Failure, SolveStatus};
+use crate::solver::settings::{OnInfeasible, RunSettings};
+use crate::solver::solution::Solution;
+use crate::solver::status::{Failure, SolveStatus};
 use std::time::Instant;
 
 /// The agent named in failures of a program over all agents.
 pub const CENTRALISED: &str = "all (centralised)";
-
-/// What to do when a subproblem fails.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub enum OnInfeasible {
-    /// Stop the run at that step with status infeasible (as Table 1 does).
-    #[default]
-    Stop,
-    /// Apply the agent's own shifted plan (the candidate of the feasibility
-    /// proof) and go on; controllers without a plan apply their fallback input.
-    Fallback,
-}
-
-/// Settings of a closed-loop run.
-#[derive(Clone, Debug)]
-pub struct RunSettings {
-    /// What to do when a program fails (default: stop).
-    pub on_infeasible: OnInfeasible,
-    /// The convex iteration and its conic solver.
-    pub iteration: IterationSettings,
-    /// Faults injected into DSMPC and MPC-DC runs (robustness tests).
-    pub faults: Vec<Fault>,
-    /// Rounds by which every shared estimate arrives late (0: on time).
-    pub estimate_delay: usize,
-    /// The estimates before the first step (default: the input-free rollout).
-    pub initial_estimate: InitialEstimate,
-    /// DSMPC resolves deadlocks by a temporary detour of a stalled agent's
-    /// leader reference (`controllers/detour.rs`; default on: it changes
-    /// nothing in a run without a stall).
-    pub deadlock_resolution: bool,
-}
-
-impl Default for RunSettings {
-    fn default() -> Self {
-        RunSettings {
-            on_infeasible: OnInfeasible::default(),
-            iteration: IterationSettings::default(),
-            faults: Vec::new(),
-            estimate_delay: 0,
-            initial_estimate: InitialEstimate::default(),
-            deadlock_resolution: true,
-        }
-    }
-}
-
-/// A fault injected at one step for one agent.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Fault {
-    /// The step at which it happens.
-    pub step: usize,
-    /// The agent it happens to.
-    pub agent: usize,
-    /// What happens.
-    pub kind: FaultKind,
-}
-
-/// What goes wrong.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum FaultKind {
-    /// The agent's convex iteration hits its limit.
-    IterationLimit,
-    /// The first neighbour estimate the agent receives is NaN.
-    NanEstimate,
-    /// The agent receives no neighbour estimate this round.
-    MissingEstimate,
-}
 
 /// One recorded fallback.
 #[derive(Clone, Debug, PartialEq)]

@@ -5,34 +5,31 @@
 
 use crate::owners::Owners;
 use crate::records::{merge, Part};
-use dsmpc::cli::RunOptions;
 use dsmpc::{Controller, Metrics, Problem, Run};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// `dsmpc-agent launch` (and `dsmpc run --processes N`).
-#[derive(Clone, Debug, clap::Args)]
-pub struct LaunchArgs {
-    #[command(flatten)]
-    pub run: RunOptions,
+/// A run over agent processes on loopback (`dsmpc-agent launch`, `dsmpc
+/// run --processes N`).
+#[derive(Clone, Debug)]
+pub struct Launch {
+    /// The arguments every agent process is started with before its own:
+    /// the scenario file and the run's options, as `dsmpc-agent agent`
+    /// takes them (the processes load the same problem with the same settings).
+    pub run_args: Vec<String>,
     /// Agent processes to start.
-    #[arg(long)]
     pub processes: usize,
     /// Output directory: metrics.json, trajectory.csv, run.svg, replay.html,
     /// and each process's part and log under processes/.
-    #[arg(long)]
     pub out: PathBuf,
-    /// The whole run's time bound (s): processes still running then are stopped.
-    #[arg(long, default_value_t = 900)]
-    pub timeout_s: u64,
-    /// How long a round waits for the reports it needs (ms).
-    #[arg(long, default_value_t = 10_000)]
-    pub deadline_ms: u64,
+    /// The whole run's time bound: processes still running then are stopped.
+    pub timeout: Duration,
+    /// How long a round waits for the reports it needs.
+    pub deadline: Duration,
     /// Authenticate every link (feature `auth`): one user per process with a
     /// random password, in DIR/credentials.txt, speaking only for its agents
     /// (DIR/owners.toml).
-    #[arg(long)]
     pub authenticate: bool,
 }
 
@@ -89,8 +86,7 @@ fn free_ports(count: usize) -> std::io::Result<Vec<u16>> {
 }
 
 /// Runs the launcher; returns the run's summary line.
-pub fn launch(args: &LaunchArgs) -> Result<String, String> {
-    let (problem, _) = args.run.load()?;
+pub fn launch(problem: &Problem, args: &Launch) -> Result<String, String> {
     if args.processes == 0 {
         return Err("--processes: at least 1".into());
     }
@@ -115,7 +111,7 @@ pub fn launch(args: &LaunchArgs) -> Result<String, String> {
         std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
         write_credentials(&credentials, parts.len())?;
         let by_user = (parts.iter().enumerate()).map(|(p, agents)| (user(p), agents.clone()));
-        let text = Owners::new(by_user.collect()).to_toml(&problem);
+        let text = Owners::new(by_user.collect()).to_toml(problem);
         std::fs::write(&owners, text).map_err(|e| format!("{}: {e}", owners.display()))?;
     }
     let mut children: Vec<Child> = Vec::new();
@@ -126,10 +122,15 @@ pub fn launch(args: &LaunchArgs) -> Result<String, String> {
         let mut command = Command::new(&exe);
         command
             .arg("agent")
-            .args(args.run.to_args())
+            .args(&args.run_args)
             .args(["--agents", &names.join(",")])
             .args(["--listen", &format!("tcp/127.0.0.1:{}", ports[p])])
-            .args(["--prefix", &prefix, "--deadline-ms", &args.deadline_ms.to_string()])
+            .args([
+                "--prefix",
+                &prefix,
+                "--deadline-ms",
+                &args.deadline.as_millis().to_string(),
+            ])
             .arg("--out")
             .arg(&dirs[p]);
         for port in &ports[..p] {
@@ -151,7 +152,7 @@ pub fn launch(args: &LaunchArgs) -> Result<String, String> {
             }
         }
     }
-    let failures = wait_all(&mut children, Duration::from_secs(args.timeout_s));
+    let failures = wait_all(&mut children, args.timeout);
     if !failures.is_empty() {
         return Err(format!(
             "{} (logs under {})",
@@ -160,9 +161,9 @@ pub fn launch(args: &LaunchArgs) -> Result<String, String> {
         ));
     }
     let parts: Vec<Part> = (dirs.iter())
-        .map(|d| read_part(&d.join("part.bin"), &problem))
+        .map(|d| read_part(&d.join("part.bin"), problem))
         .collect::<Result<_, _>>()?;
-    write_merged(&problem, &parts, &args.out)
+    write_merged(problem, &parts, &args.out)
 }
 
 fn read_part(file: &Path, problem: &Problem) -> Result<Part, String> {
@@ -182,12 +183,11 @@ pub fn write_merged(problem: &Problem, parts: &[Part], out: &Path) -> Result<Str
 }
 
 /// `dsmpc-agent merge`: the parts of a run whose processes ran elsewhere.
-pub fn merge_files(options: &RunOptions, files: &[PathBuf], out: &Path) -> Result<String, String> {
-    let (problem, _) = options.load()?;
+pub fn merge_files(problem: &Problem, files: &[PathBuf], out: &Path) -> Result<String, String> {
     let parts: Vec<Part> = (files.iter())
-        .map(|f| read_part(f, &problem))
+        .map(|f| read_part(f, problem))
         .collect::<Result<_, _>>()?;
-    write_merged(&problem, &parts, out)
+    write_merged(problem, &parts, out)
 }
 
 /// Waits for every child until `timeout`; stops the rest then. Returns what failed.

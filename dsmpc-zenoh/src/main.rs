@@ -7,9 +7,11 @@
 
 use clap::{Parser, Subcommand};
 use dsmpc::cli::RunOptions;
-use dsmpc_zenoh::{agent, launch};
+use dsmpc_zenoh::agent::{self, AgentProcess, Authentication};
+use dsmpc_zenoh::launch::{self, Launch};
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Duration;
 
 #[derive(Parser)]
 #[command(
@@ -25,9 +27,9 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Runs the named agents of a scenario and writes this process's part.
-    Agent(agent::AgentArgs),
+    Agent(AgentArgs),
     /// Starts N agent processes on loopback and writes the run's records.
-    Launch(launch::LaunchArgs),
+    Launch(LaunchArgs),
     /// Puts the parts of a run's processes together into its records.
     Merge {
         #[command(flatten)]
@@ -41,11 +43,114 @@ enum Command {
     },
 }
 
+/// `dsmpc-agent agent`: the options of one agent process.
+#[derive(Clone, Debug, clap::Args)]
+struct AgentArgs {
+    #[command(flatten)]
+    run: RunOptions,
+    /// The agents this process runs, by name (comma-separated or repeated).
+    #[arg(long, value_delimiter = ',', required = true)]
+    agents: Vec<String>,
+    /// Zenoh endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable).
+    #[arg(long)]
+    listen: Vec<String>,
+    /// Endpoint of another process of the run, e.g. tcp/10.0.0.2:7447 (repeatable).
+    #[arg(long)]
+    connect: Vec<String>,
+    /// Key prefix of the run; every process of a run uses the same one.
+    #[arg(long, default_value = "dsmpc/run")]
+    prefix: String,
+    /// How long a round waits for the reports it needs (ms).
+    #[arg(long, default_value_t = 10_000)]
+    deadline_ms: u64,
+    /// How long the start waits for every agent of the scenario (s).
+    #[arg(long, default_value_t = 60)]
+    start_timeout_s: u64,
+    /// Authenticate as this user (feature `auth`), with its password from
+    /// `--credentials`; it must own `--agents` in `--owners`.
+    #[arg(long, requires_all = ["credentials", "owners"])]
+    user: Option<String>,
+    /// File of the run's users, `user:password` per line: links are accepted
+    /// only from them.
+    #[arg(long, requires = "user")]
+    credentials: Option<PathBuf>,
+    /// Which agents each user of the run speaks for (TOML, `user = ["agent", ...]`):
+    /// what arrives under another agent's key from a user is dropped.
+    #[arg(long, requires = "user")]
+    owners: Option<PathBuf>,
+    /// Output directory: part.bin.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// `dsmpc-agent launch` (and `dsmpc run --processes N`).
+#[derive(Clone, Debug, clap::Args)]
+struct LaunchArgs {
+    #[command(flatten)]
+    run: RunOptions,
+    /// Agent processes to start.
+    #[arg(long)]
+    processes: usize,
+    /// Output directory: metrics.json, trajectory.csv, run.svg, replay.html,
+    /// and each process's part and log under processes/.
+    #[arg(long)]
+    out: PathBuf,
+    /// The whole run's time bound (s): processes still running then are stopped.
+    #[arg(long, default_value_t = 900)]
+    timeout_s: u64,
+    /// How long a round waits for the reports it needs (ms).
+    #[arg(long, default_value_t = 10_000)]
+    deadline_ms: u64,
+    /// Authenticate every link (feature `auth`): one user per process with a
+    /// random password, in DIR/credentials.txt, speaking only for its agents
+    /// (DIR/owners.toml).
+    #[arg(long)]
+    authenticate: bool,
+}
+
+fn run_agent(args: AgentArgs) -> Result<String, String> {
+    let (problem, settings) = args.run.load()?;
+    let authentication = match (args.user, args.credentials, args.owners) {
+        (Some(user), Some(credentials), Some(owners)) => Some(Authentication {
+            user,
+            credentials,
+            owners,
+        }),
+        _ => None,
+    };
+    let process = AgentProcess {
+        agents: args.agents,
+        listen: args.listen,
+        connect: args.connect,
+        prefix: args.prefix,
+        deadline: Duration::from_millis(args.deadline_ms),
+        start_timeout: Duration::from_secs(args.start_timeout_s),
+        authentication,
+        out: args.out,
+    };
+    agent::run_agent(&problem, &settings, &process)
+}
+
+fn run_launch(args: LaunchArgs) -> Result<String, String> {
+    let (problem, _) = args.run.load()?;
+    let run = Launch {
+        run_args: args.run.to_args(),
+        processes: args.processes,
+        out: args.out,
+        timeout: Duration::from_secs(args.timeout_s),
+        deadline: Duration::from_millis(args.deadline_ms),
+        authenticate: args.authenticate,
+    };
+    launch::launch(&problem, &run)
+}
+
 fn main() -> ExitCode {
     let result = match Cli::parse().command {
-        Command::Agent(args) => agent::run_agent(&args),
-        Command::Launch(args) => launch::launch(&args),
-        Command::Merge { run, parts, out } => launch::merge_files(&run, &parts, &out),
+        Command::Agent(args) => run_agent(args),
+        Command::Launch(args) => run_launch(args),
+        Command::Merge { run, parts, out } => run
+            .load()
+            .and_then(|(problem, _)| launch::merge_files(&problem, &parts, &out)),
     };
     match result {
         Ok(summary) => {

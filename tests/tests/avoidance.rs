@@ -6,7 +6,7 @@ mod common;
 
 use approx::assert_relative_eq;
 use dsmpc::{
-    guard, moving_chain, run_dsmpc, BarrierUse, Fault, FaultKind, Metrics, OnInfeasible, Outcome, RunSettings,
+    moving_chain, reach, run_dsmpc, BarrierUse, Fault, FaultKind, Metrics, OnInfeasible, Outcome, RunSettings,
 };
 
 fn random(seed: u64) -> dsmpc::Problem {
@@ -69,7 +69,7 @@ fn reach_of_a_double_integrator_is_exact() {
     a.model.step(&[0.0, 0.0, 1.0, 0.0], &[0.0, 0.0], &a.params, &mut moved);
     let delta = moved[0];
     let start = [0.1, -0.2, 0.3, 0.05];
-    let r = guard::reach(a, &start, 2, 1);
+    let r = reach::ball(a, &start, 2, 1);
     let mid: Vec<f64> = (0..2).map(|i| 0.5 * (a.u_min[i] + a.u_max[i])).collect();
     let half: f64 = (0..2)
         .map(|i| (0.5 * (a.u_max[i] - a.u_min[i])).powi(2))
@@ -87,7 +87,7 @@ fn reach_of_a_double_integrator_is_exact() {
     );
     assert_relative_eq!(r.radius, delta * delta * half, epsilon = 1e-12);
     // The second input cannot move p(2): freeing it changes nothing.
-    assert_relative_eq!(guard::reach(a, &start, 2, 2).radius, r.radius, epsilon = 1e-12);
+    assert_relative_eq!(reach::ball(a, &start, 2, 2).radius, r.radius, epsilon = 1e-12);
 }
 
 /// Seed 17 (double integrators at up to 2 m/s) collided by 0.09 before the guard.

@@ -39,8 +39,8 @@ fn allocations_per_conic_solve(p: &dsmpc::Problem, i: usize, settings: Iteration
         }
         assert!(out.status.is_usable(), "step {step}: {}", out.status);
         // Receding horizon: apply u(0), start from the shifted plan.
-        input.x0[0].copy_from_slice(&out.x[0][nx..2 * nx]);
-        let u = &mut input.u_guess[0];
+        input.blocks[0].x0.copy_from_slice(&out.x[0][nx..2 * nx]);
+        let u = &mut input.blocks[0].u_guess;
         u.copy_from_slice(&out.u[0]);
         u.rotate_left(nu);
     }

@@ -1,8 +1,9 @@
 //! An agent: its model and parameters, bounds, weights, consensus gain,
 //! formation Lyapunov function and obstacle barriers.
 
+use super::checks::{error, owned, parameters, values, Named, Parameters, Result};
+use super::error::Place;
 use super::obstacles::Checked;
-use super::{error, owned, parameters, values, Named, Parameters, Place, Result};
 use crate::declarations::{BarrierRole, LyapunovFunction, VehicleModel};
 use crate::problem::{Agent, BarrierUse, Weight};
 use nalgebra::{DMatrix, DVector};

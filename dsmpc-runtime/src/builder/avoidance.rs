@@ -2,8 +2,9 @@
 //! edge between agents, and the check that no pair is bound to collide
 //! before its inputs can act.
 
+use super::checks::{error, Result};
+use super::error::Place;
 use super::obstacles::describe;
-use super::{error, Place, Result};
 use crate::declarations::{BarrierRole, SafetyBarrier};
 use crate::problem::{Agent, BarrierUse, Edge, Neighbour, Node};
 

@@ -1,6 +1,7 @@
 //! Leaders and edges: references that make sense, a graph between known nodes.
 
-use super::{error, values, Place, Result};
+use super::checks::{error, values, Result};
+use super::error::Place;
 use crate::problem::{Agent, Edge, Leader, Node, Reference};
 
 /// Edge (from, to) by names: agent `to` receives from `from` (an agent or a

@@ -9,32 +9,23 @@
 
 mod agent;
 mod avoidance;
+mod checks;
 mod error;
 mod graph;
 mod obstacles;
 
 pub use agent::{AgentBuilder, Phi, WeightInput};
 pub use avoidance::AvoidanceBuilder;
+pub use checks::{Named, Parameters};
 pub use error::{Place, ProblemError};
+
+use checks::{error, owned, Result};
 pub use graph::EdgeBuilder;
 pub use obstacles::ObstacleBuilder;
 
 use crate::declarations::SafetyBarrier;
 use crate::problem::Agent;
 use crate::problem::{Leader, Problem, Reference, Tuning};
-
-type Result<T, E = ProblemError> = std::result::Result<T, E>;
-
-/// Named parameter values, e.g. `&[("delta", 0.1), ("a", -3.0)]` or a
-/// declaration's `Params { .. }.named()`.
-pub type Named<'a> = &'a [(&'a str, f64)];
-
-/// Named parameter values as a builder stores them.
-pub type Parameters = Vec<(String, f64)>;
-
-fn owned(values: Named) -> Parameters {
-    values.iter().map(|(k, v)| (k.to_string(), *v)).collect()
-}
 
 /// Everything a problem is made of, checked by [`ProblemBuilder::build`].
 #[derive(Clone)]
@@ -60,6 +51,14 @@ pub struct ProblemBuilder {
 }
 
 impl Problem {
+    /// The same problem with other Tp, gamma, lambda, checked as the
+    /// builder checks them.
+    pub fn with_tuning(mut self, tuning: Tuning) -> Result<Problem, ProblemError> {
+        check_tuning(&tuning, &self.agents)?;
+        self.tuning = tuning;
+        Ok(self)
+    }
+
     /// A builder for a problem called `name` with sampling time `delta`,
     /// `steps` closed-loop steps and the DSMPC tuning.
     pub fn builder(name: impl Into<String>, delta: f64, steps: usize, tuning: Tuning) -> ProblemBuilder {
@@ -158,7 +157,7 @@ impl ProblemBuilder {
         if self.agents.is_empty() {
             return error(Place::Problem("agents"), "a problem needs at least one agent");
         }
-        let obstacles = self.checked_obstacles()?;
+        let obstacles = obstacles::checked(&self.obstacles)?;
         let mut agents = Vec::with_capacity(self.agents.len());
         for (index, a) in self.agents.iter().enumerate() {
             let agent = a.build(index, delta, &obstacles)?;
@@ -228,62 +227,4 @@ pub(crate) fn check_tuning(t: &Tuning, agents: &[Agent]) -> Result<()> {
         );
     }
     avoidance::check_horizon(t.tp, agents)
-}
-
-fn error<T>(place: Place, message: impl Into<String>) -> Result<T> {
-    Err(ProblemError {
-        place,
-        message: message.into(),
-    })
-}
-
-/// `values` (one per name), each finite or, with `infinite`, possibly
-/// infinite (a state bound that is absent).
-fn values(place: Place, values: &[f64], names: &[&str], infinite: bool) -> Result<Vec<f64>> {
-    if values.len() != names.len() {
-        return error(
-            place,
-            format!(
-                "expected {} values ({}), found {}",
-                names.len(),
-                names.join(", "),
-                values.len()
-            ),
-        );
-    }
-    let bad = |x: &f64| x.is_nan() || (!infinite && x.is_infinite());
-    if let Some((i, x)) = values.iter().enumerate().find(|(_, x)| bad(x)) {
-        let expected = if infinite {
-            "a number (or inf: no bound)"
-        } else {
-            "finite"
-        };
-        return error(
-            place,
-            format!("value {} ({}) must be {expected}, found {x}", i + 1, names[i]),
-        );
-    }
-    Ok(values.to_vec())
-}
-
-/// Named `given` parameters in the declaration's order: none unknown, none
-/// missing, all finite. `what` names the declaration ("model `unicycle`").
-fn parameters(place: Place, given: &[(String, f64)], names: &[&str], what: &str) -> Result<Vec<f64>> {
-    if let Some((unknown, _)) = given.iter().find(|(k, _)| !names.contains(&k.as_str())) {
-        return error(
-            place,
-            format!(
-                "unknown parameter `{unknown}` of {what} (parameters: {})",
-                names.join(", ")
-            ),
-        );
-    }
-    names
-        .iter()
-        .map(|&n| match given.iter().rev().find(|(k, _)| k == n) {
-            Some((_, v)) if v.is_finite() => Ok(*v),
-            Some((_, v)) => error(place.clone(), format!("`{n}` must be finite, found {v}")),
-            None => error(place.clone(), format!("missing parameter `{n}` of {what}")),
-        })
-        .collect()
 }

@@ -1,7 +1,8 @@
 //! Obstacles: each encoded by one barrier per model, whose declared role
 //! gives its geometry (for the metrics and figures).
 
-use super::{error, parameters, Parameters, Place, ProblemBuilder, Result};
+use super::checks::{error, parameters, Parameters, Result};
+use super::error::Place;
 use crate::declarations::{BarrierRole, SafetyBarrier};
 use crate::problem::{Obstacle, Shape};
 
@@ -91,39 +92,37 @@ pub(super) fn describe(b: &dyn SafetyBarrier) -> String {
     format!("barrier `{}` of model `{}`", b.name(), b.model_name())
 }
 
-impl ProblemBuilder {
-    /// Every obstacle checked: a unique name, one barrier per model, none an
-    /// inter-agent barrier, parameters complete and finite, a geometry that
-    /// makes sense.
-    pub(super) fn checked_obstacles(&self) -> Result<Vec<Checked>> {
-        let mut out: Vec<Checked> = Vec::new();
-        for (index, o) in self.obstacles.iter().enumerate() {
-            if out.iter().any(|x| x.obstacle.name == o.name) {
-                return error(o.place(index, "name"), format!("duplicate obstacle `{}`", o.name));
-            }
-            for (k, (barrier, _)) in o.barriers.iter().enumerate() {
-                if let BarrierRole::BetweenAgents { .. } = barrier.role() {
-                    return error(
-                        o.place(index, "barrier"),
-                        format!(
-                            "{} is an inter-agent barrier (declared `between_agents(..)`): \
-                             use it for avoidance, not as an obstacle",
-                            describe(*barrier)
-                        ),
-                    );
-                }
-                if o.barriers[..k]
-                    .iter()
-                    .any(|(b, _)| b.model_name() == barrier.model_name())
-                {
-                    return error(
-                        o.place(index, "barrier"),
-                        format!("two barriers for model `{}`", barrier.model_name()),
-                    );
-                }
-            }
-            out.push(o.resolve(index)?);
+/// Every obstacle checked: a unique name, one barrier per model, none an
+/// inter-agent barrier, parameters complete and finite, a geometry that
+/// makes sense.
+pub(super) fn checked(obstacles: &[ObstacleBuilder]) -> Result<Vec<Checked>> {
+    let mut out: Vec<Checked> = Vec::new();
+    for (index, o) in obstacles.iter().enumerate() {
+        if out.iter().any(|x| x.obstacle.name == o.name) {
+            return error(o.place(index, "name"), format!("duplicate obstacle `{}`", o.name));
         }
-        Ok(out)
+        for (k, (barrier, _)) in o.barriers.iter().enumerate() {
+            if let BarrierRole::BetweenAgents { .. } = barrier.role() {
+                return error(
+                    o.place(index, "barrier"),
+                    format!(
+                        "{} is an inter-agent barrier (declared `between_agents(..)`): \
+                             use it for avoidance, not as an obstacle",
+                        describe(*barrier)
+                    ),
+                );
+            }
+            if o.barriers[..k]
+                .iter()
+                .any(|(b, _)| b.model_name() == barrier.model_name())
+            {
+                return error(
+                    o.place(index, "barrier"),
+                    format!("two barriers for model `{}`", barrier.model_name()),
+                );
+            }
+        }
+        out.push(o.resolve(index)?);
     }
+    Ok(out)
 }

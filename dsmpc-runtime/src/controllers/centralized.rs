@@ -15,11 +15,12 @@
 //! and MPC-DC feature; this controller leaves them out.
 
 use crate::controllers::clf_cbf::other;
-use crate::convex_iteration::ConvexIteration;
 use crate::estimate::leader_trajectory;
 use crate::problem::Problem;
-use crate::program::{Block, CostEdge, ProgramSpec, StepInput, TerminalGroup};
-use crate::simulation::{Run, RunSettings, StepRecord, CENTRALISED};
+use crate::simulation::{Run, StepRecord, CENTRALISED};
+use crate::solver::convex_iteration::ConvexIteration;
+use crate::solver::program::{Block, BlockInput, CostEdge, ProgramSpec, StepInput, TerminalGroup};
+use crate::solver::settings::RunSettings;
 use std::time::Instant;
 
 fn program(problem: &Problem) -> ProgramSpec {
@@ -66,14 +67,13 @@ pub fn run(problem: &Problem, settings: &RunSettings) -> Run {
         let round_start = Instant::now();
         let states = run.current().to_vec();
         let mut input = StepInput {
-            x0: states.clone(),
-            u_guess: guess.clone(),
+            blocks: (states.iter().zip(&guess))
+                .map(|(x, g)| BlockInput::at(x, g, vec![0.0; g.len()]))
+                .collect(),
             targets: (0..problem.leaders.len())
                 .map(|l| leader_trajectory(problem, l, t, tp))
                 .collect(),
-            u_ref: guess.iter().map(|g| vec![0.0; g.len()]).collect(),
             beta: vec![0.0; n],
-            ..StepInput::default()
         };
         input.beta = match &v_prev {
             Some(v) => v.iter().map(|v| lambda * v).collect(),

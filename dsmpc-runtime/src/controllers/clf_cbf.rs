@@ -14,11 +14,12 @@
 //! Inter-agent avoidance barriers (fed by exchanged estimates) are a DSMPC
 //! and MPC-DC feature; this controller leaves them out.
 
-use crate::convex_iteration::ConvexIteration;
 use crate::estimate::leader_trajectory;
 use crate::problem::{Node, Problem};
-use crate::program::{Block, ProgramSpec, StepInput, TerminalGroup};
-use crate::simulation::{node_state, Run, RunSettings, StepRecord, CENTRALISED};
+use crate::simulation::{node_state, Run, StepRecord, CENTRALISED};
+use crate::solver::convex_iteration::ConvexIteration;
+use crate::solver::program::{Block, BlockInput, ProgramSpec, StepInput, TerminalGroup};
+use crate::solver::settings::RunSettings;
 use std::time::Instant;
 
 /// Weight of each CLF slack squared in the relaxed variant (as rho^2 in DSMPC).
@@ -45,10 +46,10 @@ pub fn one_step_program(problem: &Problem, slack: Option<f64>) -> ProgramSpec {
 }
 
 /// A graph node as the other end of a coupling term.
-pub fn other(node: Node) -> crate::program::Other {
+pub fn other(node: Node) -> crate::solver::program::Other {
     match node {
-        Node::Agent(j) => crate::program::Other::Block(j),
-        Node::Leader(l) => crate::program::Other::Target(l),
+        Node::Agent(j) => crate::solver::program::Other::Block(j),
+        Node::Leader(l) => crate::solver::program::Other::Target(l),
     }
 }
 
@@ -71,14 +72,13 @@ pub fn run(problem: &Problem, slack: Option<f64>, settings: &RunSettings) -> Run
             })
             .collect();
         let input = StepInput {
-            x0: states.clone(),
-            u_guess: previous.clone(),
+            blocks: (states.iter().zip(&previous).zip(&problem.agents))
+                .map(|((x, u), a)| BlockInput::at(x, u, vec![0.0; a.nu()]))
+                .collect(),
             targets: (0..problem.leaders.len())
                 .map(|l| leader_trajectory(problem, l, t, 1))
                 .collect(),
-            u_ref: problem.agents.iter().map(|a| vec![0.0; a.nu()]).collect(),
             beta,
-            ..StepInput::default()
         };
         let start = Instant::now();
         let solution = solver.solve(&input);

@@ -31,10 +31,10 @@
 //! the DCLF terminal bound restarts from the new reference (as at t = 0)
 //! when a detour begins and when it ends.
 
-use crate::guard::reach;
 use crate::metrics::{CONVERGENCE_TOLERANCE, REST_DISTANCE};
 use crate::problem::{Agent, BarrierUse, Node, Problem};
 use crate::simulation::Run;
+use crate::solver::reach;
 
 /// Steps an agent must stand still (within [`REST_DISTANCE`]) away from its
 /// leader target before a detour starts.
@@ -89,7 +89,7 @@ pub fn start(problem: &Problem, run: &Run, i: usize, t: usize) -> Option<Vec<f64
     let tp = problem.tuning.tp;
     let (along, length) = match blocking_barrier(a, now, &target) {
         Some(gradient) => (gradient, distance),
-        None => (target, distance.max(reach(a, now, tp, tp).radius)),
+        None => (target, distance.max(reach::ball(a, now, tp, tp).radius)),
     };
     let norm = (along[0] * along[0] + along[1] * along[1]).sqrt();
     if norm == 0.0 || !norm.is_finite() {

@@ -15,17 +15,21 @@
 
 use super::detour::{self, Detour};
 use super::exchange::{AllLocal, EstimateReport, Exchange, PlanReport};
-use crate::convex_iteration::{ConvexIteration, Solution};
 use crate::estimate::leader_trajectory;
-use crate::estimate::{consensus, Estimates, InitialEstimate};
-use crate::fallback::{safest_input, stage_zero};
-use crate::guard::Reach;
-use crate::problem::{Node, Problem};
-use crate::program::compatibility::compatibility_bound;
-use crate::program::{Block, CostEdge, Other, ProgramSpec, SafetyForm, StepInput, TerminalGroup};
-use crate::simulation::FaultKind;
-use crate::simulation::{OnInfeasible, Outcome, Run, RunSettings, StepRecord};
-use crate::status::{Failure, Group, SolveStatus};
+use crate::estimate::{consensus, Estimates};
+use crate::problem::{Agent, Node, Problem};
+use crate::simulation::{Outcome, Run, StepRecord};
+use crate::solver::convex_iteration::ConvexIteration;
+use crate::solver::fallback::{safest_input, stage_zero};
+use crate::solver::program::compatibility::compatibility_bound;
+use crate::solver::program::{Block, BlockInput, CostEdge, Other, ProgramSpec, SafetyForm, StepInput, TerminalGroup};
+use crate::solver::reach::{self, Reach};
+#[cfg(feature = "fault-injection")]
+use crate::solver::settings::FaultKind;
+use crate::solver::settings::{InitialEstimate, OnInfeasible, RunSettings};
+use crate::solver::solution::Solution;
+#[cfg(feature = "fault-injection")]
+use crate::solver::status::{Failure, Group, SolveStatus};
 use rayon::prelude::*;
 use std::collections::VecDeque;
 use std::time::Instant;
@@ -109,8 +113,8 @@ fn received(problem: &Problem, history: &VecDeque<Estimates>, delay: usize, i: u
 /// state bounds (`fallback.rs`): after several fallbacks in a row the shifted plan has run out of inputs
 /// that were checked against the DHCBF (the appended consensus inputs were
 /// not), so the input must be filtered to keep the safe set invariant.
-fn safe_first_input(a: &crate::problem::Agent, x: &[f64], u: &[f64], input: &StepInput, tp: usize) -> Option<Vec<f64>> {
-    let (targets, reaches) = (&input.targets, input.reaches(0));
+fn safe_first_input(a: &Agent, x: &[f64], u: &[f64], input: &StepInput, tp: usize) -> Option<Vec<f64>> {
+    let (targets, reaches) = (&input.targets, &input.blocks[0].reaches);
     if stage_zero(a, x, u, targets, reaches, tp).is_safe() {
         return None;
     }
@@ -128,7 +132,7 @@ fn neighbour_reaches(problem: &Problem, history: &VecDeque<Estimates>, delay: us
             let other = &problem.agents[n.agent];
             let (age, estimates) = age_of(history, delay, n.agent);
             let start = &estimates.states[n.agent][..other.nx()];
-            crate::guard::of_neighbour(b, other, start, age)
+            reach::of_neighbour(b, other, start, age)
         })
         .collect()
 }
@@ -141,14 +145,54 @@ pub fn isolated_input(problem: &Problem, i: usize) -> StepInput {
     let history = VecDeque::from([Estimates::initial(problem, InitialEstimate::default())]);
     let (a, initial) = (&problem.agents[i], &history[0]);
     StepInput {
-        x0: vec![a.x0.clone()],
-        u_guess: vec![initial.inputs[i].clone()],
+        blocks: vec![BlockInput {
+            x0: a.x0.clone(),
+            u_guess: initial.inputs[i].clone(),
+            estimate: initial.states[i].clone(),
+            eta: f64::INFINITY,
+            u_ref: vec![0.0; problem.tuning.tp * a.nu()],
+            reaches: neighbour_reaches(problem, &history, 0, i),
+        }],
         targets: received(problem, &history, 0, i, 0),
-        estimates: vec![initial.states[i].clone()],
-        eta: vec![f64::INFINITY],
-        u_ref: vec![vec![0.0; problem.tuning.tp * a.nu()]],
         beta: vec![1e3],
-        reach: vec![neighbour_reaches(problem, &history, 0, i)],
+    }
+}
+
+/// Agent `i`'s solve at step t.
+#[cfg(not(feature = "fault-injection"))]
+fn solve(_: &RunSettings, _: usize, _: usize, solver: &mut ConvexIteration, input: &StepInput, out: &mut Solution) {
+    solver.solve_into(input, out)
+}
+
+/// Agent `i`'s solve at step t, with the fault injected there, if any.
+#[cfg(feature = "fault-injection")]
+fn solve(
+    settings: &RunSettings,
+    t: usize,
+    i: usize,
+    solver: &mut ConvexIteration,
+    input: &StepInput,
+    out: &mut Solution,
+) {
+    let fault = settings
+        .faults
+        .iter()
+        .find(|f| f.step == t && f.agent == i)
+        .map(|f| f.kind);
+    match fault {
+        None => solver.solve_into(input, out),
+        Some(FaultKind::IterationLimit) => {
+            let group = Group::Safety(solver.spec().blocks[0].safety);
+            *out = solver.failure(input, SolveStatus::IterationLimit { group, by: f64::NAN })
+        }
+        Some(FaultKind::NanEstimate) => {
+            let mut corrupted = input.clone();
+            if let Some(first) = corrupted.targets.first_mut() {
+                first.iter_mut().for_each(|v| *v = f64::NAN);
+            }
+            solver.solve_into(&corrupted, out)
+        }
+        Some(FaultKind::MissingEstimate) => *out = solver.failure(input, SolveStatus::Failed(Failure::NoEstimate)),
     }
 }
 
@@ -163,6 +207,8 @@ pub struct Distributed<'p> {
     exchange: Box<dyn Exchange + Send + 'p>,
     /// One per local agent.
     solvers: Vec<ConvexIteration>,
+    /// Each local agent's step input, overwritten in place every step.
+    inputs: Vec<StepInput>,
     /// Each local agent's last solution and its wall time, overwritten in place.
     results: Vec<(Solution, f64)>,
     /// Every agent's estimate as last heard (the local agents' own).
@@ -204,6 +250,7 @@ impl<'p> Distributed<'p> {
             problem,
             settings,
             results: vec![(Solution::default(), 0.0); local.len()],
+            inputs: vec![StepInput::default(); local.len()],
             local,
             exchange,
             solvers,
@@ -239,9 +286,13 @@ impl<'p> Distributed<'p> {
         if self.settings.deadlock_resolution {
             self.update_detours(t);
         }
-        let inputs = self.step_inputs(t, &states);
+        let mut inputs = std::mem::take(&mut self.inputs);
+        self.step_inputs(t, &states, &mut inputs);
         self.solve_all(t, &inputs);
-        let Some((plans, remote)) = self.plans(t, &states, &inputs) else {
+        let planned = self.plans(t, &states, &inputs);
+        let etas = inputs.iter().map(|x| x.blocks[0].eta).collect();
+        self.inputs = inputs;
+        let Some((plans, remote)) = planned else {
             return false;
         };
         let taus = self.consensus_inputs(t, &plans, &remote);
@@ -250,7 +301,6 @@ impl<'p> Distributed<'p> {
         for (&i, p) in self.local.iter().zip(&plans) {
             inputs_now[i] = p.inputs[..problem.agents[i].nu()].to_vec();
         }
-        let etas = inputs.iter().map(|x| x.eta[0]).collect();
         let mut record = StepRecord::new(inputs_now, &self.results, etas, round_start);
         record.predicted_states = plans.iter().map(|p| p.states.clone()).collect();
         let record = record.spread(problem, &self.local);
@@ -323,64 +373,49 @@ impl<'p> Distributed<'p> {
         }
     }
 
-    /// Every local agent's step input at step t, from the estimates received (in parallel).
-    fn step_inputs(&self, t: usize, states: &[Vec<f64>]) -> Vec<StepInput> {
+    /// Every local agent's step input at step t, from the estimates
+    /// received (in parallel), written over the last step's.
+    fn step_inputs(&self, t: usize, states: &[Vec<f64>], inputs: &mut [StepInput]) {
         let (problem, delay) = (self.problem, self.settings.estimate_delay);
         let (tp, lambda) = (problem.tuning.tp, problem.tuning.lambda);
         let (estimates, history, detours, v_prev) = (&self.estimates, &self.history, &self.detours, &self.v_prev);
-        (self.local.par_iter().zip(&self.solvers))
-            .map(|(&i, solver)| {
-                let mut targets = received(problem, history, delay, i, t);
-                let eta = compatibility_bound(problem, i, &states[i], &estimates.states[i], &targets);
-                let reach = neighbour_reaches(problem, history, delay, i);
-                if let Some(d) = &detours[i] {
-                    detour::apply(problem, i, &d.shift, &mut targets);
+        (self.local.par_iter().zip(&self.solvers).zip(inputs)).for_each(|((&i, solver), input)| {
+            let mut targets = received(problem, history, delay, i, t);
+            let eta = compatibility_bound(problem, i, &states[i], &estimates.states[i], &targets);
+            if let Some(d) = &detours[i] {
+                detour::apply(problem, i, &d.shift, &mut targets);
+            }
+            input.targets = targets;
+            input.blocks.resize_with(1, BlockInput::default);
+            let block = &mut input.blocks[0];
+            block.x0.clone_from(&states[i]);
+            block.u_guess.clone_from(&estimates.inputs[i]);
+            block.estimate.clone_from(&estimates.states[i]);
+            block.eta = eta;
+            block.u_ref.clear();
+            block.u_ref.resize(tp * problem.agents[i].nu(), 0.0);
+            block.reaches = neighbour_reaches(problem, history, delay, i);
+            // eq. vrho: lambda^Tp v(y(Tp|0)) at t = 0, lambda v(y(Tp|t-1)) after.
+            let beta = match v_prev[i] {
+                Some(v) => lambda * v,
+                None => {
+                    let own = std::slice::from_ref(&input.blocks[0].estimate);
+                    lambda.powi(tp as i32) * solver.terminal_value(0, own, input)
                 }
-                let mut input = StepInput {
-                    x0: vec![states[i].clone()],
-                    u_guess: vec![estimates.inputs[i].clone()],
-                    targets,
-                    estimates: vec![estimates.states[i].clone()],
-                    eta: vec![eta],
-                    u_ref: vec![vec![0.0; tp * problem.agents[i].nu()]],
-                    beta: vec![0.0],
-                    reach: vec![reach],
-                };
-                // eq. vrho: lambda^Tp v(y(Tp|0)) at t = 0, lambda v(y(Tp|t-1)) after.
-                input.beta[0] = match v_prev[i] {
-                    Some(v) => lambda * v,
-                    None => lambda.powi(tp as i32) * solver.terminal_value(0, &input.estimates, &input),
-                };
-                input
-            })
-            .collect()
+            };
+            input.beta.clear();
+            input.beta.push(beta);
+        });
     }
 
-    /// Every local agent solves its program (in parallel), with the faults injected at step t.
+    /// Every local agent solves its program (in parallel).
     fn solve_all(&mut self, t: usize, inputs: &[StepInput]) {
-        let faults = &self.settings.faults;
+        let settings = &self.settings;
         (self.solvers.par_iter_mut().zip(self.results.par_iter_mut()).zip(inputs))
             .zip(&self.local)
             .for_each(|(((solver, (solution, seconds)), input), &i)| {
                 let start = Instant::now();
-                let fault = faults.iter().find(|f| f.step == t && f.agent == i).map(|f| f.kind);
-                match fault {
-                    None => solver.solve_into(input, solution),
-                    Some(FaultKind::IterationLimit) => {
-                        let group = Group::Safety(solver.spec().blocks[0].safety);
-                        *solution = solver.failure(input, SolveStatus::IterationLimit { group, by: f64::NAN })
-                    }
-                    Some(FaultKind::NanEstimate) => {
-                        let mut corrupted = input.clone();
-                        if let Some(first) = corrupted.targets.first_mut() {
-                            first.iter_mut().for_each(|v| *v = f64::NAN);
-                        }
-                        solver.solve_into(&corrupted, solution)
-                    }
-                    Some(FaultKind::MissingEstimate) => {
-                        *solution = solver.failure(input, SolveStatus::Failed(Failure::NoEstimate))
-                    }
-                }
+                solve(settings, t, i, solver, input, solution);
                 *seconds = start.elapsed().as_secs_f64();
             });
     }
@@ -408,7 +443,8 @@ impl<'p> Distributed<'p> {
                 continue;
             }
             let agent = &problem.agents[i];
-            let terminal = self.solvers[li].terminal_value(0, &inputs[li].estimates, &inputs[li]);
+            let own = std::slice::from_ref(&inputs[li].blocks[0].estimate);
+            let terminal = self.solvers[li].terminal_value(0, own, &inputs[li]);
             let mut shifted = self.estimates.inputs[i].clone();
             let nu = agent.nu();
             let replaced = safe_first_input(agent, &states[i], &shifted[..nu], &inputs[li], tp);

@@ -12,7 +12,7 @@
 //! other threads or processes implement [`Exchange`] over their transport.
 
 use crate::problem::{Node, Problem};
-use crate::status::SolveStatus;
+use crate::solver::status::SolveStatus;
 
 /// What an agent reports after solving at a step.
 #[derive(Clone, Debug, PartialEq)]

@@ -9,8 +9,10 @@ pub mod distributed;
 pub mod exchange;
 mod nc_dhcbf;
 
+use crate::metrics::Metrics;
 use crate::problem::Problem;
-use crate::simulation::{Run, RunSettings};
+use crate::simulation::Run;
+use crate::solver::settings::RunSettings;
 
 /// A controller of the comparison.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -71,11 +73,20 @@ impl Controller {
 /// Runs `controller` on `problem` for `problem.steps` steps.
 pub fn run(problem: &Problem, controller: Controller, settings: &RunSettings) -> Run {
     match controller {
-        Controller::Dsmpc => distributed::run(problem, crate::program::SafetyForm::Dhcbf, settings),
-        Controller::MpcDc => distributed::run(problem, crate::program::SafetyForm::Distance, settings),
+        Controller::Dsmpc => distributed::run(problem, crate::solver::program::SafetyForm::Dhcbf, settings),
+        Controller::MpcDc => distributed::run(problem, crate::solver::program::SafetyForm::Distance, settings),
         Controller::NcDhcbf => nc_dhcbf::run(problem, settings),
         Controller::ClfCbf => clf_cbf::run(problem, None, settings),
         Controller::ClfCbfRelaxed => clf_cbf::run(problem, Some(clf_cbf::SLACK_WEIGHT), settings),
         Controller::Centralized => centralized::run(problem, settings),
+    }
+}
+
+impl Metrics {
+    /// Metrics of a run of `controller`, with tp and gamma where they apply.
+    pub fn for_controller(problem: &Problem, run: &Run, controller: Controller) -> Metrics {
+        let tp = controller.has_horizon().then_some(problem.tuning.tp);
+        let gamma = controller.has_gamma().then_some(problem.tuning.gamma);
+        Metrics::of(problem, run, controller.name(), tp, gamma)
     }
 }

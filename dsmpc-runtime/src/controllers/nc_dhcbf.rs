@@ -11,11 +11,12 @@
 //! Inter-agent avoidance barriers (fed by exchanged estimates) are a DSMPC
 //! and MPC-DC feature; this controller leaves them out.
 
-use crate::convex_iteration::ConvexIteration;
 use crate::estimate::consensus;
 use crate::problem::Problem;
-use crate::program::{Block, ProgramSpec, StepInput};
-use crate::simulation::{neighbour_states, Run, RunSettings, StepRecord};
+use crate::simulation::{neighbour_states, Run, StepRecord};
+use crate::solver::convex_iteration::ConvexIteration;
+use crate::solver::program::{Block, BlockInput, ProgramSpec, StepInput};
+use crate::solver::settings::RunSettings;
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -47,9 +48,7 @@ pub fn run(problem: &Problem, settings: &RunSettings) -> Run {
             .enumerate()
             .map(|(i, solver)| {
                 let input = StepInput {
-                    x0: vec![states[i].clone()],
-                    u_guess: vec![nominal[i].clone()],
-                    u_ref: vec![nominal[i].clone()],
+                    blocks: vec![BlockInput::at(&states[i], &nominal[i], nominal[i].clone())],
                     ..StepInput::default()
                 };
                 let start = Instant::now();

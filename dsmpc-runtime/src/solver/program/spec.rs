@@ -3,6 +3,7 @@
 //! and what changes from one step to the next.
 
 use crate::problem::Agent;
+use crate::solver::reach::Reach;
 
 /// What the safety rows of a block constrain.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -82,32 +83,59 @@ pub struct ProgramSpec {
     pub terminal: Vec<TerminalGroup>,
 }
 
-/// What changes from one step to the next.
-#[derive(Clone, Debug, Default)]
-pub struct StepInput {
-    /// Measured state of each block.
-    pub x0: Vec<Vec<f64>>,
-    /// Initial guess u(0..Tp-1) of each block.
-    pub u_guess: Vec<Vec<f64>>,
-    /// Trajectories x(0..=Tp) referred to by `Other::Target`.
-    pub targets: Vec<Vec<f64>>,
-    /// Each block's own estimate x^a(0..=Tp) (compatibility), empty if unused.
-    pub estimates: Vec<Vec<f64>>,
-    /// Each block's compatibility bound (infinite: inactive).
-    pub eta: Vec<f64>,
-    /// Each block's input reference: the cost is ||u - u_ref||_R^2 (zeros: min-norm).
-    pub u_ref: Vec<Vec<f64>>,
-    /// Bound of each terminal group.
-    pub beta: Vec<f64>,
-    /// Each block's neighbours' reaches at its guards (`program/guard.rs`), one per
-    /// avoidance barrier in barrier order; missing ones mean the neighbour
-    /// follows its estimate exactly.
-    pub reach: Vec<Vec<super::guard::Reach>>,
+/// What changes from one step to the next, for one block.
+#[derive(Clone, Debug)]
+pub struct BlockInput {
+    /// Measured state.
+    pub x0: Vec<f64>,
+    /// Initial guess u(0..Tp-1).
+    pub u_guess: Vec<f64>,
+    /// The block's own estimate x^a(0..=Tp) (compatibility), empty if unused.
+    pub estimate: Vec<f64>,
+    /// Compatibility bound (infinite: inactive).
+    pub eta: f64,
+    /// Input reference: the cost is ||u - u_ref||_R^2 (zeros: min-norm).
+    pub u_ref: Vec<f64>,
+    /// The neighbours' reaches at the block's guards (`solver/reach.rs`),
+    /// one per avoidance barrier in barrier order; missing ones mean the
+    /// neighbour follows its estimate exactly.
+    pub reaches: Vec<Reach>,
 }
 
-impl StepInput {
-    /// Block `b`'s neighbours' reaches (empty if none were given).
-    pub fn reaches(&self, b: usize) -> &[super::guard::Reach] {
-        self.reach.get(b).map_or(&[], |d| d.as_slice())
+impl Default for BlockInput {
+    /// Empty, without a compatibility bound.
+    fn default() -> Self {
+        BlockInput {
+            x0: Vec::new(),
+            u_guess: Vec::new(),
+            estimate: Vec::new(),
+            eta: f64::INFINITY,
+            u_ref: Vec::new(),
+            reaches: Vec::new(),
+        }
     }
+}
+
+impl BlockInput {
+    /// A block at `x0` with guess `u_guess` and input reference `u_ref`.
+    pub fn at(x0: &[f64], u_guess: &[f64], u_ref: Vec<f64>) -> BlockInput {
+        BlockInput {
+            x0: x0.to_vec(),
+            u_guess: u_guess.to_vec(),
+            u_ref,
+            ..BlockInput::default()
+        }
+    }
+}
+
+/// What changes from one step to the next: each block's part, and what
+/// blocks share.
+#[derive(Clone, Debug, Default)]
+pub struct StepInput {
+    /// Each block's part, in block order.
+    pub blocks: Vec<BlockInput>,
+    /// Trajectories x(0..=Tp) referred to by `Other::Target`.
+    pub targets: Vec<Vec<f64>>,
+    /// Bound of each terminal group.
+    pub beta: Vec<f64>,
 }

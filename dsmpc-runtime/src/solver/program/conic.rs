@@ -4,92 +4,11 @@
 //! distance from the origin (its stopping tests are relative to the size of
 //! the data and of the cost, whose constant part is dropped).
 
+use crate::solver::settings::ConicSettings;
+use crate::solver::status::{ConicFailure, ConicStatus};
 use crate::sparse::{add_product, add_symmetric_product, add_transpose_product, Pattern, RowSubset};
-use crate::status::{ConicFailure, ConicStatus};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
-
-/// The Clarabel settings we choose; the rest are Clarabel's defaults,
-/// with presolve off (the pattern must stay fixed).
-#[derive(Clone, Debug, PartialEq)]
-pub struct ConicSettings {
-    /// Clarabel's interior-point iteration limit (default 100).
-    pub max_iter: u32,
-    /// Absolute duality gap tolerance (default 1e-8).
-    pub tol_gap_abs: f64,
-    /// Relative duality gap tolerance (default 1e-8).
-    pub tol_gap_rel: f64,
-    /// Feasibility tolerance (default 1e-8).
-    pub tol_feas: f64,
-    /// Iterative refinement of the KKT solves (default on; off at 1e-8 it stalls).
-    pub iterative_refinement: bool,
-    /// Clarabel's Ruiz equilibration of the data at setup (the other choice
-    /// is tried when a solve fails).
-    pub equilibrate: bool,
-    /// Leave the rows that cannot bind within the input box out of the
-    /// solve (`screen.rs`; exact: the optimum does not change).
-    pub screening: bool,
-}
-
-impl Default for ConicSettings {
-    /// Tight: Clarabel's default tolerances (1e-8) with iterative refinement.
-    fn default() -> Self {
-        ConicSettings {
-            max_iter: 100,
-            tol_gap_abs: 1e-8,
-            tol_gap_rel: 1e-8,
-            tol_feas: 1e-8,
-            iterative_refinement: true,
-            equilibrate: true,
-            screening: true,
-        }
-    }
-}
-
-impl ConicSettings {
-    /// Chosen by measurement (BENCHMARKS.md; tested): tolerances 1e-4
-    /// without iterative refinement. Converged on paper-3v and paper-3v-b
-    /// (Tp = 5) they change cost by < 0.01 %, min d by < 1e-4 and max r by
-    /// < 1e-3 against the tight run; a 100-agent swarm's closed loop keeps
-    /// min d, the smallest agent distance and max r to 1e-4. Refinement off at
-    /// 1e-8 stalls ("insufficient progress"). Equilibration stays on: off, a
-    /// swarm's solves are about 12 % faster and real-time iteration stays as
-    /// close to the tight run (tested), but converged paper-3v-b moves by
-    /// more (cost +0.08 %, three inexact solves).
-    pub fn fast() -> Self {
-        ConicSettings {
-            max_iter: 100,
-            tol_gap_abs: 1e-4,
-            tol_gap_rel: 1e-4,
-            tol_feas: 1e-4,
-            iterative_refinement: false,
-            equilibrate: true,
-            screening: true,
-        }
-    }
-}
-
-impl ConicSettings {
-    /// Checks every setting's range: tolerances in (0, 1), at least one iteration.
-    pub fn validate(&self) -> Result<(), crate::convex_iteration::SettingsError> {
-        use crate::convex_iteration::check;
-        let tolerance = |v: f64| v > 0.0 && v < 1.0;
-        check(
-            tolerance(self.tol_gap_abs),
-            "tol_gap_abs",
-            "in (0, 1)",
-            self.tol_gap_abs,
-        )?;
-        check(
-            tolerance(self.tol_gap_rel),
-            "tol_gap_rel",
-            "in (0, 1)",
-            self.tol_gap_rel,
-        )?;
-        check(tolerance(self.tol_feas), "tol_feas", "in (0, 1)", self.tol_feas)?;
-        check(self.max_iter >= 1, "max_iter", "at least 1", f64::from(self.max_iter))
-    }
-}
 
 /// Clarabel with the fixed parts of a program: P, the pattern of A, the cones.
 pub struct Conic {

@@ -35,6 +35,7 @@
 pub mod bounds;
 pub mod compatibility;
 mod conic;
+pub mod continuation;
 pub mod cost;
 mod curvature;
 mod dynamics;
@@ -43,16 +44,18 @@ mod layout;
 pub mod lookahead;
 pub mod safety;
 mod screen;
-mod spec;
+pub mod spec;
 pub mod terminal;
 #[cfg(test)]
 mod tests;
+pub mod work;
 
-pub use conic::ConicSettings;
-pub use spec::{Block, CostEdge, Other, ProgramSpec, SafetyForm, StepInput, TerminalGroup};
+pub use spec::{Block, BlockInput, CostEdge, Other, ProgramSpec, SafetyForm, StepInput, TerminalGroup};
+pub use work::AVOIDANCE_WEIGHT;
 
+use crate::solver::settings::ConicSettings;
+use crate::solver::status::{ConicStatus, Group};
 use crate::sparse::{add_symmetric_product, add_transpose_product, Pattern, Slot};
-use crate::status::{ConicStatus, Group};
 use bounds::{InputBounds, StateBounds};
 use clarabel::solver::SupportedConeT;
 use compatibility::Compatibility;
@@ -64,33 +67,7 @@ use lookahead::Lookahead;
 use safety::Safety;
 use screen::Screen;
 use terminal::Terminal;
-
-/// Cost per unit of the largest violation of an avoidance barrier's safety
-/// rows. Measured on battery seeds 1-40: 1e2 lets agents close in until
-/// their guards fail (25 infeasible runs), 1e4 and 1e6 give 14 each. (A
-/// quadratic cost instead made Clarabel report numerical errors on 19 of
-/// them; one slack per row gave 22 infeasible runs.)
-pub const AVOIDANCE_WEIGHT: f64 = 1e4;
-
-/// Large enough to switch a row off without making the problem badly scaled.
-pub const RELAXED: f64 = 1e4;
-
-/// Buffers the assembly reuses, so that an iteration does not allocate.
-#[derive(Default)]
-pub struct Work {
-    fx: Vec<f64>,
-    am: Vec<f64>,
-    bm: Vec<f64>,
-    gx: Vec<f64>,
-    gu: Vec<f64>,
-    params: Vec<f64>,
-    chain: crate::moving_chain::Buffers,
-    /// A terminal group's columns at the linearisation point.
-    wbar: Vec<f64>,
-    /// The Lagrangian's gradient without the dynamics' terms (`Program::kkt`).
-    gradient: Vec<f64>,
-    lookahead: lookahead::Buffers,
-}
+use work::Work;
 
 /// The rows of one block, family by family.
 struct BlockRows {
@@ -316,7 +293,7 @@ impl Program {
                 .assemble(&mut out, &blk.agent, bi, xb, input, &mut self.work);
             rows.inputs.assemble(&mut out, &blk.agent, ub, radius[bi]);
             if let Some(c) = &rows.compatibility {
-                c.assemble(&mut out, input.eta[bi], &input.estimates[bi]);
+                c.assemble(&mut out, input.blocks[bi].eta, &input.blocks[bi].estimate);
             }
             if let Some(l) = &rows.lookahead {
                 let a = &blk.agent;

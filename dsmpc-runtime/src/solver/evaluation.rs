@@ -2,9 +2,10 @@
 //! family, on the states the vehicles would really reach.
 
 use crate::moving_chain::Buffers;
-use crate::program::{bounds, compatibility, cost, guard, safety, terminal};
-use crate::program::{ProgramSpec, StepInput, AVOIDANCE_WEIGHT};
-use crate::status::Group;
+use crate::solver::program::{bounds, compatibility, cost, safety, terminal};
+use crate::solver::program::{ProgramSpec, StepInput, AVOIDANCE_WEIGHT};
+use crate::solver::reach;
+use crate::solver::status::Group;
 
 /// Cost and constraint values of one rollout.
 pub struct Evaluation {
@@ -66,7 +67,7 @@ pub fn evaluate(
         // Hard rows (obstacles) and soft ones (avoidance, `program/mod.rs`).
         let (hard, soft) = safety::margins(blk, tp, &u[bi], &x[bi], input, work);
         cost += AVOIDANCE_WEIGHT * (-soft).max(0.0);
-        let guard = guard::smallest_margin(a, tp, &x[bi], &input.targets, input.reaches(bi), work);
+        let guard = reach::smallest_margin(a, tp, &x[bi], &input.targets, &input.blocks[bi].reaches, work);
         guard_margin = guard_margin.min(guard);
         safety = safety.max(-hard);
         guard_violation = guard_violation.max(-guard);

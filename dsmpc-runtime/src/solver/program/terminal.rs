@@ -7,8 +7,8 @@
 use super::cost::other_state;
 use super::layout::{Columns, Rows, Sink};
 use super::spec::{Other, ProgramSpec, StepInput, TerminalGroup};
-use super::Work;
-use super::RELAXED;
+use super::work::Work;
+use super::work::RELAXED;
 use crate::sparse::Slot;
 use nalgebra::{DMatrix, DVector};
 

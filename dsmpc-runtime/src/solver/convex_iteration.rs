@@ -6,211 +6,16 @@
 //! constraints are checked on states the vehicles would really reach.
 
 use crate::declarations::Structure;
-use crate::evaluation::{evaluate, Evaluation};
-use crate::fallback::safest_input;
 use crate::moving_chain::Buffers;
-use crate::program::lookahead::{LOOKAHEAD_WEIGHT, SEGMENTS};
-use crate::program::terminal;
-use crate::program::{ConicSettings, Program, ProgramSpec, SafetyForm, StepInput};
-use crate::status::{ConicStatus, Failure, Group, SolveStatus, StageZeroFinding};
+use crate::solver::diagnosis::{blocked_by_dhcbf, classify, diagnose};
+use crate::solver::evaluation::{evaluate, Evaluation};
+use crate::solver::program::continuation::{BLOCKS, LOOKAHEAD_WEIGHT};
+use crate::solver::program::terminal;
+use crate::solver::program::{Block, Program, ProgramSpec, SafetyForm, StepInput};
+use crate::solver::settings::{IterationSettings, DECAY_RELAXATIONS};
+use crate::solver::solution::Solution;
+use crate::solver::status::{ConicStatus, Failure, SolveStatus};
 use std::time::Instant;
-
-/// Whether a solve ended without a plan because of the DHCBF rows.
-fn blocked_by_dhcbf(status: &SolveStatus) -> bool {
-    let dhcbf = Some(Group::Safety(SafetyForm::Dhcbf));
-    match status {
-        SolveStatus::Infeasible { group, .. } => *group == dhcbf,
-        SolveStatus::Violated { group, .. } | SolveStatus::IterationLimit { group, .. } => Some(*group) == dhcbf,
-        _ => false,
-    }
-}
-
-/// Settings of the convex iteration.
-#[derive(Clone, Debug, PartialEq)]
-pub struct IterationSettings {
-    /// Maximum number of convex solves per program and step (default 30).
-    pub max_iterations: usize,
-    /// Converged when the accepted input step is below this, infinity norm (default 1e-6).
-    pub step_tolerance: f64,
-    /// A constraint violated by at most this on the rollout counts as met (default 1e-6).
-    pub feasibility_tolerance: f64,
-    /// Penalty weight of constraint violations in the merit function (default 1e5).
-    pub merit_penalty: f64,
-    /// Real-time iteration: one convex solve per step, as acados' RTI (default off).
-    pub real_time: bool,
-    /// Stop when an accepted iterate meets the KKT conditions of the
-    /// nonlinear program to this tolerance (stationarity and
-    /// complementarity with the last solve's inequality multipliers and the
-    /// dynamics' adjoints at the iterate, relative; the rollout feasible to
-    /// `feasibility_tolerance`), without a confirming solve (default 3e-5,
-    /// measured: the largest at which Table 1's verdicts and shown costs
-    /// hold to 0.01 %; 0: off, stop only on a step below `step_tolerance`).
-    pub kkt_tolerance: f64,
-    /// Decay-rate relaxation of the DHCBF (default off: the paper's method).
-    /// When no plan meets the obstacle barriers' rows, the top level of
-    /// their psi chains decays faster, phi_m -> phi_m + (1 - phi_m) s for s
-    /// in [`DECAY_RELAXATIONS`], the first that gives a plan is kept: h >= 0
-    /// still holds along the plan (`Program::relax_decay`), the decay rate
-    /// the paper's DHCBF promises does not.
-    pub decay_relaxation: bool,
-    /// The dynamics' curvature in the conic program's Hessian (default on;
-    /// off: the cost's Hessian alone, a Gauss-Newton iteration; see
-    /// `program/curvature.rs`). Not with real-time iteration: its one solve
-    /// would take the previous step's multipliers, and measured on
-    /// paper-3v-b (`--rti --fast`) that moves its closed-loop cost from
-    /// 0.17 % to 0.47 % above the converged run's.
-    pub curvature: bool,
-    /// Steps of the look-ahead beyond the horizon (default 0: none, the
-    /// paper's method; else at least [`SEGMENTS`]): soft rows that
-    /// prefer plans from whose end the obstacles can still be avoided
-    /// (`program/lookahead.rs`). They change which plan is chosen, never
-    /// whether one exists, and leave every hard row as it is.
-    pub lookahead: usize,
-    /// The conic solver's settings.
-    pub conic: ConicSettings,
-}
-
-impl Default for IterationSettings {
-    fn default() -> Self {
-        IterationSettings {
-            max_iterations: 30,
-            step_tolerance: 1e-6,
-            feasibility_tolerance: 1e-6,
-            merit_penalty: 1e5,
-            real_time: false,
-            kkt_tolerance: 3e-5,
-            decay_relaxation: false,
-            curvature: true,
-            lookahead: 0,
-            conic: ConicSettings::default(),
-        }
-    }
-}
-
-impl IterationSettings {
-    /// The measured fast settings: Clarabel's ([`ConicSettings::fast`],
-    /// tolerances 1e-4) and a KKT test no tighter than those solves can
-    /// certify (1e-4: with the default 3e-5, paper-3v's converged `--fast`
-    /// step needed 1.74 solves, median 2, for a closed-loop cost 3.4e-5
-    /// lower; with 1e-4, 1.37, median 1; BENCHMARKS.md).
-    pub fn fast() -> Self {
-        IterationSettings {
-            kkt_tolerance: 1e-4,
-            conic: ConicSettings::fast(),
-            ..IterationSettings::default()
-        }
-    }
-}
-
-/// The relaxations s of the top decay tried in turn (`IterationSettings::decay_relaxation`).
-pub const DECAY_RELAXATIONS: [f64; 3] = [0.25, 0.5, 1.0];
-
-/// A setting out of its range: which, and what it must be.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("{setting}: must be {must}, found {found}")]
-pub struct SettingsError {
-    /// The setting's name.
-    pub setting: &'static str,
-    /// Its range.
-    pub must: &'static str,
-    /// The value given.
-    pub found: f64,
-}
-
-/// `Err` naming `setting` unless `ok`.
-pub(crate) fn check(ok: bool, setting: &'static str, must: &'static str, found: f64) -> Result<(), SettingsError> {
-    match ok {
-        true => Ok(()),
-        false => Err(SettingsError { setting, must, found }),
-    }
-}
-
-impl IterationSettings {
-    /// Checks every setting's range, the conic solver's included.
-    pub fn validate(&self) -> Result<(), SettingsError> {
-        let positive = |v: f64| v.is_finite() && v > 0.0;
-        check(
-            self.max_iterations >= 1,
-            "max_iterations",
-            "at least 1",
-            self.max_iterations as f64,
-        )?;
-        check(
-            positive(self.step_tolerance),
-            "step_tolerance",
-            "positive",
-            self.step_tolerance,
-        )?;
-        let tol = self.feasibility_tolerance;
-        check(positive(tol), "feasibility_tolerance", "positive", tol)?;
-        check(
-            positive(self.merit_penalty),
-            "merit_penalty",
-            "positive",
-            self.merit_penalty,
-        )?;
-        check(
-            self.lookahead == 0 || self.lookahead >= SEGMENTS,
-            "lookahead",
-            "0 or at least 6 steps",
-            self.lookahead as f64,
-        )?;
-        self.conic.validate()
-    }
-}
-
-/// The result of one solve, per block.
-#[derive(Clone, Debug)]
-pub struct Solution {
-    /// u(0..Tp-1), flattened.
-    pub u: Vec<Vec<f64>>,
-    /// x(0..=Tp) of the rollout through the true model, flattened.
-    pub x: Vec<Vec<f64>>,
-    /// Terminal value sum_e v(...) of each terminal group.
-    pub terminal: Vec<f64>,
-    /// How the solve ended.
-    pub status: SolveStatus,
-    /// Convex solves used.
-    pub solves: usize,
-    /// Wall time inside the conic solver (s).
-    pub solver_seconds: f64,
-    /// Wall time spent assembling the conic programs (s).
-    pub assembly_seconds: f64,
-    /// Wall time of each conic solve (s), for benchmarks.
-    pub solve_seconds: Vec<f64>,
-    /// The decay relaxation s the plan needed (0: none; `IterationSettings::decay_relaxation`).
-    pub decay_relaxation: f64,
-    /// Clarabel's interior-point iterations, summed over the conic solves.
-    pub ipm_iterations: usize,
-    /// Clarabel setups: when the rows left out of the solves change (the
-    /// first step's, retries).
-    pub setups: usize,
-    /// Smallest safety value (psi_m or h) over the horizon, per block (infinite without barriers).
-    pub safety_margin: Vec<f64>,
-    /// Smallest eta - ||x(k) - x^a(k)||_Q, per block (infinite if inactive).
-    pub compat_margin: Vec<f64>,
-}
-
-impl Default for Solution {
-    /// Empty, before any solve: what [`ConvexIteration::solve_into`] fills.
-    fn default() -> Self {
-        Solution {
-            u: Vec::new(),
-            x: Vec::new(),
-            terminal: Vec::new(),
-            status: SolveStatus::Failed(Failure::NotSolved),
-            solves: 0,
-            solver_seconds: 0.0,
-            assembly_seconds: 0.0,
-            solve_seconds: Vec::new(),
-            decay_relaxation: 0.0,
-            ipm_iterations: 0,
-            setups: 0,
-            safety_margin: Vec::new(),
-            compat_margin: Vec::new(),
-        }
-    }
-}
 
 /// The iterates of a solve and their evaluations, kept from one step to the
 /// next so that a solve after the first allocates nothing of its own.
@@ -282,7 +87,7 @@ impl ConvexIteration {
                     SafetyForm::Distance => false,
                 })
         });
-        let width = |b: &crate::program::Block| {
+        let width = |b: &Block| {
             (b.agent.u_max.iter().zip(&b.agent.u_min))
                 .map(|(h, l)| h - l)
                 .fold(0.0, f64::max)
@@ -377,8 +182,9 @@ impl ConvexIteration {
     /// the iteration's own: after the first step nothing here allocates but
     /// Clarabel, once per conic solve (`tests/tests/step_allocations.rs`).
     pub fn solve_into(&mut self, input: &StepInput, out: &mut Solution) {
-        let finite = |v: &Vec<Vec<f64>>| v.iter().flatten().all(|x| x.is_finite());
-        if !(finite(&input.x0) && finite(&input.targets) && finite(&input.estimates) && finite(&input.u_guess)) {
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        let given = (input.blocks.iter()).all(|b| finite(&b.x0) && finite(&b.estimate) && finite(&b.u_guess));
+        if !(given && input.targets.iter().all(|t| finite(t))) {
             *out = self.failure(input, SolveStatus::Failed(Failure::NonFiniteData));
             return;
         }
@@ -432,7 +238,12 @@ impl ConvexIteration {
                 // Hard avoidance rows first; soft ones if that fails (`program/`).
                 ConicStatus::Infeasible | ConicStatus::Failed(_) if self.program.soften_avoidance(true) => continue,
                 ConicStatus::Infeasible => {
-                    failure = Some(self.diagnose(&it, input));
+                    failure = Some(diagnose(
+                        &mut self.program,
+                        (&it.ubar, &it.xbar, &it.wbar),
+                        input,
+                        &self.full,
+                    ));
                     break;
                 }
                 ConicStatus::IterationLimit => {
@@ -450,7 +261,8 @@ impl ConvexIteration {
         }
         self.work = work;
         let p = &progress;
-        out.status = failure.unwrap_or_else(|| self.classify(&it.current, p.converged, p.last_step, p.solves));
+        out.status =
+            failure.unwrap_or_else(|| classify(&self.settings, &it.current, p.converged, p.last_step, p.solves));
         out.u.clone_from(&it.ubar);
         out.x.clone_from(&it.xbar);
         out.terminal.clone_from(&it.current.terminal);
@@ -478,17 +290,17 @@ impl ConvexIteration {
             v.resize_with(nb, Vec::new);
         }
         for b in 0..nb {
-            self.clamp_into(b, &input.u_guess[b], &mut it.ubar[b]);
+            self.clamp_into(b, &input.blocks[b].u_guess, &mut it.ubar[b]);
             // The previous step's look-ahead inputs (zero at first) start
             // this one's, and its first phase the guess's last stage: a
             // shifted plan whose look-ahead held meets the rows with it.
             it.wbar[b].resize(self.program.lookahead_columns(b).len(), 0.0);
-            let nu = it.wbar[b].len() / crate::program::lookahead::BLOCKS;
+            let nu = it.wbar[b].len() / BLOCKS;
             if nu > 0 {
                 let last = it.ubar[b].len() - nu;
                 it.ubar[b][last..].copy_from_slice(&it.wbar[b][..nu]);
             }
-            self.rollout_into(b, &input.x0[b], &it.ubar[b], &mut it.xbar[b]);
+            self.rollout_into(b, &input.blocks[b].x0, &it.ubar[b], &mut it.xbar[b]);
         }
         self.program.soften_avoidance(false);
         evaluate(&self.program.spec, work, &it.ubar, &it.xbar, input, &mut it.current);
@@ -546,7 +358,7 @@ impl ConvexIteration {
     fn line_search(&mut self, it: &mut Iterates, work: &mut Buffers, input: &StepInput, p: &mut Progress) -> bool {
         for b in 0..self.program.spec.blocks.len() {
             self.clamp_into(b, &it.z[self.program.input_columns(b)], &mut it.u_new[b]);
-            self.rollout_into(b, &input.x0[b], &it.u_new[b], &mut it.x_new[b]);
+            self.rollout_into(b, &input.blocks[b].x0, &it.u_new[b], &mut it.x_new[b]);
             self.clamp_into(b, &it.z[self.program.lookahead_columns(b)], &mut it.w_new[b]);
         }
         evaluate(&self.program.spec, work, &it.u_new, &it.x_new, input, &mut it.candidate);
@@ -596,101 +408,15 @@ impl ConvexIteration {
     pub fn failure(&self, input: &StepInput, status: SolveStatus) -> Solution {
         let nb = self.program.spec.blocks.len();
         Solution {
-            u: input.u_guess.clone(),
+            u: input.blocks.iter().map(|b| b.u_guess.clone()).collect(),
             x: (0..nb)
-                .map(|b| self.rollout(b, &input.x0[b], &input.u_guess[b]))
+                .map(|b| self.rollout(b, &input.blocks[b].x0, &input.blocks[b].u_guess))
                 .collect(),
             terminal: vec![f64::NAN; self.program.spec.terminal.len()],
             status,
-            solves: 0,
-            solver_seconds: 0.0,
-            assembly_seconds: 0.0,
-            solve_seconds: Vec::new(),
-            decay_relaxation: 0.0,
-            ipm_iterations: 0,
-            setups: 0,
             safety_margin: vec![f64::NAN; nb],
             compat_margin: vec![f64::NAN; nb],
-        }
-    }
-
-    fn classify(&self, e: &Evaluation, converged: bool, step: f64, solves: usize) -> SolveStatus {
-        let tol = self.settings.feasibility_tolerance;
-        let (group, by) = match e.worst() {
-            // The guard is what makes avoidance a guarantee: no tolerance.
-            (_, by) if e.guard < 0.0 && by <= 100.0 * tol => (Group::Guard, -e.guard),
-            worst => worst,
-        };
-        if by > 100.0 * tol || e.guard < 0.0 {
-            return if converged || solves < self.settings.max_iterations {
-                SolveStatus::Violated { group, by }
-            } else {
-                SolveStatus::IterationLimit { group, by }
-            };
-        }
-        if by > tol {
-            return SolveStatus::InexactlyFeasible { group, by };
-        }
-        if !converged {
-            return SolveStatus::NotConverged { solves, step };
-        }
-        SolveStatus::Solved
-    }
-
-    /// The constraint group that makes the linearised program infeasible
-    /// (the first whose relaxation restores feasibility), with what the
-    /// stage-zero test finds for safety groups.
-    fn diagnose(&mut self, it: &Iterates, input: &StepInput) -> SolveStatus {
-        let safety = self.program.spec.blocks[0].safety;
-        let mut z = vec![0.0; self.program.n()];
-        for group in [
-            Group::Compatibility,
-            Group::Terminal,
-            Group::Safety(safety),
-            Group::Guard,
-            Group::StateBounds,
-        ] {
-            self.program.assemble(&it.ubar, &it.xbar, &it.wbar, input, &self.full);
-            let saved = self.program.relax(group);
-            let status = self.program.solve(&mut z);
-            self.program.restore(saved);
-            if status == ConicStatus::Solved {
-                let stage_zero = if matches!(group, Group::Guard | Group::Safety(SafetyForm::Dhcbf)) {
-                    self.stage_zero(input, group)
-                } else {
-                    StageZeroFinding::NotTested
-                };
-                return SolveStatus::Infeasible {
-                    group: Some(group),
-                    stage_zero,
-                };
-            }
-        }
-        SolveStatus::Infeasible {
-            group: None,
-            stage_zero: StageZeroFinding::NotTested,
-        }
-    }
-
-    /// Whether some admissible input meets psi_m(x(0), u) >= 0 for every
-    /// barrier of every block: if not, no horizon helps (the paper's Assumption
-    /// `asp1` fails at this state).
-    fn stage_zero(&self, input: &StepInput, group: Group) -> StageZeroFinding {
-        let tp = self.program.spec.tp;
-        let worst = (0..self.program.spec.blocks.len())
-            .map(|b| {
-                let a = &self.program.spec.blocks[b].agent;
-                safest_input(a, &input.x0[b], &input.targets, input.reaches(b), tp, None).1
-            })
-            .min_by(|a, b| a.margin().total_cmp(&b.margin()));
-        match worst {
-            Some(s) if !s.is_safe() => StageZeroFinding::NoSafeInput {
-                psi: s.psi,
-                hard: s.hard,
-            },
-            Some(_) if group == Group::Guard => StageZeroFinding::GuardsAloneFeasible,
-            Some(s) => StageZeroFinding::LaterStages { psi: s.psi },
-            None => StageZeroFinding::NotTested,
+            ..Solution::default()
         }
     }
 }

@@ -9,9 +9,9 @@
 //! the DHCBF condition psi_m(x, u) >= 0 that keeps the safe set invariant.
 //! When no input meets both, keeping out of collision now comes first.
 
-use crate::guard::Reach;
 use crate::moving_chain::Buffers;
 use crate::problem::Agent;
+use crate::solver::reach::Reach;
 
 /// The margins of one input at one state.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -60,7 +60,7 @@ pub fn stage_zero(a: &Agent, x: &[f64], u: &[f64], targets: &[Vec<f64>], reaches
         .map(|k| (a.x_max[k] - next[k]).min(next[k] - a.x_min[k]))
         .fold(f64::INFINITY, f64::min);
     let buffers = &mut Buffers::default();
-    hard = hard.min(crate::guard::smallest_margin(
+    hard = hard.min(crate::solver::reach::smallest_margin(
         a,
         steps.min(tp),
         &held,

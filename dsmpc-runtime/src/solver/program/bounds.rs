@@ -71,9 +71,9 @@ impl StateBounds {
         self.rows.clone()
     }
 
-    /// Switches the rows off (`super::RELAXED` added to their bounds).
+    /// Switches the rows off (`super::work::RELAXED` added to their bounds).
     pub fn relax(&self, b: &mut [f64]) {
-        b[self.rows.clone()].iter_mut().for_each(|v| *v += super::RELAXED);
+        b[self.rows.clone()].iter_mut().for_each(|v| *v += super::work::RELAXED);
     }
 }
 

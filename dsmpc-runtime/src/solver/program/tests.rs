@@ -93,14 +93,9 @@ fn program(agent: Agent, target: bool, terminal: bool) -> Program {
 /// trajectory standing at `target` and terminal bounds `beta`.
 fn step_input(x0: f64, target: f64, beta: Vec<f64>) -> StepInput {
     StepInput {
-        x0: vec![vec![x0]],
-        u_guess: vec![vec![0.0]],
+        blocks: vec![BlockInput::at(&[x0], &[0.0], vec![0.0])],
         targets: vec![vec![target, target]],
-        estimates: vec![Vec::new()],
-        eta: vec![f64::INFINITY],
-        u_ref: vec![vec![0.0]],
         beta,
-        reach: Vec::new(),
     }
 }
 
@@ -179,12 +174,13 @@ fn a_terminal_bound_out_of_reach_is_infeasible() {
 
 #[test]
 fn the_convex_iteration_solves_an_affine_program_in_one_solve() {
-    use crate::convex_iteration::{ConvexIteration, IterationSettings};
+    use crate::solver::convex_iteration::ConvexIteration;
+    use crate::solver::settings::IterationSettings;
     let spec = program(agent(10.0, Vec::new()), true, false).spec;
     let mut iteration = ConvexIteration::new(spec, IterationSettings::default());
     let input = step_input(0.0, 1.0, Vec::new());
     let solution = iteration.solve(&input);
-    assert_eq!(solution.status, crate::status::SolveStatus::Solved);
+    assert_eq!(solution.status, crate::solver::status::SolveStatus::Solved);
     assert_eq!(solution.solves, 1, "one linearisation is exact");
     assert_relative_eq!(solution.u[0][0], 0.5, epsilon = 1e-7);
     assert_relative_eq!(solution.x[0][1], 0.5, epsilon = 1e-7);
@@ -192,7 +188,7 @@ fn the_convex_iteration_solves_an_affine_program_in_one_solve() {
 
 #[test]
 fn settings_out_of_range_are_named() {
-    use crate::convex_iteration::IterationSettings;
+    use crate::solver::settings::IterationSettings;
     assert_eq!(IterationSettings::default().validate(), Ok(()));
     let mut s = IterationSettings::default();
     s.conic.tol_feas = -1.0;
@@ -303,7 +299,7 @@ fn bounded_bend() -> Agent {
 fn the_lookahead_rows_are_the_linearised_continuation() {
     // One step per segment: each row constrains a known step. bend is
     // nonlinear, so the sensitivities through the continuation matter.
-    let steps = lookahead::SEGMENTS;
+    let steps = continuation::SEGMENTS;
     let spec = ProgramSpec {
         tp: 2,
         blocks: vec![Block {
@@ -316,8 +312,7 @@ fn the_lookahead_rows_are_the_linearised_continuation() {
     };
     let mut p = Program::new(spec, ConicSettings::default(), true, steps);
     let input = StepInput {
-        u_guess: vec![vec![0.0; 2]],
-        u_ref: vec![vec![0.0; 2]],
+        blocks: vec![BlockInput::at(&[0.9], &[0.0; 2], vec![0.0; 2])],
         targets: vec![vec![0.0; 3]],
         ..step_input(0.9, 0.0, Vec::new())
     };
@@ -337,7 +332,7 @@ fn the_lookahead_rows_are_the_linearised_continuation() {
     // The rows' values: per segment c, psi_1 at continuation step c - 1
     // and the bounds 3 - x, x + 3 after step c.
     let values = |x_end: f64, w: &[f64]| -> Vec<f64> {
-        let inputs: Vec<f64> = (0..steps).map(|t| w[t * lookahead::BLOCKS / steps]).collect();
+        let inputs: Vec<f64> = (0..steps).map(|t| w[t * continuation::BLOCKS / steps]).collect();
         let x = rollout(x_end, &inputs);
         let mut out = Vec::new();
         for c in 1..=steps {
@@ -393,7 +388,7 @@ fn the_lookahead_rows_are_the_linearised_continuation() {
         for (r, (a, b)) in slope.iter().zip(&fd).enumerate() {
             assert_relative_eq!(*a, *b, epsilon = 1e-6, max_relative = 1e-6);
             // Segment c's rows end at step c - 1's input: later phases do not enter.
-            if j > 0 && j - 1 > (r / 3) * lookahead::BLOCKS / steps {
+            if j > 0 && j - 1 > (r / 3) * continuation::BLOCKS / steps {
                 assert_eq!(*a, 0.0, "row {r} does not see phase {}", j - 1);
             }
         }
@@ -488,12 +483,12 @@ fn assemble_screened(p: &mut Program, x0: &[f64], eta: f64) -> StepInput {
         x.extend(next);
     }
     let input = StepInput {
-        x0: vec![x0.to_vec()],
-        u_guess: vec![vec![0.5; tp]],
-        u_ref: vec![vec![0.0; tp]],
+        blocks: vec![BlockInput {
+            estimate: x.clone(),
+            eta,
+            ..BlockInput::at(x0, &[0.5; 4], vec![0.0; tp])
+        }],
         targets: vec![vec![2.5; (tp + 1) * nx]],
-        estimates: vec![x.clone()],
-        eta: vec![eta],
         ..step_input(0.0, 2.5, Vec::new())
     };
     p.assemble(&[vec![0.5; tp]], &[x], &[Vec::new()], &input, &[4.0]);

@@ -42,10 +42,10 @@ impl Columns {
             .collect();
         let mut first_w = Vec::new();
         for b in &spec.blocks {
-            let applies = super::lookahead::applies(b, lookahead);
+            let applies = super::continuation::applies(b, lookahead);
             first_w.push(applies.then_some(n));
             if applies {
-                n += super::lookahead::BLOCKS * b.agent.nu() + 1;
+                n += super::continuation::BLOCKS * b.agent.nu() + 1;
             }
         }
         Columns {
@@ -61,7 +61,7 @@ impl Columns {
     /// The slack columns: rho, sigma and the look-ahead's tau.
     pub fn slacks<'a>(&'a self, spec: &'a ProgramSpec) -> impl Iterator<Item = usize> + 'a {
         let tau = (self.lookahead.iter().zip(&spec.blocks))
-            .filter_map(|(w, b)| w.map(|w| w + super::lookahead::BLOCKS * b.agent.nu()));
+            .filter_map(|(w, b)| w.map(|w| w + super::continuation::BLOCKS * b.agent.nu()));
         self.rho.iter().chain(&self.sigma).flatten().copied().chain(tau)
     }
 

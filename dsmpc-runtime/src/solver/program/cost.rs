@@ -4,8 +4,8 @@
 
 use super::layout::Columns;
 use super::spec::{Other, ProgramSpec, StepInput};
-use super::AVOIDANCE_WEIGHT;
-use crate::estimate::q_norm_of;
+use super::work::AVOIDANCE_WEIGHT;
+use crate::problem::q_norm_of;
 use crate::sparse::PatternBuilder;
 use clarabel::algebra::CscMatrix;
 use std::collections::BTreeMap;
@@ -90,7 +90,7 @@ pub fn linear(spec: &ProgramSpec, cols: &Columns, input: &StepInput, soft: bool,
     }
     for (w, blk) in cols.lookahead.iter().zip(&spec.blocks) {
         if let Some(w) = w {
-            q[w + super::lookahead::BLOCKS * blk.agent.nu()] = super::lookahead::LOOKAHEAD_WEIGHT;
+            q[w + super::continuation::BLOCKS * blk.agent.nu()] = super::continuation::LOOKAHEAD_WEIGHT;
         }
     }
     for (bi, blk) in spec.blocks.iter().enumerate() {
@@ -98,7 +98,7 @@ pub fn linear(spec: &ProgramSpec, cols: &Columns, input: &StepInput, soft: bool,
         let r = &blk.agent.r;
         for k in 0..tp {
             for i in 0..nu {
-                let v: f64 = (0..nu).map(|j| r[(i, j)] * input.u_ref[bi][k * nu + j]).sum();
+                let v: f64 = (0..nu).map(|j| r[(i, j)] * input.blocks[bi].u_ref[k * nu + j]).sum();
                 q[u0 + k * nu + i] -= 2.0 * v;
             }
         }
@@ -137,7 +137,7 @@ pub fn add_inputs(spec: &ProgramSpec, bi: usize, u: &[f64], input: &StepInput, t
     let blk = &spec.blocks[bi];
     let nu = blk.agent.nu();
     for k in 0..spec.tp {
-        let e = |i: usize| u[k * nu + i] - input.u_ref[bi][k * nu + i];
+        let e = |i: usize| u[k * nu + i] - input.blocks[bi].u_ref[k * nu + i];
         *total += q_norm_of(&blk.agent.r, e).powi(2);
     }
 }

@@ -7,7 +7,7 @@
 
 use super::layout::{Columns, Rows, Sink};
 use super::spec::{Block, SafetyForm, StepInput};
-use super::Work;
+use super::work::Work;
 use crate::moving_chain::{self, Buffers};
 use crate::sparse::Slot;
 
@@ -163,9 +163,9 @@ impl Safety {
         }
     }
 
-    /// Switches the rows off (`super::RELAXED` added to their bounds).
+    /// Switches the rows off (`super::work::RELAXED` added to their bounds).
     pub fn relax(&self, b: &mut [f64]) {
-        b[self.rows.clone()].iter_mut().for_each(|v| *v += super::RELAXED);
+        b[self.rows.clone()].iter_mut().for_each(|v| *v += super::work::RELAXED);
     }
 }
 

@@ -10,7 +10,7 @@
 //! input box) and asks, over each of [`SEGMENTS`] equal segments at the
 //! step where it is closest to failing, for the nearest obstacle's DHCBF
 //! condition psi_m >= 0 and every finite state bound, up to one slack
-//! tau >= 0 costed [`LOOKAHEAD_WEIGHT`] tau. Met, the shifted plan with the
+//! tau >= 0 costed `LOOKAHEAD_WEIGHT` tau (`continuation.rs`). Met, the shifted plan with the
 //! continuation's first input is a plan for the next step, so the guess
 //! starts there (`convex_iteration.rs`). The rows are soft: they never make
 //! a program infeasible, and the hard rows are untouched, so every
@@ -19,30 +19,10 @@
 //! through the model's Jacobians; the merit adds the same weight times its
 //! violation on the true rollout, checked at every step.
 
+use super::continuation::{BLOCKS, SEGMENTS};
 use super::layout::{Columns, Rows, Sink};
-use super::spec::Block;
 use crate::problem::Agent;
 use crate::sparse::Slot;
-
-/// Constant inputs of the continuation, in as many equal phases (a braking
-/// phase and a settling one need two; three leave room to turn).
-pub const BLOCKS: usize = 3;
-
-/// Segments of the continuation, each with its rows.
-pub const SEGMENTS: usize = 6;
-
-/// Cost per unit of the continuation's largest violation: the merit's
-/// default penalty on hard rows (`IterationSettings::merit_penalty`), so
-/// that the convex program and the merit weigh a unit of it as they weigh
-/// one of a hard row's. With it 10 of battery seeds 1-100 stop infeasible
-/// (avoidance margin 0.3, 20 steps; `lookahead_sweep_report`), 25 without
-/// the look-ahead.
-pub const LOOKAHEAD_WEIGHT: f64 = 1e5;
-
-/// Whether a block gets a look-ahead: it has obstacle barriers to look for.
-pub fn applies(blk: &Block, steps: usize) -> bool {
-    steps > 0 && blk.agent.barriers.iter().any(|b| b.neighbour.is_none())
-}
 
 /// What a row of the look-ahead asks over its segment.
 #[derive(Clone, Copy)]

@@ -2,7 +2,7 @@
 //! met, what the stage-zero test found, why a solver failed. Every outcome
 //! prints as one line (its `Display`), the text `metrics.json` carries.
 
-use crate::program::SafetyForm;
+use crate::solver::program::spec::SafetyForm;
 use std::fmt;
 
 /// The constraint groups of a program, for saying which one cannot be met.

@@ -5,7 +5,7 @@
 
 use super::layout::{Columns, Rows, Sink};
 use super::spec::Block;
-use super::Work;
+use super::work::Work;
 use crate::sparse::{Pattern, Slot};
 
 /// Jacobian entries of one stage: (index into the column-major Jacobian, slot).

@@ -4,8 +4,8 @@
 
 use super::layout::{Columns, Rows, Sink};
 use super::spec::StepInput;
-use super::RELAXED;
-use crate::estimate::q_norm_of;
+use super::work::RELAXED;
+use crate::problem::q_norm_of;
 use crate::problem::{Agent, Problem};
 use crate::sparse::Slot;
 use nalgebra::DMatrix;
@@ -88,10 +88,10 @@ impl Compatibility {
 pub fn margin(a: &Agent, tp: usize, x: &[f64], input: &StepInput, bi: usize) -> f64 {
     let nx = a.nx();
     let mut slack = f64::INFINITY;
-    if input.eta[bi].is_finite() {
+    if input.blocks[bi].eta.is_finite() {
         for k in 1..tp {
-            let e = |i: usize| x[k * nx + i] - input.estimates[bi][k * nx + i];
-            slack = slack.min(input.eta[bi] - q_norm_of(&a.q, e));
+            let e = |i: usize| x[k * nx + i] - input.blocks[bi].estimate[k * nx + i];
+            slack = slack.min(input.blocks[bi].eta - q_norm_of(&a.q, e));
         }
     }
     slack
