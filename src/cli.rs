@@ -32,7 +32,7 @@ pub struct SolverArgs {
     /// while the rollout violates a constraint).
     #[arg(long)]
     pub rti: bool,
-    /// The measured fast solver settings (Clarabel's tolerances 1e-4, no
+    /// The fast solver settings (Clarabel's tolerances 1e-4, no
     /// iterative refinement; the KKT stop at 1e-4).
     #[arg(long)]
     pub fast: bool,
@@ -51,7 +51,8 @@ pub struct SolverArgs {
     #[arg(long)]
     pub no_curvature: bool,
     /// Turn Clarabel's equilibration off (faster on swarms; a failing solve
-    /// is retried equilibrated; see BENCHMARKS.md for its closed-loop effect).
+    /// is retried equilibrated; `docs/results.md#settings-effect` has its
+    /// closed-loop effect).
     #[arg(long)]
     pub no_equilibration: bool,
     /// Keep every row in the conic solves (by default rows that cannot bind

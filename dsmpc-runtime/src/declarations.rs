@@ -90,7 +90,7 @@ pub trait VehicleModel: Send + Sync {
 /// A barrier h(x, p) >= 0 of relative degree m, declared with `#[barrier]`.
 ///
 /// `mp` are the model's parameters, `p` the barrier's, `phi[l - 1]` the
-/// class-K gain of level l of the psi chain (eq. `psi`).
+/// class-K gain of level l of the psi chain (`docs/method.md#psi-chain`).
 #[allow(clippy::too_many_arguments)]
 pub trait SafetyBarrier: Send + Sync {
     /// Name of the declaring module.

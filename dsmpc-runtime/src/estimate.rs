@@ -2,8 +2,8 @@
 //!
 //! x_i^a(k|t+1) is the rollout of u^a(k|t+1) = u*(k+1|t) (k < Tp-1) followed by
 //! the consensus input tau = sat_U(-K sum_j w_ij y_ij) at the predicted
-//! terminal states (eqs. `estimatedu_revised`, `unp_revised`,
-//! `nominalu_revised`, `estimatedstate_revised`). Virtual leaders' estimates
+//! terminal states (`docs/method.md#estimates`,
+//! `docs/method.md#consensus-input`). Virtual leaders' estimates
 //! are their reference trajectories.
 
 use crate::problem::{Agent, Problem};
@@ -90,7 +90,7 @@ fn rollout(a: &Agent, x0: &[f64], inputs: &[f64]) -> Vec<f64> {
 }
 
 /// The consensus protocol u~_i = sat_U(-K sum_j w_ij (x_i - x_j - d_ij)) of
-/// eq. `nominalu_revised`, for given states of agent i and its neighbours.
+/// The consensus input (`docs/method.md#consensus-input`) for given states of agent i and its neighbours.
 pub fn consensus(problem: &Problem, i: usize, x_i: &[f64], neighbours: &[Vec<f64>]) -> Vec<f64> {
     let a = &problem.agents[i];
     let nx = a.nx();

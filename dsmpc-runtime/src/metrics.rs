@@ -1,5 +1,5 @@
 //! Table 1's columns, computed from the true simulated trajectories
-//! (definitions in `docs/paper-scenarios.md`).
+//! (definitions in `docs/reference/metrics.md`).
 
 use crate::problem::q_norm;
 use crate::problem::{Node, Problem};

@@ -3,7 +3,7 @@
 //! The generated psi_m(x(k), u(k)) holds the barrier's parameters fixed over
 //! the m steps the chain looks ahead, so an avoidance barrier would see the
 //! other agent standing still at its stage-k estimate. Along a predicted
-//! trajectory eq. `psi` unrolls to
+//! trajectory the psi chain (`docs/method.md#psi-chain`) unrolls to
 //!
 //!   psi_m(k) = sum_l c_l h(x(k+l)),   sum_l c_l z^l = prod_l (z - (1 - phi_l)),
 //!

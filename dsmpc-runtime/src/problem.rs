@@ -62,9 +62,9 @@ impl std::ops::Deref for Weight {
 pub struct Tuning {
     /// Prediction horizon Tp (steps).
     pub tp: usize,
-    /// Compatibility gain gamma in [0, 1) (eq. `compatibility`).
+    /// Compatibility gain gamma in [0, 1) (`docs/method.md#compatibility`).
     pub gamma: f64,
-    /// DCLF decay lambda in (0, 1] (eq. `vrho`).
+    /// DCLF decay lambda in (0, 1] (`docs/method.md#terminal-dclf`).
     pub lambda: f64,
 }
 
@@ -79,7 +79,7 @@ pub struct BarrierUse {
     pub params: Vec<f64>,
     /// phi_1..phi_m.
     pub phi: Vec<f64>,
-    /// Inter-agent avoidance (the paper's Remark after eq. `nominalu_revised`):
+    /// Inter-agent avoidance (`docs/method.md#inter-agent-avoidance`):
     /// the other agent, whose position fills the first parameters at every
     /// stage (its estimate in DSMPC, its state in a run); the last parameter
     /// is the distance the plans keep, the avoidance margin included (the
@@ -147,7 +147,7 @@ pub struct Agent {
     pub q: Weight,
     /// Input weight R.
     pub r: Weight,
-    /// Consensus gain K (nu x nx) of eq. `nominalu_revised`.
+    /// Consensus gain K (nu x nx) (`docs/method.md#consensus-input`).
     pub k: DMatrix<f64>,
     /// The formation Lyapunov function v of its edges.
     pub lyapunov: &'static dyn LyapunovFunction,

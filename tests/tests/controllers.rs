@@ -7,8 +7,9 @@ mod common;
 use common::*;
 use dsmpc::{run_controller, Controller, Metrics, Outcome, Problem, Run, RunSettings, RunStatus};
 
+/// A row of Table 1: the paper's method, as `dsmpc table` runs it.
 fn run(p: &Problem, c: Controller) -> (Run, Metrics) {
-    let run = run_controller(p, c, &RunSettings::default());
+    let run = run_controller(p, c, &RunSettings::paper());
     let m = Metrics::for_controller(p, &run, c);
     (run, m)
 }

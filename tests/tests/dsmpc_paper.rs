@@ -11,7 +11,7 @@ const TABLE_1: [(usize, f64); 5] = [(2, 0.1), (3, 0.1), (5, 0.1), (5, 0.4), (5, 
 
 fn assert_safe_and_solved(name: &str, tp: usize, gamma: f64) -> (dsmpc::Problem, dsmpc::Run) {
     let p = with(scenario(name), tp, gamma);
-    let run = run_dsmpc(&p, &RunSettings::default());
+    let run = run_dsmpc(&p, &RunSettings::paper());
     let m = Metrics::of(&p, &run, "dsmpc", Some(tp), Some(gamma));
     let label = format!("{name} tp={tp} gamma={gamma}");
     assert_eq!(run.outcome, Outcome::Completed, "{label}");
@@ -73,7 +73,7 @@ fn paper_3v_b_short_horizons_converge_within_300_steps() {
 fn paper_3v_short_horizons_report_infeasibility_with_agent_step_and_group() {
     for tp in [2, 3] {
         let p = with(scenario("paper-3v.toml"), tp, 0.1);
-        let run = run_dsmpc(&p, &RunSettings::default());
+        let run = run_dsmpc(&p, &RunSettings::paper());
         let Outcome::Infeasible { step, agent, cause } = &run.outcome else {
             panic!("tp={tp}: expected an infeasible run, got {:?}", run.outcome);
         };

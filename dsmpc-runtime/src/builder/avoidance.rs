@@ -24,7 +24,8 @@ pub struct AvoidanceBuilder {
     /// `distance`). The guard keeps the distance against everything the
     /// other agent can do, and plans that only keep the distance from the
     /// others' estimates leave it no room once those deviate: a margin
-    /// keeps room for it (README, Inter-agent avoidance, measured).
+    /// keeps room for it (`docs/method.md#avoidance-margin`; its effect on
+    /// the battery: `docs/reliability.md#battery`).
     pub margin: f64,
 }
 

@@ -1,13 +1,13 @@
-//! Centralised MPC (eq. `optimization`): all agents in one program with the
+//! Centralised MPC (`docs/method.md#centralised-mpc`): all agents in one program with the
 //! true coupling, the reference optimum that DSMPC approximates.
 //!
 //!   min sum_i [sum_k sum_j ||x_i(k) - x_j(k) - d_ij||_Q^2 + ||u_i(k)||_R^2 + rho_i^2]
 //!   s.t. dynamics, bounds, psi_m(x_i(k), u_i(k)) >= 0 (the DHCBF form of
-//!        eq. `safetycst`, as DSMPC), and for every agent the terminal set of
-//!        eq. `terminal` as DSMPC's DCLF: sum_j v(x_i(Tp) - x_j(Tp) - d_ij) <= beta_i + rho_i,
+//!        `docs/method.md#dhcbf-rows`, as DSMPC), and for every agent the terminal set of
+//!        as DSMPC's DCLF (`docs/method.md#terminal-dclf`): sum_j v(x_i(Tp) - x_j(Tp) - d_ij) <= beta_i + rho_i,
 //!
 //! with the neighbours' predicted states as variables instead of estimates,
-//! and no compatibility constraint. beta_i follows eq. `vrho` with the
+//! and no compatibility constraint. beta_i follows `docs/method.md#terminal-dclf` with the
 //! terminal value the previous solution reached. The initial guess is the
 //! previous solution shifted by one step, its last input repeated. When the
 //! program fails, fallback mode applies that shifted plan.

@@ -1,4 +1,4 @@
-//! CLF-CBF (Ames et al., ref `7040372`): one centralised one-step program over
+//! CLF-CBF (Ames, Grizzle and Tabuada 2014, `docs/method.md#baselines`): one centralised one-step program over
 //! all agents' inputs,
 //!   min sum_i ||u_i||_R^2 (+ w sum_e s_e^2)
 //!   s.t. v(y_ij(t+1)) <= lambda v(y_ij(t)) (+ s_e)  for every edge (CLF decrease),

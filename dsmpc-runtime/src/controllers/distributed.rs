@@ -1,13 +1,13 @@
-//! DSMPC (Algorithm `alg1`) and MPC-DC: the distributed receding horizon in
+//! DSMPC (`docs/method.md#algorithm`) and MPC-DC: the distributed receding horizon in
 //! synchronous rounds.
 //!
-//! At step t every agent solves its own program (eq. `DSMPC`) from the
+//! At step t every agent solves its own program (`docs/method.md#subproblem`) from the
 //! estimates shared at the end of step t-1 (Jacobi style, in parallel with
 //! rayon: agents share nothing while solving, so results do not depend on
 //! the thread count). Then each applies u*(0|t) to the true model and builds
 //! its new estimate (`estimate.rs`).
 //!
-//! MPC-DC (Ravanshadi et al., ref `2023centralized`) is the same loop with the
+//! MPC-DC (Ravanshadi et al. 2023, `docs/method.md#baselines`) is the same loop with the
 //! same estimates, cost and terminal constraint, but safety as distance
 //! constraints h(x(k)) >= 0 on the predicted states k = 1..Tp instead of the
 //! DHCBF rows. Departure from the source: its compatibility cones are kept
@@ -34,7 +34,7 @@ use rayon::prelude::*;
 use std::collections::VecDeque;
 use std::time::Instant;
 
-/// Weight of rho^2 in the terminal cost (eq. `terminalcost`).
+/// Weight of rho^2 in the terminal cost (`docs/method.md#cost`).
 const RHO_WEIGHT: f64 = 1.0;
 
 /// Agent i's program: its neighbours are targets 0.. in edge order.
@@ -395,7 +395,7 @@ impl<'p> Distributed<'p> {
             block.u_ref.clear();
             block.u_ref.resize(tp * problem.agents[i].nu(), 0.0);
             block.reaches = neighbour_reaches(problem, history, delay, i);
-            // eq. vrho: lambda^Tp v(y(Tp|0)) at t = 0, lambda v(y(Tp|t-1)) after.
+            // docs/method.md#terminal-dclf: lambda^Tp v(y(Tp|0)) at t = 0, lambda v(y(Tp|t-1)) after.
             let beta = match v_prev[i] {
                 Some(v) => lambda * v,
                 None => {
@@ -488,8 +488,8 @@ impl<'p> Distributed<'p> {
         Some((plans, remote))
     }
 
-    /// tau_i at the predicted terminal states x*(Tp|t) of this step (eq.
-    /// `unp_revised`), for every local agent (in parallel).
+    /// tau_i at the predicted terminal states x*(Tp|t) of this step
+    /// (`docs/method.md#consensus-input`), for every local agent (in parallel).
     fn consensus_inputs(&self, t: usize, plans: &[Plan], remote: &[PlanReport]) -> Vec<Vec<f64>> {
         let problem = self.problem;
         let tp = problem.tuning.tp;

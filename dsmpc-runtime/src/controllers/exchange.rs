@@ -3,7 +3,7 @@
 //!
 //! A round has two exchanges. After solving, every agent reports the
 //! terminal state x*(Tp|t) of the plan it applies (the consensus input tau
-//! of its neighbours is taken there, eq. `unp_revised`) or the failure that
+//! of its neighbours is taken there, docs/method.md#consensus-input) or the failure that
 //! stops the run. After applying its input it shares its new estimate
 //! x^a(.|t+1), u^a(.|t+1), which starts at its state x(t+1) (the guards
 //! bound its reach from there), with the input it applied.

@@ -27,7 +27,7 @@ pub enum Controller {
     ClfCbf,
     /// CLF-CBF with a penalised slack on every CLF constraint.
     ClfCbfRelaxed,
-    /// Centralised MPC (eq. `optimization`): the reference optimum.
+    /// Centralised MPC (`docs/method.md#centralised-mpc`): the reference optimum.
     Centralized,
 }
 

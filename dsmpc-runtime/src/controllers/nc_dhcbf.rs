@@ -1,4 +1,4 @@
-//! NC-DHCBF (Wang, Ames, Egerstedt, ref `7857061`; "NC-CBF" in Table 1): each
+//! NC-DHCBF (Wang, Ames and Egerstedt 2017, `docs/method.md#baselines`; "NC-CBF" in Table 1): each
 //! agent filters the nominal consensus input through a one-step program
 //!   min ||u - u_nom||_R^2  s.t.  psi_m(x, u) >= 0,  u in U,  x+ in X,
 //! with u_nom = sat_U(-K sum_j w_ij y_ij) from the neighbours' current states.

@@ -92,8 +92,8 @@ pub fn diagnose(
 }
 
 /// Whether some admissible input meets psi_m(x(0), u) >= 0 for every
-/// barrier of every block: if not, no horizon helps (the paper's Assumption
-/// `asp1` fails at this state).
+/// barrier of every block: if not, no horizon helps (the feasibility
+/// assumption, `docs/method.md#feasibility-assumption`, fails at this state).
 fn stage_zero(spec: &ProgramSpec, input: &StepInput, group: Group) -> StageZeroFinding {
     let worst = (0..spec.blocks.len())
         .map(|b| {

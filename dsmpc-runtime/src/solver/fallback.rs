@@ -1,5 +1,6 @@
 //! What a first input does at the current state, and the safest one on a
-//! grid: the filter of fallback inputs and the test of Assumption `asp1`.
+//! grid: the filter of fallback inputs (`docs/method.md#fallback`) and the test
+//! of the feasibility assumption (`docs/method.md#feasibility-assumption`).
 //!
 //! Two kinds of margin, ranked in this order: `hard`, whose violation is a
 //! collision or a bound violation in the next steps whatever comes later

@@ -138,9 +138,10 @@ pub struct IterationSettings {
     /// nonlinear program to this tolerance (stationarity and
     /// complementarity with the last solve's inequality multipliers and the
     /// dynamics' adjoints at the iterate, relative; the rollout feasible to
-    /// `feasibility_tolerance`), without a confirming solve (default 3e-5,
-    /// measured: the largest at which Table 1's verdicts and shown costs
-    /// hold to 0.01 %; 0: off, stop only on a step below `step_tolerance`).
+    /// `feasibility_tolerance`), without a confirming solve (default 3e-5:
+    /// the largest at which Table 1's verdicts and costs stay those of the
+    /// fully converged run, `docs/performance.md#the-kkt-stop`; 0: off, stop
+    /// only on a step below `step_tolerance`).
     pub kkt_tolerance: f64,
     /// Decay-rate relaxation of the DHCBF (default off: the paper's method).
     /// When no plan meets the obstacle barriers' rows, the top level of
@@ -152,9 +153,9 @@ pub struct IterationSettings {
     /// The dynamics' curvature in the conic program's Hessian (default on;
     /// off: the cost's Hessian alone, a Gauss-Newton iteration; see
     /// `program/curvature.rs`). Not with real-time iteration: its one solve
-    /// would take the previous step's multipliers, and measured on
-    /// paper-3v-b (`--rti --fast`) that moves its closed-loop cost from
-    /// 0.17 % to 0.47 % above the converged run's.
+    /// would take the previous step's multipliers, which are stale enough
+    /// to move the closed loop away from the converged run
+    /// (`docs/performance.md#curvature`).
     pub curvature: bool,
     /// Steps of the look-ahead beyond the horizon (default 0: none, the
     /// paper's method; else at least [`SEGMENTS`]): soft rows that
@@ -184,11 +185,9 @@ impl Default for IterationSettings {
 }
 
 impl IterationSettings {
-    /// The measured fast settings: Clarabel's ([`ConicSettings::fast`],
-    /// tolerances 1e-4) and a KKT test no tighter than those solves can
-    /// certify (1e-4: with the default 3e-5, paper-3v's converged `--fast`
-    /// step needed 1.74 solves, median 2, for a closed-loop cost 3.4e-5
-    /// lower; with 1e-4, 1.37, median 1; BENCHMARKS.md).
+    /// The fast settings: Clarabel's ([`ConicSettings::fast`], tolerances
+    /// 1e-4) and a KKT test no tighter than those solves can certify (1e-4;
+    /// a tighter test only buys extra solves, `docs/performance.md#the-kkt-stop`).
     pub fn fast() -> Self {
         IterationSettings {
             kkt_tolerance: 1e-4,
@@ -293,15 +292,12 @@ impl Default for ConicSettings {
 }
 
 impl ConicSettings {
-    /// Chosen by measurement (BENCHMARKS.md; tested): tolerances 1e-4
-    /// without iterative refinement. Converged on paper-3v and paper-3v-b
-    /// (Tp = 5) they change cost by < 0.01 %, min d by < 1e-4 and max r by
-    /// < 1e-3 against the tight run; a 100-agent swarm's closed loop keeps
-    /// min d, the smallest agent distance and max r to 1e-4. Refinement off at
-    /// 1e-8 stalls ("insufficient progress"). Equilibration stays on: off, a
-    /// swarm's solves are about 12 % faster and real-time iteration stays as
-    /// close to the tight run (tested), but converged paper-3v-b moves by
-    /// more (cost +0.08 %, three inexact solves).
+    /// Fast: tolerances 1e-4 without iterative refinement, the loosest that
+    /// keep the closed loop close to the tight run (tested in
+    /// `tests/tests/dsmpc_paper.rs`; figures in
+    /// `docs/results.md#settings-effect`). Refinement is off only at loose
+    /// tolerances: at 1e-8 it stalls without. Equilibration stays on: off is
+    /// faster on swarms but moves converged runs further.
     pub fn fast() -> Self {
         ConicSettings {
             max_iter: 100,

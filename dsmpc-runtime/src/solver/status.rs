@@ -8,26 +8,26 @@ use std::fmt;
 /// The constraint groups of a program, for saying which one cannot be met.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Group {
-    /// ||x(k) - x^a(k)||_Q <= eta (eq. `DSMPCcom`).
+    /// ||x(k) - x^a(k)||_Q <= eta (`docs/method.md#compatibility`).
     Compatibility,
     /// The safety rows: DHCBF or distance constraints.
     Safety(SafetyForm),
     /// The inter-agent guards (`program/guard.rs`).
     Guard,
-    /// State bounds (eq. `DSMPCux`).
+    /// State bounds (`docs/method.md#bounds`).
     StateBounds,
-    /// The terminal CLF decrease (eq. `vrho`).
+    /// The terminal CLF decrease (`docs/method.md#terminal-dclf`).
     Terminal,
 }
 
 impl fmt::Display for Group {
     fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
         f.write_str(match self {
-            Group::Compatibility => "compatibility (eq. DSMPCcom)",
-            Group::Safety(SafetyForm::Dhcbf) => "DHCBF (eq. DSMPCdhcbf)",
+            Group::Compatibility => "compatibility",
+            Group::Safety(SafetyForm::Dhcbf) => "DHCBF",
             Group::Safety(SafetyForm::Distance) => "distance constraints h(x) >= 0",
             Group::Guard => "inter-agent guard (the other agent's reach from its estimate)",
-            Group::StateBounds => "state bounds (eq. DSMPCux)",
+            Group::StateBounds => "state bounds",
             Group::Terminal => "terminal CLF decrease",
         })
     }
@@ -74,13 +74,15 @@ pub enum ConicStatus {
 }
 
 /// What the stage-zero test of an infeasible program found: whether some
-/// admissible first input is safe at the current state (Assumption `asp1`).
+/// admissible first input is safe at the current state
+/// (`docs/method.md#feasibility-assumption`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum StageZeroFinding {
     /// Not tested (the group is not a safety group).
     NotTested,
     /// No admissible input gives psi_m >= 0 and h >= 0 with the next state
-    /// in bounds: no horizon helps, Assumption `asp1` fails here.
+    /// in bounds: no horizon helps, the feasibility assumption
+    /// (`docs/method.md#feasibility-assumption`) fails here.
     NoSafeInput {
         /// The best psi_m margin on the input grid.
         psi: f64,
@@ -102,7 +104,7 @@ impl fmt::Display for StageZeroFinding {
             StageZeroFinding::NotTested => Ok(()),
             StageZeroFinding::NoSafeInput { psi, hard } => write!(
                 f,
-                " at stage 0: no admissible input gives psi_m >= 0 and h >= 0 at the stage it decides with the next state in bounds (best: psi_m {psi:.3e}, h and bounds {hard:.3e}; Assumption asp1 fails here)"
+                " at stage 0: no admissible input gives psi_m >= 0 and h >= 0 at the stage it decides with the next state in bounds (best: psi_m {psi:.3e}, h and bounds {hard:.3e}; the feasibility assumption fails here)"
             ),
             StageZeroFinding::GuardsAloneFeasible => {
                 f.write_str(" with the other constraints: some admissible input meets the guards alone")

@@ -1,4 +1,4 @@
-//! Bound rows (eq. `DSMPCux`), nonnegative cone. Input bounds are tightened
+//! Bound rows (`docs/method.md#bounds`), nonnegative cone. Input bounds are tightened
 //! to the trust region |u - ubar| <= radius at each assembly; state bounds
 //! are constant, and an infinite side bounds nothing and has no row.
 

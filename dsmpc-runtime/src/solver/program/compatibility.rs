@@ -1,6 +1,6 @@
-//! Compatibility cones (eq. `DSMPCcom`): ||L(x(k) - x^a(k))|| <= eta for
+//! Compatibility cones (`docs/method.md#compatibility`): ||L(x(k) - x^a(k))|| <= eta for
 //! k = 1..Tp-1, L'L = Q, one second-order cone [eta; L x(k) - L x^a(k)]
-//! each, and the bound eta of eq. `compatibility`.
+//! each, and the bound eta (`docs/method.md#compatibility`).
 
 use super::layout::{Columns, Rows, Sink};
 use super::spec::StepInput;
@@ -53,8 +53,9 @@ impl Compatibility {
 
     /// Writes the cones for bound `eta` around the block's own estimate
     /// `estimate` = x^a(0..=Tp). An infinite bound leaves each cone constant,
-    /// [1; 0] (L zeroed): a large finite stand-in (RELAXED) instead costs
-    /// Clarabel 11 interior-point iterations where 7 do (measured on a swarm).
+    /// [1; 0] (L zeroed): a large finite stand-in (RELAXED) would put large
+    /// values into the data, which costs Clarabel interior-point iterations
+    /// (`docs/performance.md#formulation`).
     pub fn assemble(&self, out: &mut Sink, eta: f64, estimate: &[f64]) {
         let on = eta.is_finite();
         for &(slot, value) in &self.entries {
@@ -97,7 +98,8 @@ pub fn margin(a: &Agent, tp: usize, x: &[f64], input: &StepInput, bi: usize) -> 
     slack
 }
 
-/// eta_i(t) of eq. `compatibility`, with zeta of eq. `zeta` (weighted norms,
+/// eta_i(t) (`docs/method.md#compatibility`), with zeta
+/// (`docs/method.md#zeta`) (weighted norms,
 /// d_ji = -d_ij). Infinite (the constraint is inactive) for Tp < 2 or when
 /// every zeta is 0: the estimates are already in formation and 0/0 is undefined.
 pub fn compatibility_bound(problem: &Problem, i: usize, x: &[f64], own: &[f64], neighbours: &[Vec<f64>]) -> f64 {

@@ -186,9 +186,8 @@ impl Conic {
         }
         // A solver set up (and equilibrated) for earlier data can lose accuracy
         // on very different values: then set up afresh for these values, and
-        // as a last resort with the other equilibration choice. Measured:
-        // paper-3v Tp = 2 needs the fresh setup at step 2; centralised MPC
-        // without barriers needs equilibration at step 22.
+        // as a last resort with the other equilibration choice (the cases that
+        // need each: `docs/reliability.md#solver-retries`).
         let preferred = self.settings.equilibrate;
         let reused = self.solver.is_some();
         self.iterations = 0;

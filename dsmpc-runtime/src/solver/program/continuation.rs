@@ -14,9 +14,8 @@ pub const SEGMENTS: usize = 6;
 /// Cost per unit of the continuation's largest violation: the merit's
 /// default penalty on hard rows (`IterationSettings::merit_penalty`), so
 /// that the convex program and the merit weigh a unit of it as they weigh
-/// one of a hard row's. With it 10 of battery seeds 1-100 stop infeasible
-/// (avoidance margin 0.3, 20 steps; `lookahead_sweep_report`), 25 without
-/// the look-ahead.
+/// one of a hard row's (its effect on the battery:
+/// `docs/reliability.md#battery`).
 pub const LOOKAHEAD_WEIGHT: f64 = 1e5;
 
 /// Whether a block gets a look-ahead: it has obstacle barriers to look for.

@@ -80,10 +80,10 @@ pub fn hessian(spec: &ProgramSpec, cols: &Columns, curvature: bool) -> CscMatrix
 pub fn linear(spec: &ProgramSpec, cols: &Columns, input: &StepInput, soft: bool, q: &mut [f64]) {
     let tp = spec.tp;
     q.iter_mut().for_each(|v| *v = 0.0);
-    // In a hard program the slack stands alone, costed 1: a cost of 1e4
-    // there costs Clarabel ~1.4x the time per solve (its dual grows to
-    // the cost), and none (sigma = 0 with a zero dual, not strictly
-    // complementary) ends in numerical errors.
+    // In a hard program the slack stands alone, costed 1: a large cost
+    // makes its dual grow with it, which slows Clarabel, and none (sigma =
+    // 0 with a zero dual, not strictly complementary) ends in numerical
+    // errors (`docs/performance.md#formulation`).
     let weight = if soft { AVOIDANCE_WEIGHT } else { 1.0 };
     for &c in cols.sigma.iter().flatten() {
         q[c] = weight;

@@ -2,16 +2,16 @@
 //!
 //! The convex iteration linearises the dynamics, so with the cost's Hessian
 //! alone it is a Gauss-Newton iteration: where the model is nonlinear
-//! (drag, heading) each solve removes only part of the error, e.g. 80 % on
-//! the zoo's paper_vehicle formation, which then needs five solves a step.
+//! (drag, heading) each solve removes only part of the error, so the
+//! iteration converges only linearly (`docs/performance.md#curvature`).
 //! The Hessian of the Lagrangian adds, per stage k and block,
 //!
 //!   -sum_i y_i Hess f_i(x(k), u(k)),
 //!
 //! y the multipliers of the stage's dynamics rows x(k+1) - f(x(k), u(k)) = 0
 //! from the last solve (Clarabel's: its Lagrangian is z'(Az - b); a step's
-//! first solve takes the previous step's, which shifted by a stage did no
-//! better on paper-3v and the zoo). The
+//! first solve takes the previous step's as they are: shifting them by a
+//! stage gains nothing, `docs/performance.md#curvature`). The
 //! second derivatives are central differences of the generated Jacobians
 //! (relative error about 1e-10, and only the iteration's speed depends on
 //! them: its fixed points are the nonlinear program's KKT points either
@@ -19,8 +19,9 @@
 //! the cost's Hessian in that stage's variables alone (R on u(k), Q on x(k)
 //! per fixed target), is projected onto the positive semidefinite matrices
 //! (eigenvalues clipped at 0), and the cost's part is taken off again:
-//! negative curvature that the stage's cost absorbs is kept (paper-3v's
-//! drag: 1.62 solves per step without the curvature, 1.35 with). The
+//! negative curvature that the stage's cost absorbs is kept, which is what
+//! makes the curvature pay on drag-like models
+//! (`docs/performance.md#curvature`). The
 //! barriers' curvature is left out: their rows are inequalities whose
 //! multipliers vanish unless they bind. Affine dynamics have none, and their
 //! blocks keep the cost's pattern.

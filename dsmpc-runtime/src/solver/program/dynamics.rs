@@ -1,4 +1,4 @@
-//! Dynamics rows (eq. `DSMPCdynamics`), zero cone: x(k+1) - A_k x(k) - B_k u(k)
+//! Dynamics rows (`docs/method.md#dynamics-rows`), zero cone: x(k+1) - A_k x(k) - B_k u(k)
 //! = f(xbar(k), ubar(k)) - A_k xbar(k) - B_k ubar(k), linearised at the
 //! iterate; x(0) is data. Only the Jacobian entries the generated code says
 //! can be nonzero have a slot.

@@ -4,14 +4,16 @@
 //! The DHCBF keeps h >= 0 along each plan, but a short horizon does not
 //! see a vehicle that closes on an obstacle faster than its input bounds
 //! let the psi chain follow: it runs into states where no input meets the
-//! rows over the horizon (measured with `benches/clearance_after_stop.py`).
+//! rows over the horizon (`docs/reliability.md#past-braking`;
+//! `benches/clearance_after_stop.py` checks such a state).
 //! The look-ahead continues each plan from x(Tp) for `steps` more steps
 //! under [`BLOCKS`] constant inputs w (variables of the program, within the
 //! input box) and asks, over each of [`SEGMENTS`] equal segments at the
 //! step where it is closest to failing, for the nearest obstacle's DHCBF
 //! condition psi_m >= 0 and every finite state bound, up to one slack
-//! tau >= 0 costed `LOOKAHEAD_WEIGHT` tau (`continuation.rs`). Met, the shifted plan with the
-//! continuation's first input is a plan for the next step, so the guess
+//! tau >= 0 costed `LOOKAHEAD_WEIGHT` tau (`continuation.rs`). Met, the
+//! shifted plan with the continuation's first input is a plan for the
+//! next step, so the guess
 //! starts there (`convex_iteration.rs`). The rows are soft: they never make
 //! a program infeasible, and the hard rows are untouched, so every
 //! guarantee of the method holds with or without them; only the plans

@@ -23,14 +23,15 @@
 //! the others are predicted to be, which their own plans contradict often
 //! enough to make the program infeasible though nothing is unsafe yet; the
 //! hard guarantee is the guard row. The convex iteration solves with hard
-//! rows first (the slack column then stands alone: soft solves cost
-//! Clarabel about 1.6x as much) and softens them only when that is infeasible.
+//! rows first (the slack column then stands alone, because soft solves are
+//! markedly dearer for Clarabel: `docs/performance.md#formulation`) and
+//! softens them only when that is infeasible.
 //!
 //! The sparsity pattern is fixed at construction (structural zeros kept,
 //! presolve off), so an iteration only overwrites values. Clarabel solves
-//! for the step from the linearisation point (`conic.rs`): the same
-//! formation 1 km away otherwise moved by up to 9e-3 m (tested in
-//! `tests/tests/dsmpc_paper.rs`).
+//! for the step from the linearisation point (`conic.rs`), so that its
+//! relative stopping tests do not depend on where the origin is
+//! (`docs/method.md#step-formulation`; tested in `tests/tests/dsmpc_paper.rs`).
 
 pub mod bounds;
 pub mod compatibility;
@@ -344,8 +345,8 @@ impl Program {
     /// Solves the current program into `z`. A solve without the rows that
     /// cannot bind that reaches Clarabel's iteration limit or fails is
     /// retried with every row: the feasible set is the same, Clarabel's
-    /// path is not (measured: battery seed 6 with margin 0.6, step 124,
-    /// hit the limit without them and solves with them).
+    /// central path is not, and a path that stalls without the rows left
+    /// out can succeed with them (`docs/reliability.md#solver-retries`).
     pub fn solve(&mut self, z: &mut [f64]) -> ConicStatus {
         self.screen.update(&self.a, &self.b, &self.origin, &self.cols);
         let (kept, step_b) = (self.screen.kept(), self.screen.step_b());

@@ -1,5 +1,5 @@
 //! Safety rows, nonnegative cone, one per stage and barrier: the DHCBF
-//! condition psi_m(x(k), u(k)) >= 0, k = 0..Tp-1 (eq. `DSMPCdhcbf`), or
+//! condition psi_m(x(k), u(k)) >= 0, k = 0..Tp-1 (`docs/method.md#dhcbf-rows`), or
 //! MPC-DC's distance constraints h(x(k)) >= 0, k = 1..Tp, linearised at the
 //! iterate. An avoidance barrier's row follows the other agent's estimate
 //! along its psi chain (`moving_chain.rs`) and may be softened by the

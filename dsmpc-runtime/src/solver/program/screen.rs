@@ -5,10 +5,11 @@
 //! [t; v] whose t over the box stays above the largest |v| there (a bound
 //! from each entry's range: sufficient, not necessary). That changes neither
 //! the feasible set nor the optimum (their multipliers are zero), and spares
-//! Clarabel their share of every factorisation and, measured,
-//! interior-point iterations: rows far from binding slow its central path
-//! (a far obstacle's, speed bounds a short horizon cannot reach, a
-//! compatibility cone whose estimate the plan cannot leave; BENCHMARKS.md).
+//! Clarabel their share of every factorisation and interior-point
+//! iterations: rows far from binding slow its central path (a far
+//! obstacle's, speed bounds a short horizon cannot reach, a compatibility
+//! cone whose estimate the plan cannot leave;
+//! `docs/performance.md#screening`).
 //!
 //! Everything is in the step from the linearisation point, as Clarabel sees
 //! it. The box is the inputs' bounds, which contain every trust region, so a

@@ -8,7 +8,7 @@ use crate::solver::reach::Reach;
 /// What the safety rows of a block constrain.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SafetyForm {
-    /// psi_m(x(k), u(k)) >= 0, k = 0..Tp-1 (DHCBF, eq. `DSMPCdhcbf`).
+    /// psi_m(x(k), u(k)) >= 0, k = 0..Tp-1 (DHCBF, `docs/method.md#dhcbf-rows`).
     Dhcbf,
     /// h(x(k)) >= 0, k = 1..Tp (MPC-DC's distance constraints).
     Distance,

@@ -1,4 +1,4 @@
-//! Terminal DCLF cones (eq. `vrho`): for each terminal group,
+//! Terminal DCLF cones (`docs/method.md#terminal-dclf`): for each terminal group,
 //! sum_e v(x_b(Tp) - x_e(Tp) - d_e) <= beta (+ rho) as a rotated
 //! second-order cone, exact because v is a convex quadratic, centred at the
 //! linearisation point so that its data stay of the order of the formation
@@ -114,9 +114,9 @@ impl Terminal {
     /// with c_e the offset (plus target); the cone is
     /// ||F (w - wbar)||^2 <= beta - v(wbar) - grad v(wbar)'(w - wbar), exact
     /// for quadratic v. Written in w itself its entries are of the order of
-    /// |position|^2 and nearly cancel, which cost Clarabel interior-point
-    /// iterations growing with the distance from the origin (measured on a
-    /// 1000-agent swarm: 7 per solve at |p| < 15 m, 11 at |p| ~ 45 m).
+    /// |position|^2 and nearly cancel, which costs Clarabel interior-point
+    /// iterations growing with the distance from the origin
+    /// (`docs/method.md#step-formulation`, `docs/performance.md#formulation`).
     #[allow(clippy::too_many_arguments)]
     pub fn assemble(
         &self,

@@ -2,10 +2,9 @@
 //! and the constants that switch rows off or price their slack.
 
 /// Cost per unit of the largest violation of an avoidance barrier's safety
-/// rows. Measured on battery seeds 1-40: 1e2 lets agents close in until
-/// their guards fail (25 infeasible runs), 1e4 and 1e6 give 14 each. (A
-/// quadratic cost instead made Clarabel report numerical errors on 19 of
-/// them; one slack per row gave 22 infeasible runs.)
+/// rows: high enough that agents do not close in until their guards fail,
+/// linear (a quadratic cost is numerically harder for Clarabel) and one
+/// slack per agent rather than per row (`docs/reliability.md#avoidance-slack`).
 pub const AVOIDANCE_WEIGHT: f64 = 1e4;
 
 /// Large enough to switch a row off without making the problem badly scaled.
