@@ -4,7 +4,8 @@
 //! which agents each user runs (TOML, `user = ["agent", ...]`); every
 //! process turns it into Zenoh access control: on a link authenticated as
 //! a user, what arrives under the keys of agents that user does not own
-//! (plan, estimate and ready messages, alive and done tokens) is dropped.
+//! (plan, estimate and ready messages and their deletes, alive and done
+//! tokens) is dropped.
 
 use dsmpc::Problem;
 use std::collections::{BTreeMap, BTreeSet};
@@ -93,9 +94,14 @@ impl Owners {
                 continue;
             }
             let (put_rule, token_rule, subject) = (format!("puts-{n}"), format!("tokens-{n}"), format!("user-{n}"));
-            for (id, message, keys) in [(&put_rule, "put", puts), (&token_rule, "liveliness_token", tokens)] {
+            // A delete under another agent's key is as much a forgery as a put.
+            let writes = [
+                (&put_rule, vec!["put", "delete"], puts),
+                (&token_rule, vec!["liveliness_token"], tokens),
+            ];
+            for (id, messages, keys) in writes {
                 rules.push(serde_json::json!({
-                    "id": id, "messages": [message], "flows": ["ingress"],
+                    "id": id, "messages": messages, "flows": ["ingress"],
                     "permission": "deny", "key_exprs": keys,
                 }));
             }

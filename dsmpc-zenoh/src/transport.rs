@@ -297,7 +297,7 @@ impl<'p> ZenohExchange<'p> {
     fn agent_of(&self, key: &str, kind: &str) -> Option<usize> {
         let rest = key.strip_prefix(&self.link.prefix)?.strip_prefix('/')?;
         let index = rest.strip_prefix(kind)?.strip_prefix('/')?;
-        index.parse().ok().filter(|&i| i < self.problem.agents().len())
+        agent_index(index).filter(|&i| i < self.problem.agents().len())
     }
 
     fn publish(&mut self, kind: &str, agent: usize, message: &Message) {
@@ -389,7 +389,7 @@ impl<'p> ZenohExchange<'p> {
                         _ if self.agent_of(&key, "ready").is_some() => continue,
                         (None, None) => {
                             self.log.push(format!(
-                                "step {step}: rejected a message on `{key}`: not a key of this run"
+                                "step {step}: rejected a message on {key:?}: not a key of this run"
                             ));
                             continue;
                         }
@@ -596,4 +596,39 @@ pub fn credentials(
         users,
         owners,
     })
+}
+
+/// An agent index in the one spelling the processes publish it in (`0`,
+/// `17`): the access rules are written for exactly these keys, so `01` or
+/// `+1`, which `str::parse` would read as agent 1, must not name an agent.
+fn agent_index(text: &str) -> Option<usize> {
+    let canonical = text == "0" || (text.starts_with(|c: char| matches!(c, '1'..='9')));
+    let digits = text.bytes().all(|b| b.is_ascii_digit());
+    (canonical && digits).then(|| text.parse().ok()).flatten()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::agent_index;
+
+    #[test]
+    fn an_agent_index_has_one_spelling() {
+        assert_eq!(agent_index("0"), Some(0));
+        assert_eq!(agent_index("17"), Some(17));
+        for other in [
+            "01",
+            "+1",
+            "00",
+            "-0",
+            " 1",
+            "1 ",
+            "",
+            "1e1",
+            "0x1",
+            "\u{661}",
+            "99999999999999999999999",
+        ] {
+            assert_eq!(agent_index(other), None, "{other:?}");
+        }
+    }
 }
