@@ -5,8 +5,11 @@
 //! own declared types (`#[dsmpc::model]`, `#[dsmpc::barrier]`,
 //! `#[dsmpc::lyapunov]` each emit a unit type implementing the runtime's
 //! trait) with [`Catalog::with_model`], [`Catalog::with_barrier`] and
-//! [`Catalog::with_lyapunov`]. A declaration registered under a name already
-//! present replaces it.
+//! [`Catalog::with_lyapunov`]. Barriers and Lyapunov functions belong to
+//! their model by identity ([`VehicleModel::id`]), not by name: registering
+//! the same declaration again replaces it, and two different models of one
+//! name are kept and reported ([`Catalog::check`]), since a scenario file
+//! could not tell them apart.
 
 use crate::describe::describe_model;
 use dsmpc_runtime::{LyapunovFunction, SafetyBarrier, VehicleModel};
@@ -30,15 +33,15 @@ impl Catalog {
 
     /// Adds a model (e.g. `&my_vehicle::Model`).
     pub fn with_model(mut self, model: &'static dyn VehicleModel) -> Catalog {
-        self.models.retain(|m| m.name() != model.name());
+        self.models.retain(|m| m.id() != model.id());
         self.models.push(model);
         self
     }
 
     /// Adds a barrier (e.g. `&my_barriers::ring::Barrier`), found by its
-    /// model's name and its own.
+    /// model and its name.
     pub fn with_barrier(mut self, barrier: &'static dyn SafetyBarrier) -> Catalog {
-        let same = |b: &&dyn SafetyBarrier| b.model_name() == barrier.model_name() && b.name() == barrier.name();
+        let same = |b: &&dyn SafetyBarrier| b.model_id() == barrier.model_id() && b.name() == barrier.name();
         self.barriers.retain(|b| !same(b));
         self.barriers.push(barrier);
         self
@@ -46,7 +49,7 @@ impl Catalog {
 
     /// Adds the formation Lyapunov function of its model.
     pub fn with_lyapunov(mut self, lyapunov: &'static dyn LyapunovFunction) -> Catalog {
-        self.lyapunovs.retain(|l| l.model_name() != lyapunov.model_name());
+        self.lyapunovs.retain(|l| l.model_id() != lyapunov.model_id());
         self.lyapunovs.push(lyapunov);
         self
     }
@@ -56,19 +59,40 @@ impl Catalog {
         self.models.iter().copied().find(|m| m.name() == name)
     }
 
-    /// The barrier `name` declared for the model called `model`.
-    pub fn barrier(&self, model: &str, name: &str) -> Option<&'static dyn SafetyBarrier> {
+    /// The barrier `name` declared for `model`.
+    pub fn barrier(&self, model: &dyn VehicleModel, name: &str) -> Option<&'static dyn SafetyBarrier> {
         self.barriers_of(model).find(|b| b.name() == name)
     }
 
-    /// The barriers declared for the model called `model`.
-    pub fn barriers_of<'a>(&'a self, model: &'a str) -> impl Iterator<Item = &'static dyn SafetyBarrier> + 'a {
-        self.barriers.iter().copied().filter(move |b| b.model_name() == model)
+    /// The barriers declared for `model`.
+    pub fn barriers_of<'a>(
+        &'a self,
+        model: &dyn VehicleModel,
+    ) -> impl Iterator<Item = &'static dyn SafetyBarrier> + 'a {
+        let id = model.id();
+        self.barriers.iter().copied().filter(move |b| b.model_id() == id)
     }
 
-    /// The formation Lyapunov function of the model called `model`.
-    pub fn lyapunov(&self, model: &str) -> Option<&'static dyn LyapunovFunction> {
-        self.lyapunovs.iter().copied().find(|l| l.model_name() == model)
+    /// The formation Lyapunov function of `model`.
+    pub fn lyapunov(&self, model: &dyn VehicleModel) -> Option<&'static dyn LyapunovFunction> {
+        self.lyapunovs.iter().copied().find(|l| l.model_id() == model.id())
+    }
+
+    /// Whether scenario files can name every model: no two models of one
+    /// name. The error names both declarations.
+    pub fn check(&self) -> Result<(), String> {
+        for (k, m) in self.models.iter().enumerate() {
+            if let Some(other) = self.models[..k].iter().find(|o| o.name() == m.name()) {
+                return Err(format!(
+                    "two models called `{}` in the catalogue (`{}` and `{}`): a scenario file names models \
+                     by name, so register one of them only, or rename it",
+                    m.name(),
+                    other.module_path(),
+                    m.module_path()
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// Every model, in registration order.
@@ -82,9 +106,9 @@ impl Catalog {
         self.models
             .iter()
             .map(|m| {
-                let barriers: Vec<_> = self.barriers_of(m.name()).collect();
+                let barriers: Vec<_> = self.barriers_of(*m).collect();
                 let mut s = describe_model(*m, &barriers);
-                if let Some(l) = self.lyapunov(m.name()) {
+                if let Some(l) = self.lyapunov(*m) {
                     s.push_str(&format!("  formation Lyapunov function {}\n", l.name()));
                 }
                 s

@@ -160,6 +160,7 @@ fn generate(
 
     let name = module.name.to_string();
     let model_name = model.name.to_string();
+    let model_id = model.id;
     let param_names = module.params.names();
     let alias = format_ident!("__dsmpc_model_of_{}", module.name);
     let mdl = quote!(super::#alias);
@@ -179,6 +180,8 @@ fn generate(
             pub const NAME: &'static str = #name;
             /// Name of the model the barrier is declared for.
             pub const MODEL_NAME: &'static str = #model_name;
+            /// The identity of the model declaration (its `Model::ID`).
+            pub const MODEL_ID: u64 = #model_id;
             /// What the barrier encodes (its declared role).
             pub const ROLE: #rt::BarrierRole = #role;
             /// Discrete-time relative degree m of h (Definition `def1`), derived at compile time.
@@ -254,6 +257,7 @@ fn generate(
         impl #rt::SafetyBarrier for Barrier {
             fn name(&self) -> &'static str { Self::NAME }
             fn model_name(&self) -> &'static str { Self::MODEL_NAME }
+            fn model_id(&self) -> u64 { Self::MODEL_ID }
             fn param_names(&self) -> &'static [&'static str] { &Self::PARAM_NAMES }
             fn role(&self) -> #rt::BarrierRole { Self::ROLE }
             fn relative_degree(&self) -> usize { Self::RELATIVE_DEGREE }

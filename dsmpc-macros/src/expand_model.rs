@@ -54,6 +54,7 @@ fn generate(module: &Module, spec: &mut ModelSpec, position: &[usize], site: u64
     let (nx, nu, np) = (spec.nx(), spec.nu(), spec.np());
     let n_position = position.len();
     let name = spec.name.to_string();
+    let id = spec.id;
     let state_names = spec.state.names();
     let input_names = spec.input.names();
     let param_names = spec.params.names();
@@ -102,6 +103,9 @@ fn generate(module: &Module, spec: &mut ModelSpec, position: &[usize], site: u64
         impl Model {
             /// Name of the model (its module).
             pub const NAME: &'static str = #name;
+            /// The declaration's identity: a hash of its tokens, which its
+            /// barriers and Lyapunov functions carry as `MODEL_ID`.
+            pub const ID: u64 = #id;
             /// Number of states.
             pub const NX: usize = #nx;
             /// Number of inputs.
@@ -163,6 +167,8 @@ fn generate(module: &Module, spec: &mut ModelSpec, position: &[usize], site: u64
 
         impl #rt::VehicleModel for Model {
             fn name(&self) -> &'static str { Self::NAME }
+            fn id(&self) -> u64 { Self::ID }
+            fn module_path(&self) -> &'static str { module_path!() }
             fn state_names(&self) -> &'static [&'static str] { &Self::STATE_NAMES }
             fn input_names(&self) -> &'static [&'static str] { &Self::INPUT_NAMES }
             fn param_names(&self) -> &'static [&'static str] { &Self::PARAM_NAMES }

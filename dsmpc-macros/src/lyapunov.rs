@@ -85,6 +85,7 @@ fn generate(model: &mut ModelSpec, module: &Module, v: Id) -> TokenStream {
 
     let name = module.name.to_string();
     let model_name = model.name.to_string();
+    let model_id = model.id;
     let param_names = module.params.names();
     let rt = quote!(::dsmpc);
     let na = quote!(::dsmpc::__private::nalgebra);
@@ -100,6 +101,8 @@ fn generate(model: &mut ModelSpec, module: &Module, v: Id) -> TokenStream {
         impl Lyapunov {
             pub const NAME: &'static str = #name;
             pub const MODEL_NAME: &'static str = #model_name;
+            /// The identity of the model declaration (its `Model::ID`).
+            pub const MODEL_ID: u64 = #model_id;
             pub const NP: usize = #nl;
             pub const PARAM_NAMES: [&'static str; #nl] = [#(#param_names),*];
             /// Always `ConvexQuadratic`: the macro rejects anything else.
@@ -137,6 +140,7 @@ fn generate(model: &mut ModelSpec, module: &Module, v: Id) -> TokenStream {
         impl #rt::LyapunovFunction for Lyapunov {
             fn name(&self) -> &'static str { Self::NAME }
             fn model_name(&self) -> &'static str { Self::MODEL_NAME }
+            fn model_id(&self) -> u64 { Self::MODEL_ID }
             fn param_names(&self) -> &'static [&'static str] { &Self::PARAM_NAMES }
             fn value(&self, y: &[f64], p: &[f64]) -> f64 { Self::value_into(y, p) }
             fn derivatives(&self, y: &[f64], p: &[f64], grad: &mut [f64], hess: &mut [f64]) -> f64 {

@@ -12,6 +12,8 @@ use syn::{Expr, Ident, Member};
 
 pub struct ModelSpec {
     pub name: Ident,
+    /// The model declaration's identity (`Module::id`).
+    pub id: u64,
     pub state: Record,
     pub input: Record,
     pub params: Record,
@@ -109,6 +111,7 @@ impl ModelSpec {
         let step = module.function("step", "step(x: &State, u: &Input, p: &Params) -> State", errors)?;
         let mut spec = ModelSpec {
             name: module.name.clone(),
+            id: module.id(),
             state,
             input,
             params: module.params.clone(),

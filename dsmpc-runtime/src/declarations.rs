@@ -58,6 +58,11 @@ pub enum BarrierRole {
 pub trait VehicleModel: Send + Sync {
     /// Name of the declaring module.
     fn name(&self) -> &'static str;
+    /// The declaration's identity (a hash of its tokens): what barriers and
+    /// Lyapunov functions are matched by; names are for files and messages.
+    fn id(&self) -> u64;
+    /// Where it is declared (`my_crate::fleet::vehicle`), for messages.
+    fn module_path(&self) -> &'static str;
     /// State names, in vector order.
     fn state_names(&self) -> &'static [&'static str];
     /// Input names, in vector order.
@@ -97,6 +102,8 @@ pub trait SafetyBarrier: Send + Sync {
     fn name(&self) -> &'static str;
     /// Name of the model the barrier was declared for.
     fn model_name(&self) -> &'static str;
+    /// [`VehicleModel::id`] of that model.
+    fn model_id(&self) -> u64;
     /// Barrier parameter names.
     fn param_names(&self) -> &'static [&'static str];
     /// What the barrier encodes (declared with `#[barrier(model = .., role)]`).
@@ -131,6 +138,8 @@ pub trait LyapunovFunction: Send + Sync {
     fn name(&self) -> &'static str;
     /// Name of the model whose state y is laid out as.
     fn model_name(&self) -> &'static str;
+    /// [`VehicleModel::id`] of that model.
+    fn model_id(&self) -> u64;
     /// Parameter names.
     fn param_names(&self) -> &'static [&'static str];
     /// v(y).

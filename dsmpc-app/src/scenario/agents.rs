@@ -53,7 +53,7 @@ impl Context<'_> {
         if let Some(k) = a.k.as_ref().or(defaults.k.as_ref()) {
             agent.k = Some(self.matrix(k, &field("k"))?);
         }
-        agent.lyapunov = self.catalog.lyapunov(model.name()).map(|l| (l, Vec::new()));
+        agent.lyapunov = self.catalog.lyapunov(model).map(|l| (l, Vec::new()));
         agent.phi = a.phi.as_ref().or(defaults.phi.as_ref()).map(|p| match p.get_ref() {
             PhiSpec::Same(v) => Phi::Same(*v),
             PhiSpec::PerLevel(v) => Phi::PerLevel(v.clone()),

@@ -12,11 +12,11 @@ impl Context<'_> {
         let mut barriers: Vec<&'static dyn SafetyBarrier> = Vec::new();
         for agent in agents {
             let model = agent.model.name();
-            if barriers.iter().any(|b| b.model_name() == model) {
+            if barriers.iter().any(|b| b.model_id() == agent.model.id()) {
                 continue;
             }
             let barrier = match &a.barrier {
-                Some(name) => match self.catalog.barrier(model, name.get_ref()) {
+                Some(name) => match self.catalog.barrier(agent.model, name.get_ref()) {
                     Some(b) => b,
                     None => {
                         return self.error(
@@ -27,7 +27,7 @@ impl Context<'_> {
                     }
                 },
                 None => {
-                    let between: Vec<_> = (self.catalog.barriers_of(model))
+                    let between: Vec<_> = (self.catalog.barriers_of(agent.model))
                         .filter(|b| matches!(b.role(), BarrierRole::BetweenAgents { .. }))
                         .collect();
                     match between[..] {

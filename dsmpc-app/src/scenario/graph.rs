@@ -54,7 +54,7 @@ impl Context<'_> {
                 };
                 if barriers
                     .iter()
-                    .any(|(b, _): &(&dyn dsmpc_runtime::SafetyBarrier, _)| b.model_name() == model.name())
+                    .any(|(b, _): &(&dyn dsmpc_runtime::SafetyBarrier, _)| b.model_id() == model.id())
                 {
                     continue;
                 }
@@ -63,7 +63,7 @@ impl Context<'_> {
                     .as_ref()
                     .or(defaults.avoid.as_ref())
                     .is_none_or(|v| v.get_ref().contains(name));
-                match self.catalog.barrier(model.name(), o.barrier.get_ref()) {
+                match self.catalog.barrier(model, o.barrier.get_ref()) {
                     Some(b) => barriers.push((b, params.clone())),
                     None if avoids => {
                         return self.error(

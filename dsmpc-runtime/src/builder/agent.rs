@@ -3,7 +3,7 @@
 
 use super::checks::{error, owned, parameters, values, Named, Parameters, Result};
 use super::error::Place;
-use super::obstacles::Checked;
+use super::obstacles::{declared_for_another, describe, Checked};
 use crate::declarations::{BarrierRole, LyapunovFunction, VehicleModel};
 use crate::problem::{Agent, BarrierUse, Weight};
 use nalgebra::{DMatrix, DVector};
@@ -237,15 +237,11 @@ impl AgentBuilder {
                 format!("model `{}` has no formation Lyapunov function", model.name()),
             );
         };
-        if lyapunov.model_name() != model.name() {
+        if lyapunov.model_id() != model.id() {
+            let what = format!("Lyapunov function `{}`", lyapunov.name());
             return error(
                 at("lyapunov"),
-                format!(
-                    "Lyapunov function `{}` is declared for model `{}`, not `{}`",
-                    lyapunov.name(),
-                    lyapunov.model_name(),
-                    model.name()
-                ),
+                declared_for_another(&what, lyapunov.model_name(), model),
             );
         }
         let what = format!("Lyapunov function `{}`", lyapunov.name());
@@ -304,11 +300,12 @@ impl AgentBuilder {
             if self.avoid.as_ref().is_some_and(|a| !a.contains(&o.name)) {
                 continue;
             }
-            let Some((barrier, bparams)) = checked.encoding(model.name()) else {
-                return error(
-                    at("avoid"),
-                    format!("obstacle `{}` has no barrier for model `{}`", o.name, model.name()),
-                );
+            let Some((barrier, bparams)) = checked.encoding(model) else {
+                let mut message = format!("obstacle `{}` has no barrier for model `{}`", o.name, model.name());
+                if let Some(b) = checked.barriers().find(|b| b.model_name() == model.name()) {
+                    message += &format!(" (its {} is declared for another model of that name)", describe(b));
+                }
+                return error(at("avoid"), message);
             };
             let m = barrier.relative_degree();
             let gains = match &self.phi {

@@ -51,15 +51,16 @@ impl AvoidanceBuilder {
     /// The inter-agent barrier of `agent`'s model, checked against its role.
     fn barrier_for(&self, agent: &Agent) -> Result<&'static dyn SafetyBarrier> {
         let model = agent.model;
-        let Some(&barrier) = self.barriers.iter().find(|b| b.model_name() == model.name()) else {
-            return error(
-                Place::Avoidance("barrier"),
-                format!(
-                    "no inter-agent barrier for model `{}` (agent `{}`)",
-                    model.name(),
-                    agent.name
-                ),
+        let Some(&barrier) = self.barriers.iter().find(|b| b.model_id() == model.id()) else {
+            let mut message = format!(
+                "no inter-agent barrier for model `{}` (agent `{}`)",
+                model.name(),
+                agent.name
             );
+            if let Some(b) = self.barriers.iter().find(|b| b.model_name() == model.name()) {
+                message += &format!(" ({} is declared for another model of that name)", describe(*b));
+            }
+            return error(Place::Avoidance("barrier"), message);
         };
         let names = barrier.param_names();
         let BarrierRole::BetweenAgents { other, .. } = barrier.role() else {

@@ -3,7 +3,7 @@
 
 use super::checks::{error, parameters, Parameters, Result};
 use super::error::Place;
-use crate::declarations::{BarrierRole, SafetyBarrier};
+use crate::declarations::{BarrierRole, SafetyBarrier, VehicleModel};
 use crate::problem::{Obstacle, Shape};
 
 /// A named obstacle and the barriers that encode it, one per model, each
@@ -79,17 +79,34 @@ pub(super) struct Checked {
 }
 
 impl Checked {
-    /// Its barrier for the model called `model`, with its parameters.
-    pub(super) fn encoding(&self, model: &str) -> Option<(&'static dyn SafetyBarrier, &[f64])> {
+    /// Its barrier for `model` (by identity), with its parameters.
+    pub(super) fn encoding(&self, model: &dyn VehicleModel) -> Option<(&'static dyn SafetyBarrier, &[f64])> {
         (self.barriers.iter())
-            .find(|(b, _)| b.model_name() == model)
+            .find(|(b, _)| b.model_id() == model.id())
             .map(|(b, p)| (*b, p.as_slice()))
+    }
+
+    /// Its barriers, one per model.
+    pub(super) fn barriers(&self) -> impl Iterator<Item = &'static dyn SafetyBarrier> + '_ {
+        self.barriers.iter().map(|(b, _)| *b)
     }
 }
 
 /// "barrier `circle` of model `unicycle`".
 pub(super) fn describe(b: &dyn SafetyBarrier) -> String {
     format!("barrier `{}` of model `{}`", b.name(), b.model_name())
+}
+
+/// Why a declaration (`what`, declared for the model called `model_name`)
+/// does not fit `model`: another model, or another model of the same name.
+pub(super) fn declared_for_another(what: &str, model_name: &str, model: &dyn VehicleModel) -> String {
+    match model_name == model.name() {
+        true => format!(
+            "{what} is declared for another model called `{model_name}` (a different declaration \
+             of the same name), not this agent's"
+        ),
+        false => format!("{what} is declared for model `{model_name}`, not `{}`", model.name()),
+    }
 }
 
 /// Every obstacle checked: a unique name, one barrier per model, none an
@@ -112,10 +129,7 @@ pub(super) fn checked(obstacles: &[ObstacleBuilder]) -> Result<Vec<Checked>> {
                     ),
                 );
             }
-            if o.barriers[..k]
-                .iter()
-                .any(|(b, _)| b.model_name() == barrier.model_name())
-            {
+            if o.barriers[..k].iter().any(|(b, _)| b.model_id() == barrier.model_id()) {
                 return error(
                     o.place(index, "barrier"),
                     format!("two barriers for model `{}`", barrier.model_name()),
