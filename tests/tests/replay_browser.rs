@@ -5,7 +5,9 @@
 //!
 //! Needs Chromium (`/usr/bin/chromium`, or `CHROMIUM`), Node.js and
 //! `npm ci --prefix tests/browser`; `.ci/run` installs all three. Where one
-//! is missing the test says which and passes without a browser.
+//! is missing, the build script (`tests/build.rs`) says which in a warning
+//! and the test is listed as ignored; with `DSMPC_REQUIRE_BROWSER=1` (as
+//! `.ci/run` sets it) it runs and fails with the reason instead.
 
 mod common;
 
@@ -38,13 +40,16 @@ fn missing(chromium: &Path, browser_dir: &Path) -> Option<String> {
 }
 
 #[test]
+#[cfg_attr(
+    dsmpc_no_browser,
+    ignore = "needs Chromium, Node.js and tests/browser's playwright-core (the build's warning says which is missing)"
+)]
 fn the_replay_of_paper_3v_plays_in_chromium() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let browser_dir = root.join("browser");
     let chromium = std::env::var_os("CHROMIUM").map_or_else(|| PathBuf::from("/usr/bin/chromium"), PathBuf::from);
     if let Some(why) = missing(&chromium, &browser_dir) {
-        eprintln!("skipped: the replay browser test needs a browser: {why}");
-        return;
+        panic!("the replay browser test cannot run: {why}");
     }
     let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("replay-paper-3v");
     let problem = common::scenario("paper-3v.toml");
