@@ -1,5 +1,5 @@
 """An independent reference for DSMPC on the paper's scenarios: the same
-per-agent nonlinear program (eq. DSMPC), written in CasADi and solved by
+per-agent nonlinear program (docs/method.md#subproblem), written in CasADi and solved by
 IPOPT, over the same synchronous closed loop (estimates, consensus input
 tau, compatibility bound eta, DCLF bound beta), compared with a dsmpc run
 of the same scenario.
@@ -10,7 +10,7 @@ of the same scenario.
 Directly: python benches/ipopt_reference.py SCENARIO DSMPC_OUT_DIR, where
 DSMPC_OUT_DIR holds the metrics.json and trajectory.csv of a dsmpc run.
 
-Covers scenarios of the paper's vehicle (eq. ex1) with circle obstacles,
+Covers scenarios of the paper's vehicle (docs/method.md#paper-vehicle) with circle obstacles,
 constant leaders and no inter-agent avoidance: paper-3v and paper-3v-b.
 
 The program of agent i at step t, as the runtime states it:
@@ -88,7 +88,7 @@ def load(path):
 
 
 def step(x, u, delta, a):
-    """Eq. ex1 (works on numbers and on CasADi symbols)."""
+    """The paper's vehicle, docs/method.md#paper-vehicle (works on numbers and on CasADi symbols)."""
     return ca.vertcat(
         x[0] + delta * x[2],
         x[1] + delta * x[3],

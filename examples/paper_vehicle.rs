@@ -1,4 +1,4 @@
-//! Declares the paper's vehicle (eq. `ex1`), an obstacle barrier and the
+//! Declares the paper's vehicle (`docs/method.md#paper-vehicle`), an obstacle barrier and the
 //! formation Lyapunov function, then prints what the macros derived at compile
 //! time: the relative degree, the psi chain and the Jacobians at a point.
 //!
@@ -22,7 +22,7 @@ pub mod vehicle {
         pub delta: f64,
         pub a: f64,
     }
-    /// x+ = f(x, u), eq. ex1.
+    /// x+ = f(x, u).
     pub fn step(x: &State, u: &Input, p: &Params) -> State {
         State {
             px: x.px + p.delta * x.vx,
@@ -47,7 +47,7 @@ pub mod obstacle {
     }
 }
 
-/// Eq. vv for one edge: v(y) = ||y||^2.
+/// The formation function of one edge (`docs/method.md#formation-function`): v(y) = ||y||^2.
 #[dsmpc::lyapunov(model = vehicle)]
 pub mod formation {
     use super::vehicle::State;

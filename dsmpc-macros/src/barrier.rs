@@ -181,7 +181,7 @@ fn generate(
             pub const MODEL_NAME: &'static str = #model_name;
             /// What the barrier encodes (its declared role).
             pub const ROLE: #rt::BarrierRole = #role;
-            /// Discrete-time relative degree m of h (Definition `def1`), derived at compile time.
+            /// Discrete-time relative degree m of h with respect to the input, derived at compile time.
             pub const RELATIVE_DEGREE: usize = #m;
             /// Number of the barrier's run-time parameters.
             pub const NP: usize = #nb;

@@ -1,4 +1,4 @@
-//! Discrete-time relative degree (paper, Definition `def1`).
+//! Discrete-time relative degree (`docs/method.md#relative-degree`).
 //!
 //! m is the first l + 1 for which d/du [h o fbar^l o f(x, u)] is not
 //! identically zero, with fbar = f(., 0); searched up to the state dimension.
@@ -31,7 +31,7 @@ pub fn relative_degree(g: &mut Graph, h: Id, f: &[Id], fbar: &[Id], inputs: Rang
     None
 }
 
-/// The psi chain (eq. `psi`) psi_0..psi_m, with class-K gains `Var(phi_first + l - 1)`:
+/// The psi chain (`docs/method.md#psi-chain`) psi_0..psi_m, with class-K gains `Var(phi_first + l - 1)`:
 /// psi_l = psi_{l-1} o fbar - (1 - phi_l) psi_{l-1} for l < m (input-free), and
 /// psi_m = psi_{m-1} o f - (1 - phi_m) psi_{m-1}.
 pub fn psi_chain(g: &mut Graph, h: Id, f: &[Id], fbar: &[Id], m: usize, phi_first: u32) -> Vec<Id> {

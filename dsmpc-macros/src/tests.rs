@@ -198,7 +198,7 @@ pub fn model(tokens: proc_macro2::TokenStream) -> ModelSpec {
     spec.unwrap()
 }
 
-/// The paper's vehicle (eq. ex1) as a declaration.
+/// The paper's vehicle (`docs/method.md#paper-vehicle`) as a declaration.
 fn paper_vehicle_tokens() -> proc_macro2::TokenStream {
     quote::quote! {
         mod paper_vehicle {

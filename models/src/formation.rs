@@ -1,4 +1,4 @@
-//! Formation Lyapunov functions, eq. `vv`: v(y) = ||y||^2 of one edge's error
+//! Formation Lyapunov functions (`docs/method.md#formation-function`): v(y) = ||y||^2 of one edge's error
 //! y_ij = x_i - x_j^a - d_ij (the runtime sums over neighbours).
 #![allow(missing_docs)]
 

@@ -3,7 +3,7 @@
 //! Jacobians, the barriers' relative degrees and psi chains, the Lyapunov
 //! functions' gradients and Hessians.
 //!
-//! - [`paper_vehicle`]: the paper's vehicle (eq. `ex1`); position barriers have relative degree 2.
+//! - [`paper_vehicle`]: the paper's vehicle (`docs/method.md#paper-vehicle`); position barriers have relative degree 2.
 //! - [`double_integrator`]: planar double integrator (forward Euler); relative degree 2.
 //! - [`unicycle`]: kinematic unicycle with speed state; relative degree 2.
 //! - [`point_mass_3d`]: 3-D point mass with jerk input; relative degree 3.

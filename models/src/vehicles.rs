@@ -2,7 +2,7 @@
 //! generates its `Model` type (f, Jacobians, structure class, names).
 #![allow(missing_docs)]
 
-/// The paper's vehicle, eq. `ex1`: planar position and velocity with cubic drag `a v^3`.
+/// The paper's vehicle (`docs/method.md#paper-vehicle`): planar position and velocity with cubic drag `a v^3`.
 #[dsmpc::model(position = [px, py])]
 pub mod paper_vehicle {
     /// Position and velocity.
@@ -22,7 +22,7 @@ pub mod paper_vehicle {
         pub delta: f64,
         pub a: f64,
     }
-    /// x+ = f(x, u), eq. `ex1`.
+    /// x+ = f(x, u).
     pub fn step(x: &State, u: &Input, p: &Params) -> State {
         State {
             px: x.px + p.delta * x.vx,
@@ -33,7 +33,7 @@ pub mod paper_vehicle {
     }
 }
 
-/// Planar double integrator, forward Euler like eq. `ex1` (affine dynamics).
+/// Planar double integrator, forward Euler like the paper's vehicle (affine dynamics).
 #[dsmpc::model(position = [px, py])]
 pub mod double_integrator {
     /// Position and velocity.

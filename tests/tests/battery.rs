@@ -2,7 +2,7 @@
 //! of every run, no collision with obstacles or between agents that avoid
 //! each other, bounds held, and every infeasibility or fallback recorded with
 //! its cause. A fixed set of seeds runs in CI; `sweep_report` is the longer
-//! sweep whose figures README.md reports:
+//! sweep whose figures `docs/reliability.md#battery` reports:
 //! `cargo test --release -p dsmpc-tests --test battery -- --ignored --nocapture`
 
 mod common;
@@ -178,7 +178,7 @@ fn sweep(modes: &[Mode]) {
 }
 
 #[test]
-#[ignore = "a longer sweep: its figures are in README.md"]
+#[ignore = "a longer sweep: its figures are in docs/reliability.md"]
 fn sweep_report() {
     sweep(&[
         Mode::stop("stop", false, 0.0, 0),
@@ -193,7 +193,7 @@ fn sweep_report() {
 }
 
 #[test]
-#[ignore = "a longer sweep: its figures are in README.md"]
+#[ignore = "a longer sweep: its figures are in docs/reliability.md"]
 fn lookahead_sweep_report() {
     sweep(&[
         Mode::stop("stop, look-ahead 20", false, 0.0, 20),

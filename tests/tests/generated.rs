@@ -1,6 +1,6 @@
 //! The generated code of every built-in model, barrier and Lyapunov function,
 //! checked numerically: Jacobians and gradients against central differences,
-//! psi chains against the recursion of eq. `psi` through the generated f.
+//! psi chains against the recursion of `docs/method.md#psi-chain` through the generated f.
 
 use approx::assert_relative_eq;
 use dsmpc::models::{barriers, BUILT_IN};
@@ -117,7 +117,7 @@ fn model_jacobians_match_central_differences() {
     }
 }
 
-/// psi_l through the generated f, straight from eq. `psi`.
+/// psi_l through the generated f, straight from the recursion (`docs/method.md#psi-chain`).
 #[allow(clippy::too_many_arguments)]
 fn psi_by_recursion(
     m: &dyn VehicleModel,

@@ -4,7 +4,7 @@
 //! file, resolves the names of models and barriers in a [`Catalog`], applies
 //! `[defaults]`, and places every rejection of the builder at its line
 //! (`spans.rs`). Every error names the file, the line, the field and what is
-//! wrong. The format is documented in README.md ("Scenario files"); its
+//! wrong. The format is documented in `docs/reference/scenario-format.md`; its
 //! serde types are in [`schema`].
 
 mod agents;

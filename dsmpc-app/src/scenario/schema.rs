@@ -2,8 +2,8 @@
 //! (with the span of every value, for error lines) and what the generators
 //! write. A value built in code has an empty span (use [`spanned`]).
 //!
-//! Every table and field is documented in README.md ("Scenario files").
-#![allow(missing_docs)] // the fields are the file's keys, documented in README.md
+//! Every table and field is documented in `docs/reference/scenario-format.md`.
+#![allow(missing_docs)] // the fields are the file's keys, documented in docs/
 
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
