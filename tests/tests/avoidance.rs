@@ -90,7 +90,8 @@ fn reach_of_a_double_integrator_is_exact() {
     assert_relative_eq!(guard::reach(a, &start, 2, 2).radius, r.radius, epsilon = 1e-12);
 }
 
-/// Seed 17 (double integrators at up to 2 m/s) collided by 0.09 before the guard.
+/// Seed 17 (double integrators at up to 2 m/s): avoidance from the estimates
+/// alone lets two of its agents collide by 0.09; the guard keeps them apart.
 #[test]
 fn inter_agent_avoidance_holds_for_seed_17() {
     let p = random(17);

@@ -54,8 +54,8 @@ fn paper_3v_tp5_is_safe_feasible_and_converges() {
 /// With Tp = 2 and 3, an input changes a position only O(delta^2) within the
 /// horizon while it costs ||u||_R^2 in full, so the optimal inputs are small
 /// and the formation still moves at step 300 (largest errors 0.85 at Tp = 2,
-/// 0.19 at Tp = 3, see the issue
-/// note). Kept visible: it fails.
+/// 0.19 at Tp = 3; docs/results.md#where-the-rows-differ-from-the-papers-and-why).
+/// Kept visible: it fails.
 #[test]
 #[ignore = "short horizons do not reach the formation within 300 steps (slow, not unsafe)"]
 fn paper_3v_b_short_horizons_converge_within_300_steps() {
