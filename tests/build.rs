@@ -40,7 +40,7 @@ fn missing() -> Option<String> {
     match dirs.iter().map(|d| d.join("node")).find(|n| n.is_file()) {
         Some(node) => println!("cargo::rerun-if-changed={}", node.display()),
         None => {
-            dirs.iter().filter(|d| d.is_dir()).for_each(watch_dir);
+            dirs.iter().filter(|d| d.is_dir()).for_each(|d| watch_dir(d));
             return Some("no `node` on PATH".into());
         }
     }
@@ -63,11 +63,11 @@ fn watch_file(file: &Path) -> bool {
     }
     let dir = file.ancestors().skip(1).take(3).find(|d| d.is_dir());
     if let Some(dir) = dir.filter(|d| d.parent().is_some() && !d.as_os_str().is_empty()) {
-        watch_dir(&dir.to_path_buf());
+        watch_dir(dir);
     }
     false
 }
 
-fn watch_dir(dir: &PathBuf) {
+fn watch_dir(dir: &Path) {
     println!("cargo::rerun-if-changed={}", dir.display());
 }
