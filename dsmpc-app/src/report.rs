@@ -2,7 +2,7 @@
 
 use crate::plot::run_figure;
 use crate::replay::write_replay;
-use dsmpc_runtime::{run_controller, Controller, Metrics, Problem, Run, RunSettings};
+use dsmpc_runtime::{run_controller, BarrierUse, Controller, Metrics, Problem, Run, RunSettings, VehicleModel};
 use std::fmt::Write as _;
 use std::io;
 use std::path::Path;
@@ -41,19 +41,24 @@ pub fn write_metrics(path: &Path, metrics: &Metrics) -> io::Result<()> {
 }
 
 /// Writes one row per step and agent: state, applied input and psi_0..psi_m
-/// of every barrier. Obstacle barriers have a column group per obstacle
-/// (empty for agents that do not avoid it); inter-agent avoidance barriers
-/// have groups `avoid<k>` with the neighbour's name. The final state (no
-/// input) is the last row of each agent.
+/// of every barrier, every row with every column of the header. States and
+/// inputs have a column group per model of the team, in order of first
+/// appearance, named as the model names them when the team has one model
+/// and `<model>.<name>` when it has several (an agent leaves the other
+/// models' groups empty). Obstacle barriers have a column group per
+/// obstacle with as many levels as its highest relative degree needs
+/// (empty for agents that do not avoid it, or whose barrier has fewer);
+/// inter-agent avoidance barriers have groups `avoid<k>` with the
+/// neighbour's name. The final state (no input) is the last row of each
+/// agent.
 pub fn write_trajectory(path: &Path, problem: &Problem, run: &Run) -> io::Result<()> {
-    let first = &problem.agents()[0];
+    let levels_of = |b: &BarrierUse| b.barrier.relative_degree() + 1;
     let level_count = |label: &str| {
-        problem
-            .agents()
-            .iter()
-            .flat_map(|a| &a.barriers)
-            .find(|b| b.label == label)
-            .map_or(0, |b| b.barrier.relative_degree() + 1)
+        (problem.agents().iter().flat_map(|a| &a.barriers))
+            .filter(|b| b.label == label)
+            .map(levels_of)
+            .max()
+            .unwrap_or(0)
     };
     let obstacles: Vec<(String, usize)> = problem
         .obstacles()
@@ -68,14 +73,27 @@ pub fn write_trajectory(path: &Path, problem: &Problem, run: &Run) -> io::Result
                 if levels.len() <= k {
                     levels.push(0);
                 }
-                levels[k] = levels[k].max(b.barrier.relative_degree() + 1);
+                levels[k] = levels[k].max(levels_of(b));
             }
         }
         levels
     };
+    let mut models: Vec<&dyn VehicleModel> = Vec::new();
+    for a in problem.agents() {
+        if !models.iter().any(|m| m.id() == a.model.id()) {
+            models.push(a.model);
+        }
+    }
     let mut out = String::from("step,agent");
-    for s in first.model.state_names().iter().chain(first.model.input_names()) {
-        let _ = write!(out, ",{s}");
+    for m in &models {
+        let prefix = match models.len() {
+            1 => String::new(),
+            _ if models.iter().filter(|o| o.name() == m.name()).count() > 1 => format!("{}.", m.module_path()),
+            _ => format!("{}.", m.name()),
+        };
+        for s in m.state_names().iter().chain(m.input_names()) {
+            let _ = write!(out, ",{prefix}{s}");
+        }
     }
     for (name, levels) in &obstacles {
         (0..*levels).for_each(|l| {
@@ -92,14 +110,20 @@ pub fn write_trajectory(path: &Path, problem: &Problem, run: &Run) -> io::Result
     for (t, states) in run.states.iter().enumerate() {
         for (i, a) in problem.agents().iter().enumerate() {
             let _ = write!(out, "{t},{}", a.name);
-            for v in &states[i] {
-                let _ = write!(out, ",{v}");
-            }
-            match run.inputs.get(t) {
-                Some(inputs) => inputs[i].iter().for_each(|v| {
+            for m in &models {
+                if m.id() != a.model.id() {
+                    (0..m.state_names().len() + m.input_names().len()).for_each(|_| out.push(','));
+                    continue;
+                }
+                for v in &states[i] {
                     let _ = write!(out, ",{v}");
-                }),
-                None => (0..a.nu()).for_each(|_| out.push(',')),
+                }
+                match run.inputs.get(t) {
+                    Some(inputs) => inputs[i].iter().for_each(|v| {
+                        let _ = write!(out, ",{v}");
+                    }),
+                    None => (0..a.nu()).for_each(|_| out.push(',')),
+                }
             }
             let values = run.barrier_values.get(t).map(|v| &v[i]);
             let cells = |out: &mut String, psi: Option<&Vec<f64>>, levels: usize| {
