@@ -16,10 +16,12 @@
 //! that fell behind catches up; an earlier one, a second copy (the first to
 //! arrive is kept) or one further ahead is dropped), have the dimensions of
 //! that agent and finite values. What is rejected, late or missing is
-//! logged with the reason; a round waits for its reports until its
+//! logged with the reason (rejections sampled and counted, so that no
+//! sender can grow the log without bound: `exchange_log.rs`); a round waits for its reports until its
 //! deadline (a report missing then is a stale estimate), and an agent whose
 //! token goes away is reported lost and no longer awaited.
 
+use crate::exchange_log::{ExchangeLog, Rejected};
 use crate::owners::Owners;
 use crate::wire::{self, Message};
 use dsmpc::{EstimateReport, Exchange, PlanReport, Problem};
@@ -106,8 +108,8 @@ pub struct ZenohExchange<'p> {
     lost: BTreeSet<usize>,
     /// Agents that have finished the run.
     done: BTreeSet<usize>,
-    /// What was rejected, late, missing or lost, one line each.
-    pub log: Vec<String>,
+    /// What was rejected, late, missing or lost (`exchange_log.rs`).
+    log: ExchangeLog,
 }
 
 /// How many rounds ahead a kept message may be. Peers that hear each other
@@ -195,7 +197,7 @@ impl<'p> ZenohExchange<'p> {
             early: BTreeMap::new(),
             lost: BTreeSet::new(),
             done: BTreeSet::new(),
-            log: Vec::new(),
+            log: ExchangeLog::default(),
         };
         exchange.await_everyone()?;
         exchange.handshake()?;
@@ -286,7 +288,7 @@ impl<'p> ZenohExchange<'p> {
         if let (Some(j), false) = (self.agent_of(key, "alive"), up) {
             if !self.done.contains(&j) && self.lost.insert(j) {
                 let agent = &self.problem.agents()[j].name;
-                self.log.push(format!(
+                self.log.event(format!(
                     "step {step}: agent `{agent}` lost (its process left the network)"
                 ));
             }
@@ -305,7 +307,8 @@ impl<'p> ZenohExchange<'p> {
         // Express: sent at once, not held back for batching (a round waits for it).
         let put = self.session.put(key, wire::encode(message)).express(true);
         if let Err(e) = put.congestion_control(CongestionControl::Block).wait() {
-            self.log.push(format!("could not publish {kind} of agent {agent}: {e}"));
+            self.log
+                .event(format!("could not publish {kind} of agent {agent}: {e}"));
         }
     }
 
@@ -388,9 +391,8 @@ impl<'p> ZenohExchange<'p> {
                         // The last handshake messages of slower peers.
                         _ if self.agent_of(&key, "ready").is_some() => continue,
                         (None, None) => {
-                            self.log.push(format!(
-                                "step {step}: rejected a message on {key:?}: not a key of this run"
-                            ));
+                            self.log
+                                .rejected(step, Rejected::Invalid, &key, "not a key of this run");
                             continue;
                         }
                     };
@@ -401,21 +403,18 @@ impl<'p> ZenohExchange<'p> {
                     let message = match wire::decode(&bytes) {
                         Ok(m) => m,
                         Err(e) => {
-                            self.log
-                                .push(format!("step {step}: rejected a message on `{key}`: {e}"));
+                            self.log.rejected(step, Rejected::Invalid, &key, &e.to_string());
                             continue;
                         }
                     };
                     if let Err(why) = self.check(&message, from) {
-                        self.log
-                            .push(format!("step {step}: rejected a message on `{key}`: {why}"));
+                        self.log.rejected(step, Rejected::Invalid, &key, &why);
                         continue;
                     }
                     let at = message.step();
                     if at > step + AHEAD {
-                        self.log.push(format!(
-                            "step {step}: rejected a message on `{key}` of step {at}: too far ahead"
-                        ));
+                        self.log
+                            .rejected(step, Rejected::TooFarAhead, &key, &format!("of step {at}"));
                         continue;
                     }
                     let duplicate = if kind_of == kind && at == step {
@@ -423,13 +422,12 @@ impl<'p> ZenohExchange<'p> {
                     } else if at > step || (at == step && kind_of > kind) {
                         keep_first(&mut self.early, (kind_of, at, from), message)
                     } else {
-                        self.log
-                            .push(format!("step {step}: dropped a late message on `{key}` of step {at}"));
+                        self.log.rejected(step, Rejected::Late, &key, &format!("of step {at}"));
                         false
                     };
                     if duplicate {
                         self.log
-                            .push(format!("step {step}: dropped a second copy of `{key}` of step {at}"));
+                            .rejected(step, Rejected::SecondCopy, &key, &format!("of step {at}"));
                     }
                 }
             }
@@ -439,7 +437,7 @@ impl<'p> ZenohExchange<'p> {
             .filter(|j| !got.contains_key(j) && !self.lost.contains(j))
         {
             let agent = &self.problem.agents()[*j].name;
-            self.log.push(format!(
+            self.log.event(format!(
                 "step {step}: no {name} report of agent `{agent}` within {:?}",
                 self.link.deadline
             ));
@@ -501,7 +499,7 @@ impl Exchange for ZenohExchange<'_> {
                 Ok(Event::Data { .. }) => {}
                 Err(_) => {
                     let count = self.done.len();
-                    self.log.push(format!(
+                    self.log.event(format!(
                         "only {count} of {n} agents finished within {:?}",
                         self.link.start_timeout
                     ));
@@ -511,9 +509,9 @@ impl Exchange for ZenohExchange<'_> {
         }
         drop(done);
         if let Err(e) = self.session.close().wait() {
-            self.log.push(format!("closing the session: {e}"));
+            self.log.event(format!("closing the session: {e}"));
         }
-        std::mem::take(&mut self.log)
+        std::mem::take(&mut self.log).finish()
     }
 }
 

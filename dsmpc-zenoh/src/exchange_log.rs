@@ -1,0 +1,108 @@
+//! What a process's exchange logs, bounded whatever arrives: anyone on the
+//! network can send messages this process rejects, so rejections are
+//! counted by kind and only the first [`SAMPLED`] of each kind are kept as
+//! lines, each naming its key escaped (no line breaks of the sender's) and
+//! cut to [`KEY_CHARS`] characters. Events of the run itself (a report that
+//! did not come, an agent lost) are bounded by the run and kept in full.
+
+use std::collections::BTreeMap;
+
+/// Lines kept of each kind of rejected message; the rest are counted.
+pub const SAMPLED: usize = 50;
+
+/// Characters of a rejected message's key kept in its line.
+pub const KEY_CHARS: usize = 120;
+
+/// A rejected message's kind, as its line and the closing count name it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Rejected {
+    /// Not a key of this run, malformed, or not the agent its key names.
+    Invalid,
+    /// Of a round too far ahead.
+    TooFarAhead,
+    /// Of a round already over.
+    Late,
+    /// A second message of one agent, kind and round.
+    SecondCopy,
+}
+
+impl Rejected {
+    fn name(self) -> &'static str {
+        match self {
+            Rejected::Invalid => "rejected messages",
+            Rejected::TooFarAhead => "messages too far ahead",
+            Rejected::Late => "late messages",
+            Rejected::SecondCopy => "second copies",
+        }
+    }
+}
+
+/// The log of one process's exchange.
+#[derive(Debug, Default)]
+pub struct ExchangeLog {
+    lines: Vec<String>,
+    rejected: BTreeMap<Rejected, usize>,
+}
+
+impl ExchangeLog {
+    /// An event of the run, kept in full.
+    pub fn event(&mut self, line: String) {
+        self.lines.push(line);
+    }
+
+    /// A message rejected at `step` under `key`, of `kind`, for `why`: kept as
+    /// a line while fewer than [`SAMPLED`] of its kind were, counted always.
+    pub fn rejected(&mut self, step: usize, kind: Rejected, key: &str, why: &str) {
+        let count = self.rejected.entry(kind).or_default();
+        *count += 1;
+        if *count <= SAMPLED {
+            self.lines
+                .push(format!("step {step}: {} on {}: {why}", kind.name(), shown(key)));
+        }
+    }
+
+    /// Every line, with a count of each kind of rejection that had more
+    /// than its sample.
+    pub fn finish(mut self) -> Vec<String> {
+        for (kind, count) in &self.rejected {
+            if *count > SAMPLED {
+                self.lines
+                    .push(format!("{count} {} in all (the first {SAMPLED} logged)", kind.name()));
+            }
+        }
+        self.lines
+    }
+}
+
+/// `key` as a log line can hold it: escaped as a Rust string literal, at most
+/// [`KEY_CHARS`] characters of it.
+fn shown(key: &str) -> String {
+    let cut: String = key.chars().take(KEY_CHARS).collect();
+    let more = if cut.len() < key.len() { "..." } else { "" };
+    format!("{cut:?}{more}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_flood_of_long_keys_keeps_a_sample_and_a_count() {
+        let mut log = ExchangeLog::default();
+        let key = format!("dsmpc/run/plan/1\nstep 3: agent `2` lost{}", "x".repeat(60_000));
+        for step in 0..2_000 {
+            log.rejected(step, Rejected::Invalid, &key, "not a key of this run");
+        }
+        log.rejected(7, Rejected::Late, "dsmpc/run/plan/1", "of step 6");
+        let lines = log.finish();
+        assert_eq!(lines.len(), SAMPLED + 1 + 1);
+        assert!(
+            lines.iter().all(|l| !l.contains('\n') && l.len() < 300),
+            "{:?}",
+            lines[0]
+        );
+        assert!(lines[0].starts_with("step 0: rejected messages on \"dsmpc/run/plan/1\\nstep 3"));
+        assert!(lines.contains(&"2000 rejected messages in all (the first 50 logged)".to_string()));
+        assert!(lines.contains(&"step 7: late messages on \"dsmpc/run/plan/1\": of step 6".to_string()));
+    }
+}
