@@ -47,9 +47,15 @@ pub fn lower_state_function(
     Some((id, tail.clone()))
 }
 
-pub fn expand(model: &mut ModelSpec, model_path: &Path, module: &Module, role: Option<Role>) -> TokenStream {
+pub fn expand(
+    model: &mut ModelSpec,
+    position: &[Ident],
+    model_path: &Path,
+    module: &Module,
+    role: Option<Role>,
+) -> TokenStream {
     let mut errors = Errors::new();
-    let role = Role::value(&role, &module.params, &mut errors);
+    let role = Role::value(&role, &module.params, (&model.name, position), &mut errors);
     let lowered = lower_state_function(model, module, "h", "a barrier", &mut errors);
     // After an error in h no relative degree is sought: h is incomplete,
     // and "h depends on no state" would be a false second error.

@@ -38,7 +38,11 @@ pub fn expand(item: ItemMod, position: Position, site: u64) -> syn::Result<Token
     let position = spec.as_ref().map(|s| position.indices(&s.state, &mut errors));
     Ok(match (spec, position, errors.finish(())) {
         (Some(mut spec), Some(position), Ok(())) => generate(&module, &mut spec, &position, site),
-        (_, _, result) => with_errors(result.err(), &module),
+        (_, _, result) => {
+            let error = result.err().map(syn::Error::into_compile_error);
+            let stub = with_items(&module.without_functions(), callback(&module, None, site));
+            quote!(#error #stub)
+        }
     })
 }
 
@@ -90,7 +94,8 @@ fn generate(module: &Module, spec: &mut ModelSpec, position: &[usize], site: u64
     let rt = quote!(::dsmpc);
     let na = quote!(::dsmpc::__private::nalgebra);
     let records = records_impl(&spec.state, &spec.input, &spec.params, module);
-    let callback = callback(module, site);
+    let position_names: Vec<&Ident> = position.iter().map(|&k| &spec.state.fields[k]).collect();
+    let callback = callback(module, Some(&position_names), site);
     let doc =
         format!("The generated functions of model `{name}`: f, its Jacobians and the constants the runtime reads.");
 
@@ -267,16 +272,22 @@ pub fn params_impl(params: &Record, declared: bool) -> TokenStream {
 /// pattern). `#[macro_export]` puts it at the crate root, so its name carries
 /// `site` (a hash of where the model is declared): two models of the same
 /// module name in one crate do not collide. Barriers find it through the
-/// module's `__dsmpc_model` alias.
-fn callback(module: &Module, site: u64) -> TokenStream {
+/// module's `__dsmpc_model` alias. It replays the model module and its
+/// declared position states; a model with errors (`position` `None`)
+/// replays nothing, and its barriers expand quietly to their structs, so
+/// its own errors are the only ones.
+fn callback(module: &Module, position: Option<&[&Ident]>, site: u64) -> TokenStream {
     let name = format_ident!("__dsmpc_model_{}_{:016x}", module.name, site);
-    let item = &module.item;
+    let model = position.map(|position| {
+        let item = &module.item;
+        quote!({ #item } [#(#position),*])
+    });
     quote! {
         #[doc(hidden)]
         #[macro_export]
         macro_rules! #name {
             ($kind:ident ($($path:tt)*) [$($role:tt)*] { $($decl:tt)* }) => {
-                ::dsmpc::__private::expand_with_model! { $kind ($($path)*) [$($role)*] { #item } { $($decl)* } }
+                ::dsmpc::__private::expand_with_model! { $kind ($($path)*) [$($role)*] { #model } { $($decl)* } }
             };
         }
         #[doc(hidden)]

@@ -165,16 +165,41 @@ impl Role {
         }
     }
 
-    /// `ROLE`: the `BarrierRole` value, its names checked against `Params`.
-    pub fn value(role: &Option<Role>, params: &Record, errors: &mut Errors) -> TokenStream {
+    /// `ROLE`: the `BarrierRole` value, its names checked against `Params`
+    /// and its vector against the model's declared position states.
+    pub fn value(
+        role: &Option<Role>,
+        params: &Record,
+        (model, position): (&Ident, &[Ident]),
+        errors: &mut Errors,
+    ) -> TokenStream {
         let rt = quote!(::dsmpc);
         let Some(Role { kind, list, single }) = role else {
             return quote!(#rt::BarrierRole::General);
         };
-        if !(2..=3).contains(&list.1.len()) {
+        let names = |v: &[Ident]| v.iter().map(Ident::to_string).collect::<Vec<_>>().join(", ");
+        if position.is_empty() {
+            errors.at(
+                kind,
+                format!(
+                    "a `{kind}` barrier lives in the plane or space of its model's position, but model \
+                     `{model}` declares no position states: write `#[dsmpc::model(position = [..])]`"
+                ),
+            );
+        } else if list.1.len() != position.len() {
             errors.at(
                 &list.0,
-                format!("`{}` has 2 (planar) or 3 (spatial) parameters", list.0),
+                format!(
+                    "`{}` has {} ({}), but model `{model}` has {} position states ({})",
+                    list.0,
+                    match list.1.len() {
+                        1 => "1 parameter".to_string(),
+                        n => format!("{n} parameters"),
+                    },
+                    names(&list.1),
+                    position.len(),
+                    names(position)
+                ),
             );
         }
         let mut names = list.1.clone();

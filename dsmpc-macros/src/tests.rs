@@ -455,15 +455,16 @@ fn malformed_declarations_never_panic() {
         }
     );
     let declarations = [
-        quote::quote!(barrier (m) [] { #model } { mod b {} }),
-        quote::quote!(barrier (m) [] { #model } { mod b { pub fn h() -> f64 { 1.0 } } }),
-        quote::quote!(barrier (m) [] { #model } { mod b { pub fn h(x: &State) -> f64 { x.q } } }),
-        quote::quote!(barrier (m) [] { #model } { mod b { pub fn h(x: &State) -> f64 { 1.0 } } }),
-        quote::quote!(barrier (m) [] { #model } { mod b { pub struct Params { pub r: u8 } pub fn h(x: &State, p: &Params) -> f64 { x.x - p.r } } }),
-        quote::quote!(lyapunov (m) [] { #model } { mod l { pub fn v(y: &State) -> f64 { y.x.sin() } } }),
-        quote::quote!(lyapunov (m) [] { #model } { mod l { pub fn v(y: &State) -> f64 { 0.0 } } }),
-        quote::quote!(lyapunov (m) [] { #model } { mod l { pub fn v(y: &State, u: &Input) -> f64 { y.x * y.x } } }),
-        quote::quote!(barrier (m) [] { mod broken } { mod b {} }),
+        quote::quote!(barrier (m) [] { { #model } [x, v] } { mod b {} }),
+        quote::quote!(barrier (m) [] { { #model } [x, v] } { mod b { pub fn h() -> f64 { 1.0 } } }),
+        quote::quote!(barrier (m) [] { { #model } [x, v] } { mod b { pub fn h(x: &State) -> f64 { x.q } } }),
+        quote::quote!(barrier (m) [] { { #model } [x, v] } { mod b { pub fn h(x: &State) -> f64 { 1.0 } } }),
+        quote::quote!(barrier (m) [] { { #model } [x, v] } { mod b { pub struct Params { pub r: u8 } pub fn h(x: &State, p: &Params) -> f64 { x.x - p.r } } }),
+        quote::quote!(lyapunov (m) [] { { #model } [x, v] } { mod l { pub fn v(y: &State) -> f64 { y.x.sin() } } }),
+        quote::quote!(lyapunov (m) [] { { #model } [x, v] } { mod l { pub fn v(y: &State) -> f64 { 0.0 } } }),
+        quote::quote!(lyapunov (m) [] { { #model } [x, v] } { mod l { pub fn v(y: &State, u: &Input) -> f64 { y.x * y.x } } }),
+        quote::quote!(barrier (m) [] { { mod broken } [] } { mod b {} }),
+        quote::quote!(barrier (m) [] { } { mod b { pub fn h(x: &State) -> f64 { x.q } } }),
         quote::quote!(barrier),
         quote::quote!(),
     ];
@@ -487,13 +488,13 @@ fn barrier_errors(h: proc_macro2::TokenStream) -> Vec<String> {
 }
 
 fn barrier_errors_with_role(role: proc_macro2::TokenStream, h: proc_macro2::TokenStream) -> Vec<String> {
-    let tokens = quote::quote!(barrier (m) [#role] {
+    let tokens = quote::quote!(barrier (m) [#role] { {
         mod m {
             pub struct State { pub x: f64, pub v: f64 }
             pub struct Input { pub u: f64 }
             pub fn step(s: &State, i: &Input) -> State { State { x: s.x + 0.1 * s.v, v: s.v + 0.1 * i.u } }
         }
-    } { mod b { #h } });
+    } [x, v] } { mod b { #h } });
     compile_errors(&crate::with_model::expand(tokens).unwrap_or_else(syn::Error::into_compile_error))
 }
 
@@ -565,7 +566,7 @@ fn a_role_names_parameters_of_the_barrier() {
     let errors = barrier_errors_with_role(quote::quote!(circle(center = [cx], radius = r)), h);
     assert_eq!(
         errors,
-        vec!["`center` has 2 (planar) or 3 (spatial) parameters".to_string()]
+        vec!["`center` has 1 parameter (cx), but model `m` has 2 position states (x, v)".to_string()]
     );
 }
 

@@ -9,6 +9,7 @@ use crate::roles::{parse_role, replayed, Role};
 use proc_macro2::TokenStream;
 use quote::quote;
 use syn::parse::{Parse, ParseStream};
+use syn::punctuated::Punctuated;
 use syn::{braced, bracketed, parenthesized, Ident, ItemMod, Path, Token};
 
 /// `model = path`, with a barrier's optional role after it.
@@ -50,12 +51,13 @@ pub fn forward(kind: &str, args: TokenStream, item: TokenStream) -> TokenStream 
     quote!(#path::__dsmpc_model! { #kind (#path) [#role] { #item } })
 }
 
-/// `kind (path) [role] { model module } { declaration module }`.
+/// `kind (path) [role] { { model module } [position states] } { declaration
+/// module }`; the model part is empty when the model has errors.
 struct Callback {
     kind: Ident,
     path: Path,
     role: TokenStream,
-    model: ItemMod,
+    model: Option<(ItemMod, Vec<Ident>)>,
     decl: ItemMod,
 }
 
@@ -70,7 +72,16 @@ impl Parse for Callback {
         let role = content.parse()?;
         let content;
         braced!(content in input);
-        let model = content.parse()?;
+        let model = match content.is_empty() {
+            true => None,
+            false => {
+                let (item, names);
+                braced!(item in content);
+                bracketed!(names in content);
+                let position = Punctuated::<Ident, Token![,]>::parse_terminated(&names)?;
+                Some((item.parse()?, position.into_iter().collect()))
+            }
+        };
         let content;
         braced!(content in input);
         let decl = content.parse()?;
@@ -87,13 +98,19 @@ impl Parse for Callback {
 pub fn expand(input: TokenStream) -> syn::Result<TokenStream> {
     let cb: Callback = syn::parse2(input)?;
     let mut errors = Errors::new();
-    let model = Module::from_syn(cb.model, &mut errors).and_then(|m| ModelSpec::from_module(&m, &mut errors));
+    let Some((model, position)) = cb.model else {
+        // The model has errors of its own: only the declaration's structs,
+        // and no error here that would repeat them.
+        let decl = Module::from_syn(cb.decl, &mut Errors::new()).map(|m| m.without_functions());
+        return Ok(quote!(#decl));
+    };
+    let model = Module::from_syn(model, &mut errors).and_then(|m| ModelSpec::from_module(&m, &mut errors));
     let decl = Module::from_syn(cb.decl, &mut errors);
     let (Some(mut model), Some(decl), true) = (model, decl, errors.is_empty()) else {
         return errors.finish(TokenStream::new());
     };
     Ok(if cb.kind == "barrier" {
-        crate::barrier::expand(&mut model, &cb.path, &decl, replayed(cb.role)?)
+        crate::barrier::expand(&mut model, &position, &cb.path, &decl, replayed(cb.role)?)
     } else {
         crate::lyapunov::expand(&mut model, &decl)
     })
