@@ -8,8 +8,9 @@
 //! [`Catalog::with_lyapunov`]. Barriers and Lyapunov functions belong to
 //! their model by identity ([`VehicleModel::id`]), not by name: registering
 //! the same declaration again replaces it, and two different models of one
-//! name are kept and reported ([`Catalog::check`]), since a scenario file
-//! could not tell them apart.
+//! name are both kept; a scenario file that names that model is then an
+//! error that names both ([`Catalog::ambiguity`]), since the file cannot
+//! tell them apart.
 
 use crate::describe::describe_model;
 use dsmpc_runtime::{LyapunovFunction, SafetyBarrier, VehicleModel};
@@ -54,9 +55,30 @@ impl Catalog {
         self
     }
 
-    /// The model called `name`.
+    /// The model called `name`, if exactly one is.
     pub fn model(&self, name: &str) -> Option<&'static dyn VehicleModel> {
-        self.models.iter().copied().find(|m| m.name() == name)
+        let mut named = self.models.iter().copied().filter(|m| m.name() == name);
+        match (named.next(), named.next()) {
+            (Some(m), None) => Some(m),
+            _ => None,
+        }
+    }
+
+    /// Why a scenario file cannot name the model `name`: two models of that
+    /// name, both named by where they are declared (`None`: at most one).
+    pub fn ambiguity(&self, name: &str) -> Option<String> {
+        let named: Vec<&str> = (self.models.iter())
+            .filter(|m| m.name() == name)
+            .map(|m| m.module_path())
+            .collect();
+        (named.len() > 1).then(|| {
+            format!(
+                "{} models called `{name}` in the catalogue (`{}`): a scenario file names models by name, \
+                 so register one of them only",
+                named.len(),
+                named.join("`, `")
+            )
+        })
     }
 
     /// The barrier `name` declared for `model`.
@@ -76,23 +98,6 @@ impl Catalog {
     /// The formation Lyapunov function of `model`.
     pub fn lyapunov(&self, model: &dyn VehicleModel) -> Option<&'static dyn LyapunovFunction> {
         self.lyapunovs.iter().copied().find(|l| l.model_id() == model.id())
-    }
-
-    /// Whether scenario files can name every model: no two models of one
-    /// name. The error names both declarations.
-    pub fn check(&self) -> Result<(), String> {
-        for (k, m) in self.models.iter().enumerate() {
-            if let Some(other) = self.models[..k].iter().find(|o| o.name() == m.name()) {
-                return Err(format!(
-                    "two models called `{}` in the catalogue (`{}` and `{}`): a scenario file names models \
-                     by name, so register one of them only, or rename it",
-                    m.name(),
-                    other.module_path(),
-                    m.module_path()
-                ));
-            }
-        }
-        Ok(())
     }
 
     /// Every model, in registration order.

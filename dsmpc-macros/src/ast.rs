@@ -37,14 +37,14 @@ pub struct Module {
 }
 
 impl Module {
-    /// The declaration's identity: FNV-1a of its tokens as written, the same
-    /// on every host and build of the same source (unlike `TypeId` or a
-    /// `DefaultHasher`), and the same where a barrier's macro replays the
-    /// model's tokens. Two declarations of one name with different contents
-    /// get different ids.
-    pub fn id(&self) -> u64 {
+    /// The declaration's identity: FNV-1a of its tokens as written and of
+    /// the `position` states its attribute names, the same on every host and
+    /// build of the same source (unlike `TypeId` or a `DefaultHasher`), and
+    /// the same where a barrier's macro replays the model. Two declarations
+    /// of one name that differ in anything get different ids.
+    pub fn id(&self, position: &[Ident]) -> u64 {
         let item = &self.item;
-        let text = quote::quote!(#item).to_string();
+        let text = quote::quote!(#item [#(#position),*]).to_string();
         text.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
             (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
         })

@@ -34,7 +34,7 @@ pub fn expand(item: ItemMod, position: Position, site: u64) -> syn::Result<Token
     let Some(module) = Module::from_syn(item, &mut errors) else {
         return errors.finish(TokenStream::new());
     };
-    let spec = ModelSpec::from_module(&module, &mut errors);
+    let spec = ModelSpec::from_module(&module, &position.0, &mut errors);
     let position = spec.as_ref().map(|s| position.indices(&s.state, &mut errors));
     Ok(match (spec, position, errors.finish(())) {
         (Some(mut spec), Some(position), Ok(())) => generate(&module, &mut spec, &position, site),

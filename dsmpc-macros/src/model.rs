@@ -78,8 +78,9 @@ impl ModelSpec {
         }
     }
 
-    /// Reads a model module; every problem is recorded in `errors`.
-    pub fn from_module(module: &Module, errors: &mut Errors) -> Option<ModelSpec> {
+    /// Reads a model module declared with the position states `position`;
+    /// every problem is recorded in `errors`.
+    pub fn from_module(module: &Module, position: &[Ident], errors: &mut Errors) -> Option<ModelSpec> {
         let Some(state) = module.state.clone() else {
             errors.at(
                 &module.name,
@@ -111,7 +112,7 @@ impl ModelSpec {
         let step = module.function("step", "step(x: &State, u: &Input, p: &Params) -> State", errors)?;
         let mut spec = ModelSpec {
             name: module.name.clone(),
-            id: module.id(),
+            id: module.id(position),
             state,
             input,
             params: module.params.clone(),

@@ -193,7 +193,7 @@ fn nonsmooth_derivatives_pick_the_active_branch() {
 pub fn model(tokens: proc_macro2::TokenStream) -> ModelSpec {
     let mut errors = Errors::new();
     let module = Module::from_syn(syn::parse2(tokens).unwrap(), &mut errors).unwrap();
-    let spec = ModelSpec::from_module(&module, &mut errors);
+    let spec = ModelSpec::from_module(&module, &[], &mut errors);
     assert!(errors.is_empty(), "declaration has errors");
     spec.unwrap()
 }

@@ -104,7 +104,7 @@ pub fn expand(input: TokenStream) -> syn::Result<TokenStream> {
         let decl = Module::from_syn(cb.decl, &mut Errors::new()).map(|m| m.without_functions());
         return Ok(quote!(#decl));
     };
-    let model = Module::from_syn(model, &mut errors).and_then(|m| ModelSpec::from_module(&m, &mut errors));
+    let model = Module::from_syn(model, &mut errors).and_then(|m| ModelSpec::from_module(&m, &position, &mut errors));
     let decl = Module::from_syn(cb.decl, &mut errors);
     let (Some(mut model), Some(decl), true) = (model, decl, errors.is_empty()) else {
         return errors.finish(TokenStream::new());

@@ -89,8 +89,9 @@ fn rollout(a: &Agent, x0: &[f64], inputs: &[f64]) -> Vec<f64> {
     states
 }
 
-/// The consensus protocol u~_i = sat_U(-K sum_j w_ij (x_i - x_j - d_ij)) of
-/// The consensus input (`docs/method.md#consensus-input`) for given states of agent i and its neighbours.
+/// The consensus protocol u~_i = sat_U(-K sum_j w_ij (x_i - x_j - d_ij))
+/// (`docs/method.md#consensus-input`), for given states of agent i and its
+/// neighbours.
 pub fn consensus(problem: &Problem, i: usize, x_i: &[f64], neighbours: &[Vec<f64>]) -> Vec<f64> {
     let a = &problem.agents[i];
     let nx = a.nx();

@@ -36,7 +36,7 @@ fn coefficients_into(phi: &[f64], c: &mut [f64]) {
     }
 }
 
-/// Reusable buffers of the barrier evaluations here and in `program/guard.rs`.
+/// Reusable buffers of the barrier evaluations here and in `solver/reach.rs`.
 #[derive(Clone, Debug, Default)]
 pub struct Buffers {
     pub(crate) params: Vec<f64>,

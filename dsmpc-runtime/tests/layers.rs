@@ -113,6 +113,16 @@ fn code_paths(tokens: TokenStream, out: &mut Vec<Vec<String>>) {
                     _ => break,
                 }
             }
+            // `crate::{a, b::C}` in a function body: a use tree in braces.
+            let colons = |k: usize| matches!(tokens.get(k), Some(TokenTree::Punct(p)) if p.as_char() == ':');
+            if let (true, true, Some(TokenTree::Group(g))) = (colons(j), colons(j + 1), tokens.get(j + 2)) {
+                let trees = syn::punctuated::Punctuated::<syn::UseTree, syn::Token![,]>::parse_terminated;
+                if let Ok(trees) = syn::parse::Parser::parse2(trees, g.stream()) {
+                    trees.iter().for_each(|t| use_paths(t, &mut path.clone(), out));
+                }
+                i = j + 3;
+                continue;
+            }
             if path.len() > 1 {
                 out.push(path);
             }
@@ -143,7 +153,8 @@ fn paths_of(file: &Path) -> Vec<Vec<String>> {
 /// module; `None` for a path into another crate.
 fn resolve(from: &Module, path: &[String], all: &BTreeMap<Module, PathBuf>) -> Result<Option<Module>, String> {
     let (mut base, rest) = match path[0].as_str() {
-        "crate" => (Vec::new(), &path[1..]),
+        // `dsmpc` is the crate itself (`extern crate self as dsmpc`).
+        "crate" | "dsmpc" => (Vec::new(), &path[1..]),
         "self" => (from.clone(), &path[1..]),
         "super" => {
             // `super` in `a/b.rs` or `a/b/mod.rs` is `a`.
@@ -259,6 +270,21 @@ fn no_module_of_the_core_reaches_up_or_closes_a_circle() {
         let names: Vec<String> = c.iter().map(|m| m.join("::")).collect();
         panic!("import circle: {}", names.join(" -> "));
     }
+    // Nor between top-level modules through different files (`problem` and
+    // `builder` share a layer).
+    let mut top: BTreeMap<Module, BTreeSet<Module>> = BTreeMap::new();
+    for (from, to) in edges
+        .iter()
+        .flat_map(|(m, to)| to.iter().map(move |t| (&m[..1], &t[..1])))
+    {
+        if from != to {
+            top.entry(from.to_vec()).or_default().insert(to.to_vec());
+        }
+    }
+    if let Some(c) = circle(&top) {
+        let names: Vec<String> = c.iter().map(|m| m.join("::")).collect();
+        panic!("import circle between top-level modules: {}", names.join(" -> "));
+    }
 }
 
 /// The check itself sees a circle and a use from below.
@@ -274,12 +300,17 @@ fn the_check_finds_a_circle_and_a_use_from_below() {
     assert_eq!(circle(&edges), None);
     assert!(layer_of(&m("estimate")) > layer_of(&m("solver::program")));
     let mut paths = Vec::new();
-    let tokens: TokenStream = "let r = crate::solver::reach::ball(a); super::x::Y::new()"
+    let tokens: TokenStream = "let r = crate::solver::reach::ball(a); super::x::Y::new(); use crate::{a, b::C};"
         .parse()
         .unwrap();
     code_paths(tokens, &mut paths);
     assert_eq!(
         paths,
-        [vec!["crate", "solver", "reach", "ball"], vec!["super", "x", "Y", "new"]]
+        [
+            vec!["crate", "solver", "reach", "ball"],
+            vec!["super", "x", "Y", "new"],
+            vec!["crate", "a"],
+            vec!["crate", "b", "C"],
+        ]
     );
 }

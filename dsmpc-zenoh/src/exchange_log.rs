@@ -16,8 +16,11 @@ pub const KEY_CHARS: usize = 120;
 /// A rejected message's kind, as its line and the closing count name it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Rejected {
-    /// Not a key of this run, malformed, or not the agent its key names.
+    /// Not a key of this run, or malformed.
     Invalid,
+    /// Well-formed, but naming another agent than its key: a forgery, kept
+    /// apart so that no flood of garbage hides it.
+    Forged,
     /// Of a round too far ahead.
     TooFarAhead,
     /// Of a round already over.
@@ -30,6 +33,7 @@ impl Rejected {
     fn name(self) -> &'static str {
         match self {
             Rejected::Invalid => "rejected messages",
+            Rejected::Forged => "forged messages",
             Rejected::TooFarAhead => "messages too far ahead",
             Rejected::Late => "late messages",
             Rejected::SecondCopy => "second copies",

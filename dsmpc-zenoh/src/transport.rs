@@ -312,13 +312,13 @@ impl<'p> ZenohExchange<'p> {
         }
     }
 
-    /// A message that names `agent` and has the shape of its reports, or why not.
-    fn check(&self, message: &Message, from_key: usize) -> Result<(), String> {
+    /// A message that names `agent` and has the shape of its reports, or
+    /// what kind of rejection it is and why.
+    fn check(&self, message: &Message, from_key: usize) -> Result<(), (Rejected, String)> {
         let agent = message.agent();
         if agent != from_key {
-            return Err(format!(
-                "names agent {agent} but was published under agent {from_key}'s key"
-            ));
+            let why = format!("names agent {agent} but was published under agent {from_key}'s key");
+            return Err((Rejected::Forged, why));
         }
         let a = &self.problem.agents()[agent];
         let tp = self.problem.tuning().tp;
@@ -332,10 +332,13 @@ impl<'p> ZenohExchange<'p> {
         };
         for (v, n) in values.iter().zip(expected) {
             if v.len() != n {
-                return Err(format!("a vector of {} values where {n} belong", v.len()));
+                return Err((
+                    Rejected::Invalid,
+                    format!("a vector of {} values where {n} belong", v.len()),
+                ));
             }
             if v.iter().any(|x| !x.is_finite()) {
-                return Err("non-finite values (NaN or infinite)".into());
+                return Err((Rejected::Invalid, "non-finite values (NaN or infinite)".into()));
             }
         }
         Ok(())
@@ -407,8 +410,8 @@ impl<'p> ZenohExchange<'p> {
                             continue;
                         }
                     };
-                    if let Err(why) = self.check(&message, from) {
-                        self.log.rejected(step, Rejected::Invalid, &key, &why);
+                    if let Err((kind, why)) = self.check(&message, from) {
+                        self.log.rejected(step, kind, &key, &why);
                         continue;
                     }
                     let at = message.step();

@@ -194,29 +194,41 @@ fn a_catalogue_with_both_names_both() {
         .with_model(&fleet_a::vehicle::Model)
         .with_model(&fleet_b::vehicle::Model);
     assert_eq!(catalog.models().iter().filter(|m| m.name() == "vehicle").count(), 2);
-    let error = catalog.check().unwrap_err();
-    assert!(error.contains("two models called `vehicle`"), "{error}");
+    assert!(catalog.model("vehicle").is_none());
+    let error = catalog.ambiguity("vehicle").unwrap();
+    assert!(
+        error.starts_with("2 models called `vehicle` in the catalogue"),
+        "{error}"
+    );
     assert!(
         error.contains("fleet_a::vehicle`") && error.contains("fleet_b::vehicle`"),
         "{error}"
     );
+    assert_eq!(catalog.ambiguity("paper_vehicle"), None);
     // The same declaration registered twice is one.
     let once = Catalog::default()
         .with_model(&fleet_a::vehicle::Model)
         .with_model(&fleet_a::vehicle::Model);
     assert_eq!(once.models().len(), 1);
-    assert_eq!(once.check(), Ok(()));
+    assert!(once.model("vehicle").is_some());
 }
 
+/// A scenario that names the ambiguous model is rejected at its line, naming
+/// both; one that does not name it loads.
 #[test]
 fn a_scenario_cannot_name_an_ambiguous_model() {
     let catalog = Catalog::built_in()
         .with_model(&fleet_a::vehicle::Model)
         .with_model(&fleet_b::vehicle::Model);
     let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/paper-3v.toml");
-    let Err(e) = dsmpc::load_scenario(&file, &catalog) else {
+    assert!(dsmpc::load_scenario(&file, &catalog).is_ok());
+    let text = std::fs::read_to_string(&file).unwrap();
+    let renamed = text.replacen("model = \"paper_vehicle\"", "model = \"vehicle\"", 1);
+    let line = renamed.lines().position(|l| l.contains("model = \"vehicle\"")).unwrap() + 1;
+    let Err(e) = dsmpc::parse_scenario(&renamed, "renamed.toml", &catalog) else {
         panic!("loaded");
     };
-    assert_eq!((e.line, e.field.as_str()), (0, "models"));
-    assert!(e.message.contains("two models called `vehicle`"), "{e}");
+    assert_eq!(e.line, line, "{e}");
+    assert!(e.field.ends_with("field `model`"), "{e}");
+    assert!(e.message.starts_with("2 models called `vehicle`"), "{e}");
 }

@@ -21,6 +21,9 @@ impl Context<'_> {
             );
         };
         let Some(model) = self.catalog.model(model_name.get_ref()) else {
+            if let Some(message) = self.catalog.ambiguity(model_name.get_ref()) {
+                return self.error(model_name.span(), field("model"), message);
+            }
             let known: Vec<&str> = self.catalog.models().iter().map(|m| m.name()).collect();
             return self.error(
                 model_name.span(),

@@ -114,14 +114,6 @@ impl Context<'_> {
     /// The scenario as a problem builder: names resolved in the catalogue,
     /// the `[defaults]` applied, TOML shapes turned into typed values.
     fn builder(&self, spec: &Scenario) -> Result<ProblemBuilder> {
-        if let Err(message) = self.catalog.check() {
-            return Err(ScenarioError {
-                file: self.file.into(),
-                line: 0,
-                field: "models".into(),
-                message,
-            });
-        }
         let c = spec.controller.get_ref();
         let count = |v: &Spanned<i64>, field: &str| -> Result<usize> {
             usize::try_from(*v.get_ref())

@@ -2,9 +2,10 @@
 //! true coupling, the reference optimum that DSMPC approximates.
 //!
 //!   min sum_i [sum_k sum_j ||x_i(k) - x_j(k) - d_ij||_Q^2 + ||u_i(k)||_R^2 + rho_i^2]
-//!   s.t. dynamics, bounds, psi_m(x_i(k), u_i(k)) >= 0 (the DHCBF form of
-//!        `docs/method.md#dhcbf-rows`, as DSMPC), and for every agent the terminal set of
-//!        as DSMPC's DCLF (`docs/method.md#terminal-dclf`): sum_j v(x_i(Tp) - x_j(Tp) - d_ij) <= beta_i + rho_i,
+//!   s.t. dynamics, bounds, psi_m(x_i(k), u_i(k)) >= 0 (the DHCBF rows of
+//!        `docs/method.md#dhcbf-rows`, as DSMPC), and for every agent the
+//!        terminal set of DSMPC's DCLF (`docs/method.md#terminal-dclf`):
+//!        sum_j v(x_i(Tp) - x_j(Tp) - d_ij) <= beta_i + rho_i,
 //!
 //! with the neighbours' predicted states as variables instead of estimates,
 //! and no compatibility constraint. beta_i follows `docs/method.md#terminal-dclf` with the

@@ -44,7 +44,7 @@ pub struct Guards {
 
 /// The row of one guarded barrier.
 struct GuardRow {
-    /// Index among the avoidance barriers (into `StepInput::reach`).
+    /// Index among the avoidance barriers (into `BlockInput::reaches`).
     order: usize,
     barrier: usize,
     stage: usize,
