@@ -45,8 +45,9 @@ pub fn write_metrics(path: &Path, metrics: &Metrics) -> io::Result<()> {
 /// inputs have a column group per model of the team, in order of first
 /// appearance, named as the model names them when the team has one model
 /// and `<model>.<name>` when it has several (`<module path>.<name>` for
-/// models of one name; an agent leaves the other models' groups empty). Obstacle barriers have a column group per
-/// obstacle with as many levels as its highest relative degree needs
+/// models of one name; an agent leaves the other models' groups empty).
+/// Obstacle barriers have a column group per obstacle with as many levels
+/// as its highest relative degree needs
 /// (empty for agents that do not avoid it, or whose barrier has fewer);
 /// inter-agent avoidance barriers have groups `avoid<k>` with the
 /// neighbour's name. The final state (no input) is the last row of each

@@ -70,7 +70,7 @@ pub fn expand(
     });
     match (lowered, degree, errors.finish(())) {
         (Some((h, _)), Some(m), Ok(())) => generate(model, model_path, module, h, m, role),
-        (_, _, result) => with_errors(result.err(), module),
+        (_, _, result) => with_errors(result.err(), module, TokenStream::new()),
     }
 }
 

@@ -38,19 +38,18 @@ pub fn expand(item: ItemMod, position: Position, site: u64) -> syn::Result<Token
     let position = spec.as_ref().map(|s| position.indices(&s.state, &mut errors));
     Ok(match (spec, position, errors.finish(())) {
         (Some(mut spec), Some(position), Ok(())) => generate(&module, &mut spec, &position, site),
-        (_, _, result) => {
-            let error = result.err().map(syn::Error::into_compile_error);
-            let stub = with_items(&module.without_functions(), callback(&module, None, site));
-            quote!(#error #stub)
-        }
+        // The callback replays nothing: the barriers declared on this model
+        // add no errors of their own.
+        (_, _, result) => with_errors(result.err(), &module, callback(&module, None, site)),
     })
 }
 
-/// The compile errors plus the module without its functions, so the user's
-/// structs still exist and no secondary errors cascade.
-pub fn with_errors(error: Option<syn::Error>, module: &Module) -> TokenStream {
+/// The compile errors plus the module without its functions and with
+/// `items`, so the user's structs still exist and no secondary errors
+/// cascade.
+pub fn with_errors(error: Option<syn::Error>, module: &Module, items: TokenStream) -> TokenStream {
     let error = error.map(syn::Error::into_compile_error);
-    let stub = module.without_functions();
+    let stub = with_items(&module.without_functions(), items);
     quote!(#error #stub)
 }
 

@@ -37,7 +37,7 @@ pub fn expand(model: &mut ModelSpec, module: &Module) -> TokenStream {
     }
     match (lowered, errors.finish(())) {
         (Some((v, _)), Ok(())) => generate(model, module, v),
-        (_, result) => with_errors(result.err(), module),
+        (_, result) => with_errors(result.err(), module, TokenStream::new()),
     }
 }
 

@@ -17,7 +17,8 @@
 //! arrive is kept) or one further ahead is dropped), have the dimensions of
 //! that agent and finite values. What is rejected, late or missing is
 //! logged with the reason (rejections sampled and counted, so that no
-//! sender can grow the log without bound: `exchange_log.rs`); a round waits for its reports until its
+//! sender can grow the log without bound: `exchange_log.rs`); a round
+//! waits for its reports until its
 //! deadline (a report missing then is a stale estimate), and an agent whose
 //! token goes away is reported lost and no longer awaited.
 

@@ -146,16 +146,19 @@ pub fn isolated_input(problem: &Problem, i: usize) -> StepInput {
     let (a, initial) = (&problem.agents[i], &history[0]);
     StepInput {
         blocks: vec![BlockInput {
-            x0: a.x0.clone(),
-            u_guess: initial.inputs[i].clone(),
             estimate: initial.states[i].clone(),
-            eta: f64::INFINITY,
-            u_ref: vec![0.0; problem.tuning.tp * a.nu()],
             reaches: neighbour_reaches(problem, &history, 0, i),
+            ..BlockInput::at(&a.x0, &initial.inputs[i], vec![0.0; problem.tuning.tp * a.nu()])
         }],
         targets: received(problem, &history, 0, i, 0),
         beta: vec![1e3],
     }
+}
+
+/// The terminal value v of the agent's own estimate x^a(Tp) against its
+/// neighbours' (the DCLF bound's start, and a fallback's terminal value).
+fn terminal_of_estimate(solver: &ConvexIteration, input: &StepInput) -> f64 {
+    solver.terminal_value(0, std::slice::from_ref(&input.blocks[0].estimate), input)
 }
 
 /// Agent `i`'s solve at step t.
@@ -398,10 +401,7 @@ impl<'p> Distributed<'p> {
             // docs/method.md#terminal-dclf: lambda^Tp v(y(Tp|0)) at t = 0, lambda v(y(Tp|t-1)) after.
             let beta = match v_prev[i] {
                 Some(v) => lambda * v,
-                None => {
-                    let own = std::slice::from_ref(&input.blocks[0].estimate);
-                    lambda.powi(tp as i32) * solver.terminal_value(0, own, input)
-                }
+                None => lambda.powi(tp as i32) * terminal_of_estimate(solver, input),
             };
             input.beta.clear();
             input.beta.push(beta);
@@ -443,8 +443,7 @@ impl<'p> Distributed<'p> {
                 continue;
             }
             let agent = &problem.agents[i];
-            let own = std::slice::from_ref(&inputs[li].blocks[0].estimate);
-            let terminal = self.solvers[li].terminal_value(0, own, &inputs[li]);
+            let terminal = terminal_of_estimate(&self.solvers[li], &inputs[li]);
             let mut shifted = self.estimates.inputs[i].clone();
             let nu = agent.nu();
             let replaced = safe_first_input(agent, &states[i], &shifted[..nu], &inputs[li], tp);
