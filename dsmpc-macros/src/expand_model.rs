@@ -5,6 +5,7 @@ use crate::ast::{Module, Record};
 use crate::codegen::emit;
 use crate::diff::jacobian;
 use crate::errors::Errors;
+use crate::ir::Id;
 use crate::model::ModelSpec;
 use crate::roles::Position;
 use crate::structure::classify;
@@ -34,10 +35,13 @@ pub fn expand(item: ItemMod, position: Position, site: u64) -> syn::Result<Token
     let Some(module) = Module::from_syn(item, &mut errors) else {
         return errors.finish(TokenStream::new());
     };
-    let spec = ModelSpec::from_module(&module, &position.0, &mut errors);
+    let mut spec = ModelSpec::from_module(&module, &position.0, &mut errors);
     let position = spec.as_ref().map(|s| position.indices(&s.state, &mut errors));
+    // The backup is lowered here, not in `from_module`: the barriers' replay
+    // of the model does not need it.
+    let backup = spec.as_mut().and_then(|s| crate::backup::lower(s, &module, &mut errors));
     Ok(match (spec, position, errors.finish(())) {
-        (Some(mut spec), Some(position), Ok(())) => generate(&module, &mut spec, &position, site),
+        (Some(mut spec), Some(position), Ok(())) => generate(&module, &mut spec, &position, backup.as_deref(), site),
         // The callback replays nothing: the barriers declared on this model
         // add no errors of their own.
         (_, _, result) => with_errors(result.err(), &module, callback(&module, None, site)),
@@ -53,7 +57,7 @@ pub fn with_errors(error: Option<syn::Error>, module: &Module, items: TokenStrea
     quote!(#error #stub)
 }
 
-fn generate(module: &Module, spec: &mut ModelSpec, position: &[usize], site: u64) -> TokenStream {
+fn generate(module: &Module, spec: &mut ModelSpec, position: &[usize], backup: Option<&[Id]>, site: u64) -> TokenStream {
     let (nx, nu, np) = (spec.nx(), spec.nu(), spec.np());
     let n_position = position.len();
     let name = spec.name.to_string();
@@ -89,6 +93,7 @@ fn generate(module: &Module, spec: &mut ModelSpec, position: &[usize], site: u64
     let dfdx_out = &lin_block.outputs[nx..nx + nx * nx];
     let dfdu_out = &lin_block.outputs[nx + nx * nx..];
     let (i_nx, i_fx, i_nxx, i_nxu) = (0..nx, 0..nx, 0..nx * nx, 0..nx * nu);
+    let (backup_items, backup_method) = crate::backup::generate(spec, backup);
 
     let rt = quote!(::dsmpc);
     let na = quote!(::dsmpc::__private::nalgebra);
@@ -103,7 +108,7 @@ fn generate(module: &Module, spec: &mut ModelSpec, position: &[usize], site: u64
         #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
         pub struct Model;
 
-        #[allow(clippy::all, clippy::pedantic, unused_parens)]
+        #[allow(clippy::all, clippy::pedantic, unused_parens, unused_variables)]
         impl Model {
             /// Name of the model (its module).
             pub const NAME: &'static str = #name;
@@ -167,6 +172,8 @@ fn generate(module: &Module, spec: &mut ModelSpec, position: &[usize], site: u64
                 Self::linearize_into(x.as_slice(), u.as_slice(), &p.to_array(), &mut fx, a.as_mut_slice(), b.as_mut_slice());
                 (a, b)
             }
+
+            #backup_items
         }
 
         impl #rt::VehicleModel for Model {
@@ -183,6 +190,7 @@ fn generate(module: &Module, spec: &mut ModelSpec, position: &[usize], site: u64
             fn linearize(&self, x: &[f64], u: &[f64], p: &[f64], fx: &mut [f64], dfdx: &mut [f64], dfdu: &mut [f64]) {
                 Self::linearize_into(x, u, p, fx, dfdx, dfdu)
             }
+            #backup_method
         }
 
         #records

@@ -8,6 +8,7 @@
 //! See the `dsmpc` crate documentation for a complete example.
 
 mod ast;
+mod backup;
 mod barrier;
 mod codegen;
 mod diff;
@@ -29,7 +30,9 @@ use proc_macro::TokenStream;
 
 /// Declares a vehicle model: `State`, `Input`, optional `Params` structs of
 /// `f64` fields and `fn step(x: &State, u: &Input, p: &Params) -> State`;
-/// `#[model(position = [px, py])]` names the position states.
+/// `#[model(position = [px, py])]` names the position states. An optional
+/// `fn backup(x: &State, p: &Params, lo: &Input, hi: &Input) -> Input` is
+/// the model's backup policy: a brake within the input box [lo, hi].
 #[proc_macro_attribute]
 pub fn model(args: TokenStream, item: TokenStream) -> TokenStream {
     let position = syn::parse_macro_input!(args as roles::Position);

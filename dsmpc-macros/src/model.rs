@@ -129,7 +129,8 @@ impl ModelSpec {
             &[("Params", &params, (spec.nx() + spec.nu()) as u32)],
         );
         let tail = lower_lets(&mut spec.graph, &mut scope, &step.block, errors)?;
-        spec.f = spec.lower_map(&mut scope, tail, errors)?;
+        let state = spec.state.clone();
+        spec.f = spec.lower_map(&mut scope, tail, &state, &Map::DYNAMICS, errors)?;
         // An input the dynamics never read cannot act: no barrier, cost or
         // terminal set could use it, and its columns would be idle. A typo,
         // most likely, so an error at the field.
@@ -150,21 +151,37 @@ impl ModelSpec {
         Some(spec)
     }
 
-    /// The tail `State { px: ..., ... }`: one expression per state, in declaration order.
-    fn lower_map(&mut self, scope: &mut Scope, tail: &Expr, errors: &mut Errors) -> Option<Vec<Id>> {
+    /// The tail `State { px: ..., ... }` (or `Input { .. }`, `map` says
+    /// which): one expression per field of `record`, in declaration order.
+    pub fn lower_map(
+        &mut self,
+        scope: &mut Scope,
+        tail: &Expr,
+        record: &Record,
+        map: &Map,
+        errors: &mut Errors,
+    ) -> Option<Vec<Id>> {
+        let Map {
+            function,
+            record: ty,
+            field: what,
+            article,
+            name: map_name,
+            result,
+        } = map;
         let Expr::Struct(lit) = tail else {
             errors.at(
                 tail,
-                "`step` must end with the next state as `State { name: expression, ... }`, one field per state",
+                format!("`{function}` must end with the {result} as `{ty} {{ name: expression, ... }}`, one field per {what}"),
             );
             return None;
         };
-        let names = self.state.names();
+        let names = record.names();
         let mut f: Vec<Option<Id>> = vec![None; names.len()];
         let mut ok = true;
         for field in &lit.fields {
             let Member::Named(name) = &field.member else {
-                errors.at(&field.member, "expected a named state");
+                errors.at(&field.member, format!("expected a named {what}"));
                 ok = false;
                 continue;
             };
@@ -173,12 +190,12 @@ impl ModelSpec {
                 None => {
                     errors.at(
                         name,
-                        format!("`{name}` is not a state of `State` (states: {})", names.join(", ")),
+                        format!("`{name}` is not {article} {what} of `{ty}` ({what}s: {})", names.join(", ")),
                     );
                     ok = false;
                 }
                 Some(i) if f[i].is_some() => {
-                    errors.at(name, format!("state `{name}` is given twice in the dynamics map"));
+                    errors.at(name, format!("{what} `{name}` is given twice in {map_name}"));
                     ok = false;
                 }
                 Some(i) => {
@@ -188,7 +205,7 @@ impl ModelSpec {
             }
         }
         if let Some(rest) = &lit.rest {
-            errors.at(rest, "the dynamics map must give every state explicitly (no `..`)");
+            errors.at(rest, format!("{map_name} must give every {what} explicitly (no `..`)"));
             ok = false;
         }
         let missing: Vec<&str> = names
@@ -201,7 +218,7 @@ impl ModelSpec {
             errors.at(
                 &lit.path,
                 format!(
-                    "the dynamics map has {} components but `State` has {} states: missing {}",
+                    "{map_name} has {} components but `{ty}` has {} {what}s: missing {}",
                     names.len() - missing.len(),
                     names.len(),
                     missing.iter().map(|m| format!("`{m}`")).collect::<Vec<_>>().join(", ")
@@ -215,4 +232,38 @@ impl ModelSpec {
             None
         }
     }
+}
+
+/// What a function that ends in a struct literal maps to, for messages.
+pub struct Map {
+    /// The function (`step`).
+    pub function: &'static str,
+    /// The struct it ends with (`State`).
+    pub record: &'static str,
+    /// One of its fields (`state`).
+    pub field: &'static str,
+    pub article: &'static str,
+    /// The map as a message calls it (`the dynamics map`).
+    pub name: &'static str,
+    /// What the function returns, in words (`next state`).
+    pub result: &'static str,
+}
+
+impl Map {
+    pub const DYNAMICS: Map = Map {
+        function: "step",
+        record: "State",
+        field: "state",
+        article: "a",
+        name: "the dynamics map",
+        result: "next state",
+    };
+    pub const BACKUP: Map = Map {
+        function: "backup",
+        record: "Input",
+        field: "input",
+        article: "an",
+        name: "the backup",
+        result: "input",
+    };
 }

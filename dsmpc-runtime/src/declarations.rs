@@ -90,6 +90,15 @@ pub trait VehicleModel: Send + Sync {
     fn step(&self, x: &[f64], u: &[f64], p: &[f64], out: &mut [f64]);
     /// f(x, u, p), df/dx and df/du (column-major) in one pass.
     fn linearize(&self, x: &[f64], u: &[f64], p: &[f64], fx: &mut [f64], dfdx: &mut [f64], dfdu: &mut [f64]);
+    /// The backup policy (`fn backup` in the model, `docs/method.md#backup`):
+    /// u = pi(x, p) for the input box [lo, hi] into `u` and du/dx (nu x nx,
+    /// column-major) into `dudx`. Returns false, writing nothing, for a
+    /// model that declares none.
+    #[allow(clippy::too_many_arguments)]
+    fn backup(&self, x: &[f64], p: &[f64], lo: &[f64], hi: &[f64], u: &mut [f64], dudx: &mut [f64]) -> bool {
+        let _ = (x, p, lo, hi, u, dudx);
+        false
+    }
 }
 
 /// A barrier h(x, p) >= 0 of relative degree m, declared with `#[barrier]`.

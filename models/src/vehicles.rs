@@ -31,6 +31,14 @@ pub mod paper_vehicle {
             vy: x.vy + p.delta * (p.a * x.vy.powi(3) + u.uy),
         }
     }
+    /// Brakes each axis to rest: the input that cancels the velocity and
+    /// the drag in one step, saturated to the box (a fixed point once at rest).
+    pub fn backup(x: &State, p: &Params, lo: &Input, hi: &Input) -> Input {
+        Input {
+            ux: (-x.vx / p.delta - p.a * x.vx.powi(3)).max(lo.ux).min(hi.ux),
+            uy: (-x.vy / p.delta - p.a * x.vy.powi(3)).max(lo.uy).min(hi.uy),
+        }
+    }
 }
 
 /// Planar double integrator, forward Euler like the paper's vehicle (affine dynamics).
@@ -61,6 +69,14 @@ pub mod double_integrator {
             vy: x.vy + p.delta * u.ay,
         }
     }
+    /// Brakes each axis to rest as hard as the box allows (at rest in
+    /// finitely many steps, then a fixed point).
+    pub fn backup(x: &State, p: &Params, lo: &Input, hi: &Input) -> Input {
+        Input {
+            ax: (-x.vx / p.delta).max(lo.ax).min(hi.ax),
+            ay: (-x.vy / p.delta).max(lo.ay).min(hi.ay),
+        }
+    }
 }
 
 /// Kinematic unicycle with a speed state; inputs are turn rate and acceleration.
@@ -89,6 +105,13 @@ pub mod unicycle {
             py: x.py + p.delta * x.v * x.theta.sin(),
             theta: x.theta + p.delta * u.omega,
             v: x.v + p.delta * u.accel,
+        }
+    }
+    /// Holds the heading and brakes the speed to zero.
+    pub fn backup(x: &State, p: &Params, lo: &Input, hi: &Input) -> Input {
+        Input {
+            omega: (0.0_f64).max(lo.omega).min(hi.omega),
+            accel: (-x.v / p.delta).max(lo.accel).min(hi.accel),
         }
     }
 }
@@ -133,6 +156,23 @@ pub mod point_mass_3d {
             az: x.az + d * u.jz,
         }
     }
+
+    /// Per axis, a jerk that brakes velocity and acceleration to zero:
+    /// saturated feedback on sigma = v + 2 delta a + a |a| / (2 J), J the
+    /// jerk the box allows both ways. Near rest it is the two-step
+    /// deadbeat brake; far from it, the a |a| term is the time-optimal
+    /// switching curve, which keeps the saturated brake from overshooting.
+    pub fn backup(x: &State, p: &Params, lo: &Input, hi: &Input) -> Input {
+        let d = p.delta;
+        let jx = hi.jx.min(-lo.jx).max(1e-9);
+        let jy = hi.jy.min(-lo.jy).max(1e-9);
+        let jz = hi.jz.min(-lo.jz).max(1e-9);
+        Input {
+            jx: (-(x.vx + 2.0 * d * x.ax + x.ax * x.ax.abs() / (2.0 * jx)) / (d * d)).max(lo.jx).min(hi.jx),
+            jy: (-(x.vy + 2.0 * d * x.ay + x.ay * x.ay.abs() / (2.0 * jy)) / (d * d)).max(lo.jy).min(hi.jy),
+            jz: (-(x.vz + 2.0 * d * x.az + x.az * x.az.abs() / (2.0 * jz)) / (d * d)).max(lo.jz).min(hi.jz),
+        }
+    }
 }
 
 /// Planar single integrator: the input is the velocity.
@@ -157,6 +197,13 @@ pub mod single_integrator {
         State {
             px: x.px + p.delta * u.vx,
             py: x.py + p.delta * u.vy,
+        }
+    }
+    /// Stands still (the box's point nearest zero).
+    pub fn backup(lo: &Input, hi: &Input) -> Input {
+        Input {
+            vx: (0.0_f64).max(lo.vx).min(hi.vx),
+            vy: (0.0_f64).max(lo.vy).min(hi.vy),
         }
     }
 }

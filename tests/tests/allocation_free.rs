@@ -29,6 +29,7 @@ fn generated_functions_do_not_allocate() {
             &mut a[..nx * nx],
             &mut b[..nx * nu],
         );
+        m.backup(&x[..nx], &p[..np], &u[..nu], &u[..nu], &mut gu[..nu], &mut b[..nu * nx]);
         for bar in bs.iter() {
             let (deg, nb) = (bar.relative_degree(), bar.param_names().len());
             bar.psi(&x[..nx], &u[..nu], &p[..np], &p[..nb], &phi[..deg], &mut out[..=deg]);

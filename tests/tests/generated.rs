@@ -117,6 +117,58 @@ fn model_jacobians_match_central_differences() {
     }
 }
 
+/// The backup of model `m` at x for the box [-1, 1] per input: (u, du/dx).
+fn backup_at(m: &dyn VehicleModel, x: &[f64], p: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let (lo, hi) = (vec![-1.0; m.nu()], vec![1.0; m.nu()]);
+    let (mut u, mut dudx) = (vec![0.0; m.nu()], vec![0.0; m.nu() * m.nx()]);
+    assert!(m.backup(x, p, &lo, &hi, &mut u, &mut dudx), "{} declares a backup", m.name());
+    (u, dudx)
+}
+
+#[test]
+fn backup_jacobians_match_central_differences() {
+    let mut pts = Points(0x2545f4914f6cdd1d);
+    for m in BUILT_IN.iter().map(|v| v.model) {
+        let (nx, nu) = (m.nx(), m.nu());
+        let p = model_params(m);
+        for _ in 0..40 {
+            // Within the linear zone of the saturation and beyond it.
+            let x: Vec<f64> = pts.vec(nx).iter().map(|v| 0.2 * v).collect();
+            let (u, dudx) = backup_at(m, &x, &p);
+            for (i, ui) in u.iter().enumerate() {
+                assert!((-1.0..=1.0).contains(ui), "{}: backup input {i} = {ui} leaves the box", m.name());
+                let ui_x = |xx: &[f64]| backup_at(m, xx, &p).0[i];
+                for j in 0..nx {
+                    assert_relative_eq!(dudx[j * nu + i], central(&ui_x, &x, j), epsilon = 1e-6);
+                }
+            }
+        }
+    }
+}
+
+/// The backup of every built-in model brings it to a fixed point of the
+/// closed loop (at rest) from speeds up to 2 per axis, within the box.
+#[test]
+fn every_backup_comes_to_rest() {
+    let mut pts = Points(0x5851f42d4c957f2d);
+    for m in BUILT_IN.iter().map(|v| v.model) {
+        let nx = m.nx();
+        let p = model_params(m);
+        for _ in 0..20 {
+            let mut x: Vec<f64> = pts.vec(nx).iter().map(|v| 2.0 * v).collect();
+            let mut next = vec![0.0; nx];
+            let settled = (0..400).any(|_| {
+                let (u, _) = backup_at(m, &x, &p);
+                m.step(&x, &u, &p, &mut next);
+                let moved = x.iter().zip(&next).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+                std::mem::swap(&mut x, &mut next);
+                moved < 1e-9
+            });
+            assert!(settled, "{}: the backup does not come to rest", m.name());
+        }
+    }
+}
+
 /// psi_l through the generated f, straight from the recursion (`docs/method.md#psi-chain`).
 #[allow(clippy::too_many_arguments)]
 fn psi_by_recursion(
