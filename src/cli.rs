@@ -68,6 +68,12 @@ pub struct SolverArgs {
     /// avoided under the input bounds (hard rows unchanged).
     #[arg(long, default_value_t = 0)]
     pub lookahead: usize,
+    /// The longest backup rollout a plan ends with, in steps (0: none, the
+    /// paper's method): every plan of a model that declares a backup brake
+    /// must end where that brake comes to rest keeping the barriers and
+    /// bounds (`docs/method.md#backup`).
+    #[arg(long, default_value_t = IterationSettings::default().backup_steps)]
+    pub backup_steps: usize,
     /// No deadlock resolution (by default a DSMPC agent that stalls away
     /// from its target takes a temporary detour of its leader reference).
     #[arg(long)]
@@ -93,6 +99,7 @@ impl SolverArgs {
         settings.iteration.real_time = self.rti;
         settings.iteration.decay_relaxation = self.relax_decay;
         settings.iteration.lookahead = self.lookahead;
+        settings.iteration.backup_steps = self.backup_steps;
         settings.iteration.curvature = !self.no_curvature;
         settings.deadlock_resolution = !self.no_deadlock_resolution;
         if self.fast {
@@ -200,6 +207,7 @@ impl RunOptions {
             InitialEstimateArg::Hold => "hold",
         };
         args.extend(["--lookahead".into(), s.lookahead.to_string()]);
+        args.extend(["--backup-steps".into(), s.backup_steps.to_string()]);
         args.extend(["--on-infeasible".into(), policy.into()]);
         args.extend(["--initial-estimate".into(), estimate.into()]);
         let flags = [
@@ -259,6 +267,8 @@ mod tests {
             "--relax-decay",
             "--lookahead",
             "20",
+            "--backup-steps",
+            "50",
             "--no-deadlock-resolution",
             "--initial-estimate",
             "hold",
@@ -268,5 +278,6 @@ mod tests {
         let agent = Command::parse_from(args).run;
         assert_eq!(format!("{agent:?}"), format!("{launcher:?}"));
         assert_eq!(agent.solver.lookahead, 20);
+        assert_eq!(agent.solver.backup_steps, 50);
     }
 }

@@ -40,7 +40,10 @@ pub fn lower(spec: &mut ModelSpec, module: &Module, errors: &mut Errors) -> Opti
             Some((record, first)) => scope.bind_record(arg.binding, &ty, &record, first),
             None => errors.at(
                 &arg.type_name,
-                format!("unexpected argument `{}: &{ty}`: the backup is `{SIGNATURE}`", arg.binding),
+                format!(
+                    "unexpected argument `{}: &{ty}`: the backup is `{SIGNATURE}`",
+                    arg.binding
+                ),
             ),
         }
     }
@@ -98,6 +101,7 @@ pub fn generate(spec: &mut ModelSpec, backup: Option<&[Id]>) -> (TokenStream, To
         }
     };
     let method = quote! {
+        fn has_backup(&self) -> bool { true }
         fn backup(&self, x: &[f64], p: &[f64], lo: &[f64], hi: &[f64], u: &mut [f64], dudx: &mut [f64]) -> bool {
             Self::backup_into(x, p, lo, hi, u, dudx);
             true

@@ -39,7 +39,9 @@ pub fn expand(item: ItemMod, position: Position, site: u64) -> syn::Result<Token
     let position = spec.as_ref().map(|s| position.indices(&s.state, &mut errors));
     // The backup is lowered here, not in `from_module`: the barriers' replay
     // of the model does not need it.
-    let backup = spec.as_mut().and_then(|s| crate::backup::lower(s, &module, &mut errors));
+    let backup = spec
+        .as_mut()
+        .and_then(|s| crate::backup::lower(s, &module, &mut errors));
     Ok(match (spec, position, errors.finish(())) {
         (Some(mut spec), Some(position), Ok(())) => generate(&module, &mut spec, &position, backup.as_deref(), site),
         // The callback replays nothing: the barriers declared on this model
@@ -57,7 +59,13 @@ pub fn with_errors(error: Option<syn::Error>, module: &Module, items: TokenStrea
     quote!(#error #stub)
 }
 
-fn generate(module: &Module, spec: &mut ModelSpec, position: &[usize], backup: Option<&[Id]>, site: u64) -> TokenStream {
+fn generate(
+    module: &Module,
+    spec: &mut ModelSpec,
+    position: &[usize],
+    backup: Option<&[Id]>,
+    site: u64,
+) -> TokenStream {
     let (nx, nu, np) = (spec.nx(), spec.nu(), spec.np());
     let n_position = position.len();
     let name = spec.name.to_string();

@@ -190,7 +190,10 @@ impl ModelSpec {
                 None => {
                     errors.at(
                         name,
-                        format!("`{name}` is not {article} {what} of `{ty}` ({what}s: {})", names.join(", ")),
+                        format!(
+                            "`{name}` is not {article} {what} of `{ty}` ({what}s: {})",
+                            names.join(", ")
+                        ),
                     );
                     ok = false;
                 }

@@ -90,6 +90,10 @@ pub trait VehicleModel: Send + Sync {
     fn step(&self, x: &[f64], u: &[f64], p: &[f64], out: &mut [f64]);
     /// f(x, u, p), df/dx and df/du (column-major) in one pass.
     fn linearize(&self, x: &[f64], u: &[f64], p: &[f64], fx: &mut [f64], dfdx: &mut [f64], dfdu: &mut [f64]);
+    /// Whether the model declares a backup policy ([`VehicleModel::backup`]).
+    fn has_backup(&self) -> bool {
+        false
+    }
     /// The backup policy (`fn backup` in the model, `docs/method.md#backup`):
     /// u = pi(x, p) for the input box [lo, hi] into `u` and du/dx (nu x nx,
     /// column-major) into `dudx`. Returns false, writing nothing, for a

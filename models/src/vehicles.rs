@@ -168,9 +168,15 @@ pub mod point_mass_3d {
         let jy = hi.jy.min(-lo.jy).max(1e-9);
         let jz = hi.jz.min(-lo.jz).max(1e-9);
         Input {
-            jx: (-(x.vx + 2.0 * d * x.ax + x.ax * x.ax.abs() / (2.0 * jx)) / (d * d)).max(lo.jx).min(hi.jx),
-            jy: (-(x.vy + 2.0 * d * x.ay + x.ay * x.ay.abs() / (2.0 * jy)) / (d * d)).max(lo.jy).min(hi.jy),
-            jz: (-(x.vz + 2.0 * d * x.az + x.az * x.az.abs() / (2.0 * jz)) / (d * d)).max(lo.jz).min(hi.jz),
+            jx: (-(x.vx + 2.0 * d * x.ax + x.ax * x.ax.abs() / (2.0 * jx)) / (d * d))
+                .max(lo.jx)
+                .min(hi.jx),
+            jy: (-(x.vy + 2.0 * d * x.ay + x.ay * x.ay.abs() / (2.0 * jy)) / (d * d))
+                .max(lo.jy)
+                .min(hi.jy),
+            jz: (-(x.vz + 2.0 * d * x.az + x.az * x.az.abs() / (2.0 * jz)) / (d * d))
+                .max(lo.jz)
+                .min(hi.jz),
         }
     }
 }

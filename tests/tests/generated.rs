@@ -121,7 +121,11 @@ fn model_jacobians_match_central_differences() {
 fn backup_at(m: &dyn VehicleModel, x: &[f64], p: &[f64]) -> (Vec<f64>, Vec<f64>) {
     let (lo, hi) = (vec![-1.0; m.nu()], vec![1.0; m.nu()]);
     let (mut u, mut dudx) = (vec![0.0; m.nu()], vec![0.0; m.nu() * m.nx()]);
-    assert!(m.backup(x, p, &lo, &hi, &mut u, &mut dudx), "{} declares a backup", m.name());
+    assert!(
+        m.backup(x, p, &lo, &hi, &mut u, &mut dudx),
+        "{} declares a backup",
+        m.name()
+    );
     (u, dudx)
 }
 
@@ -136,7 +140,11 @@ fn backup_jacobians_match_central_differences() {
             let x: Vec<f64> = pts.vec(nx).iter().map(|v| 0.2 * v).collect();
             let (u, dudx) = backup_at(m, &x, &p);
             for (i, ui) in u.iter().enumerate() {
-                assert!((-1.0..=1.0).contains(ui), "{}: backup input {i} = {ui} leaves the box", m.name());
+                assert!(
+                    (-1.0..=1.0).contains(ui),
+                    "{}: backup input {i} = {ui} leaves the box",
+                    m.name()
+                );
                 let ui_x = |xx: &[f64]| backup_at(m, xx, &p).0[i];
                 for j in 0..nx {
                     assert_relative_eq!(dudx[j * nu + i], central(&ui_x, &x, j), epsilon = 1e-6);

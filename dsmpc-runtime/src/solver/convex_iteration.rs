@@ -30,6 +30,8 @@ struct Iterates {
     w_new: Vec<Vec<f64>>,
     /// The look-aheads' largest violation at the current iterate and at the candidate.
     tail: f64,
+    /// dpi/dx of a backup input written into the guess (unused).
+    gain: Vec<f64>,
     tail_new: f64,
     z: Vec<f64>,
     radius: Vec<f64>,
@@ -101,6 +103,7 @@ impl ConvexIteration {
                 settings.conic.clone(),
                 settings.curvature && !settings.real_time,
                 settings.lookahead,
+                settings.backup_steps,
             ),
             settings,
             exact,
@@ -141,6 +144,27 @@ impl ConvexIteration {
     pub fn terminal_value(&self, g: usize, x: &[Vec<f64>], input: &StepInput) -> f64 {
         let spec = &self.program.spec;
         terminal::value(spec, &spec.terminal[g], x, input)
+    }
+
+    /// Evaluates trajectories (u, x) of every block into `out`, the backup
+    /// rows from each plan's end included.
+    fn evaluate(
+        &mut self,
+        work: &mut Buffers,
+        u: &[Vec<f64>],
+        x: &[Vec<f64>],
+        input: &StepInput,
+        out: &mut Evaluation,
+    ) {
+        evaluate(&self.program.spec, work, u, x, input, out);
+        let tp = self.program.spec.tp;
+        let backup = (0..x.len())
+            .map(|b| {
+                let nx = self.program.spec.blocks[b].agent.nx();
+                self.program.backup_violation(b, &x[b][tp * nx..])
+            })
+            .fold(0.0, f64::max);
+        out.set_backup(backup);
     }
 
     /// Cost, the look-ahead's soft violation `tail` and the hard rows' violations.
@@ -301,11 +325,29 @@ impl ConvexIteration {
                 it.ubar[b][last..].copy_from_slice(&it.wbar[b][..nu]);
             }
             self.rollout_into(b, &input.blocks[b].x0, &it.ubar[b], &mut it.xbar[b]);
+            if self.program.has_backup(b) {
+                self.end_with_backup(b, it);
+            }
         }
         self.program.soften_avoidance(false);
-        evaluate(&self.program.spec, work, &it.ubar, &it.xbar, input, &mut it.current);
+        let mut current = std::mem::take(&mut it.current);
+        self.evaluate(work, &it.ubar, &it.xbar, input, &mut current);
+        it.current = current;
         it.tail = self.tail(&it.xbar, &it.wbar);
         it.z.resize(self.program.n(), 0.0);
+    }
+
+    /// The guess's last input replaced by the backup at x(Tp - 1): the
+    /// previous plan shifted, with the first step of the backup it ended
+    /// with, keeps the backup rows again (`program/backup.rs`).
+    fn end_with_backup(&self, b: usize, it: &mut Iterates) {
+        let a = &self.program.spec.blocks[b].agent;
+        let (tp, nx, nu) = (self.program.spec.tp, a.nx(), a.nu());
+        it.gain.resize(nu * nx, 0.0);
+        let (done, end) = it.xbar[b].split_at_mut(tp * nx);
+        let (x, last) = (&done[(tp - 1) * nx..], &mut it.ubar[b][(tp - 1) * nu..]);
+        a.model.backup(x, &a.params, &a.u_min, &a.u_max, last, &mut it.gain);
+        a.model.step(x, last, &a.params, end);
     }
 
     /// One conic solve linearised at the current iterate, within the trust region.
@@ -361,7 +403,9 @@ impl ConvexIteration {
             self.rollout_into(b, &input.blocks[b].x0, &it.u_new[b], &mut it.x_new[b]);
             self.clamp_into(b, &it.z[self.program.lookahead_columns(b)], &mut it.w_new[b]);
         }
-        evaluate(&self.program.spec, work, &it.u_new, &it.x_new, input, &mut it.candidate);
+        let mut candidate = std::mem::take(&mut it.candidate);
+        self.evaluate(work, &it.u_new, &it.x_new, input, &mut candidate);
+        it.candidate = candidate;
         it.tail_new = self.tail(&it.x_new, &it.w_new);
         let step = (it.u_new.iter().flatten().zip(it.ubar.iter().flatten()))
             .map(|(n, o)| (n - o).abs())

@@ -10,8 +10,10 @@ use crate::solver::status::Group;
 /// Cost and constraint values of one rollout.
 pub struct Evaluation {
     pub cost: f64,
-    /// Largest violation of any safety row, state bound, compatibility cone or hard terminal bound.
-    pub violations: [(Group, f64); 5],
+    /// Largest violation of any safety row, state bound, compatibility
+    /// cone, hard terminal bound or backup row (that one filled by the
+    /// convex iteration, which holds the backup's rows).
+    pub violations: [(Group, f64); 6],
     /// Smallest inter-agent guard value h over every block (`program/guard.rs`).
     pub guard: f64,
     pub terminal: Vec<f64>,
@@ -23,7 +25,7 @@ impl Default for Evaluation {
     fn default() -> Self {
         Evaluation {
             cost: 0.0,
-            violations: [(Group::Guard, 0.0); 5],
+            violations: [(Group::Guard, 0.0); 6],
             guard: f64::INFINITY,
             terminal: Vec::new(),
             safety_margin: Vec::new(),
@@ -42,6 +44,11 @@ impl Evaluation {
 
     pub fn total_violation(&self) -> f64 {
         self.violations.iter().map(|v| v.1).sum()
+    }
+
+    /// Records the backup rows' largest violation.
+    pub fn set_backup(&mut self, by: f64) {
+        self.violations[5] = (Group::Backup, by);
     }
 }
 
@@ -97,6 +104,7 @@ pub fn evaluate(
         (Group::StateBounds, bounds),
         (Group::Compatibility, compat.max(0.0)),
         (Group::Terminal, terminal_violation),
+        (Group::Backup, 0.0),
     ];
     out.guard = guard_margin;
 }

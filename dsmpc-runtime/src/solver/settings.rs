@@ -55,7 +55,7 @@ impl RunSettings {
     /// The paper's method, as its Table 1 runs it: every choice that
     /// changes what is solved pinned to the paper's (a failing program stops
     /// the run, x(0) held as the first estimates, no deadlock detours, no
-    /// decay relaxation, no look-ahead); how precisely it is solved left to
+    /// decay relaxation, no look-ahead, no backup); how precisely it is solved left to
     /// the defaults. `dsmpc table` runs this, so the defaults of `dsmpc run`
     /// may go beyond the paper while the table keeps reproducing it.
     pub fn paper() -> Self {
@@ -64,6 +64,7 @@ impl RunSettings {
             iteration: IterationSettings {
                 decay_relaxation: false,
                 lookahead: 0,
+                backup_steps: 0,
                 ..IterationSettings::default()
             },
             #[cfg(feature = "fault-injection")]
@@ -163,6 +164,13 @@ pub struct IterationSettings {
     /// (`program/lookahead.rs`). They change which plan is chosen, never
     /// whether one exists, and leave every hard row as it is.
     pub lookahead: usize,
+    /// The longest backup rollout a plan ends with (default 200 steps; 0:
+    /// none, the paper's method). Every plan of an agent whose model
+    /// declares a backup policy must end where that brake, rolled out until
+    /// the vehicle is at rest, keeps the barriers' rows and the state bounds
+    /// (`program/backup.rs`, `docs/method.md#backup`); a brake that needs
+    /// more steps to come to rest counts as violated.
+    pub backup_steps: usize,
     /// The conic solver's settings.
     pub conic: ConicSettings,
 }
@@ -179,6 +187,7 @@ impl Default for IterationSettings {
             decay_relaxation: false,
             curvature: true,
             lookahead: 0,
+            backup_steps: 200,
             conic: ConicSettings::default(),
         }
     }

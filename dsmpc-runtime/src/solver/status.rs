@@ -18,6 +18,8 @@ pub enum Group {
     StateBounds,
     /// The terminal CLF decrease (`docs/method.md#terminal-dclf`).
     Terminal,
+    /// The backup from the plan's end (`docs/method.md#backup`).
+    Backup,
 }
 
 impl fmt::Display for Group {
@@ -29,6 +31,7 @@ impl fmt::Display for Group {
             Group::Guard => "inter-agent guard (the other agent's reach from its estimate)",
             Group::StateBounds => "state bounds",
             Group::Terminal => "terminal CLF decrease",
+            Group::Backup => "backup (the brake from the plan's end keeps the barriers and bounds)",
         })
     }
 }

@@ -13,7 +13,8 @@
 //! and their evaluation on the true rollout; in cone order:
 //! - zero cone: [`dynamics`] of every block;
 //! - nonnegative cone, per block: input and state [`bounds`], [`safety`]
-//!   rows, [`guard`] rows, [`lookahead`] rows; then rho, sigma, tau >= 0;
+//!   rows, [`guard`] rows, [`backup`] rows, [`lookahead`] rows; then rho,
+//!   sigma, tau >= 0;
 //! - second-order cones: [`compatibility`] of every block, then the
 //!   [`terminal`] groups.
 //!
@@ -33,6 +34,7 @@
 //! relative stopping tests do not depend on where the origin is
 //! (`docs/method.md#step-formulation`; tested in `tests/tests/dsmpc_paper.rs`).
 
+pub mod backup;
 pub mod bounds;
 pub mod compatibility;
 mod conic;
@@ -57,6 +59,7 @@ pub use work::AVOIDANCE_WEIGHT;
 use crate::solver::settings::ConicSettings;
 use crate::solver::status::{ConicStatus, Group};
 use crate::sparse::{add_symmetric_product, add_transpose_product, Pattern, Slot};
+use backup::Backup;
 use bounds::{InputBounds, StateBounds};
 use clarabel::solver::SupportedConeT;
 use compatibility::Compatibility;
@@ -77,6 +80,7 @@ struct BlockRows {
     states: StateBounds,
     safety: Safety,
     guards: Guards,
+    backup: Option<Backup>,
     lookahead: Option<Lookahead>,
     compatibility: Option<Compatibility>,
 }
@@ -112,8 +116,9 @@ pub struct Program {
 impl Program {
     /// Lays out the program of `spec`: every family declares its rows, in
     /// cone order; with the dynamics' curvature in P when `curvature`, and
-    /// a look-ahead of `lookahead` steps (0: none).
-    pub fn new(spec: ProgramSpec, settings: ConicSettings, curvature: bool, lookahead: usize) -> Self {
+    /// a look-ahead of `lookahead` steps (0: none) and backup rollouts of
+    /// at most `backup` steps (0: none).
+    pub fn new(spec: ProgramSpec, settings: ConicSettings, curvature: bool, lookahead: usize, backup: usize) -> Self {
         let tp = spec.tp;
         let cols = Columns::new(&spec, lookahead);
         let mut rows = Rows::default();
@@ -134,9 +139,10 @@ impl Program {
             let safety = Safety::layout(&mut rows, &cols, bi, blk, tp, &mut sigma_slots);
             let guards = Guards::layout(&mut rows, &cols, bi, a, tp);
             screened.push(first..rows.next());
+            let backup = backup::applies(blk, backup).then(|| Backup::layout(&mut rows, &cols, bi, blk, tp, backup));
             let lookahead =
                 (cols.lookahead[bi].is_some()).then(|| Lookahead::layout(&mut rows, &cols, bi, a, tp, lookahead));
-            nonnegative.push((inputs, states, safety, guards, lookahead));
+            nonnegative.push((inputs, states, safety, guards, backup, lookahead));
         }
         for c in cols.slacks(&spec) {
             let r = rows.push(0.0);
@@ -145,12 +151,13 @@ impl Program {
         rows.close(SupportedConeT::NonnegativeConeT);
         let blocks: Vec<BlockRows> = (spec.blocks.iter().enumerate().zip(dynamics).zip(nonnegative))
             .map(
-                |(((bi, blk), dynamics), (inputs, states, safety, guards, lookahead))| BlockRows {
+                |(((bi, blk), dynamics), (inputs, states, safety, guards, backup, lookahead))| BlockRows {
                     dynamics,
                     inputs,
                     states,
                     safety,
                     guards,
+                    backup,
                     lookahead,
                     compatibility: blk
                         .compatibility
@@ -260,6 +267,20 @@ impl Program {
         self.blocks[b].lookahead.as_ref().map_or(0..0, |l| l.columns(nu))
     }
 
+    /// Whether block `b`'s plans end with its model's backup (`backup.rs`).
+    pub fn has_backup(&self, b: usize) -> bool {
+        self.blocks[b].backup.is_some()
+    }
+
+    /// The largest violation of block `b`'s backup rows on the true
+    /// rollout from `x_end` (0 without them).
+    pub fn backup_violation(&mut self, b: usize, x_end: &[f64]) -> f64 {
+        match &self.blocks[b].backup {
+            Some(r) => r.violation(&self.spec.blocks[b].agent, x_end, &mut self.work.backup),
+            None => 0.0,
+        }
+    }
+
     /// The largest violation of block `b`'s look-ahead from `x_end` under
     /// `w` on the true rollout (0 without one).
     pub fn lookahead_violation(&mut self, b: usize, x_end: &[f64], w: &[f64]) -> f64 {
@@ -293,6 +314,10 @@ impl Program {
             rows.guards
                 .assemble(&mut out, &blk.agent, bi, xb, input, &mut self.work);
             rows.inputs.assemble(&mut out, &blk.agent, ub, radius[bi]);
+            if let Some(r) = &rows.backup {
+                let x_end = &xb[tp * blk.agent.nx()..];
+                r.assemble(&mut out, &blk.agent, x_end, &mut self.work.backup);
+            }
             if let Some(c) = &rows.compatibility {
                 c.assemble(&mut out, input.blocks[bi].eta, &input.blocks[bi].estimate);
             }
@@ -328,6 +353,7 @@ impl Program {
                 Group::Safety(_) => rows.safety.relax(b),
                 Group::Guard => rows.guards.relax(b),
                 Group::StateBounds => rows.states.relax(b),
+                Group::Backup => rows.backup.iter().for_each(|r| r.relax(b)),
                 Group::Terminal => {}
             }
         }

@@ -86,7 +86,7 @@ fn program(agent: Agent, target: bool, terminal: bool) -> Program {
             .into_iter()
             .collect(),
     };
-    Program::new(spec, ConicSettings::default(), true, 0)
+    Program::new(spec, ConicSettings::default(), true, 0, 0)
 }
 
 /// The step input at x(0) = x0 from the guess u = 0, with the target
@@ -310,7 +310,7 @@ fn the_lookahead_rows_are_the_linearised_continuation() {
         cost_edges: Vec::new(),
         terminal: Vec::new(),
     };
-    let mut p = Program::new(spec, ConicSettings::default(), true, steps);
+    let mut p = Program::new(spec, ConicSettings::default(), true, steps, 0);
     let input = StepInput {
         blocks: vec![BlockInput::at(&[0.9], &[0.0; 2], vec![0.0; 2])],
         targets: vec![vec![0.0; 3]],
@@ -412,6 +412,12 @@ mod cart {
             v: x.v + 0.1 * (u.u - 0.25 * x.v * x.v),
         }
     }
+    /// Cancels the speed and the drag in one step, within the box.
+    pub fn backup(x: &State, lo: &Input, hi: &Input) -> Input {
+        Input {
+            u: (0.25 * x.v * x.v - 10.0 * x.v).max(lo.u).min(hi.u),
+        }
+    }
 }
 
 /// h = p - floor >= 0.
@@ -468,7 +474,7 @@ fn screened_program(agent: Agent, screening: bool, compatibility: bool) -> Progr
         screening,
         ..ConicSettings::default()
     };
-    Program::new(spec, settings, true, 0)
+    Program::new(spec, settings, true, 0, 0)
 }
 
 /// Assembles `p` at the rollout of u = 0.5 from x(0) = x0, which is also
@@ -721,4 +727,113 @@ fn the_kkt_test_takes_the_adjoints_as_the_dynamics_multipliers() {
     for (adjoint, y) in p.conic.duals_mut()[rows].iter().zip(&solved) {
         assert_relative_eq!(*adjoint, *y, epsilon = 1e-7, max_relative = 1e-6);
     }
+}
+
+#[test]
+fn the_backup_rows_are_the_linearised_brake() {
+    // The cart heading for its floor: its brake takes several steps, with
+    // the saturated and the unsaturated input, through nonlinear dynamics.
+    let spec = ProgramSpec {
+        tp: 2,
+        blocks: vec![Block {
+            agent: bounded_cart(),
+            safety: SafetyForm::Dhcbf,
+            compatibility: false,
+        }],
+        cost_edges: Vec::new(),
+        terminal: Vec::new(),
+    };
+    let mut p = Program::new(spec, ConicSettings::default(), true, 0, 200);
+    let a = p.spec.blocks[0].agent.clone();
+    let x0 = [0.0, -1.2];
+    let input = StepInput {
+        blocks: vec![BlockInput::at(&x0, &[0.0; 2], vec![0.0; 2])],
+        targets: vec![vec![0.0; 6]],
+        beta: Vec::new(),
+    };
+    let step = |x: &[f64], u: &[f64]| {
+        let mut next = [0.0; 2];
+        a.model.step(x, u, &[], &mut next);
+        next
+    };
+    let ubar = vec![0.3, -0.5];
+    let mut xbar = x0.to_vec();
+    for k in 0..2 {
+        let next = step(&xbar[2 * k..], &ubar[k..=k]);
+        xbar.extend(next);
+    }
+    use std::slice::from_ref;
+    p.assemble(from_ref(&ubar), from_ref(&xbar), &[Vec::new()], &input, &[10.0]);
+    // The rows by hand: the brake from x(Tp) until at rest, per segment the
+    // smallest psi_2 and the smallest slack of each state bound.
+    let values = |x_end: [f64; 2]| -> Vec<f64> {
+        let (mut x, mut states, mut inputs) = (x_end, vec![x_end], Vec::new());
+        loop {
+            let (mut u, mut k) = ([0.0], [0.0; 2]);
+            assert!(a.model.backup(&x, &[], &a.u_min, &a.u_max, &mut u, &mut k));
+            let next = step(&x, &u);
+            let moved = (next[0] - x[0]).abs().max((next[1] - x[1]).abs());
+            (x, inputs) = (next, [inputs, u.to_vec()].concat());
+            states.push(x);
+            if moved <= backup::SETTLED {
+                break;
+            }
+        }
+        let taken = inputs.len();
+        assert!(taken > continuation::SEGMENTS, "the brake takes {taken} steps");
+        let mut rows = vec![f64::INFINITY; 5 * continuation::SEGMENTS];
+        for t in 0..taken {
+            let c = (t * continuation::SEGMENTS / taken).min(continuation::SEGMENTS - 1);
+            let (mut gx, mut gu) = ([0.0; 2], [0.0]);
+            let floor = &a.barriers[0];
+            let psi = floor.barrier.psi_m_gradient(
+                &states[t],
+                &inputs[t..=t],
+                &[],
+                &floor.params,
+                &floor.phi,
+                &mut gx,
+                &mut gu,
+            );
+            let next = states[t + 1];
+            let asked = [psi, 3.0 - next[0], next[0] + 3.0, 1.5 - next[1], next[1] + 1.5];
+            for (r, v) in asked.iter().enumerate() {
+                rows[5 * c + r] = rows[5 * c + r].min(*v);
+            }
+        }
+        rows
+    };
+    let r = p.blocks[0].backup.as_ref().unwrap();
+    let cols = [p.cols.x(0, 2, 0), p.cols.x(0, 2, 1)];
+    // s = b - A z at z = x(Tp): the rows' linearisation.
+    let linearised = |x_end: [f64; 2]| -> Vec<f64> {
+        let mut z = vec![0.0; p.n()];
+        z[cols[0]] = x_end[0];
+        z[cols[1]] = x_end[1];
+        let mut s = p.b.clone();
+        crate::sparse::add_product(&p.a.matrix, &z, -1.0, &mut s);
+        s[r.rows()].to_vec()
+    };
+    let x_end = [xbar[4], xbar[5]];
+    for (a, b) in linearised(x_end).iter().zip(values(x_end)) {
+        assert_relative_eq!(*a, b, epsilon = 1e-12);
+    }
+    let eps = 1e-6;
+    for j in 0..2 {
+        let (mut hi, mut lo) = (x_end, x_end);
+        hi[j] += eps;
+        lo[j] -= eps;
+        let slope: Vec<f64> = (linearised(hi).iter().zip(linearised(lo)))
+            .map(|(h, l)| (h - l) / (2.0 * eps))
+            .collect();
+        let fd = (values(hi).iter().zip(values(lo)))
+            .map(|(h, l)| (h - l) / (2.0 * eps))
+            .collect::<Vec<_>>();
+        for (a, b) in slope.iter().zip(fd) {
+            assert_relative_eq!(*a, b, epsilon = 1e-5, max_relative = 1e-5);
+        }
+    }
+    // On the true rollout: the plan's end brakes clear of the floor.
+    assert_eq!(p.backup_violation(0, &x_end), 0.0);
+    assert!(p.backup_violation(0, &[-1.9, -1.5]) > 0.0);
 }

@@ -25,4 +25,5 @@ pub struct Work {
     /// The Lagrangian's gradient without the dynamics' terms (`Program::kkt`).
     pub gradient: Vec<f64>,
     pub lookahead: super::lookahead::Buffers,
+    pub backup: super::backup::Buffers,
 }
