@@ -11,7 +11,8 @@ use std::path::{Path, PathBuf};
 pub enum InfeasiblePolicy {
     /// Stop the run at the failing step (as Table 1 reports it).
     Stop,
-    /// Apply the failing agent's shifted previous plan and go on.
+    /// Go on: the failing agent applies its plan of record (its last plan
+    /// with the backup's brake), or its shifted previous plan.
     Fallback,
 }
 
@@ -164,7 +165,7 @@ pub struct RunOptions {
     #[arg(long)]
     pub steps: Option<usize>,
     /// What to do when a subproblem fails.
-    #[arg(long, value_enum, default_value = "stop")]
+    #[arg(long, value_enum, default_value = "fallback")]
     pub on_infeasible: InfeasiblePolicy,
     /// How the programs are solved.
     #[command(flatten)]

@@ -320,6 +320,9 @@ fn run(args: RunArgs) -> Result<(), String> {
         return agent_program(&["launch".to_string()], &forwarded);
     }
     let (problem, settings) = args.run.load()?;
+    for u in dsmpc::unviable_starts(&problem, settings.iteration.backup_steps) {
+        eprintln!("warning: unviable start: {u}");
+    }
     let (_, metrics) =
         dsmpc::run_and_write(&problem, args.controller, &settings, &args.out).map_err(|e| e.to_string())?;
     println!("{}", metrics.summary());

@@ -27,6 +27,10 @@ pub fn describe_model(model: &dyn VehicleModel, barriers: &[&dyn SafetyBarrier])
 /// What a validated scenario describes.
 pub fn describe_problem(p: &Problem) -> String {
     let mut s = String::new();
+    let steps = dsmpc_runtime::IterationSettings::default().backup_steps;
+    for u in dsmpc_runtime::unviable_starts(p, steps) {
+        let _ = writeln!(s, "unviable start: {u}");
+    }
     let _ = writeln!(s, "scenario {}: {} steps of {} s", p.name(), p.steps(), p.delta());
     let _ = writeln!(
         s,

@@ -9,6 +9,7 @@
 #[cfg(test)]
 extern crate self as dsmpc;
 
+mod backup;
 mod builder;
 mod controllers;
 mod declarations;
@@ -23,6 +24,7 @@ mod sparse;
 /// Where another agent can be: the reach balls of the inter-agent guards.
 pub use solver::reach;
 
+pub use backup::{unviable_starts, UnviableStart};
 pub use builder::{
     AgentBuilder, AvoidanceBuilder, EdgeBuilder, Named, ObstacleBuilder, Parameters, Phi, Place, ProblemBuilder,
     ProblemError, WeightInput,

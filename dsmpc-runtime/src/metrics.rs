@@ -148,6 +148,10 @@ pub struct Metrics {
     pub fallbacks: usize,
     /// The steps at which they were applied.
     pub fallback_steps: Vec<usize>,
+    /// Plans solved but not adopted: the agent applied its plan of record,
+    /// since the plan came too close to a lower-index agent's new plan
+    /// (`docs/method.md#commitments`).
+    pub deferred_plans: usize,
     /// Mean number of convex solves per agent and step.
     pub solves_mean: Option<f64>,
     /// Mean number of Clarabel's interior-point iterations per conic solve.
@@ -306,6 +310,7 @@ impl Metrics {
             steps: run.steps(),
             fallbacks: run.fallbacks.len(),
             fallback_steps: run.fallbacks.iter().map(|f| f.step).collect(),
+            deferred_plans: run.deferrals.len(),
             solves_mean: (!times.is_empty())
                 .then(|| run.solves.iter().flatten().sum::<usize>() as f64 / times.len() as f64),
             ipm_iterations_mean: {
@@ -338,7 +343,7 @@ impl Metrics {
             false => format!("; deadlock: {}", stalls.join(", ")),
         };
         format!(
-            "{} tp={} gamma={} {}: act {} +- {} s, min d {}, max r {}, cost {}, converged at step {}, {} steps, {} fallbacks{deadlocks}",
+            "{} tp={} gamma={} {}: act {} +- {} s, min d {}, max r {}, cost {}, converged at step {}, {} steps, {} fallbacks, {} deferred plans{deadlocks}",
             self.controller,
             self.tp.map_or("-".into(), |t| t.to_string()),
             self.gamma.map_or("-".into(), |g| g.to_string()),
@@ -350,7 +355,8 @@ impl Metrics {
             f(self.cost, 1),
             self.converged_step.map_or("-".into(), |s| s.to_string()),
             self.steps,
-            self.fallbacks
+            self.fallbacks,
+            self.deferred_plans
         )
     }
 }

@@ -122,6 +122,22 @@ impl BarrierUse {
             _ => &self.params,
         }
     }
+
+    /// [`BarrierUse::params_at`] with the neighbour's position and, for a
+    /// `between_agents` role, the distance parameter set to `distance`.
+    pub fn params_with<'a>(
+        &'a self,
+        position: &[usize],
+        neighbour_state: &[f64],
+        distance: f64,
+        out: &'a mut Vec<f64>,
+    ) -> &'a [f64] {
+        self.params_at(position, Some(neighbour_state), out);
+        if let BarrierRole::BetweenAgents { distance: slot, .. } = self.barrier.role() {
+            out[slot] = distance;
+        }
+        out
+    }
 }
 
 /// One controlled agent.

@@ -82,6 +82,9 @@ pub struct Run {
     pub timings: Vec<Timing>,
     /// Every fallback applied, in order.
     pub fallbacks: Vec<Fallback>,
+    /// (step, agent) of every plan that was solved but not adopted, the
+    /// agent's plan of record applied instead (`controllers/commitments.rs`).
+    pub deferrals: Vec<(usize, usize)>,
     /// Every deadlock detour begun: (step, agent index), in order.
     pub detours: Vec<(usize, usize)>,
     /// Each agent's predicted positions p(0..=Tp|t), flattened: what it
@@ -202,6 +205,7 @@ impl Run {
             compat_margins: Vec::new(),
             timings: Vec::new(),
             fallbacks: Vec::new(),
+            deferrals: Vec::new(),
             detours: Vec::new(),
             predictions: Vec::new(),
             outcome: Outcome::Completed,

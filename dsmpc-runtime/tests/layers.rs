@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 /// The top-level modules, bottom layer first.
 const LAYERS: &[&[&str]] = &[
     &["declarations", "sparse"],
-    &["problem", "builder"],
+    &["problem", "builder", "backup"],
     &["moving_chain"],
     &["solver"],
     &["estimate"],

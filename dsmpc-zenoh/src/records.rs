@@ -70,10 +70,12 @@ impl Part {
             w.status(&f.cause);
             w.u8(u8::from(f.filtered));
         }
-        w.u32(run.detours.len());
-        for &(step, agent) in &run.detours {
-            w.u32(step);
-            w.u32(agent);
+        for pairs in [&run.detours, &run.deferrals] {
+            w.u32(pairs.len());
+            for &(step, agent) in pairs {
+                w.u32(step);
+                w.u32(agent);
+            }
         }
         w.u32(self.log.len());
         self.log.iter().for_each(|line| w.str(line));
@@ -174,8 +176,10 @@ impl Part {
                 filtered: r.u8()? != 0,
             });
         }
-        for _ in 0..r.u32()? {
-            run.detours.push((r.u32()?, r.u32()?));
+        for pairs in [&mut run.detours, &mut run.deferrals] {
+            for _ in 0..r.u32()? {
+                pairs.push((r.u32()?, r.u32()?));
+            }
         }
         let log = (0..r.u32()?).map(|_| r.str()).collect::<Result<_, _>>()?;
         r.finish()?;
@@ -226,8 +230,11 @@ pub fn merge(problem: &Problem, parts: &[Part]) -> Result<Run, MergeError> {
     let mut fallbacks: Vec<Fallback> = parts.iter().flat_map(|p| p.run.fallbacks.iter().cloned()).collect();
     let index = |name: &str| problem.agents().iter().position(|a| a.name == name);
     fallbacks.sort_by_key(|f| (f.step, index(&f.agent)));
-    let mut detours: Vec<(usize, usize)> = parts.iter().flat_map(|p| p.run.detours.iter().copied()).collect();
-    detours.sort_unstable();
+    let pairs = |of: fn(&Run) -> &Vec<(usize, usize)>| {
+        let mut all: Vec<(usize, usize)> = parts.iter().flat_map(|p| of(&p.run).iter().copied()).collect();
+        all.sort_unstable();
+        all
+    };
     Ok(Run {
         states: columns(parts, &owner, |r| &r.states),
         inputs: columns(parts, &owner, |r| &r.inputs),
@@ -252,7 +259,8 @@ pub fn merge(problem: &Problem, parts: &[Part]) -> Result<Run, MergeError> {
             })
             .collect(),
         fallbacks,
-        detours,
+        detours: pairs(|r| &r.detours),
+        deferrals: pairs(|r| &r.deferrals),
         predictions: columns(parts, &owner, |r| &r.predictions),
         outcome: first.outcome.clone(),
     })

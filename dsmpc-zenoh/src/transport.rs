@@ -338,9 +338,27 @@ impl<'p> ZenohExchange<'p> {
                     format!("a vector of {} values where {n} belong", v.len()),
                 ));
             }
-            if v.iter().any(|x| !x.is_finite()) {
-                return Err((Rejected::Invalid, "non-finite values (NaN or infinite)".into()));
-            }
+        }
+        // A commitment is positions, as many stages as it lasts.
+        let dim = a.position_indices().len().max(1);
+        let positions = match message {
+            Message::Plan { report, .. } => &report.candidate,
+            Message::Estimate { report, .. } => &report.commitment,
+        };
+        if positions.len() % dim != 0 {
+            let why = format!(
+                "a commitment of {} values, not a whole number of {dim}-D positions",
+                positions.len()
+            );
+            return Err((Rejected::Invalid, why));
+        }
+        if values
+            .iter()
+            .copied()
+            .chain([positions])
+            .any(|v| v.iter().any(|x| !x.is_finite()))
+        {
+            return Err((Rejected::Invalid, "non-finite values (NaN or infinite)".into()));
         }
         Ok(())
     }

@@ -8,7 +8,7 @@ use dsmpc::{ConicFailure, EstimateReport, Failure, Group, PlanReport, SafetyForm
 /// First bytes of every message.
 pub const MAGIC: &[u8; 4] = b"DSMP";
 /// The encoding's version; a message of another version is rejected.
-pub const VERSION: u8 = 1;
+pub const VERSION: u8 = 2;
 
 const PLAN: u8 = 1;
 const ESTIMATE: u8 = 2;
@@ -132,6 +132,7 @@ impl Writer {
             Group::Guard => 3,
             Group::StateBounds => 4,
             Group::Terminal => 5,
+            Group::Backup => 6,
         });
     }
 
@@ -269,6 +270,7 @@ impl<'a> Reader<'a> {
             3 => Group::Guard,
             4 => Group::StateBounds,
             5 => Group::Terminal,
+            6 => Group::Backup,
             tag => return Err(WireError::Tag { what: "group", tag }),
         })
     }
@@ -341,6 +343,7 @@ pub fn encode(message: &Message) -> Vec<u8> {
                     w.status(s);
                 }
             }
+            w.f64s(&report.candidate);
         }
         Message::Estimate { step, report } => {
             w.u8(ESTIMATE);
@@ -349,6 +352,7 @@ pub fn encode(message: &Message) -> Vec<u8> {
             w.f64s(&report.states);
             w.f64s(&report.inputs);
             w.f64s(&report.applied);
+            w.f64s(&report.commitment);
         }
     }
     w.0
@@ -381,7 +385,12 @@ pub fn decode(bytes: &[u8]) -> Result<Message, WireError> {
             };
             Message::Plan {
                 step,
-                report: PlanReport { agent, terminal, stop },
+                report: PlanReport {
+                    agent,
+                    terminal,
+                    stop,
+                    candidate: r.f64s()?,
+                },
             }
         }
         ESTIMATE => Message::Estimate {
@@ -391,6 +400,7 @@ pub fn decode(bytes: &[u8]) -> Result<Message, WireError> {
                 states: r.f64s()?,
                 inputs: r.f64s()?,
                 applied: r.f64s()?,
+                commitment: r.f64s()?,
             },
         },
         other => return Err(WireError::Kind(other)),
@@ -441,6 +451,7 @@ mod tests {
                 states: vec![1.0, -2.5, f64::MIN_POSITIVE, 3.0],
                 inputs: vec![0.5, -0.5],
                 applied: vec![0.1, 0.2],
+                commitment: vec![1.0, -2.5, 1.5, -2.0],
             },
         }];
         for s in statuses() {
@@ -450,6 +461,7 @@ mod tests {
                     agent: 1,
                     terminal: Vec::new(),
                     stop: Some(s),
+                    candidate: Vec::new(),
                 },
             });
         }
@@ -466,6 +478,7 @@ mod tests {
                 agent: 0,
                 terminal: vec![1.0; 4],
                 stop: None,
+                candidate: vec![0.5; 6],
             },
         });
         assert_eq!(decode(b"XXXX"), Err(WireError::Magic));

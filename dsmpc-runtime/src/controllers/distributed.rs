@@ -13,6 +13,7 @@
 //! DHCBF rows. Departure from the source: its compatibility cones are kept
 //! (the same estimate machinery as DSMPC), so the two differ only in safety.
 
+use super::commitments::{keeps_clear, Record};
 use super::detour::{self, Detour};
 use super::exchange::{AllLocal, EstimateReport, Exchange, PlanReport};
 use crate::estimate::leader_trajectory;
@@ -121,6 +122,24 @@ fn safe_first_input(a: &Agent, x: &[f64], u: &[f64], input: &StepInput, tp: usiz
     Some(safest_input(a, x, targets, reaches, tp, Some(u)).0)
 }
 
+/// The commitments agent i keeps its distance from, one per avoidance
+/// barrier: its neighbour's, if heard in the last round and on time
+/// (empty otherwise: the neighbour's reach guards it, `program/guard.rs`).
+fn heard_commitments(
+    problem: &Problem,
+    i: usize,
+    commitments: &[(Vec<f64>, bool)],
+    delay: usize,
+    out: &mut Vec<Vec<f64>>,
+) {
+    let avoided = problem.agents[i].barriers.iter().filter_map(|b| b.neighbour);
+    out.clear();
+    out.extend(avoided.map(|n| match &commitments[n.agent] {
+        (c, true) if delay == 0 => c.clone(),
+        _ => Vec::new(),
+    }));
+}
+
 /// The reaches of agent i's neighbours at its guards (`program/guard.rs`), from
 /// the states their estimates were rolled out from, `age` rounds ago.
 fn neighbour_reaches(problem: &Problem, history: &VecDeque<Estimates>, delay: usize, i: usize) -> Vec<Reach> {
@@ -221,6 +240,12 @@ pub struct Distributed<'p> {
     v_prev: Vec<Option<f64>>,
     /// Each agent's deadlock detour, while one lasts.
     detours: Vec<Option<Detour>>,
+    /// Each local agent's plan of record (`commitments.rs`), when its model
+    /// declares a backup and the settings ask for one.
+    records: Vec<Option<Record>>,
+    /// Every agent's commitment as last heard (positions from the current
+    /// state on; empty: none), and whether it was heard in the last round.
+    commitments: Vec<(Vec<f64>, bool)>,
     /// Everything recorded so far (of the other agents: their states and
     /// inputs where heard, NaN elsewhere).
     pub run: Run,
@@ -246,6 +271,16 @@ impl<'p> Distributed<'p> {
             .map(|&i| ConvexIteration::new(agent_program(problem, i, safety), settings.iteration.clone()))
             .collect();
         let initial = Estimates::initial(problem, settings.initial_estimate);
+        let (steps, tp) = (settings.iteration.backup_steps, problem.tuning.tp);
+        // Before the first plan every agent's record is its backup from x(0),
+        // which every process can compute alike.
+        let initial_records: Vec<Option<Record>> = (problem.agents.iter())
+            .map(|a| (steps > 0 && a.model.has_backup()).then(|| Record::backup_from(a, &a.x0, steps, tp)))
+            .collect();
+        let commitments = (problem.agents.iter().zip(&initial_records))
+            .map(|(a, r)| (r.as_ref().map_or(Vec::new(), |r| r.positions(a)), r.is_some()))
+            .collect();
+        let records = local.iter().map(|&i| initial_records[i].clone()).collect();
         let mut settings = settings.clone();
         // Detours are DSMPC's; MPC-DC stays the paper's baseline.
         settings.deadlock_resolution &= safety == SafetyForm::Dhcbf;
@@ -261,6 +296,8 @@ impl<'p> Distributed<'p> {
             history: VecDeque::from([initial]),
             v_prev: vec![None; problem.agents.len()],
             detours: vec![None; problem.agents.len()],
+            records,
+            commitments,
             run: Run::start(problem),
         }
     }
@@ -309,6 +346,7 @@ impl<'p> Distributed<'p> {
         let record = record.spread(problem, &self.local);
         self.run.apply(problem, record);
         let next = self.run.current().to_vec();
+        self.shift_records();
         let applied: Vec<&[f64]> = plans.iter().map(|p| p.inputs.as_slice()).collect();
         self.estimates.update(problem, &self.local, &next, &applied, &taus);
         self.hear_estimates(t);
@@ -333,15 +371,14 @@ impl<'p> Distributed<'p> {
                 states: self.estimates.states[i].clone(),
                 inputs: self.estimates.inputs[i].clone(),
                 applied: self.run.inputs[t][i].clone(),
+                commitment: self.commitments[i].0.clone(),
             })
             .collect();
         // Every other agent's estimate ages a round unless its report comes.
         for (j, age) in self.estimates.ages.iter_mut().enumerate() {
-            *age = if self.local.binary_search(&j).is_ok() {
-                0
-            } else {
-                *age + 1
-            };
+            let local = self.local.binary_search(&j).is_ok();
+            *age = if local { 0 } else { *age + 1 };
+            self.commitments[j].1 &= local;
         }
         for r in self.exchange.estimates(t, &reports) {
             let nx = self.problem.agents[r.agent].nx();
@@ -350,6 +387,7 @@ impl<'p> Distributed<'p> {
             self.estimates.states[r.agent] = r.states;
             self.estimates.inputs[r.agent] = r.inputs;
             self.estimates.ages[r.agent] = 0;
+            self.commitments[r.agent] = (r.commitment.clone(), !r.commitment.is_empty());
         }
     }
 
@@ -382,7 +420,9 @@ impl<'p> Distributed<'p> {
         let (problem, delay) = (self.problem, self.settings.estimate_delay);
         let (tp, lambda) = (problem.tuning.tp, problem.tuning.lambda);
         let (estimates, history, detours, v_prev) = (&self.estimates, &self.history, &self.detours, &self.v_prev);
-        (self.local.par_iter().zip(&self.solvers).zip(inputs)).for_each(|((&i, solver), input)| {
+        let (records, commitments) = (&self.records, &self.commitments);
+        let local = (self.local.par_iter()).zip(records);
+        (local.zip(&self.solvers).zip(inputs)).for_each(|(((&i, record), solver), input)| {
             let mut targets = received(problem, history, delay, i, t);
             let eta = compatibility_bound(problem, i, &states[i], &estimates.states[i], &targets);
             if let Some(d) = &detours[i] {
@@ -392,7 +432,13 @@ impl<'p> Distributed<'p> {
             input.blocks.resize_with(1, BlockInput::default);
             let block = &mut input.blocks[0];
             block.x0.clone_from(&states[i]);
-            block.u_guess.clone_from(&estimates.inputs[i]);
+            // The plan of record, where there is one: the previous plan
+            // shifted with its backup's first step meets every hard row.
+            match record {
+                Some(r) => block.u_guess.clone_from(&r.plan(&problem.agents[i], tp).0),
+                None => block.u_guess.clone_from(&estimates.inputs[i]),
+            }
+            heard_commitments(problem, i, commitments, delay, &mut block.commitments);
             block.estimate.clone_from(&estimates.states[i]);
             block.eta = eta;
             block.u_ref.clear();
@@ -420,17 +466,23 @@ impl<'p> Distributed<'p> {
             });
     }
 
-    /// Each local agent's plan: its solution, or (fallback mode) its shifted
+    /// Each local agent's plan: its solution, its plan of record
+    /// (`commitments.rs`) or (fallback mode, without a record) its shifted
     /// previous plan; with the other agents' plan reports. `None` when a
     /// failure (of any agent: the first by index) stops the run.
     fn plans(&mut self, t: usize, states: &[Vec<f64>], inputs: &[StepInput]) -> Option<(Vec<Plan>, Vec<PlanReport>)> {
         let (problem, settings) = (self.problem, &self.settings);
-        let tp = problem.tuning.tp;
+        let (tp, steps) = (problem.tuning.tp, settings.iteration.backup_steps);
         let mut plans = Vec::with_capacity(self.local.len());
+        let mut candidates: Vec<Option<Record>> = Vec::with_capacity(self.local.len());
         let mut stops = Vec::new();
         for (li, (solution, _)) in self.results.iter().enumerate() {
-            let i = self.local[li];
-            if solution.status.is_usable() {
+            let (i, agent) = (self.local[li], &problem.agents[self.local[li]]);
+            let usable = solution.status.is_usable();
+            let candidate = (usable && self.records[li].is_some())
+                .then(|| Record::of_plan(agent, &solution.u[0], &solution.x[0], steps, tp));
+            candidates.push(candidate);
+            if usable {
                 plans.push(Plan {
                     inputs: solution.u[0].clone(),
                     states: solution.x[0].clone(),
@@ -442,8 +494,18 @@ impl<'p> Distributed<'p> {
                 stops.push((i, solution.status.clone()));
                 continue;
             }
-            let agent = &problem.agents[i];
             let terminal = terminal_of_estimate(&self.solvers[li], &inputs[li]);
+            if let Some(record) = &self.records[li] {
+                // The plan of record keeps every hard row by construction.
+                self.run.fail(settings, t, &agent.name, &solution.status, false);
+                let (inputs, states) = record.plan(agent, tp);
+                plans.push(Plan {
+                    inputs,
+                    states,
+                    terminal,
+                });
+                continue;
+            }
             let mut shifted = self.estimates.inputs[i].clone();
             let nu = agent.nu();
             let replaced = safe_first_input(agent, &states[i], &shifted[..nu], &inputs[li], tp);
@@ -460,11 +522,12 @@ impl<'p> Distributed<'p> {
         }
         let nx_of = |i: usize| problem.agents[i].nx();
         let reports: Vec<PlanReport> = match stops.is_empty() {
-            true => (self.local.iter().zip(&plans))
-                .map(|(&i, p)| PlanReport {
+            true => (self.local.iter().zip(&plans).zip(&candidates))
+                .map(|((&i, p), c)| PlanReport {
                     agent: i,
                     terminal: p.states[tp * nx_of(i)..(tp + 1) * nx_of(i)].to_vec(),
                     stop: None,
+                    candidate: c.as_ref().map_or(Vec::new(), |c| c.positions(&problem.agents[i])),
                 })
                 .collect(),
             false => (stops.iter())
@@ -472,6 +535,7 @@ impl<'p> Distributed<'p> {
                     agent: *i,
                     terminal: Vec::new(),
                     stop: Some(status.clone()),
+                    candidate: Vec::new(),
                 })
                 .collect(),
         };
@@ -484,7 +548,51 @@ impl<'p> Distributed<'p> {
             self.run.failed(settings, t, &problem.agents[i].name, &status);
             return None;
         }
+        self.commit(t, &mut plans, candidates, &reports, &remote);
         Some((plans, remote))
+    }
+
+    /// Adopts each local agent's candidate that keeps clear of the lower-index
+    /// agents' candidates (`commitments.rs`); an agent whose candidate is not
+    /// adopted applies its plan of record instead, and the deferral is recorded.
+    fn commit(
+        &mut self,
+        t: usize,
+        plans: &mut [Plan],
+        candidates: Vec<Option<Record>>,
+        local: &[PlanReport],
+        remote: &[PlanReport],
+    ) {
+        let (problem, tp) = (self.problem, self.problem.tuning.tp);
+        let heard = |j: usize| -> Option<&[f64]> {
+            (local.iter().chain(remote))
+                .find(|r| r.agent == j)
+                .map(|r| r.candidate.as_slice())
+        };
+        for (li, candidate) in candidates.into_iter().enumerate() {
+            let Some(candidate) = candidate else { continue };
+            let (i, agent) = (self.local[li], &problem.agents[self.local[li]]);
+            if keeps_clear(agent, i, &candidate, heard) {
+                self.records[li] = Some(candidate);
+                continue;
+            }
+            let record = self.records[li].as_ref().expect("a candidate has a record");
+            (plans[li].inputs, plans[li].states) = record.plan(agent, tp);
+            self.run.deferrals.push((t, i));
+        }
+    }
+
+    /// The records one step on, after their first input is applied: each
+    /// local agent's commitment for the next round.
+    fn shift_records(&mut self) {
+        let (problem, steps) = (self.problem, self.settings.iteration.backup_steps);
+        for (record, &i) in self.records.iter_mut().zip(&self.local) {
+            if let Some(r) = record {
+                let a = &problem.agents[i];
+                r.shift(a, steps, problem.tuning.tp);
+                self.commitments[i] = (r.positions(a), true);
+            }
+        }
     }
 
     /// tau_i at the predicted terminal states x*(Tp|t) of this step

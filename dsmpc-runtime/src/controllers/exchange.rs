@@ -4,9 +4,10 @@
 //! A round has two exchanges. After solving, every agent reports the
 //! terminal state x*(Tp|t) of the plan it applies (the consensus input tau
 //! of its neighbours is taken there, docs/method.md#consensus-input) or the failure that
-//! stops the run. After applying its input it shares its new estimate
-//! x^a(.|t+1), u^a(.|t+1), which starts at its state x(t+1) (the guards
-//! bound its reach from there), with the input it applied.
+//! stops the run, with its candidate commitment. After applying its input
+//! it shares its new estimate x^a(.|t+1), u^a(.|t+1), which starts at its
+//! state x(t+1) (the guards bound its reach from there), with the input it
+//! applied and its commitment.
 //!
 //! A loop that runs every agent exchanges nothing ([`AllLocal`]); agents in
 //! other threads or processes implement [`Exchange`] over their transport.
@@ -24,6 +25,9 @@ pub struct PlanReport {
     pub terminal: Vec<f64>,
     /// Its program's failure when the run stops on it (stop mode).
     pub stop: Option<SolveStatus>,
+    /// Its candidate commitment (`commitments.rs`): the positions of its
+    /// new plan and backup tail from x(t), flattened; empty without one.
+    pub candidate: Vec<f64>,
 }
 
 /// What an agent shares at the end of a step.
@@ -37,6 +41,9 @@ pub struct EstimateReport {
     pub inputs: Vec<f64>,
     /// The input u(t) it applied.
     pub applied: Vec<f64>,
+    /// Its commitment: the positions of its plan of record from x(t+1),
+    /// flattened (`commitments.rs`); empty without one.
+    pub commitment: Vec<f64>,
 }
 
 /// How a distributed loop's agents hear the others at step `step`.

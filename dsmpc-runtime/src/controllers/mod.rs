@@ -4,6 +4,7 @@
 
 mod centralized;
 mod clf_cbf;
+pub mod commitments;
 pub mod detour;
 pub mod distributed;
 pub mod exchange;

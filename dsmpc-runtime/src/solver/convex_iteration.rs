@@ -161,7 +161,8 @@ impl ConvexIteration {
         let backup = (0..x.len())
             .map(|b| {
                 let nx = self.program.spec.blocks[b].agent.nx();
-                self.program.backup_violation(b, &x[b][tp * nx..])
+                self.program
+                    .backup_violation(b, &x[b][tp * nx..], &input.blocks[b].commitments)
             })
             .fold(0.0, f64::max);
         out.set_backup(backup);

@@ -2,7 +2,7 @@
 //! family, on the states the vehicles would really reach.
 
 use crate::moving_chain::Buffers;
-use crate::solver::program::{bounds, compatibility, cost, safety, terminal};
+use crate::solver::program::{bounds, commitment, compatibility, cost, safety, terminal};
 use crate::solver::program::{ProgramSpec, StepInput, AVOIDANCE_WEIGHT};
 use crate::solver::reach;
 use crate::solver::status::Group;
@@ -14,7 +14,9 @@ pub struct Evaluation {
     /// cone, hard terminal bound or backup row (that one filled by the
     /// convex iteration, which holds the backup's rows).
     pub violations: [(Group, f64); 6],
-    /// Smallest inter-agent guard value h over every block (`program/guard.rs`).
+    /// Smallest inter-agent guard value h over every block: against the
+    /// others' commitments and, where none is heard, their reach
+    /// (`program/commitment.rs`, `program/guard.rs`).
     pub guard: f64,
     pub terminal: Vec<f64>,
     pub safety_margin: Vec<f64>,
@@ -74,7 +76,9 @@ pub fn evaluate(
         // Hard rows (obstacles) and soft ones (avoidance, `program/mod.rs`).
         let (hard, soft) = safety::margins(blk, tp, &u[bi], &x[bi], input, work);
         cost += AVOIDANCE_WEIGHT * (-soft).max(0.0);
-        let guard = reach::smallest_margin(a, tp, &x[bi], &input.targets, &input.blocks[bi].reaches, work);
+        let given = &input.blocks[bi];
+        let guard = reach::smallest_margin(a, tp, &x[bi], &input.targets, &given.reaches, &given.commitments, work)
+            .min(commitment::smallest_margin(a, tp, &x[bi], &given.commitments, work));
         guard_margin = guard_margin.min(guard);
         safety = safety.max(-hard);
         guard_violation = guard_violation.max(-guard);

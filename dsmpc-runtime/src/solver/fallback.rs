@@ -67,6 +67,7 @@ pub fn stage_zero(a: &Agent, x: &[f64], u: &[f64], targets: &[Vec<f64>], reaches
         &held,
         targets,
         reaches,
+        &[],
         buffers,
     ));
     let mut psi = f64::INFINITY;

@@ -3,7 +3,6 @@
 //! and the guard's value against it. The guard rows (`program/guard.rs`),
 //! the fallback filter and the deadlock detour all measure with it.
 
-use crate::declarations::BarrierRole;
 use crate::moving_chain::Buffers;
 use crate::problem::{Agent, BarrierUse};
 
@@ -46,22 +45,6 @@ pub struct Reach {
     pub centre: Vec<f64>,
     /// Its radius.
     pub radius: f64,
-}
-
-/// The parameters of the guard row: the barrier's parameters with the
-/// neighbour's position from `neighbour_state` and the guard's `distance`.
-pub fn params<'a>(
-    b: &'a BarrierUse,
-    position: &[usize],
-    neighbour_state: &[f64],
-    distance: f64,
-    out: &'a mut Vec<f64>,
-) -> &'a [f64] {
-    b.params_at(position, Some(neighbour_state), out);
-    if let BarrierRole::BetweenAgents { distance: slot, .. } = b.barrier.role() {
-        out[slot] = distance;
-    }
-    out
 }
 
 /// The ball covering agent `a`'s positions after `steps` steps from `start`
@@ -135,15 +118,22 @@ pub fn target<'a>(
     }
 }
 
-/// The smallest guard value h over an agent's guarded barriers, for its
-/// trajectory `x` = x(0..=tp), the others' trajectories `targets` (by
-/// slot) and their reaches ([`target`]).
+/// Whether guard `order` is off: its neighbour's commitment is heard
+/// (`program/commitment.rs` keeps the distance from it instead).
+pub fn committed(commitments: &[Vec<f64>], order: usize) -> bool {
+    commitments.get(order).is_some_and(|c| !c.is_empty())
+}
+
+/// The smallest guard value h over an agent's guarded barriers whose
+/// neighbour has no commitment, for its trajectory `x` = x(0..=tp), the
+/// others' trajectories `targets` (by slot) and their reaches ([`target`]).
 pub fn smallest_margin(
     a: &Agent,
     tp: usize,
     x: &[f64],
     targets: &[Vec<f64>],
     reaches: &[Reach],
+    commitments: &[Vec<f64>],
     buffers: &mut Buffers,
 ) -> f64 {
     let (nx, position) = (a.nx(), a.position_indices());
@@ -152,11 +142,11 @@ pub fn smallest_margin(
     } = buffers;
     grad.resize(nx, 0.0);
     let mut smallest = f64::INFINITY;
-    for (order, j) in guarded(a, tp) {
+    for (order, j) in guarded(a, tp).filter(|&(order, _)| !committed(commitments, order)) {
         let b = &a.barriers[j];
         let s = stage(b);
         let (other, distance) = target(reaches, order, b, targets, nx);
-        let p = params(b, position, other, distance, scratch);
+        let p = b.params_with(position, other, distance, scratch);
         smallest = smallest.min(b.barrier.h_gradient(&x[s * nx..(s + 1) * nx], p, grad));
     }
     smallest

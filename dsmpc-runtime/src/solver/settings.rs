@@ -9,17 +9,21 @@ use crate::solver::program::continuation::SEGMENTS;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum OnInfeasible {
     /// Stop the run at that step with status infeasible (as Table 1 does).
-    #[default]
     Stop,
-    /// Apply the agent's own shifted plan (the candidate of the feasibility
-    /// proof) and go on; controllers without a plan apply their fallback input.
+    /// Go on (the default): an agent with a plan of record (its model
+    /// declares a backup, `controllers/commitments.rs`) applies it, which
+    /// keeps every hard row by construction; one without applies its own
+    /// shifted plan (the candidate of the paper's feasibility proof) with
+    /// the stage-zero filter; controllers without a plan apply their
+    /// fallback input.
+    #[default]
     Fallback,
 }
 
 /// Settings of a closed-loop run.
 #[derive(Clone, Debug)]
 pub struct RunSettings {
-    /// What to do when a program fails (default: stop).
+    /// What to do when a program fails (default: go on with the plan of record).
     pub on_infeasible: OnInfeasible,
     /// The convex iteration and its conic solver.
     pub iteration: IterationSettings,

@@ -3,11 +3,11 @@
 //!
 //! From x(Tp) the backup pi (`VehicleModel::backup`, a brake within the
 //! agent's input box) is rolled out until the vehicle is at rest (a fixed
-//! point of the closed loop: a step moves no state by more than
-//! [`SETTLED`]), at most `steps` steps. Along that rollout each obstacle
+//! point of the closed loop, `crate::backup::brake`), at most `steps` steps. Along that rollout each obstacle
 //! barrier's safety row as the block imposes it (psi_m(x, pi(x)) >= 0 for
-//! the DHCBF, h(x) >= 0 for distance constraints) and every finite state
-//! bound must hold; at rest they hold for ever, since the state and input
+//! the DHCBF, h(x) >= 0 for distance constraints), the distance from each
+//! neighbour's commitment (`commitment.rs`) and every finite state bound
+//! must hold; at rest they hold for ever, since the state and input
 //! repeat. Then the plan shifted by one step with pi's first input is again
 //! a plan that keeps every row: recursive feasibility by construction.
 //!
@@ -18,21 +18,23 @@
 //! true rollout at every step ([`violation`]) and accepts no plan that
 //! breaks it.
 
+use super::commitment::{self, h_against};
 use super::continuation::SEGMENTS;
 use super::layout::{Columns, Rows, Sink};
 use super::spec::{Block, SafetyForm};
 use super::work::RELAXED;
+use crate::backup::{brake, Brake};
 use crate::problem::Agent;
 use crate::sparse::Slot;
-
-/// A step that moves no state by more than this is at rest.
-pub const SETTLED: f64 = 1e-9;
 
 /// What a row asks over its segment.
 #[derive(Clone, Copy)]
 enum Ask {
     /// The safety row of barrier `b` (an obstacle).
     Barrier(usize),
+    /// h of avoidance barrier `b` (`order`-th of them) against its
+    /// neighbour's commitment (`commitment.rs`).
+    Commitment { order: usize, b: usize },
     /// sign x_i <= bound.
     Bound { i: usize, sign: f64, bound: f64 },
 }
@@ -51,14 +53,9 @@ pub struct Backup {
 /// Buffers of the backup's rollout and sensitivities.
 #[derive(Default)]
 pub struct Buffers {
-    /// The states of the rollout, x(Tp) first, its inputs and each step's
-    /// dpi/dx (nu x nx, column-major).
-    states: Vec<f64>,
-    inputs: Vec<f64>,
-    gains: Vec<f64>,
+    /// The rollout from x(Tp).
+    brake: Brake,
     next: Vec<f64>,
-    u: Vec<f64>,
-    k: Vec<f64>,
     /// df/dx, df/du and the closed loop's A + B dpi/dx.
     am: Vec<f64>,
     bm: Vec<f64>,
@@ -68,6 +65,7 @@ pub struct Buffers {
     s_next: Vec<f64>,
     gx: Vec<f64>,
     gu: Vec<f64>,
+    scratch: Vec<f64>,
     /// Per row: the smallest value over its segment and its coefficients in x(Tp).
     worst: Vec<f64>,
     coef: Vec<f64>,
@@ -97,30 +95,18 @@ fn row_value(a: &Agent, safety: SafetyForm, b: usize, x: &[f64], u: &[f64], gx: 
     }
 }
 
-/// Rolls the backup out from `x_end` into `buf` (states, inputs, gains);
-/// returns the steps taken and whether it came to rest within `steps`.
+/// The committed position of the neighbour of avoidance barrier `order` at
+/// stage k, if its commitment is heard.
+fn committed_at<'c>(a: &Agent, commitments: &'c [Vec<f64>], order: usize, k: usize) -> Option<&'c [f64]> {
+    let c = commitments.get(order).filter(|c| !c.is_empty())?;
+    Some(commitment::at(c, a.position_indices().len(), k))
+}
+
+/// Rolls the backup out from `x_end` into `buf`; returns the steps taken
+/// and whether it came to rest within `steps`.
 fn rollout(a: &Agent, x_end: &[f64], steps: usize, buf: &mut Buffers) -> (usize, bool) {
-    let (nx, nu) = (a.nx(), a.nu());
-    buf.states.clear();
-    buf.states.extend_from_slice(x_end);
-    buf.inputs.clear();
-    buf.gains.clear();
-    buf.next.resize(nx, 0.0);
-    buf.u.resize(nu, 0.0);
-    buf.k.resize(nu * nx, 0.0);
-    for t in 0..steps {
-        let x = &buf.states[t * nx..(t + 1) * nx];
-        a.model.backup(x, &a.params, &a.u_min, &a.u_max, &mut buf.u, &mut buf.k);
-        a.model.step(x, &buf.u, &a.params, &mut buf.next);
-        let moved = (x.iter().zip(&buf.next)).fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
-        buf.inputs.extend_from_slice(&buf.u);
-        buf.gains.extend_from_slice(&buf.k);
-        buf.states.extend_from_slice(&buf.next);
-        if moved <= SETTLED {
-            return (t + 1, true);
-        }
-    }
-    (steps, false)
+    let settled = brake(a, x_end, steps, &mut buf.brake);
+    (buf.brake.inputs.len() / a.nu(), settled)
 }
 
 impl Backup {
@@ -134,6 +120,7 @@ impl Backup {
         for c in 1..=SEGMENTS {
             let obstacles = (a.barriers.iter().enumerate()).filter(|(_, b)| b.neighbour.is_none());
             asks.extend(obstacles.map(|(b, _)| (c, Ask::Barrier(b))));
+            asks.extend(commitment::avoidance(a).map(|(order, b)| (c, Ask::Commitment { order, b })));
             for i in 0..nx {
                 for (sign, bound) in [(1.0, a.x_max[i]), (-1.0, -a.x_min[i])] {
                     if bound.is_finite() {
@@ -159,7 +146,15 @@ impl Backup {
 
     /// Writes the rows linearised at xbar(Tp) = `x_end`: each constrains the
     /// step of its segment where what it asks is closest to failing.
-    pub fn assemble(&self, out: &mut Sink, a: &Agent, x_end: &[f64], buf: &mut Buffers) {
+    pub fn assemble(
+        &self,
+        out: &mut Sink,
+        a: &Agent,
+        tp: usize,
+        x_end: &[f64],
+        commitments: &[Vec<f64>],
+        buf: &mut Buffers,
+    ) {
         let nx = a.nx();
         let (taken, _) = rollout(a, x_end, self.steps, buf);
         buf.s.clear();
@@ -171,7 +166,7 @@ impl Backup {
         buf.coef.clear();
         buf.coef.resize(self.asks.len() * nx, 0.0);
         for t in 0..taken {
-            self.visit(a, t, segment_of(t, taken), buf);
+            self.visit(a, (tp, t), segment_of(t, taken), commitments, buf);
         }
         for (row, slots) in self.slots.iter().enumerate() {
             let c = &buf.coef[row * nx..(row + 1) * nx];
@@ -185,14 +180,13 @@ impl Backup {
         }
     }
 
-    /// Step t of the rollout, in `segment`: the barrier rows at x(t) with
-    /// pi(x(t)), the sensitivity carried to t + 1, the bounds at x(t + 1).
-    fn visit(&self, a: &Agent, t: usize, segment: usize, buf: &mut Buffers) {
+    /// Step t of the rollout (stage tp + t), in `segment`: the barrier
+    /// rows at x(t) with pi(x(t)), the sensitivity carried to t + 1, the
+    /// bounds at x(t + 1).
+    fn visit(&self, a: &Agent, (tp, t): (usize, usize), segment: usize, commitments: &[Vec<f64>], buf: &mut Buffers) {
         let (nx, nu) = (a.nx(), a.nu());
         let Buffers {
-            states,
-            inputs,
-            gains,
+            brake: Brake { states, inputs, gains },
             next,
             am,
             bm,
@@ -201,6 +195,7 @@ impl Backup {
             s_next,
             gx,
             gu,
+            scratch,
             worst,
             coef,
             ..
@@ -210,11 +205,20 @@ impl Backup {
         gx.resize(nx, 0.0);
         gu.resize(nu, 0.0);
         for (row, &(c, ask)) in self.asks.iter().enumerate() {
-            let Ask::Barrier(b) = ask else { continue };
             if c != segment {
                 continue;
             }
-            let value = row_value(a, self.safety, b, x, u, gx, gu);
+            let value = match ask {
+                Ask::Barrier(b) => row_value(a, self.safety, b, x, u, gx, gu),
+                Ask::Commitment { order, b } => match committed_at(a, commitments, order, tp + t) {
+                    Some(q) => {
+                        gu.iter_mut().for_each(|g| *g = 0.0);
+                        h_against(&a.barriers[b], x, q, scratch, gx)
+                    }
+                    None => continue,
+                },
+                Ask::Bound { .. } => continue,
+            };
             if value < worst[row] {
                 worst[row] = value;
                 // d/dx(Tp) of row(x, pi(x)) = (gx + dpi/dx' gu)' S.
@@ -226,6 +230,7 @@ impl Backup {
             }
         }
         // S <- (A + B dpi/dx) S.
+        next.resize(nx, 0.0);
         am.resize(nx * nx, 0.0);
         bm.resize(nx * nu, 0.0);
         closed.resize(nx * nx, 0.0);
@@ -268,24 +273,29 @@ impl Backup {
     /// The largest violation (0: none) on the true backup rollout from
     /// `x_end`: of the rows at every step, and of coming to rest within the
     /// steps allowed (the last step's movement).
-    pub fn violation(&self, a: &Agent, x_end: &[f64], buf: &mut Buffers) -> f64 {
+    pub fn violation(&self, a: &Agent, tp: usize, x_end: &[f64], commitments: &[Vec<f64>], buf: &mut Buffers) -> f64 {
         let (nx, nu) = (a.nx(), a.nu());
         let (taken, settled) = rollout(a, x_end, self.steps, buf);
         let mut worst = 0.0_f64;
         buf.gx.resize(nx, 0.0);
         buf.gu.resize(nu, 0.0);
         for t in 0..taken {
-            let x = &buf.states[t * nx..(t + 1) * nx];
-            let u = &buf.inputs[t * nu..(t + 1) * nu];
+            let x = &buf.brake.states[t * nx..(t + 1) * nx];
+            let u = &buf.brake.inputs[t * nu..(t + 1) * nu];
             for (b, _) in (a.barriers.iter().enumerate()).filter(|(_, b)| b.neighbour.is_none()) {
                 worst = worst.max(-row_value(a, self.safety, b, x, u, &mut buf.gx, &mut buf.gu));
             }
-            for (i, v) in buf.states[(t + 1) * nx..(t + 2) * nx].iter().enumerate() {
+            for (order, b) in commitment::avoidance(a) {
+                if let Some(q) = committed_at(a, commitments, order, tp + t) {
+                    worst = worst.max(-h_against(&a.barriers[b], x, q, &mut buf.scratch, &mut buf.gx));
+                }
+            }
+            for (i, v) in buf.brake.states[(t + 1) * nx..(t + 2) * nx].iter().enumerate() {
                 worst = worst.max(v - a.x_max[i]).max(a.x_min[i] - v);
             }
         }
         if !settled && taken > 0 {
-            let last = &buf.states[(taken - 1) * nx..];
+            let last = &buf.brake.states[(taken - 1) * nx..];
             let moved = (0..nx).fold(0.0_f64, |m, i| m.max((last[i] - last[nx + i]).abs()));
             worst = worst.max(moved);
         }

@@ -28,7 +28,7 @@ use super::layout::{Columns, Rows, Sink};
 use super::spec::StepInput;
 use super::work::{Work, RELAXED};
 use crate::problem::Agent;
-use crate::solver::reach::{guarded, params, stage, target};
+use crate::solver::reach::{committed, guarded, stage, target};
 use crate::sparse::Slot;
 
 /// The conic program asks this much more distance (m) than the guard, so a
@@ -36,7 +36,8 @@ use crate::sparse::Slot;
 pub const BACKOFF: f64 = 1e-3;
 
 /// The guard rows of one block: h(x(stage)) >= 0 at the guard distance
-/// (plus [`BACKOFF`]), linearised at the iterate, one per guarded barrier.
+/// (plus [`BACKOFF`]), linearised at the iterate, one per guarded barrier;
+/// off for a neighbour whose commitment is heard (`commitment.rs`).
 pub struct Guards {
     row: usize,
     guards: Vec<GuardRow>,
@@ -86,10 +87,15 @@ impl Guards {
         } = work;
         gx.resize(nx, 0.0);
         for (g, guard) in self.guards.iter().enumerate() {
+            if committed(&input.blocks[bi].commitments, guard.order) {
+                out.b[self.row + g] = RELAXED;
+                guard.x.iter().for_each(|&(_, s)| out.set(s, 0.0));
+                continue;
+            }
             let bu = &a.barriers[guard.barrier];
             let at = &xbar[guard.stage * nx..(guard.stage + 1) * nx];
             let (other, distance) = target(&input.blocks[bi].reaches, guard.order, bu, &input.targets, nx);
-            let params = params(bu, position, other, distance + BACKOFF, scratch);
+            let params = bu.params_with(position, other, distance + BACKOFF, scratch);
             let value = bu.barrier.h_gradient(at, params, gx);
             out.b[self.row + g] = value - gx.iter().zip(at).map(|(g, x)| g * x).sum::<f64>();
             for &(e, s) in &guard.x {

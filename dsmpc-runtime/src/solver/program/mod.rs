@@ -13,7 +13,8 @@
 //! and their evaluation on the true rollout; in cone order:
 //! - zero cone: [`dynamics`] of every block;
 //! - nonnegative cone, per block: input and state [`bounds`], [`safety`]
-//!   rows, [`guard`] rows, [`backup`] rows, [`lookahead`] rows; then rho,
+//!   rows, [`guard`] rows, [`commitment`] rows, [`backup`] rows,
+//!   [`lookahead`] rows; then rho,
 //!   sigma, tau >= 0;
 //! - second-order cones: [`compatibility`] of every block, then the
 //!   [`terminal`] groups.
@@ -36,6 +37,7 @@
 
 pub mod backup;
 pub mod bounds;
+pub mod commitment;
 pub mod compatibility;
 mod conic;
 pub mod continuation;
@@ -62,6 +64,7 @@ use crate::sparse::{add_symmetric_product, add_transpose_product, Pattern, Slot}
 use backup::Backup;
 use bounds::{InputBounds, StateBounds};
 use clarabel::solver::SupportedConeT;
+use commitment::Commitments;
 use compatibility::Compatibility;
 use conic::Conic;
 use dynamics::Dynamics;
@@ -80,6 +83,7 @@ struct BlockRows {
     states: StateBounds,
     safety: Safety,
     guards: Guards,
+    commitments: Commitments,
     backup: Option<Backup>,
     lookahead: Option<Lookahead>,
     compatibility: Option<Compatibility>,
@@ -138,11 +142,12 @@ impl Program {
             let states = StateBounds::layout(&mut rows, &cols, bi, a, tp);
             let safety = Safety::layout(&mut rows, &cols, bi, blk, tp, &mut sigma_slots);
             let guards = Guards::layout(&mut rows, &cols, bi, a, tp);
+            let commitments = Commitments::layout(&mut rows, &cols, bi, a, tp);
             screened.push(first..rows.next());
             let backup = backup::applies(blk, backup).then(|| Backup::layout(&mut rows, &cols, bi, blk, tp, backup));
             let lookahead =
                 (cols.lookahead[bi].is_some()).then(|| Lookahead::layout(&mut rows, &cols, bi, a, tp, lookahead));
-            nonnegative.push((inputs, states, safety, guards, backup, lookahead));
+            nonnegative.push((inputs, states, safety, guards, commitments, backup, lookahead));
         }
         for c in cols.slacks(&spec) {
             let r = rows.push(0.0);
@@ -151,12 +156,13 @@ impl Program {
         rows.close(SupportedConeT::NonnegativeConeT);
         let blocks: Vec<BlockRows> = (spec.blocks.iter().enumerate().zip(dynamics).zip(nonnegative))
             .map(
-                |(((bi, blk), dynamics), (inputs, states, safety, guards, backup, lookahead))| BlockRows {
+                |(((bi, blk), dynamics), (inputs, states, safety, guards, commitments, backup, lookahead))| BlockRows {
                     dynamics,
                     inputs,
                     states,
                     safety,
                     guards,
+                    commitments,
                     backup,
                     lookahead,
                     compatibility: blk
@@ -274,9 +280,15 @@ impl Program {
 
     /// The largest violation of block `b`'s backup rows on the true
     /// rollout from `x_end` (0 without them).
-    pub fn backup_violation(&mut self, b: usize, x_end: &[f64]) -> f64 {
+    pub fn backup_violation(&mut self, b: usize, x_end: &[f64], commitments: &[Vec<f64>]) -> f64 {
         match &self.blocks[b].backup {
-            Some(r) => r.violation(&self.spec.blocks[b].agent, x_end, &mut self.work.backup),
+            Some(r) => r.violation(
+                &self.spec.blocks[b].agent,
+                self.spec.tp,
+                x_end,
+                commitments,
+                &mut self.work.backup,
+            ),
             None => 0.0,
         }
     }
@@ -313,10 +325,13 @@ impl Program {
             rows.safety.assemble(&mut out, blk, ub, xb, input, &mut self.work);
             rows.guards
                 .assemble(&mut out, &blk.agent, bi, xb, input, &mut self.work);
+            rows.commitments
+                .assemble(&mut out, &blk.agent, bi, xb, input, &mut self.work);
             rows.inputs.assemble(&mut out, &blk.agent, ub, radius[bi]);
             if let Some(r) = &rows.backup {
                 let x_end = &xb[tp * blk.agent.nx()..];
-                r.assemble(&mut out, &blk.agent, x_end, &mut self.work.backup);
+                let commitments = &input.blocks[bi].commitments;
+                r.assemble(&mut out, &blk.agent, tp, x_end, commitments, &mut self.work.backup);
             }
             if let Some(c) = &rows.compatibility {
                 c.assemble(&mut out, input.blocks[bi].eta, &input.blocks[bi].estimate);
@@ -351,7 +366,10 @@ impl Program {
             match group {
                 Group::Compatibility => rows.compatibility.iter().for_each(|c| c.relax(b)),
                 Group::Safety(_) => rows.safety.relax(b),
-                Group::Guard => rows.guards.relax(b),
+                Group::Guard => {
+                    rows.guards.relax(b);
+                    rows.commitments.relax(b);
+                }
                 Group::StateBounds => rows.states.relax(b),
                 Group::Backup => rows.backup.iter().for_each(|r| r.relax(b)),
                 Group::Terminal => {}

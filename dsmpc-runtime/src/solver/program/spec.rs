@@ -100,6 +100,10 @@ pub struct BlockInput {
     /// one per avoidance barrier in barrier order; missing ones mean the
     /// neighbour follows its estimate exactly.
     pub reaches: Vec<Reach>,
+    /// The neighbours' commitments (`commitment.rs`), one per avoidance
+    /// barrier in barrier order: positions from stage 0, flattened; empty
+    /// (or missing) where none is heard, and the reach guards that neighbour.
+    pub commitments: Vec<Vec<f64>>,
 }
 
 impl Default for BlockInput {
@@ -112,6 +116,7 @@ impl Default for BlockInput {
             eta: f64::INFINITY,
             u_ref: Vec::new(),
             reaches: Vec::new(),
+            commitments: Vec::new(),
         }
     }
 }

@@ -834,6 +834,6 @@ fn the_backup_rows_are_the_linearised_brake() {
         }
     }
     // On the true rollout: the plan's end brakes clear of the floor.
-    assert_eq!(p.backup_violation(0, &x_end), 0.0);
-    assert!(p.backup_violation(0, &[-1.9, -1.5]) > 0.0);
+    assert_eq!(p.backup_violation(0, &x_end, &[]), 0.0);
+    assert!(p.backup_violation(0, &[-1.9, -1.5], &[]) > 0.0);
 }

@@ -1,0 +1,130 @@
+//! The commitment rows (`docs/method.md#commitments`): between agents, the
+//! promise the backup rows make for obstacles.
+//!
+//! An agent's commitment is the plan it follows with its backup tail: the
+//! positions it will occupy at every future step if it never plans again
+//! (at rest at the end). Each agent's new plan must keep the distance of
+//! each avoidance barrier from the others' commitments at every stage
+//! k = 1..Tp (here, as h(x(k)) >= 0 with the other's committed position at
+//! k) and along its own backup tail (`backup.rs`). A new plan becomes the
+//! agent's commitment only once it is checked against the others' new
+//! plans (`controllers/commitments.rs`); otherwise the agent keeps its old
+//! commitment, shifted, which keeps every distance by induction.
+//!
+//! For `agent_distance`, h = ||p - q||^2 - d^2 is convex in p, so its
+//! linearisation under-estimates it and the linearised row is conservative;
+//! the convex iteration checks the rows on the true rollout
+//! ([`smallest_margin`]). A neighbour without a commitment (none heard
+//! this round) is guarded by its reach instead (`guard.rs`).
+
+use super::layout::{Columns, Rows, Sink};
+use super::spec::StepInput;
+use super::work::{Work, RELAXED};
+use crate::moving_chain::Buffers;
+use crate::problem::{Agent, BarrierUse};
+use crate::sparse::Slot;
+
+/// The position of a commitment `c` (positions of `dim` values from
+/// stage 0) at stage k: its last one once it has ended (at rest).
+pub fn at(c: &[f64], dim: usize, k: usize) -> &[f64] {
+    let last = c.len() / dim - 1;
+    let k = k.min(last);
+    &c[k * dim..(k + 1) * dim]
+}
+
+/// The avoidance barriers of an agent: (index among them, index among all).
+pub fn avoidance(a: &Agent) -> impl Iterator<Item = (usize, usize)> + '_ {
+    (a.barriers.iter().enumerate())
+        .filter(|(_, b)| b.neighbour.is_some())
+        .enumerate()
+        .map(|(order, (j, _))| (order, j))
+}
+
+/// h of avoidance barrier `b` at state x against the committed position `q`
+/// at the barrier's distance, with its gradient in `gx`.
+pub fn h_against(b: &BarrierUse, x: &[f64], q: &[f64], scratch: &mut Vec<f64>, gx: &mut [f64]) -> f64 {
+    let identity: [usize; 3] = [0, 1, 2];
+    let distance = b.neighbour.map_or(0.0, |n| n.distance);
+    let p = b.params_with(&identity[..q.len()], q, distance, scratch);
+    b.barrier.h_gradient(x, p, gx)
+}
+
+/// The commitment rows of one block: per avoidance barrier and stage one row.
+pub struct Commitments {
+    row: usize,
+    /// Per row: (index among the avoidance barriers, barrier, stage, slots of x(stage)).
+    rows: Vec<(usize, usize, usize, Vec<(usize, Slot)>)>,
+}
+
+impl Commitments {
+    /// Declares block `bi`'s rows.
+    pub fn layout(rows: &mut Rows, cols: &Columns, bi: usize, a: &Agent, tp: usize) -> Commitments {
+        let row = rows.next();
+        let mut out = Vec::new();
+        for (order, j) in avoidance(a) {
+            let pattern = a.barriers[j].barrier.gradient_pattern().1;
+            for k in 1..=tp {
+                let r = rows.push(0.0);
+                let x = (0..a.nx())
+                    .filter(|&i| pattern[i])
+                    .map(|i| (i, rows.entry(r, cols.x(bi, k, i))))
+                    .collect();
+                out.push((order, j, k, x));
+            }
+        }
+        Commitments { row, rows: out }
+    }
+
+    /// Writes h + gx (x - xbar) >= 0 against each committed position; a
+    /// barrier whose neighbour has no commitment asks nothing here.
+    pub fn assemble(&self, out: &mut Sink, a: &Agent, bi: usize, xbar: &[f64], input: &StepInput, work: &mut Work) {
+        let (nx, dim) = (a.nx(), a.position_indices().len());
+        let Work {
+            gx, params: scratch, ..
+        } = work;
+        gx.resize(nx, 0.0);
+        let commitments = &input.blocks[bi].commitments;
+        for (r, (order, j, k, slots)) in self.rows.iter().enumerate() {
+            let Some(c) = commitments.get(*order).filter(|c| !c.is_empty()) else {
+                out.b[self.row + r] = RELAXED;
+                slots.iter().for_each(|&(_, s)| out.set(s, 0.0));
+                continue;
+            };
+            let x = &xbar[k * nx..(k + 1) * nx];
+            let value = h_against(&a.barriers[*j], x, at(c, dim, *k), scratch, gx);
+            out.b[self.row + r] = value - gx.iter().zip(x).map(|(g, x)| g * x).sum::<f64>();
+            for &(e, s) in slots {
+                out.set(s, -gx[e]);
+            }
+        }
+    }
+
+    /// Switches the rows off ([`RELAXED`] added to their bounds).
+    pub fn relax(&self, b: &mut [f64]) {
+        let rows = self.row..self.row + self.rows.len();
+        b[rows].iter_mut().for_each(|v| *v += RELAXED);
+    }
+}
+
+/// The smallest h over the stages 1..=tp of trajectory `x` against the
+/// commitments (infinite without any).
+pub fn smallest_margin(a: &Agent, tp: usize, x: &[f64], commitments: &[Vec<f64>], work: &mut Buffers) -> f64 {
+    let (nx, dim) = (a.nx(), a.position_indices().len());
+    let Buffers {
+        grad: gx,
+        params: scratch,
+        ..
+    } = work;
+    gx.resize(nx, 0.0);
+    let mut smallest = f64::INFINITY;
+    for (order, j) in avoidance(a) {
+        let Some(c) = commitments.get(order).filter(|c| !c.is_empty()) else {
+            continue;
+        };
+        for k in 1..=tp {
+            let h = h_against(&a.barriers[j], &x[k * nx..(k + 1) * nx], at(c, dim, k), scratch, gx);
+            smallest = smallest.min(h);
+        }
+    }
+    smallest
+}
