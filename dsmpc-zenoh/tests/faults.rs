@@ -197,6 +197,7 @@ fn bad_messages_are_rejected_with_a_reason_and_change_nothing() {
             states,
             inputs: vec![0.0; 10],
             applied: vec![0.0; 2],
+            commitment: Vec::new(),
         },
     };
     let mut kept: Vec<(String, Vec<u8>)> = Vec::new();
@@ -229,6 +230,7 @@ fn bad_messages_are_rejected_with_a_reason_and_change_nothing() {
                 agent: 1,
                 terminal: vec![0.0; 4],
                 stop: None,
+                candidate: Vec::new(),
             },
         };
         put(&plan_of_0, encode(&forged));
@@ -314,6 +316,7 @@ fn forge_estimates(run: &mut Run, started: Instant, credentials: Option<(&str, &
                     states: vec![0.5; 24],
                     inputs: vec![0.0; 10],
                     applied: vec![0.0; 2],
+                    commitment: Vec::new(),
                 },
             };
             session.put(&key, encode(&forged)).wait().unwrap();

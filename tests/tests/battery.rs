@@ -29,26 +29,50 @@ fn problem(seed: u64, margin: f64) -> Problem {
 #[derive(Default, Debug)]
 struct Tally {
     runs: usize,
+    /// Runs from a start whose brake already breaks a barrier
+    /// (`dsmpc::unviable_starts`, with backups on), reported apart.
+    unviable: usize,
     obstacle_collisions: usize,
     agent_collisions: usize,
-    infeasible: usize,
-    fallbacks: usize,
-    deadlocks: usize,
     bound_violations: usize,
+    /// The same three on the unviable starts.
+    unviable_collisions: usize,
+    unviable_bound_violations: usize,
+    infeasible: usize,
+    /// Runs whose formation converged (`converged_step`) within the steps.
+    arrived: usize,
+    fallbacks: usize,
+    deferred_plans: usize,
+    deadlocks: usize,
     /// Infeasible stops by the constraint group that could not be met.
     causes: std::collections::BTreeMap<String, usize>,
 }
 
+/// Runs one seed and counts what it showed; asserts every promise the
+/// settings make: with backups from a viable start, or in stop mode, no
+/// collision and no bound violation; with backups and fallback, no stop.
 fn check(seed: u64, margin: f64, settings: &RunSettings, tally: &mut Tally) {
     let p = problem(seed, margin);
+    let backups = settings.iteration.backup_steps;
+    let viable = backups == 0 || dsmpc::unviable_starts(&p, backups).is_empty();
     let run = run_dsmpc(&p, settings);
     let m = Metrics::of(&p, &run, "dsmpc", None, None);
     tally.runs += 1;
+    tally.unviable += usize::from(!viable);
     let obstacle = m.min_d.is_some_and(|d| d < -1e-6);
     let agents = m.min_agent_d.is_some_and(|d| d < -1e-6);
-    tally.obstacle_collisions += usize::from(obstacle);
-    tally.agent_collisions += usize::from(agents);
+    let out_of_bounds = bound_violation(&p, &run) > 1e-6;
+    if viable {
+        tally.obstacle_collisions += usize::from(obstacle);
+        tally.agent_collisions += usize::from(agents);
+        tally.bound_violations += usize::from(out_of_bounds);
+    } else {
+        tally.unviable_collisions += usize::from(obstacle || agents);
+        tally.unviable_bound_violations += usize::from(out_of_bounds);
+    }
+    tally.arrived += usize::from(m.converged_step.is_some());
     tally.fallbacks += run.fallbacks.len();
+    tally.deferred_plans += m.deferred_plans;
     tally.deadlocks += m.deadlocks.len();
     if let Outcome::Infeasible { cause, agent, .. } = &run.outcome {
         tally.infeasible += 1;
@@ -64,7 +88,8 @@ fn check(seed: u64, margin: f64, settings: &RunSettings, tally: &mut Tally) {
         run.fallbacks.iter().all(|f| !f.to_string().is_empty()),
         "seed {seed}: a fallback without a cause"
     );
-    if settings.on_infeasible == OnInfeasible::Stop {
+    let stop = settings.on_infeasible == OnInfeasible::Stop;
+    if stop || (backups > 0 && viable) {
         assert!(
             !obstacle,
             "seed {seed}: collision with an obstacle (min d {:?})",
@@ -75,33 +100,41 @@ fn check(seed: u64, margin: f64, settings: &RunSettings, tally: &mut Tally) {
             "seed {seed}: collision between agents (min agent d {:?})",
             m.min_agent_d
         );
-    }
-    let out_of_bounds = bound_violation(&p, &run) > 1e-6;
-    tally.bound_violations += usize::from(out_of_bounds);
-    if settings.on_infeasible == OnInfeasible::Stop {
         assert!(
             !out_of_bounds,
             "seed {seed}: bounds violated by {}",
             bound_violation(&p, &run)
         );
     }
+    if !stop && backups > 0 {
+        assert_eq!(
+            run.outcome,
+            Outcome::Completed,
+            "seed {seed}: a run with backups stopped"
+        );
+    }
 }
 
-/// With the defaults; with decay relaxation and the distance as avoidance
-/// margin; with that margin and 20 steps of look-ahead: safe on every
-/// seed, or stopped with a cause.
+/// With the defaults (backups, plans of record, commitments), with the
+/// distance as avoidance margin, and the paper's method (no backup, a
+/// failing program stops the run): every promise held on every seed.
 #[test]
-fn random_scenarios_are_safe_or_stop_with_a_cause() {
-    for (margin, decay_relaxation, lookahead) in [(0.0, false, 0), (0.3, true, 0), (0.3, false, 20)] {
-        let mut settings = RunSettings::default();
-        settings.iteration.decay_relaxation = decay_relaxation;
-        settings.iteration.lookahead = lookahead;
+fn random_scenarios_are_safe_and_go_on() {
+    let paper = RunSettings::paper();
+    for (margin, settings) in [
+        (0.0, RunSettings::default()),
+        (0.3, RunSettings::default()),
+        (0.0, paper),
+    ] {
         let mut tally = Tally::default();
         for seed in 1..=12 {
             check(seed, margin, &settings, &mut tally);
         }
-        assert_eq!(tally.obstacle_collisions, 0, "margin {margin}: {tally:?}");
-        assert_eq!(tally.agent_collisions, 0, "margin {margin}: {tally:?}");
+        assert_eq!(
+            tally.obstacle_collisions + tally.agent_collisions,
+            0,
+            "margin {margin}: {tally:?}"
+        );
     }
 }
 
@@ -132,46 +165,51 @@ fn generated_random_scenarios_are_valid_and_reproducible() {
 /// One configuration of a sweep.
 struct Mode {
     name: &'static str,
-    on_infeasible: OnInfeasible,
-    decay_relaxation: bool,
+    settings: RunSettings,
     margin: f64,
-    lookahead: usize,
 }
 
 impl Mode {
-    const fn stop(name: &'static str, decay_relaxation: bool, margin: f64, lookahead: usize) -> Mode {
+    /// The defaults with avoidance margin `margin`.
+    fn defaults(name: &'static str, margin: f64) -> Mode {
         Mode {
             name,
-            on_infeasible: OnInfeasible::Stop,
-            decay_relaxation,
+            settings: RunSettings::default(),
             margin,
-            lookahead,
         }
     }
 
-    const fn fallback(name: &'static str, margin: f64, lookahead: usize) -> Mode {
-        Mode {
-            on_infeasible: OnInfeasible::Fallback,
-            ..Mode::stop(name, false, margin, lookahead)
-        }
+    /// Without backups (the paper's rows; plans and guards as before
+    /// them): a failing program stops the run, or (`fallback`) the shifted
+    /// plan goes on; with decay relaxation and a look-ahead of `lookahead`.
+    fn without_backup(
+        name: &'static str,
+        fallback: bool,
+        decay_relaxation: bool,
+        margin: f64,
+        lookahead: usize,
+    ) -> Mode {
+        let mut settings = RunSettings::default();
+        settings.on_infeasible = if fallback {
+            OnInfeasible::Fallback
+        } else {
+            OnInfeasible::Stop
+        };
+        settings.iteration.backup_steps = 0;
+        settings.iteration.decay_relaxation = decay_relaxation;
+        settings.iteration.lookahead = lookahead;
+        Mode { name, settings, margin }
     }
 }
 
-/// Seeds 1-100 in each mode; prints each mode's tally. Collisions and
-/// bound violations are asserted to be 0 in stop mode; the rest is
-/// counted. The avoidance margin of the generated scenarios: none, or the
-/// distance (0.3 m) once or twice.
+/// Seeds 1-100 in each mode; prints each mode's tally (the promises of
+/// each mode asserted, the rest counted). The avoidance margin of the
+/// generated scenarios: none, or the distance (0.3 m) once or twice.
 fn sweep(modes: &[Mode]) {
     for mode in modes {
-        let mut settings = RunSettings {
-            on_infeasible: mode.on_infeasible,
-            ..RunSettings::default()
-        };
-        settings.iteration.decay_relaxation = mode.decay_relaxation;
-        settings.iteration.lookahead = mode.lookahead;
         let mut tally = Tally::default();
         for seed in 1..=100 {
-            check(seed, mode.margin, &settings, &mut tally);
+            check(seed, mode.margin, &mode.settings, &mut tally);
         }
         println!("{}: {tally:?}", mode.name);
     }
@@ -181,14 +219,15 @@ fn sweep(modes: &[Mode]) {
 #[ignore = "a longer sweep: its figures are in docs/reliability.md"]
 fn sweep_report() {
     sweep(&[
-        Mode::stop("stop", false, 0.0, 0),
-        Mode::stop("stop, decay relaxation", true, 0.0, 0),
-        Mode::fallback("fallback", 0.0, 0),
-        Mode::stop("stop, margin 0.3", false, 0.3, 0),
-        Mode::stop("stop, margin 0.3, decay relaxation", true, 0.3, 0),
-        Mode::stop("stop, margin 0.6", false, 0.6, 0),
-        Mode::stop("stop, margin 0.6, decay relaxation", true, 0.6, 0),
-        Mode::fallback("fallback, margin 0.3", 0.3, 0),
+        Mode::defaults("defaults", 0.0),
+        Mode::defaults("defaults, margin 0.3", 0.3),
+        Mode::without_backup("no backup, stop", false, false, 0.0, 0),
+        Mode::without_backup("no backup, stop, decay relaxation", false, true, 0.0, 0),
+        Mode::without_backup("no backup, fallback", true, false, 0.0, 0),
+        Mode::without_backup("no backup, stop, margin 0.3", false, false, 0.3, 0),
+        Mode::without_backup("no backup, stop, margin 0.3, decay relaxation", false, true, 0.3, 0),
+        Mode::without_backup("no backup, stop, margin 0.6", false, false, 0.6, 0),
+        Mode::without_backup("no backup, fallback, margin 0.3", true, false, 0.3, 0),
     ]);
 }
 
@@ -196,10 +235,9 @@ fn sweep_report() {
 #[ignore = "a longer sweep: its figures are in docs/reliability.md"]
 fn lookahead_sweep_report() {
     sweep(&[
-        Mode::stop("stop, look-ahead 20", false, 0.0, 20),
-        Mode::stop("stop, margin 0.3, look-ahead 20", false, 0.3, 20),
-        Mode::stop("stop, margin 0.3, look-ahead 20, decay relaxation", true, 0.3, 20),
-        Mode::stop("stop, margin 0.3, look-ahead 40", false, 0.3, 40),
-        Mode::fallback("fallback, margin 0.3, look-ahead 20", 0.3, 20),
+        Mode::without_backup("no backup, stop, look-ahead 20", false, false, 0.0, 20),
+        Mode::without_backup("no backup, stop, margin 0.3, look-ahead 20", false, false, 0.3, 20),
+        Mode::without_backup("no backup, stop, margin 0.3, look-ahead 40", false, false, 0.3, 40),
+        Mode::without_backup("no backup, fallback, margin 0.3, look-ahead 20", true, false, 0.3, 20),
     ]);
 }

@@ -117,7 +117,7 @@ pub fn keeps_clear<'c>(a: &Agent, i: usize, record: &Record, heard: impl Fn(usiz
         let longest = stages.max(other.len() / dim);
         (1..longest).all(|k| {
             let x = &record.states[k.min(stages - 1) * nx..][..nx];
-            h_against(bu, x, at(other, dim, k), &mut scratch, &mut gx) >= 0.0
+            h_against(bu, x, at(other, dim, k), 0.0, &mut scratch, &mut gx) >= 0.0
         })
     })
 }

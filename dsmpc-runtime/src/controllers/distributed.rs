@@ -420,9 +420,8 @@ impl<'p> Distributed<'p> {
         let (problem, delay) = (self.problem, self.settings.estimate_delay);
         let (tp, lambda) = (problem.tuning.tp, problem.tuning.lambda);
         let (estimates, history, detours, v_prev) = (&self.estimates, &self.history, &self.detours, &self.v_prev);
-        let (records, commitments) = (&self.records, &self.commitments);
-        let local = (self.local.par_iter()).zip(records);
-        (local.zip(&self.solvers).zip(inputs)).for_each(|(((&i, record), solver), input)| {
+        let commitments = &self.commitments;
+        (self.local.par_iter().zip(&self.solvers).zip(inputs)).for_each(|((&i, solver), input)| {
             let mut targets = received(problem, history, delay, i, t);
             let eta = compatibility_bound(problem, i, &states[i], &estimates.states[i], &targets);
             if let Some(d) = &detours[i] {
@@ -432,12 +431,9 @@ impl<'p> Distributed<'p> {
             input.blocks.resize_with(1, BlockInput::default);
             let block = &mut input.blocks[0];
             block.x0.clone_from(&states[i]);
-            // The plan of record, where there is one: the previous plan
-            // shifted with its backup's first step meets every hard row.
-            match record {
-                Some(r) => block.u_guess.clone_from(&r.plan(&problem.agents[i], tp).0),
-                None => block.u_guess.clone_from(&estimates.inputs[i]),
-            }
+            // The plan applied last shifted, with the consensus input at its
+            // end (`docs/method.md#plan-of-record` says why not the backup's).
+            block.u_guess.clone_from(&estimates.inputs[i]);
             heard_commitments(problem, i, commitments, delay, &mut block.commitments);
             block.estimate.clone_from(&estimates.states[i]);
             block.eta = eta;
@@ -455,13 +451,26 @@ impl<'p> Distributed<'p> {
     }
 
     /// Every local agent solves its program (in parallel).
+    /// A solve that fails from the guess is tried again from the agent's
+    /// plan of record shifted, which meets every hard row but those the
+    /// shifted plan cannot (`docs/method.md#plan-of-record`).
     fn solve_all(&mut self, t: usize, inputs: &[StepInput]) {
-        let settings = &self.settings;
+        let (settings, problem) = (&self.settings, self.problem);
+        let tp = problem.tuning.tp;
         (self.solvers.par_iter_mut().zip(self.results.par_iter_mut()).zip(inputs))
-            .zip(&self.local)
-            .for_each(|(((solver, (solution, seconds)), input), &i)| {
+            .zip(self.local.par_iter().zip(&self.records))
+            .for_each(|(((solver, (solution, seconds)), input), (&i, record))| {
                 let start = Instant::now();
                 solve(settings, t, i, solver, input, solution);
+                if let Some(r) = record.as_ref().filter(|_| !solution.status.is_usable()) {
+                    let mut again = input.clone();
+                    again.blocks[0].u_guess = r.plan(&problem.agents[i], tp).0;
+                    let first = (solution.solves, solution.solver_seconds, solution.assembly_seconds);
+                    solve(settings, t, i, solver, &again, solution);
+                    solution.solves += first.0;
+                    solution.solver_seconds += first.1;
+                    solution.assembly_seconds += first.2;
+                }
                 *seconds = start.elapsed().as_secs_f64();
             });
     }

@@ -30,8 +30,6 @@ struct Iterates {
     w_new: Vec<Vec<f64>>,
     /// The look-aheads' largest violation at the current iterate and at the candidate.
     tail: f64,
-    /// dpi/dx of a backup input written into the guess (unused).
-    gain: Vec<f64>,
     tail_new: f64,
     z: Vec<f64>,
     radius: Vec<f64>,
@@ -326,9 +324,6 @@ impl ConvexIteration {
                 it.ubar[b][last..].copy_from_slice(&it.wbar[b][..nu]);
             }
             self.rollout_into(b, &input.blocks[b].x0, &it.ubar[b], &mut it.xbar[b]);
-            if self.program.has_backup(b) {
-                self.end_with_backup(b, it);
-            }
         }
         self.program.soften_avoidance(false);
         let mut current = std::mem::take(&mut it.current);
@@ -336,19 +331,6 @@ impl ConvexIteration {
         it.current = current;
         it.tail = self.tail(&it.xbar, &it.wbar);
         it.z.resize(self.program.n(), 0.0);
-    }
-
-    /// The guess's last input replaced by the backup at x(Tp - 1): the
-    /// previous plan shifted, with the first step of the backup it ended
-    /// with, keeps the backup rows again (`program/backup.rs`).
-    fn end_with_backup(&self, b: usize, it: &mut Iterates) {
-        let a = &self.program.spec.blocks[b].agent;
-        let (tp, nx, nu) = (self.program.spec.tp, a.nx(), a.nu());
-        it.gain.resize(nu * nx, 0.0);
-        let (done, end) = it.xbar[b].split_at_mut(tp * nx);
-        let (x, last) = (&done[(tp - 1) * nx..], &mut it.ubar[b][(tp - 1) * nu..]);
-        a.model.backup(x, &a.params, &a.u_min, &a.u_max, last, &mut it.gain);
-        a.model.step(x, last, &a.params, end);
     }
 
     /// One conic solve linearised at the current iterate, within the trust region.

@@ -66,6 +66,7 @@ pub fn diagnose(
         Group::Compatibility,
         Group::Terminal,
         Group::Safety(safety),
+        Group::Backup,
         Group::Guard,
         Group::StateBounds,
     ] {

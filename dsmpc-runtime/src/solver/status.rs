@@ -12,7 +12,9 @@ pub enum Group {
     Compatibility,
     /// The safety rows: DHCBF or distance constraints.
     Safety(SafetyForm),
-    /// The inter-agent guards (`program/guard.rs`).
+    /// The inter-agent rule: the distance from the others' commitments
+    /// (`program/commitment.rs`) and, where none is heard, the guards
+    /// against their reach (`program/guard.rs`).
     Guard,
     /// State bounds (`docs/method.md#bounds`).
     StateBounds,
@@ -28,7 +30,7 @@ impl fmt::Display for Group {
             Group::Compatibility => "compatibility",
             Group::Safety(SafetyForm::Dhcbf) => "DHCBF",
             Group::Safety(SafetyForm::Distance) => "distance constraints h(x) >= 0",
-            Group::Guard => "inter-agent guard (the other agent's reach from its estimate)",
+            Group::Guard => "inter-agent guard (the others' commitments, or their reach where none is heard)",
             Group::StateBounds => "state bounds",
             Group::Terminal => "terminal CLF decrease",
             Group::Backup => "backup (the brake from the plan's end keeps the barriers and bounds)",

@@ -19,13 +19,16 @@
 //! breaks it.
 
 use super::commitment::{self, h_against};
-use super::continuation::SEGMENTS;
+use super::guard::BACKOFF;
 use super::layout::{Columns, Rows, Sink};
 use super::spec::{Block, SafetyForm};
 use super::work::RELAXED;
 use crate::backup::{brake, Brake};
 use crate::problem::Agent;
 use crate::sparse::Slot;
+
+/// Segments of the rollout, each with its rows.
+const SEGMENTS: usize = 6;
 
 /// What a row asks over its segment.
 #[derive(Clone, Copy)]
@@ -77,9 +80,13 @@ pub fn applies(blk: &Block, steps: usize) -> bool {
     steps > 0 && blk.agent.model.has_backup()
 }
 
-/// The segment (1..=SEGMENTS) of rollout step t (0-based) of `steps`.
-fn segment_of(t: usize, steps: usize) -> usize {
-    (t * SEGMENTS / steps.max(1)).min(SEGMENTS - 1) + 1
+/// Whether segment c (1..=SEGMENTS) of a rollout of `taken` steps covers
+/// step t (0-based): equal parts, each at least one step, so that a short
+/// rollout's last step is constrained by every segment beyond it.
+fn covers(c: usize, t: usize, taken: usize) -> bool {
+    let first = ((c - 1) * taken / SEGMENTS).min(taken.saturating_sub(1));
+    let end = (c * taken / SEGMENTS).max(first + 1);
+    (first..end).contains(&t)
 }
 
 /// The value of a barrier's safety row at (x, u), with its gradients in
@@ -166,7 +173,7 @@ impl Backup {
         buf.coef.clear();
         buf.coef.resize(self.asks.len() * nx, 0.0);
         for t in 0..taken {
-            self.visit(a, (tp, t), segment_of(t, taken), commitments, buf);
+            self.visit(a, (tp, t), taken, commitments, buf);
         }
         for (row, slots) in self.slots.iter().enumerate() {
             let c = &buf.coef[row * nx..(row + 1) * nx];
@@ -180,10 +187,10 @@ impl Backup {
         }
     }
 
-    /// Step t of the rollout (stage tp + t), in `segment`: the barrier
-    /// rows at x(t) with pi(x(t)), the sensitivity carried to t + 1, the
-    /// bounds at x(t + 1).
-    fn visit(&self, a: &Agent, (tp, t): (usize, usize), segment: usize, commitments: &[Vec<f64>], buf: &mut Buffers) {
+    /// Step t of a rollout of `taken` steps (stage tp + t): the rows of the
+    /// segments that cover it, the barriers' at x(t) with pi(x(t)) and the
+    /// bounds' at x(t + 1), with the sensitivity carried to t + 1.
+    fn visit(&self, a: &Agent, (tp, t): (usize, usize), taken: usize, commitments: &[Vec<f64>], buf: &mut Buffers) {
         let (nx, nu) = (a.nx(), a.nu());
         let Buffers {
             brake: Brake { states, inputs, gains },
@@ -205,7 +212,7 @@ impl Backup {
         gx.resize(nx, 0.0);
         gu.resize(nu, 0.0);
         for (row, &(c, ask)) in self.asks.iter().enumerate() {
-            if c != segment {
+            if !covers(c, t, taken) {
                 continue;
             }
             let value = match ask {
@@ -213,7 +220,7 @@ impl Backup {
                 Ask::Commitment { order, b } => match committed_at(a, commitments, order, tp + t) {
                     Some(q) => {
                         gu.iter_mut().for_each(|g| *g = 0.0);
-                        h_against(&a.barriers[b], x, q, scratch, gx)
+                        h_against(&a.barriers[b], x, q, BACKOFF, scratch, gx)
                     }
                     None => continue,
                 },
@@ -251,7 +258,7 @@ impl Backup {
         for (row, &(c, ask)) in self.asks.iter().enumerate() {
             let Ask::Bound { i, sign, bound } = ask else { continue };
             let value = bound - sign * x1[i];
-            if c == segment && value < worst[row] {
+            if covers(c, t, taken) && value < worst[row] {
                 worst[row] = value;
                 (0..nx).for_each(|col| coef[row * nx + col] = -sign * s[col * nx + i]);
             }
@@ -287,7 +294,7 @@ impl Backup {
             }
             for (order, b) in commitment::avoidance(a) {
                 if let Some(q) = committed_at(a, commitments, order, tp + t) {
-                    worst = worst.max(-h_against(&a.barriers[b], x, q, &mut buf.scratch, &mut buf.gx));
+                    worst = worst.max(-h_against(&a.barriers[b], x, q, 0.0, &mut buf.scratch, &mut buf.gx));
                 }
             }
             for (i, v) in buf.brake.states[(t + 1) * nx..(t + 2) * nx].iter().enumerate() {

@@ -11,12 +11,15 @@
 //! plans (`controllers/commitments.rs`); otherwise the agent keeps its old
 //! commitment, shifted, which keeps every distance by induction.
 //!
-//! For `agent_distance`, h = ||p - q||^2 - d^2 is convex in p, so its
+//! The rows ask the guard's [`BACKOFF`] beyond the distance, so that a solve
+//! at the conic solver's tolerance keeps the distance exactly. For
+//! `agent_distance`, h = ||p - q||^2 - d^2 is convex in p, so its
 //! linearisation under-estimates it and the linearised row is conservative;
 //! the convex iteration checks the rows on the true rollout
 //! ([`smallest_margin`]). A neighbour without a commitment (none heard
 //! this round) is guarded by its reach instead (`guard.rs`).
 
+use super::guard::BACKOFF;
 use super::layout::{Columns, Rows, Sink};
 use super::spec::StepInput;
 use super::work::{Work, RELAXED};
@@ -41,10 +44,10 @@ pub fn avoidance(a: &Agent) -> impl Iterator<Item = (usize, usize)> + '_ {
 }
 
 /// h of avoidance barrier `b` at state x against the committed position `q`
-/// at the barrier's distance, with its gradient in `gx`.
-pub fn h_against(b: &BarrierUse, x: &[f64], q: &[f64], scratch: &mut Vec<f64>, gx: &mut [f64]) -> f64 {
+/// at the barrier's distance plus `backoff`, with its gradient in `gx`.
+pub fn h_against(b: &BarrierUse, x: &[f64], q: &[f64], backoff: f64, scratch: &mut Vec<f64>, gx: &mut [f64]) -> f64 {
     let identity: [usize; 3] = [0, 1, 2];
-    let distance = b.neighbour.map_or(0.0, |n| n.distance);
+    let distance = b.neighbour.map_or(0.0, |n| n.distance) + backoff;
     let p = b.params_with(&identity[..q.len()], q, distance, scratch);
     b.barrier.h_gradient(x, p, gx)
 }
@@ -91,7 +94,7 @@ impl Commitments {
                 continue;
             };
             let x = &xbar[k * nx..(k + 1) * nx];
-            let value = h_against(&a.barriers[*j], x, at(c, dim, *k), scratch, gx);
+            let value = h_against(&a.barriers[*j], x, at(c, dim, *k), BACKOFF, scratch, gx);
             out.b[self.row + r] = value - gx.iter().zip(x).map(|(g, x)| g * x).sum::<f64>();
             for &(e, s) in slots {
                 out.set(s, -gx[e]);
@@ -122,7 +125,14 @@ pub fn smallest_margin(a: &Agent, tp: usize, x: &[f64], commitments: &[Vec<f64>]
             continue;
         };
         for k in 1..=tp {
-            let h = h_against(&a.barriers[j], &x[k * nx..(k + 1) * nx], at(c, dim, k), scratch, gx);
+            let h = h_against(
+                &a.barriers[j],
+                &x[k * nx..(k + 1) * nx],
+                at(c, dim, k),
+                0.0,
+                scratch,
+                gx,
+            );
             smallest = smallest.min(h);
         }
     }

@@ -133,7 +133,8 @@ impl Program {
         let mut sigma_slots = Vec::new();
         let mut nonnegative = Vec::new();
         // The rows that may be left out of a solve: all inequality rows but
-        // the input bounds (they make the box) and the look-ahead's.
+        // the input bounds (they make the box) and the look-ahead's (its
+        // columns are not the box's).
         let mut screened = Vec::new();
         for (bi, blk) in spec.blocks.iter().enumerate() {
             let a = &blk.agent;
@@ -143,8 +144,8 @@ impl Program {
             let safety = Safety::layout(&mut rows, &cols, bi, blk, tp, &mut sigma_slots);
             let guards = Guards::layout(&mut rows, &cols, bi, a, tp);
             let commitments = Commitments::layout(&mut rows, &cols, bi, a, tp);
-            screened.push(first..rows.next());
             let backup = backup::applies(blk, backup).then(|| Backup::layout(&mut rows, &cols, bi, blk, tp, backup));
+            screened.push(first..rows.next());
             let lookahead =
                 (cols.lookahead[bi].is_some()).then(|| Lookahead::layout(&mut rows, &cols, bi, a, tp, lookahead));
             nonnegative.push((inputs, states, safety, guards, commitments, backup, lookahead));
@@ -271,11 +272,6 @@ impl Program {
     pub fn lookahead_columns(&self, b: usize) -> std::ops::Range<usize> {
         let nu = self.spec.blocks[b].agent.nu();
         self.blocks[b].lookahead.as_ref().map_or(0..0, |l| l.columns(nu))
-    }
-
-    /// Whether block `b`'s plans end with its model's backup (`backup.rs`).
-    pub fn has_backup(&self, b: usize) -> bool {
-        self.blocks[b].backup.is_some()
     }
 
     /// The largest violation of block `b`'s backup rows on the true

@@ -775,15 +775,18 @@ fn the_backup_rows_are_the_linearised_brake() {
             let moved = (next[0] - x[0]).abs().max((next[1] - x[1]).abs());
             (x, inputs) = (next, [inputs, u.to_vec()].concat());
             states.push(x);
-            if moved <= backup::SETTLED {
+            if moved <= crate::backup::SETTLED {
                 break;
             }
         }
         let taken = inputs.len();
-        assert!(taken > continuation::SEGMENTS, "the brake takes {taken} steps");
-        let mut rows = vec![f64::INFINITY; 5 * continuation::SEGMENTS];
+        assert!(taken > 6, "the brake takes {taken} steps");
+        let mut rows = vec![f64::INFINITY; 5 * 6];
         for t in 0..taken {
-            let c = (t * continuation::SEGMENTS / taken).min(continuation::SEGMENTS - 1);
+            // Six equal segments of at least one step each.
+            let c = (0..6)
+                .find(|c| t < ((c + 1) * taken / 6).max(c * taken / 6 + 1))
+                .unwrap();
             let (mut gx, mut gu) = ([0.0; 2], [0.0]);
             let floor = &a.barriers[0];
             let psi = floor.barrier.psi_m_gradient(
