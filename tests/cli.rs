@@ -63,6 +63,10 @@ fn an_infeasible_run_says_where_and_why() {
         "scenarios/paper-3v.toml",
         "--tp",
         "3",
+        "--backup-steps",
+        "0",
+        "--on-infeasible",
+        "stop",
         "--out",
         out.to_str().unwrap(),
     ]);
@@ -72,6 +76,20 @@ fn an_infeasible_run_says_where_and_why() {
         text.contains("infeasible at step 65 (agent 2)") && text.contains("DHCBF"),
         "{text}"
     );
+    // With the defaults the same run goes on to its end, clear of the obstacle.
+    let o = dsmpc(&[
+        "run",
+        "scenarios/paper-3v.toml",
+        "--tp",
+        "3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("solved") && text.contains("300 steps"), "{text}");
+    let metrics: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
+    assert!(metrics["min_d"].as_f64().unwrap() >= 0.0, "{metrics}");
 }
 
 #[test]

@@ -489,7 +489,7 @@ mod tests {
         let mut kind = m.clone();
         kind[5] = 9;
         assert_eq!(decode(&kind), Err(WireError::Kind(9)));
-        assert_eq!(decode(&m[..m.len() - 3]), Err(WireError::Truncated(2)));
+        assert_eq!(decode(&m[..m.len() - 3]), Err(WireError::Truncated(3)));
         let mut long = m.clone();
         long.push(0);
         assert_eq!(decode(&long), Err(WireError::Trailing(1)));

@@ -149,15 +149,26 @@ fn stale_estimates_are_covered_by_the_guard() {
     }
 }
 
-/// Plans that keep a margin leave the guard room: on seed 19 the guard of
-/// plans that only keep the distance cannot be met at step 15; with the
-/// distance (0.3 m) as margin the run completes, and no two agents come
-/// closer than the distance.
+/// Without backups, plans that keep a margin leave the guard room: on
+/// seed 19 the guard of plans that only keep the distance cannot be met at
+/// step 15; with the distance (0.3 m) as margin the run completes, and no
+/// two agents come closer than the distance. With the defaults (backups and
+/// commitments) it completes without the margin.
 #[test]
 fn an_avoidance_margin_leaves_the_guard_room() {
+    let mut without_backup = RunSettings {
+        on_infeasible: dsmpc::OnInfeasible::Stop,
+        ..RunSettings::default()
+    };
+    without_backup.iteration.backup_steps = 0;
+    let p = common::random_with_margin(19, 0.0);
+    let run = run_dsmpc(&p, &RunSettings::default());
+    let m = Metrics::of(&p, &run, "dsmpc", None, None);
+    assert_eq!(run.outcome, Outcome::Completed);
+    assert!(m.min_agent_d.unwrap() >= -1e-6, "{:?}", m.min_agent_d);
     let run_with = |margin: f64| {
         let p = common::random_with_margin(19, margin);
-        let run = run_dsmpc(&p, &RunSettings::default());
+        let run = run_dsmpc(&p, &without_backup);
         let m = Metrics::of(&p, &run, "dsmpc", None, None);
         (run.outcome, m)
     };

@@ -93,7 +93,7 @@ fn paper_3v_short_horizons_report_infeasibility_with_agent_step_and_group() {
 #[test]
 fn paper_3v_tp2_infeasibility_is_genuine() {
     let p = with(scenario("paper-3v.toml"), 2, 0.1);
-    let run = run_dsmpc(&p, &RunSettings::default());
+    let run = run_dsmpc(&p, &RunSettings::paper());
     let a = &p.agents()[1];
     let b = &a.barriers[0];
     let x0 = run.states.last().unwrap()[1].clone();
@@ -177,13 +177,15 @@ fn moving_the_obstacle_changes_min_d() {
     assert!((a.min_d.unwrap() - b.min_d.unwrap()).abs() > 1e-3);
 }
 
+/// Without a backup, the fallback of the shifted plan.
 #[test]
 fn fallback_mode_goes_on_and_records_every_fallback() {
     let p = with(scenario("paper-3v.toml"), 3, 0.1);
-    let settings = RunSettings {
+    let mut settings = RunSettings {
         on_infeasible: OnInfeasible::Fallback,
         ..RunSettings::default()
     };
+    settings.iteration.backup_steps = 0;
     let run = run_dsmpc(&p, &settings);
     assert_eq!(run.outcome, Outcome::Completed);
     assert_eq!(run.steps(), 300);
@@ -212,42 +214,44 @@ fn results_do_not_depend_on_the_thread_count() {
 /// The fast solver settings (tolerances 1e-4, no iterative refinement) and
 /// real-time iteration, also without equilibration (the swarm benchmark's
 /// fastest choice), keep the closed loop within stated tolerances of the
-/// tight converged run: cost within 0.5 %, min d within 2e-3, max r within 2e-2.
+/// tight converged run: for the paper's method cost within 0.5 %, min d
+/// within 2e-3, max r within 2e-2; with the defaults' backups, whose rows a
+/// single solve per step meets at other plans, within 1.5 %, 1.5e-2 and 0.15
+/// (`docs/results.md#settings-effect`).
 #[test]
 fn fast_settings_and_real_time_iteration_stay_close_to_the_tight_run() {
-    for name in ["paper-3v.toml", "paper-3v-b.toml"] {
-        let p = scenario(name);
-        let tight = Metrics::of(&p, &run_dsmpc(&p, &RunSettings::default()), "dsmpc", None, None);
-        for (rti, equilibrate) in [(false, true), (true, true), (true, false)] {
-            let mut settings = RunSettings {
-                iteration: dsmpc::IterationSettings::fast(),
-                ..RunSettings::default()
-            };
-            settings.iteration.conic.equilibrate = equilibrate;
-            settings.iteration.real_time = rti;
-            let run = run_dsmpc(&p, &settings);
-            let label = format!("{name} rti={rti} equilibrate={equilibrate}");
-            assert_eq!(run.outcome, Outcome::Completed, "{label}");
-            assert!(min_invariant_psi(&run) >= -1e-6, "{label}: {}", min_invariant_psi(&run));
-            let m = Metrics::of(&p, &run, "dsmpc", None, None);
-            assert!(
-                (m.cost.unwrap() / tight.cost.unwrap() - 1.0).abs() < 5e-3,
-                "{label}: cost {:?} vs {:?}",
-                m.cost,
-                tight.cost
-            );
-            assert!(
-                (m.min_d.unwrap() - tight.min_d.unwrap()).abs() < 2e-3,
-                "{label}: min d {:?} vs {:?}",
-                m.min_d,
-                tight.min_d
-            );
-            assert!(
-                (m.max_r.unwrap() - tight.max_r.unwrap()).abs() < 2e-2,
-                "{label}: max r {:?} vs {:?}",
-                m.max_r,
-                tight.max_r
-            );
+    for (base, cost, min_d, max_r) in [
+        (RunSettings::paper(), 5e-3, 2e-3, 2e-2),
+        (RunSettings::default(), 1.5e-2, 1.5e-2, 0.15),
+    ] {
+        for name in ["paper-3v.toml", "paper-3v-b.toml"] {
+            let p = scenario(name);
+            let tight = Metrics::of(&p, &run_dsmpc(&p, &base), "dsmpc", None, None);
+            for (rti, equilibrate) in [(false, true), (true, true), (true, false)] {
+                let mut settings = RunSettings {
+                    iteration: dsmpc::IterationSettings {
+                        backup_steps: base.iteration.backup_steps,
+                        ..dsmpc::IterationSettings::fast()
+                    },
+                    ..base.clone()
+                };
+                settings.iteration.conic.equilibrate = equilibrate;
+                settings.iteration.real_time = rti;
+                let run = run_dsmpc(&p, &settings);
+                let label = format!(
+                    "{name} rti={rti} equilibrate={equilibrate} backups={}",
+                    settings.iteration.backup_steps
+                );
+                assert_eq!(run.outcome, Outcome::Completed, "{label}");
+                assert!(min_invariant_psi(&run) >= -1e-6, "{label}: {}", min_invariant_psi(&run));
+                let m = Metrics::of(&p, &run, "dsmpc", None, None);
+                let (c, t) = (m.cost.unwrap(), tight.cost.unwrap());
+                assert!((c / t - 1.0).abs() < cost, "{label}: cost {c} vs {t}");
+                let (d, t) = (m.min_d.unwrap(), tight.min_d.unwrap());
+                assert!((d - t).abs() < min_d, "{label}: min d {d} vs {t}");
+                let (r, t) = (m.max_r.unwrap(), tight.max_r.unwrap());
+                assert!((r - t).abs() < max_r, "{label}: max r {r} vs {t}");
+            }
         }
     }
 }

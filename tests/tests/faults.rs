@@ -53,8 +53,10 @@ fn an_injected_failure_falls_back_is_reported_and_corrupts_no_one_else() {
     }
 }
 
+/// An injected failure: by default the agent applies its plan of record and
+/// the run goes on, the failure recorded; in stop mode the run stops there.
 #[test]
-fn an_injected_failure_stops_the_run_by_default() {
+fn an_injected_failure_goes_on_by_default_and_stops_in_stop_mode() {
     let p = scenario("paper-3v-b.toml");
     let settings = RunSettings {
         faults: vec![Fault {
@@ -65,7 +67,15 @@ fn an_injected_failure_stops_the_run_by_default() {
         ..RunSettings::default()
     };
     let run = run_dsmpc(&p, &settings);
-    let Outcome::Infeasible { step, agent, cause } = run.outcome else {
+    assert_eq!(run.outcome, Outcome::Completed);
+    let f = &run.fallbacks[0];
+    assert_eq!((f.step, f.agent.as_str()), (40, "2"));
+    assert!(f.cause.to_string().contains("non-finite"), "{}", f.cause);
+    let stop = RunSettings {
+        on_infeasible: OnInfeasible::Stop,
+        ..settings
+    };
+    let Outcome::Infeasible { step, agent, cause } = run_dsmpc(&p, &stop).outcome else {
         panic!("the run went on")
     };
     assert_eq!((step, agent.as_str()), (40, "2"));

@@ -127,14 +127,19 @@ fn paper_3v_one_agent_per_partition_is_bit_identical() {
 #[test]
 fn a_stop_and_fallbacks_are_decided_alike() {
     let problem = common::with(common::scenario("paper-3v.toml"), 3, 0.1).with_steps(80);
-    let stopped = assert_same(&problem, &RunSettings::default(), &[vec![0], vec![1], vec![2]]);
+    let stopped = assert_same(&problem, &RunSettings::paper(), &[vec![0], vec![1], vec![2]]);
     assert_eq!(stopped.steps(), 65);
-    let fallback = RunSettings {
+    // Without backups the shifted plan falls back where the stop was.
+    let mut fallback = RunSettings {
         on_infeasible: OnInfeasible::Fallback,
         ..RunSettings::default()
     };
+    fallback.iteration.backup_steps = 0;
     let went_on = assert_same(&problem, &fallback, &[vec![0, 1], vec![2]]);
     assert!(went_on.steps() == 80 && !went_on.fallbacks.is_empty());
+    // With them, plans of record and commitments cross the partition alike.
+    let defaults = assert_same(&problem, &RunSettings::default(), &[vec![0], vec![1, 2]]);
+    assert_eq!(defaults.steps(), 80);
 }
 
 fn swarm_of_16() -> Problem {

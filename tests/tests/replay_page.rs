@@ -28,7 +28,7 @@ fn len(v: &Value) -> usize {
 #[test]
 fn an_infeasible_run_is_marked_where_it_stopped() {
     let problem = common::with(common::scenario("paper-3v.toml"), 3, 0.1);
-    let data = page_data("tp3", &problem, Controller::Dsmpc, &RunSettings::default());
+    let data = page_data("tp3", &problem, Controller::Dsmpc, &RunSettings::paper());
     assert_eq!(data["steps"], 65);
     assert_eq!(data["axes"], serde_json::json!(["px", "py"]));
     assert_eq!(len(&data["agents"]), 3);
@@ -59,11 +59,13 @@ fn an_infeasible_run_is_marked_where_it_stopped() {
 
 #[test]
 fn fallbacks_are_events_and_failed_steps() {
+    // Without backups: the shifted plan falls back at step 65.
     let problem = common::with(common::scenario("paper-3v.toml"), 3, 0.1).with_steps(70);
-    let settings = RunSettings {
+    let mut settings = RunSettings {
         on_infeasible: OnInfeasible::Fallback,
         ..RunSettings::default()
     };
+    settings.iteration.backup_steps = 0;
     let data = page_data("fallback", &problem, Controller::Dsmpc, &settings);
     assert_eq!(data["steps"], 70);
     let fallbacks: Vec<u64> = (data["events"].as_array().unwrap().iter())

@@ -27,16 +27,20 @@ fn allocations_per_conic_solve(p: &dsmpc::Problem, i: usize, settings: Iteration
     let mut solver = ConvexIteration::new(agent_program(p, i, SafetyForm::Dhcbf), settings);
     let mut out = Solution::default();
     let (mut allocations, mut solves) = (0, 0);
+    let mut setups = 0;
     for step in 0..25 {
         let before = in_this_thread();
         solver.solve_into(&input, &mut out);
-        if step >= 5 {
+        // A change of the rows left out sets Clarabel up afresh, which
+        // allocates inside Clarabel: such a step is not counted (a plan's
+        // brake that comes within reach of an obstacle brings its backup
+        // rows back, twice in these closed loops at most).
+        if step >= 5 && out.setups == 0 {
             allocations += in_this_thread() - before;
             solves += out.solves;
-            // A change of the rows left out sets Clarabel up afresh, which
-            // allocates; these closed loops keep theirs after warm-up.
-            assert_eq!(out.setups, 0, "step {step}: Clarabel set up afresh");
         }
+        setups += usize::from(step >= 5 && out.setups > 0);
+        assert!(setups <= 2, "step {step}: Clarabel set up afresh {setups} times");
         assert!(out.status.is_usable(), "step {step}: {}", out.status);
         // Receding horizon: apply u(0), start from the shifted plan.
         input.blocks[0].x0.copy_from_slice(&out.x[0][nx..2 * nx]);
@@ -69,8 +73,10 @@ fn an_agent_step_allocates_only_inside_clarabel() {
         .unwrap_or_else(|e| panic!("{e}"));
     assert!(swarm.agents()[4].barriers.iter().any(|b| b.neighbour.is_some()));
     for (problem, i) in [(&paper, 0), (&swarm, 4)] {
+        // The look-ahead is for models without a backup (docs/method.md#lookahead).
         let lookahead = IterationSettings {
             lookahead: 20,
+            backup_steps: 0,
             ..IterationSettings::default()
         };
         for (label, settings) in [

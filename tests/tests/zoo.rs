@@ -25,13 +25,14 @@ fn the_zoo_files_are_the_generated_ones_and_load() {
 
 #[test]
 fn decay_relaxation_keeps_going_where_the_dhcbf_stops() {
+    // The paper's method (no backup, a failing program stops the run).
     let p = scenario("zoo/double_integrator-formation.toml").with_steps(60);
-    let strict = run_dsmpc(&p, &RunSettings::default());
+    let strict = run_dsmpc(&p, &RunSettings::paper());
     let m = Metrics::of(&p, &strict, "dsmpc", None, None);
     assert_eq!(m.status, RunStatus::Infeasible, "{}", m.summary());
     assert!(m.infeasible_cause.unwrap().to_string().contains("DHCBF"));
 
-    let mut settings = RunSettings::default();
+    let mut settings = RunSettings::paper();
     settings.iteration.decay_relaxation = true;
     let relaxed = run_dsmpc(&p, &settings);
     let m = Metrics::of(&p, &relaxed, "dsmpc", None, None);
@@ -47,6 +48,15 @@ fn decay_relaxation_keeps_going_where_the_dhcbf_stops() {
         .map(|psi| psi[0])
         .fold(f64::INFINITY, f64::min);
     assert!(smallest_h >= 0.0, "h = {smallest_h}");
+
+    // The defaults' backups go on without the relaxation, and safely.
+    let m = Metrics::of(&p, &run_dsmpc(&p, &RunSettings::default()), "dsmpc", None, None);
+    assert_eq!(m.status, RunStatus::Solved, "{}", m.summary());
+    assert!(
+        m.min_d.unwrap() >= 0.0 && m.min_agent_d.unwrap() >= 0.0,
+        "{}",
+        m.summary()
+    );
 }
 
 #[test]

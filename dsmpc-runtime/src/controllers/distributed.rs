@@ -431,8 +431,9 @@ impl<'p> Distributed<'p> {
             input.blocks.resize_with(1, BlockInput::default);
             let block = &mut input.blocks[0];
             block.x0.clone_from(&states[i]);
-            // The plan applied last shifted, with the consensus input at its
-            // end (`docs/method.md#plan-of-record` says why not the backup's).
+            // The paper's guess: the plan applied last shifted, with the
+            // consensus input at its end; a failing solve is retried from the
+            // record (`docs/method.md#backup-rows` says why not the other way).
             block.u_guess.clone_from(&estimates.inputs[i]);
             heard_commitments(problem, i, commitments, delay, &mut block.commitments);
             block.estimate.clone_from(&estimates.states[i]);

@@ -18,6 +18,7 @@
 //! true rollout at every step ([`violation`]) and accepts no plan that
 //! breaks it.
 
+use super::bounds::finite_state_bounds;
 use super::commitment::{self, h_against};
 use super::guard::BACKOFF;
 use super::layout::{Columns, Rows, Sink};
@@ -128,13 +129,7 @@ impl Backup {
             let obstacles = (a.barriers.iter().enumerate()).filter(|(_, b)| b.neighbour.is_none());
             asks.extend(obstacles.map(|(b, _)| (c, Ask::Barrier(b))));
             asks.extend(commitment::avoidance(a).map(|(order, b)| (c, Ask::Commitment { order, b })));
-            for i in 0..nx {
-                for (sign, bound) in [(1.0, a.x_max[i]), (-1.0, -a.x_min[i])] {
-                    if bound.is_finite() {
-                        asks.push((c, Ask::Bound { i, sign, bound }));
-                    }
-                }
-            }
+            asks.extend(finite_state_bounds(a).map(|(i, sign, bound)| (c, Ask::Bound { i, sign, bound })));
         }
         let slots = (asks.iter())
             .map(|_| {

@@ -5,6 +5,14 @@
 use super::layout::{Columns, Rows, Sink};
 use crate::problem::Agent;
 
+/// An agent's finite state bounds as rows sign * x_i <= bound: (i, sign,
+/// bound), upper then lower per state (the continuations' rows at x(Tp)).
+pub fn finite_state_bounds(a: &Agent) -> impl Iterator<Item = (usize, f64, f64)> + '_ {
+    (0..a.nx())
+        .flat_map(|i| [(i, 1.0, a.x_max[i]), (i, -1.0, -a.x_min[i])])
+        .filter(|(_, _, bound)| bound.is_finite())
+}
+
 /// The input bound rows of one block: u <= min(ubar + radius, u_max) and
 /// -u <= min(radius - ubar, -u_min), per stage and input.
 pub struct InputBounds {

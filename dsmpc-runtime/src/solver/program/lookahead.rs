@@ -21,6 +21,7 @@
 //! through the model's Jacobians; the merit adds the same weight times its
 //! violation on the true rollout, checked at every step.
 
+use super::bounds::finite_state_bounds;
 use super::continuation::{BLOCKS, SEGMENTS};
 use super::layout::{Columns, Rows, Sink};
 use crate::problem::Agent;
@@ -117,13 +118,7 @@ impl Lookahead {
         let mut asks = Vec::new();
         for c in 1..=SEGMENTS {
             asks.push((c, Ask::Obstacles));
-            for i in 0..nx {
-                for (sign, bound) in [(1.0, a.x_max[i]), (-1.0, -a.x_min[i])] {
-                    if bound.is_finite() {
-                        asks.push((c, Ask::Bound { i, sign, bound }));
-                    }
-                }
-            }
+            asks.extend(finite_state_bounds(a).map(|(i, sign, bound)| (c, Ask::Bound { i, sign, bound })));
         }
         let slots = (asks.iter())
             .map(|_| {
