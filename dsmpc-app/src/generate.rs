@@ -302,6 +302,7 @@ pub fn swarm(spec: &SwarmSpec) -> Scenario {
             phi: spanned(0.5),
             barrier: None,
             margin: None,
+            encounters: None,
         })),
     }
 }
@@ -325,6 +326,9 @@ pub struct RandomOptions {
     pub moving: bool,
     /// The avoidance margin (m, `[avoidance] margin`; 0: none, the field is left out).
     pub margin: f64,
+    /// Encounter slots per agent (`[avoidance] encounters`; `None`: the
+    /// default, the field is left out; 0: formation neighbours only).
+    pub encounters: Option<usize>,
 }
 
 /// A planar model's generated settings: state bounds, gain, parameters,
@@ -429,6 +433,7 @@ pub fn random_with(seed: u64, options: &RandomOptions) -> Scenario {
         phi: spanned(rounded(rng.uniform(0.05, 1.0), 3)),
         barrier: None,
         margin: (options.margin > 0.0).then(|| spanned(options.margin)),
+        encounters: options.encounters.map(|n| spanned(n as i64)),
     };
     // Obstacles on the way: around the segment from the starts to the targets.
     let obstacles = pick(&mut rng, 9);

@@ -215,6 +215,7 @@ fn formation(kit: &Kit) -> Scenario {
         phi: spanned(0.5),
         barrier: None,
         margin: None,
+        encounters: None,
     }));
     s
 }

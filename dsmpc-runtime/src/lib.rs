@@ -17,6 +17,7 @@ mod estimate;
 mod metrics;
 pub mod moving_chain;
 mod problem;
+mod proximity;
 mod simulation;
 mod solver;
 mod sparse;
@@ -27,9 +28,10 @@ pub use solver::reach;
 pub use backup::{unviable_starts, UnviableStart};
 pub use builder::{
     AgentBuilder, AvoidanceBuilder, EdgeBuilder, Named, ObstacleBuilder, Parameters, Phi, Place, ProblemBuilder,
-    ProblemError, WeightInput,
+    ProblemError, WeightInput, ENCOUNTER_SLOTS, MAX_ENCOUNTER_SLOTS,
 };
 pub use controllers::distributed::{agent_program, isolated_input, Distributed};
+pub use controllers::encounters::inactive as encounters_inactive;
 pub use controllers::exchange::{heard_by, AllLocal, EstimateReport, Exchange, PlanReport};
 pub use controllers::{run as run_controller, Controller};
 pub use declarations::{BarrierRole, LyapunovFunction, SafetyBarrier, Structure, VehicleModel};
@@ -40,8 +42,8 @@ pub use metrics::{
     DEADLOCK_STEPS, REST_DISTANCE,
 };
 pub use problem::{
-    q_norm, Agent, BarrierUse, Edge, Leader, Neighbour, Node, NotPositiveDefinite, Obstacle, Problem, Reference, Shape,
-    Tuning, Weight,
+    q_norm, Agent, BarrierUse, Edge, Encounters, Leader, Neighbour, Node, NotPositiveDefinite, Obstacle, Problem,
+    Reference, Shape, Tuning, Weight,
 };
 pub use simulation::{node_state, Fallback, Outcome, Run, Timing};
 pub use solver::convex_iteration::ConvexIteration;

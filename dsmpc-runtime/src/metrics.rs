@@ -3,6 +3,7 @@
 
 use crate::problem::q_norm;
 use crate::problem::{Node, Problem};
+use crate::proximity::{Bounds, Grid};
 use crate::simulation::{node_state, Outcome, Run};
 use crate::solver::status::SolveStatus;
 
@@ -152,6 +153,11 @@ pub struct Metrics {
     /// since the plan came too close to a lower-index agent's new plan
     /// (`docs/method.md#commitments`).
     pub deferred_plans: usize,
+    /// Pairs of agents not joined by an edge that came near enough to take
+    /// an encounter slot (`docs/method.md#encounters`).
+    pub encounter_pairs: usize,
+    /// Agent steps with more agents near than encounter slots.
+    pub crowded_steps: usize,
     /// Mean number of convex solves per agent and step.
     pub solves_mean: Option<f64>,
     /// Mean number of Clarabel's interior-point iterations per conic solve.
@@ -233,19 +239,52 @@ fn obstacle_and_edge_distances(problem: &Problem, run: &Run) -> (Option<f64>, Op
     (min_d, max_r)
 }
 
+/// Agents farther apart than this many times the distance they keep are
+/// not measured for `min_agent_d` unless joined by an edge (a grid finds
+/// the nearer pairs without looking at all of them).
+const AGENT_GAP_REACH: f64 = 5.0;
+
 /// The smallest distance between two agents that avoid each other, minus
-/// the distance they must keep, over all states.
+/// the distance they must keep, over all states: every pair joined by an
+/// edge, and every pair that meets (`controllers/encounters.rs`) within
+/// [`AGENT_GAP_REACH`] distances.
 fn smallest_agent_gap(problem: &Problem, run: &Run) -> Option<f64> {
     let mut min_agent_d: Option<f64> = None;
+    let position = |states: &[Vec<f64>], i: usize| -> Vec<f64> {
+        problem.agents[i]
+            .position_indices()
+            .iter()
+            .map(|&k| states[i][k])
+            .collect()
+    };
+    let gap = |p: &[f64], q: &[f64]| p.iter().zip(q).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+    let distance = (problem.agents.iter())
+        .filter_map(|a| a.encounters.as_ref())
+        .map(|e| e.distance)
+        .reduce(f64::min);
+    let mut found = Vec::new();
     for states in &run.states {
+        let mut note = |d: f64| min_agent_d = Some(min_agent_d.map_or(d, |m| m.min(d)));
         for (i, a) in problem.agents.iter().enumerate() {
             for n in a.barriers.iter().filter_map(|b| b.neighbour) {
-                let gap = (a.position_indices().iter())
-                    .map(|&k| (states[i][k] - states[n.agent][k]).powi(2))
-                    .sum::<f64>()
-                    .sqrt();
-                let d = gap - n.distance;
-                min_agent_d = Some(min_agent_d.map_or(d, |m| m.min(d)));
+                note(gap(&position(states, i), &position(states, n.agent)) - n.distance);
+            }
+        }
+        let Some(distance) = distance else { continue };
+        let points: Vec<Vec<f64>> = (0..problem.agents.len()).map(|i| position(states, i)).collect();
+        let boxes: Vec<Option<Bounds>> = (problem.agents.iter().zip(&points))
+            .map(|(a, p)| Bounds::of(p, a.position_indices().len()).filter(|_| a.encounters.is_some()))
+            .collect();
+        let grid = Grid::new(boxes.clone(), distance);
+        for (i, b) in boxes.iter().enumerate() {
+            let (Some(b), Some(e)) = (b, &problem.agents[i].encounters) else {
+                continue;
+            };
+            grid.near(&b.grown(AGENT_GAP_REACH * e.distance), &mut found);
+            let linked =
+                |j: usize| (problem.agents[i].barriers.iter()).any(|x| x.neighbour.is_some_and(|n| n.agent == j));
+            for &j in found.iter().filter(|&&j| j > i && !linked(j)) {
+                note(gap(&points[i], &points[j]) - e.distance);
             }
         }
     }
@@ -311,6 +350,14 @@ impl Metrics {
             fallbacks: run.fallbacks.len(),
             fallback_steps: run.fallbacks.iter().map(|f| f.step).collect(),
             deferred_plans: run.deferrals.len(),
+            encounter_pairs: {
+                let mut pairs: Vec<(usize, usize)> =
+                    (run.encounters.iter()).map(|&(i, j)| (i.min(j), i.max(j))).collect();
+                pairs.sort_unstable();
+                pairs.dedup();
+                pairs.len()
+            },
+            crowded_steps: run.crowded.len(),
             solves_mean: (!times.is_empty())
                 .then(|| run.solves.iter().flatten().sum::<usize>() as f64 / times.len() as f64),
             ipm_iterations_mean: {

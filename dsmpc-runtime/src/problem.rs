@@ -110,8 +110,8 @@ impl BarrierUse {
         neighbour_state: Option<&[f64]>,
         out: &'a mut Vec<f64>,
     ) -> &'a [f64] {
-        match (self.neighbour, neighbour_state, self.barrier.role()) {
-            (Some(_), Some(x), BarrierRole::BetweenAgents { other, .. }) => {
+        match (neighbour_state, self.barrier.role()) {
+            (Some(x), BarrierRole::BetweenAgents { other, .. }) => {
                 out.clear();
                 out.extend(self.params.iter().copied());
                 for (&slot, &k) in other.iter().zip(position) {
@@ -171,6 +171,24 @@ pub struct Agent {
     pub lyapunov_params: Vec<f64>,
     /// Its barriers: obstacles, then inter-agent avoidance.
     pub barriers: Vec<BarrierUse>,
+    /// Avoidance of the agents it is not joined to by an edge, as they come
+    /// near (`docs/method.md#encounters`); `None` without avoidance.
+    pub encounters: Option<Encounters>,
+}
+
+/// How an agent keeps its distance from the agents it meets without an edge
+/// between them: from their commitments, in a fixed number of slots filled
+/// each step with the nearest (`controllers/encounters.rs`).
+#[derive(Clone)]
+pub struct Encounters {
+    /// The agent's inter-agent barrier (the other's position and the
+    /// distance fill its parameters).
+    pub barrier: BarrierUse,
+    /// The distance to keep.
+    pub distance: f64,
+    /// At most this many others constrain one plan; more near at once are
+    /// checked after the solve only (counted in the metrics).
+    pub slots: usize,
 }
 
 impl Agent {

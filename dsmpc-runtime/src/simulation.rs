@@ -85,6 +85,12 @@ pub struct Run {
     /// (step, agent) of every plan that was solved but not adopted, the
     /// agent's plan of record applied instead (`controllers/commitments.rs`).
     pub deferrals: Vec<(usize, usize)>,
+    /// (agent, other) the first time the other took one of the agent's
+    /// encounter slots (`controllers/encounters.rs`).
+    pub encounters: Vec<(usize, usize)>,
+    /// (step, agent) where more agents were near than the agent has
+    /// encounter slots (the rest were checked after its solve only).
+    pub crowded: Vec<(usize, usize)>,
     /// Every deadlock detour begun: (step, agent index), in order.
     pub detours: Vec<(usize, usize)>,
     /// Each agent's predicted positions p(0..=Tp|t), flattened: what it
@@ -206,6 +212,8 @@ impl Run {
             timings: Vec::new(),
             fallbacks: Vec::new(),
             deferrals: Vec::new(),
+            encounters: Vec::new(),
+            crowded: Vec::new(),
             detours: Vec::new(),
             predictions: Vec::new(),
             outcome: Outcome::Completed,

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 
 /// The top-level modules, bottom layer first.
 const LAYERS: &[&[&str]] = &[
-    &["declarations", "sparse"],
+    &["declarations", "sparse", "proximity"],
     &["problem", "builder", "backup"],
     &["moving_chain"],
     &["solver"],

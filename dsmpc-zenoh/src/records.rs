@@ -6,7 +6,7 @@ use crate::wire::{Reader, WireError, Writer};
 use dsmpc::{Fallback, Outcome, Problem, Run, Timing};
 
 const MAGIC: &[u8; 4] = b"DSMR";
-const VERSION: u8 = 1;
+const VERSION: u8 = 2;
 
 /// One process's share of a run.
 #[derive(Clone, Debug)]
@@ -70,7 +70,7 @@ impl Part {
             w.status(&f.cause);
             w.u8(u8::from(f.filtered));
         }
-        for pairs in [&run.detours, &run.deferrals] {
+        for pairs in [&run.detours, &run.deferrals, &run.encounters, &run.crowded] {
             w.u32(pairs.len());
             for &(step, agent) in pairs {
                 w.u32(step);
@@ -176,7 +176,12 @@ impl Part {
                 filtered: r.u8()? != 0,
             });
         }
-        for pairs in [&mut run.detours, &mut run.deferrals] {
+        for pairs in [
+            &mut run.detours,
+            &mut run.deferrals,
+            &mut run.encounters,
+            &mut run.crowded,
+        ] {
             for _ in 0..r.u32()? {
                 pairs.push((r.u32()?, r.u32()?));
             }
@@ -261,6 +266,8 @@ pub fn merge(problem: &Problem, parts: &[Part]) -> Result<Run, MergeError> {
         fallbacks,
         detours: pairs(|r| &r.detours),
         deferrals: pairs(|r| &r.deferrals),
+        encounters: pairs(|r| &r.encounters),
+        crowded: pairs(|r| &r.crowded),
         predictions: columns(parts, &owner, |r| &r.predictions),
         outcome: first.outcome.clone(),
     })

@@ -11,10 +11,13 @@ use common::bound_violation;
 use dsmpc::generate::RandomOptions;
 use dsmpc::{run_dsmpc, Metrics, OnInfeasible, Outcome, Problem, RunSettings};
 
-/// `dsmpc gen random --seed S [--margin M]`, through its TOML text.
-fn problem(seed: u64, margin: f64) -> Problem {
+/// `dsmpc gen random --seed S [--margin M]`, through its TOML text; for a
+/// run without backups, with formation neighbours only keeping their
+/// distance, all the paper's method promises (`docs/method.md#encounters`).
+fn problem(seed: u64, margin: f64, backups: usize) -> Problem {
     let options = RandomOptions {
         margin,
+        encounters: (backups == 0).then_some(0),
         ..RandomOptions::default()
     };
     dsmpc::parse_scenario(
@@ -52,8 +55,8 @@ struct Tally {
 /// settings make: with backups from a viable start, or in stop mode, no
 /// collision and no bound violation; with backups and fallback, no stop.
 fn check(seed: u64, margin: f64, settings: &RunSettings, tally: &mut Tally) {
-    let p = problem(seed, margin);
     let backups = settings.iteration.backup_steps;
+    let p = problem(seed, margin, backups);
     let viable = backups == 0 || dsmpc::unviable_starts(&p, backups).is_empty();
     let run = run_dsmpc(&p, settings);
     let m = Metrics::of(&p, &run, "dsmpc", None, None);
@@ -142,7 +145,7 @@ fn random_scenarios_are_safe_and_go_on() {
 fn a_conic_solve_that_fails_without_the_rows_that_cannot_bind_is_retried_with_them() {
     // Seed 6 with margin 0.6: at step 124 agent a1's solve reaches
     // Clarabel's iteration limit with its screened rows left out.
-    let p = problem(6, 0.6);
+    let p = problem(6, 0.6, RunSettings::default().iteration.backup_steps);
     let run = run_dsmpc(&p, &RunSettings::default());
     assert_eq!(run.outcome, Outcome::Completed, "{:?}", run.outcome);
     assert_eq!(run.steps(), p.steps());
@@ -151,7 +154,7 @@ fn a_conic_solve_that_fails_without_the_rows_that_cannot_bind_is_retried_with_th
 #[test]
 fn generated_random_scenarios_are_valid_and_reproducible() {
     for seed in 1..=200 {
-        let p = problem(seed, 0.0);
+        let p = problem(seed, 0.0, RunSettings::default().iteration.backup_steps);
         assert!((2..=20).contains(&p.agents().len()));
         assert!(p.obstacles().len() <= 8);
         assert!((2..=10).contains(&p.tuning().tp) && (0.0..1.0).contains(&p.tuning().gamma));

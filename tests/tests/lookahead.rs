@@ -12,7 +12,8 @@ use dsmpc::{run_dsmpc, Metrics, Outcome, RunSettings};
 /// 20 steps of look-ahead see it coming and the run completes.
 #[test]
 fn the_lookahead_carries_a_run_past_its_dhcbf_stop() {
-    let p = common::random_with_margin(77, 0.3);
+    // Without backups only formation neighbours keep their distance.
+    let p = common::random_neighbours_only(77, 0.3);
     let run_with = |lookahead: usize| {
         let mut settings = RunSettings {
             on_infeasible: dsmpc::OnInfeasible::Stop,

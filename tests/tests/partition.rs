@@ -172,6 +172,17 @@ fn a_swarm_with_avoidance_over_three_partitions_is_bit_identical() {
 }
 
 #[test]
+fn agents_that_meet_across_partitions_hear_each_other_and_run_alike() {
+    // No edge joins the agents of the two parts: their encounters need
+    // every commitment, so each part hears every other agent.
+    let problem = common::scenario("crossing.toml").with_steps(120);
+    let parts = [vec![0, 2], vec![1, 3]];
+    assert_eq!(dsmpc::heard_by(&problem, &parts[0]), vec![1, 3]);
+    let run = assert_same(&problem, &RunSettings::default(), &parts);
+    assert!(!run.encounters.is_empty());
+}
+
+#[test]
 fn a_partition_hears_only_its_neighbours() {
     let problem = common::scenario("paper-3v.toml");
     // Agent 1 (index 0) receives from 2 and 3; they receive from the leader only.

@@ -3,7 +3,7 @@
 
 use super::schema::AvoidanceSpec;
 use super::{Context, Result};
-use dsmpc_runtime::{AgentBuilder, AvoidanceBuilder, BarrierRole, SafetyBarrier};
+use dsmpc_runtime::{AgentBuilder, AvoidanceBuilder, BarrierRole, SafetyBarrier, ENCOUNTER_SLOTS};
 use toml::Spanned;
 
 impl Context<'_> {
@@ -57,11 +57,25 @@ impl Context<'_> {
             };
             barriers.push(barrier);
         }
+        let encounter_slots = match &a.encounters {
+            None => ENCOUNTER_SLOTS,
+            Some(n) => match usize::try_from(*n.get_ref()) {
+                Ok(n) => n,
+                Err(_) => {
+                    return self.error(
+                        n.span(),
+                        "avoidance.encounters",
+                        format!("must be >= 0, found {}", n.get_ref()),
+                    )
+                }
+            },
+        };
         Ok(AvoidanceBuilder {
             distance: *a.distance.get_ref(),
             phi: *a.phi.get_ref(),
             barriers,
             margin: a.margin.as_ref().map_or(0.0, |m| *m.get_ref()),
+            encounter_slots,
         })
     }
 }

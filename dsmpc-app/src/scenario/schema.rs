@@ -58,6 +58,11 @@ pub struct AvoidanceSpec {
     /// (default 0: the paper's barrier; the guards keep `distance`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub margin: Option<Spanned<f64>>,
+    /// Encounter slots per agent: how many agents not joined to it by an
+    /// edge constrain one plan (default `ENCOUNTER_SLOTS`; 0: formation
+    /// neighbours only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub encounters: Option<Spanned<i64>>,
 }
 
 #[derive(Serialize, Deserialize)]

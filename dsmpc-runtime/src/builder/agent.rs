@@ -261,6 +261,7 @@ impl AgentBuilder {
             lyapunov: *lyapunov,
             lyapunov_params,
             barriers: Vec::new(),
+            encounters: None,
         };
         agent.barriers = self.obstacle_barriers(index, &agent, obstacles)?;
         Ok(agent)

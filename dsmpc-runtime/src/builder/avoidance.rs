@@ -1,12 +1,23 @@
 //! Inter-agent avoidance: an inter-agent barrier for both agents of every
-//! edge between agents, and the check that no pair is bound to collide
-//! before its inputs can act.
+//! edge between agents, encounter slots for the others
+//! (`docs/method.md#encounters`), and the check that no pair is bound to
+//! collide before its inputs can act.
 
 use super::checks::{error, Result};
 use super::error::Place;
 use super::obstacles::describe;
 use crate::declarations::{BarrierRole, SafetyBarrier};
-use crate::problem::{Agent, BarrierUse, Edge, Neighbour, Node};
+use crate::problem::{Agent, BarrierUse, Edge, Encounters, Neighbour, Node};
+use crate::proximity::{Bounds, Grid};
+
+/// Encounter slots per agent unless the scenario says otherwise: the others
+/// it can keep its distance from in one plan besides its formation
+/// neighbours (more near at once are checked after its solve only).
+pub const ENCOUNTER_SLOTS: usize = 4;
+
+/// At most this many encounter slots per agent: each adds Tp rows and a
+/// backup row per segment to its program.
+pub const MAX_ENCOUNTER_SLOTS: usize = 32;
 
 /// The distance agents joined by an edge keep, the class-K gain of every
 /// level, and the inter-agent barrier of each model (declared
@@ -27,6 +38,10 @@ pub struct AvoidanceBuilder {
     /// keeps room for it (`docs/method.md#avoidance-margin`; its effect on
     /// the battery: `docs/reliability.md#battery`).
     pub margin: f64,
+    /// Encounter slots per agent (`docs/method.md#encounters`): how many
+    /// agents not joined to it by an edge constrain one plan; 0 leaves
+    /// avoidance to formation neighbours.
+    pub encounter_slots: usize,
 }
 
 /// The horizon must reach the stage each inter-agent guard constrains.
@@ -113,6 +128,15 @@ impl AvoidanceBuilder {
                 format!("must be finite and >= 0, found {}", self.margin),
             );
         }
+        if self.encounter_slots > MAX_ENCOUNTER_SLOTS {
+            return error(
+                Place::Avoidance("encounters"),
+                format!(
+                    "at most {MAX_ENCOUNTER_SLOTS} encounter slots per agent, found {}",
+                    self.encounter_slots
+                ),
+            );
+        }
         let barriers = agents.iter().map(|a| self.barrier_for(a)).collect::<Result<Vec<_>>>()?;
         for i in 0..agents.len() {
             let barrier = barriers[i];
@@ -160,26 +184,80 @@ impl AvoidanceBuilder {
                 // chain follows the other's estimate (`moving_chain.rs`) at
                 // the planning distance, and the guard (`program/guard.rs`)
                 // covers where it really goes at `distance`.
-                let mut params = vec![0.0; barrier.param_names().len()];
-                if let BarrierRole::BetweenAgents { distance: d, .. } = barrier.role() {
-                    params[d] = distance + self.margin;
-                }
+                let neighbour = Neighbour {
+                    agent: j,
+                    slot,
+                    distance,
+                };
                 let label = format!("agent_{}", agents[j].name);
-                agents[i].barriers.push(BarrierUse {
-                    label,
-                    barrier,
-                    params,
-                    phi: vec![self.phi; barrier.relative_degree()],
-                    neighbour: Some(Neighbour {
-                        agent: j,
-                        slot,
-                        distance,
-                    }),
+                agents[i]
+                    .barriers
+                    .push(self.barrier_use(label, barrier, Some(neighbour)));
+            }
+        }
+        if self.encounter_slots > 0 {
+            for (agent, &barrier) in agents.iter_mut().zip(&barriers) {
+                agent.encounters = Some(Encounters {
+                    barrier: self.barrier_use("encounter".into(), barrier, None),
+                    distance,
+                    slots: self.encounter_slots,
                 });
             }
+            check_starts(agents, distance)?;
         }
         check_horizon(tp, agents)
     }
+
+    /// Barrier `barrier` at the planning distance, toward `neighbour`.
+    fn barrier_use(
+        &self,
+        label: String,
+        barrier: &'static dyn SafetyBarrier,
+        neighbour: Option<Neighbour>,
+    ) -> BarrierUse {
+        let mut params = vec![0.0; barrier.param_names().len()];
+        if let BarrierRole::BetweenAgents { distance: d, .. } = barrier.role() {
+            params[d] = self.distance + self.margin;
+        }
+        BarrierUse {
+            label,
+            barrier,
+            params,
+            phi: vec![self.phi; barrier.relative_degree()],
+            neighbour,
+        }
+    }
+}
+
+/// No two agents whose positions have as many coordinates start closer
+/// than `distance` (found on a grid, not by looking at all pairs).
+fn check_starts(agents: &[Agent], distance: f64) -> Result<()> {
+    let position = |a: &Agent| -> Vec<f64> { a.position_indices().iter().map(|&k| a.x0[k]).collect() };
+    let boxes: Vec<Option<Bounds>> = agents
+        .iter()
+        .map(|a| Bounds::of(&position(a), a.position_indices().len()))
+        .collect();
+    let grid = Grid::new(boxes.clone(), distance);
+    let mut found = Vec::new();
+    for (i, b) in boxes.iter().enumerate() {
+        let Some(b) = b else { continue };
+        grid.near(&b.grown(distance), &mut found);
+        let (p, a) = (position(&agents[i]), &agents[i]);
+        for &j in found.iter().filter(|&&j| j > i) {
+            let gap = (p.iter().zip(position(&agents[j])))
+                .map(|(x, y)| (x - y).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            if gap < distance {
+                let message = format!(
+                    "agents `{}` and `{}` start {gap:.3} apart, closer than {distance}",
+                    a.name, agents[j].name
+                );
+                return error(Place::Avoidance("distance"), message);
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The first step k, with the gap, at which agents a and b are closer than

@@ -15,7 +15,7 @@ mod graph;
 mod obstacles;
 
 pub use agent::{AgentBuilder, Phi, WeightInput};
-pub use avoidance::AvoidanceBuilder;
+pub use avoidance::{AvoidanceBuilder, ENCOUNTER_SLOTS, MAX_ENCOUNTER_SLOTS};
 pub use checks::{Named, Parameters};
 pub use error::{Place, ProblemError};
 
@@ -124,16 +124,19 @@ impl ProblemBuilder {
         self
     }
 
-    /// Inter-agent avoidance: the agents of every edge between agents keep
-    /// `distance`, each through its model's inter-agent barrier among
-    /// `barriers` (declared `between_agents(..)`), with class-K gain `phi`,
-    /// and no margin (`AvoidanceBuilder::margin`).
+    /// Inter-agent avoidance: every two agents whose positions have as many
+    /// coordinates keep `distance`, each through its model's inter-agent
+    /// barrier among `barriers` (declared `between_agents(..)`), with
+    /// class-K gain `phi`: the agents of every edge through their barriers,
+    /// the others as they meet (`AvoidanceBuilder::encounter_slots`,
+    /// [`ENCOUNTER_SLOTS`] of them), with no margin (`AvoidanceBuilder::margin`).
     pub fn avoidance(mut self, distance: f64, phi: f64, barriers: &[&'static dyn SafetyBarrier]) -> Self {
         self.avoidance = Some(AvoidanceBuilder {
             distance,
             phi,
             barriers: barriers.to_vec(),
             margin: 0.0,
+            encounter_slots: ENCOUNTER_SLOTS,
         });
         self
     }

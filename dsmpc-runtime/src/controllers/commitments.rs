@@ -7,19 +7,22 @@
 //! Its commitment, which the others keep their distance from, is the
 //! record's positions. After solving, each agent reports its new plan with
 //! its backup tail (its candidate); the candidate becomes its record only
-//! if it keeps every distance from the candidates of the lower-index agents
-//! it avoids, all heard this round. Otherwise, or when its solve fails, the
-//! agent keeps its record, one step on.
+//! if it keeps every distance from the others' records and from the
+//! candidates of the lower-index agents, all heard this round, of every
+//! agent it avoids and comes near (formation neighbours and encounters,
+//! `encounters.rs`). Otherwise, or when its solve fails, the agent keeps
+//! its record, one step on.
 //!
-//! Why that is safe: every candidate keeps the distance from the others'
-//! records (its program's rows, `program/commitment.rs`); a higher-index
+//! Why that is safe: every candidate adopted keeps the distance from the
+//! others' records (its program's rows, `program/commitment.rs`, steer it
+//! there, and the check makes sure); a higher-index
 //! candidate adopted keeps it from every lower-index candidate too, adopted
 //! or not. So the records of any two agents keep their distance at every
 //! future step if they did at the last, and each agent follows its record.
 
 use crate::backup::{brake, Brake};
 use crate::problem::Agent;
-use crate::solver::program::commitment::{at, avoidance, h_against};
+use crate::solver::program::commitment::{at, h_against, inter_agent};
 
 /// What an agent does from now on if it never plans again.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -94,30 +97,39 @@ impl Record {
     }
 }
 
-/// Whether agent `a`'s candidate `record` keeps the distance of each of its
-/// avoidance barriers toward a lower-index agent from that agent's
-/// candidate positions, at every stage after the first. `heard(j)` is
-/// `None` when agent j's report did not come (then nothing can be checked
-/// and the candidate is not adopted), `Some(empty)` when it has no candidate.
-pub fn keeps_clear<'c>(a: &Agent, i: usize, record: &Record, heard: impl Fn(usize) -> Option<&'c [f64]>) -> bool {
+/// Whether agent `i`'s candidate `record` keeps its distance from each agent
+/// of `others` ((agent, distance), those it must keep it from and comes near):
+/// from that agent's commitment where heard (`commitment`), and for a
+/// lower-index agent from its candidate too (`candidate`: `None` when its
+/// report did not come, then nothing can be checked and the candidate is
+/// not adopted; `Some(empty)` when it has none), at every stage after the
+/// first.
+pub fn keeps_clear<'c>(
+    a: &Agent,
+    i: usize,
+    record: &Record,
+    others: &[(usize, f64)],
+    candidate: impl Fn(usize) -> Option<&'c [f64]>,
+    commitment: impl Fn(usize) -> Option<&'c [f64]>,
+) -> bool {
+    let Some(barrier) = inter_agent(a) else { return true };
     let (nx, dim) = (a.nx(), a.position_indices().len());
     let (mut scratch, mut gx) = (Vec::new(), vec![0.0; nx]);
     let stages = record.states.len() / nx;
-    avoidance(a).all(|(_, b)| {
-        let bu = &a.barriers[b];
-        let Some(n) = bu.neighbour.filter(|n| n.agent < i) else {
-            return true;
-        };
-        let Some(other) = heard(n.agent) else {
-            return false;
-        };
-        if other.is_empty() {
-            return true;
-        }
+    let mut clear = |other: &[f64], distance: f64| {
         let longest = stages.max(other.len() / dim);
         (1..longest).all(|k| {
             let x = &record.states[k.min(stages - 1) * nx..][..nx];
-            h_against(bu, x, at(other, dim, k), 0.0, &mut scratch, &mut gx) >= 0.0
+            h_against(barrier, x, at(other, dim, k), distance, &mut scratch, &mut gx) >= 0.0
         })
+    };
+    others.iter().all(|&(j, distance)| {
+        let from_record = commitment(j).is_none_or(|c| c.is_empty() || clear(c, distance));
+        from_record
+            && (j > i
+                || match candidate(j) {
+                    None => false,
+                    Some(c) => c.is_empty() || clear(c, distance),
+                })
     })
 }

@@ -208,6 +208,7 @@ mod tests {
             lyapunov: &square::Lyapunov,
             lyapunov_params: Vec::new(),
             barriers: disks.iter().map(disk).collect(),
+            encounters: None,
         }
     }
 

@@ -15,10 +15,12 @@
 
 use super::commitments::{keeps_clear, Record};
 use super::detour::{self, Detour};
+use super::encounters;
 use super::exchange::{AllLocal, EstimateReport, Exchange, PlanReport};
 use crate::estimate::leader_trajectory;
 use crate::estimate::{consensus, Estimates};
 use crate::problem::{Agent, Node, Problem};
+use crate::proximity::{Bounds, Grid};
 use crate::simulation::{Outcome, Run, StepRecord};
 use crate::solver::convex_iteration::ConvexIteration;
 use crate::solver::fallback::{safest_input, stage_zero};
@@ -122,22 +124,42 @@ fn safe_first_input(a: &Agent, x: &[f64], u: &[f64], input: &StepInput, tp: usiz
     Some(safest_input(a, x, targets, reaches, tp, Some(u)).0)
 }
 
-/// The commitments agent i keeps its distance from, one per avoidance
-/// barrier: its neighbour's, if heard in the last round and on time
-/// (empty otherwise: the neighbour's reach guards it, `program/guard.rs`).
+/// Agent j's commitment if heard in the last round and on time.
+fn heard(commitments: &[(Vec<f64>, bool)], delay: usize, j: usize) -> Option<&[f64]> {
+    match &commitments[j] {
+        (c, true) if delay == 0 => Some(c),
+        _ => None,
+    }
+}
+
+/// The commitments agent i keeps its distance from (`program/commitment.rs`):
+/// one per avoidance barrier, its neighbour's if heard (empty otherwise:
+/// the neighbour's reach guards it, `program/guard.rs`), then its encounter
+/// slots, filled from `grid` (`encounters.rs`). Returns the agents in the
+/// slots and how many more were near.
 fn heard_commitments(
     problem: &Problem,
     i: usize,
-    commitments: &[(Vec<f64>, bool)],
+    (commitments, grid, lookouts): (&[(Vec<f64>, bool)], &Grid, &[f64]),
     delay: usize,
     out: &mut Vec<Vec<f64>>,
-) {
-    let avoided = problem.agents[i].barriers.iter().filter_map(|b| b.neighbour);
+) -> (Vec<usize>, usize) {
+    let a = &problem.agents[i];
+    let avoided = a.barriers.iter().filter_map(|b| b.neighbour);
     out.clear();
-    out.extend(avoided.map(|n| match &commitments[n.agent] {
-        (c, true) if delay == 0 => c.clone(),
-        _ => Vec::new(),
-    }));
+    out.extend(avoided.map(|n| heard(commitments, delay, n.agent).map_or(Vec::new(), <[f64]>::to_vec)));
+    let neighbours = out.len();
+    let slots = a.encounters.as_ref().map_or(0, |e| e.slots);
+    out.resize_with(neighbours + slots, Vec::new);
+    match heard(commitments, delay, i) {
+        Some(own) if slots > 0 => {
+            encounters::fill(problem, i, (own, lookouts), commitments, grid, &mut out[neighbours..])
+        }
+        _ => {
+            out[neighbours..].iter_mut().for_each(Vec::clear);
+            (Vec::new(), 0)
+        }
+    }
 }
 
 /// The reaches of agent i's neighbours at its guards (`program/guard.rs`), from
@@ -246,6 +268,8 @@ pub struct Distributed<'p> {
     /// Every agent's commitment as last heard (positions from the current
     /// state on; empty: none), and whether it was heard in the last round.
     commitments: Vec<(Vec<f64>, bool)>,
+    /// Every agent's encounter lookout (`encounters.rs`).
+    lookouts: Vec<f64>,
     /// Everything recorded so far (of the other agents: their states and
     /// inputs where heard, NaN elsewhere).
     pub run: Run,
@@ -298,6 +322,7 @@ impl<'p> Distributed<'p> {
             detours: vec![None; problem.agents.len()],
             records,
             commitments,
+            lookouts: (problem.agents.iter()).map(|a| encounters::lookout(a, tp)).collect(),
             run: Run::start(problem),
         }
     }
@@ -327,7 +352,8 @@ impl<'p> Distributed<'p> {
             self.update_detours(t);
         }
         let mut inputs = std::mem::take(&mut self.inputs);
-        self.step_inputs(t, &states, &mut inputs);
+        let met = self.step_inputs(t, &states, &mut inputs);
+        self.record_encounters(t, met);
         self.solve_all(t, &inputs);
         let planned = self.plans(t, &states, &inputs);
         let etas = inputs.iter().map(|x| x.blocks[0].eta).collect();
@@ -414,41 +440,62 @@ impl<'p> Distributed<'p> {
         }
     }
 
+    /// Notes the agents met in each local agent's encounter slots at step t
+    /// (`met`, by local agent): each pair once, and the steps where more were near.
+    fn record_encounters(&mut self, t: usize, met: Vec<(Vec<usize>, usize)>) {
+        for (&i, (others, more)) in self.local.iter().zip(met) {
+            for j in others {
+                if !self.run.encounters.contains(&(i, j)) {
+                    self.run.encounters.push((i, j));
+                }
+            }
+            if more > 0 {
+                self.run.crowded.push((t, i));
+            }
+        }
+    }
+
     /// Every local agent's step input at step t, from the estimates
-    /// received (in parallel), written over the last step's.
-    fn step_inputs(&self, t: usize, states: &[Vec<f64>], inputs: &mut [StepInput]) {
+    /// received (in parallel), written over the last step's; returns the
+    /// agents in each one's encounter slots and how many more were near.
+    fn step_inputs(&self, t: usize, states: &[Vec<f64>], inputs: &mut [StepInput]) -> Vec<(Vec<usize>, usize)> {
         let (problem, delay) = (self.problem, self.settings.estimate_delay);
         let (tp, lambda) = (problem.tuning.tp, problem.tuning.lambda);
         let (estimates, history, detours, v_prev) = (&self.estimates, &self.history, &self.detours, &self.v_prev);
         let commitments = &self.commitments;
-        (self.local.par_iter().zip(&self.solvers).zip(inputs)).for_each(|((&i, solver), input)| {
-            let mut targets = received(problem, history, delay, i, t);
-            let eta = compatibility_bound(problem, i, &states[i], &estimates.states[i], &targets);
-            if let Some(d) = &detours[i] {
-                detour::apply(problem, i, &d.shift, &mut targets);
-            }
-            input.targets = targets;
-            input.blocks.resize_with(1, BlockInput::default);
-            let block = &mut input.blocks[0];
-            block.x0.clone_from(&states[i]);
-            // The paper's guess: the plan applied last shifted, with the
-            // consensus input at its end; a failing solve is retried from the
-            // record (`docs/method.md#backup-rows` says why not the other way).
-            block.u_guess.clone_from(&estimates.inputs[i]);
-            heard_commitments(problem, i, commitments, delay, &mut block.commitments);
-            block.estimate.clone_from(&estimates.states[i]);
-            block.eta = eta;
-            block.u_ref.clear();
-            block.u_ref.resize(tp * problem.agents[i].nu(), 0.0);
-            block.reaches = neighbour_reaches(problem, history, delay, i);
-            // docs/method.md#terminal-dclf: lambda^Tp v(y(Tp|0)) at t = 0, lambda v(y(Tp|t-1)) after.
-            let beta = match v_prev[i] {
-                Some(v) => lambda * v,
-                None => lambda.powi(tp as i32) * terminal_of_estimate(solver, input),
-            };
-            input.beta.clear();
-            input.beta.push(beta);
-        });
+        let grid = Grid::new(encounters::boxes(problem, commitments), smallest_distance(problem));
+        let (grid, lookouts) = (&grid, &self.lookouts[..]);
+        (self.local.par_iter().zip(&self.solvers).zip(inputs))
+            .map(|((&i, solver), input)| {
+                let mut targets = received(problem, history, delay, i, t);
+                let eta = compatibility_bound(problem, i, &states[i], &estimates.states[i], &targets);
+                if let Some(d) = &detours[i] {
+                    detour::apply(problem, i, &d.shift, &mut targets);
+                }
+                input.targets = targets;
+                input.blocks.resize_with(1, BlockInput::default);
+                let block = &mut input.blocks[0];
+                block.x0.clone_from(&states[i]);
+                // The paper's guess: the plan applied last shifted, with the
+                // consensus input at its end; a failing solve is retried from the
+                // record (`docs/method.md#backup-rows` says why not the other way).
+                block.u_guess.clone_from(&estimates.inputs[i]);
+                let met = heard_commitments(problem, i, (commitments, grid, lookouts), delay, &mut block.commitments);
+                block.estimate.clone_from(&estimates.states[i]);
+                block.eta = eta;
+                block.u_ref.clear();
+                block.u_ref.resize(tp * problem.agents[i].nu(), 0.0);
+                block.reaches = neighbour_reaches(problem, history, delay, i);
+                // docs/method.md#terminal-dclf: lambda^Tp v(y(Tp|0)) at t = 0, lambda v(y(Tp|t-1)) after.
+                let beta = match v_prev[i] {
+                    Some(v) => lambda * v,
+                    None => lambda.powi(tp as i32) * terminal_of_estimate(solver, input),
+                };
+                input.beta.clear();
+                input.beta.push(beta);
+                met
+            })
+            .collect()
     }
 
     /// Every local agent solves its program (in parallel).
@@ -573,16 +620,44 @@ impl<'p> Distributed<'p> {
         local: &[PlanReport],
         remote: &[PlanReport],
     ) {
-        let (problem, tp) = (self.problem, self.problem.tuning.tp);
-        let heard = |j: usize| -> Option<&[f64]> {
-            (local.iter().chain(remote))
-                .find(|r| r.agent == j)
-                .map(|r| r.candidate.as_slice())
-        };
+        let (problem, tp, delay) = (self.problem, self.problem.tuning.tp, self.settings.estimate_delay);
+        let mut reported: Vec<Option<&[f64]>> = vec![None; problem.agents.len()];
+        for r in local.iter().chain(remote) {
+            reported[r.agent] = Some(&r.candidate);
+        }
+        let commitments = &self.commitments;
+        // Where each agent may be: its record, or its candidate if adopted.
+        let boxes = (problem.agents.iter().enumerate())
+            .map(|(j, a)| {
+                let dim = a.position_indices().len();
+                let candidate = reported[j].and_then(|c| Bounds::of(c, dim));
+                let record = heard(commitments, delay, j).and_then(|c| Bounds::of(c, dim));
+                record.map(|r| r.union(candidate)).or(candidate)
+            })
+            .collect();
+        let grid = Grid::new(boxes, smallest_distance(problem));
+        let mut found = Vec::new();
         for (li, candidate) in candidates.into_iter().enumerate() {
             let Some(candidate) = candidate else { continue };
             let (i, agent) = (self.local[li], &problem.agents[self.local[li]]);
-            if keeps_clear(agent, i, &candidate, heard) {
+            let mut others: Vec<(usize, f64)> = (agent.barriers.iter())
+                .filter_map(|b| b.neighbour.map(|n| (n.agent, n.distance)))
+                .collect();
+            if let (Some(e), Some(own)) = (
+                &agent.encounters,
+                reported[i].and_then(|c| Bounds::of(c, agent.position_indices().len())),
+            ) {
+                grid.near(&own.grown(e.distance), &mut found);
+                others.extend(
+                    found
+                        .iter()
+                        .filter(|&&j| encounters::meets(problem, i, j))
+                        .map(|&j| (j, e.distance)),
+                );
+            }
+            let candidate_of = |j: usize| reported[j];
+            let commitment_of = |j: usize| heard(commitments, delay, j);
+            if keeps_clear(agent, i, &candidate, &others, candidate_of, commitment_of) {
                 self.records[li] = Some(candidate);
                 continue;
             }
@@ -634,6 +709,13 @@ impl<'p> Distributed<'p> {
             })
             .collect()
     }
+}
+
+/// The smallest distance any two agents keep (the encounter grids' finest cell).
+fn smallest_distance(problem: &Problem) -> f64 {
+    (problem.agents.iter())
+        .filter_map(|a| a.encounters.as_ref().map(|e| e.distance))
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// What an agent applies at a step, and what it predicts.

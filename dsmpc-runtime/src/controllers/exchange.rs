@@ -80,7 +80,12 @@ impl Exchange for AllLocal {
 
 /// The agents outside `local` whose estimates the agents of `local` need:
 /// the agents they receive from and the agents they avoid, in index order.
+/// An agent with encounter slots may meet any other at any step, and must
+/// then have its commitment already: it hears every agent.
 pub fn heard_by(problem: &Problem, local: &[usize]) -> Vec<usize> {
+    if local.iter().any(|&i| problem.agents[i].encounters.is_some()) {
+        return (0..problem.agents.len()).filter(|j| !local.contains(j)).collect();
+    }
     let mut heard: Vec<usize> = (local.iter())
         .flat_map(|&i| {
             let senders = problem.in_edges(i).filter_map(|e| match e.from {

@@ -7,6 +7,7 @@ mod clf_cbf;
 pub mod commitments;
 pub mod detour;
 pub mod distributed;
+pub mod encounters;
 pub mod exchange;
 mod nc_dhcbf;
 

@@ -67,8 +67,21 @@ pub fn final_formation_error(p: &Problem, run: &Run) -> f64 {
 
 /// `dsmpc gen random --seed S --margin M`, built in memory.
 pub fn random_with_margin(seed: u64, margin: f64) -> Problem {
+    random_with(seed, margin, None)
+}
+
+/// [`random_with_margin`] where agents keep their distance from their
+/// formation neighbours only (no encounter slots): the paper's method,
+/// without backups or with delayed estimates, promises no more
+/// (`docs/method.md#encounters`).
+pub fn random_neighbours_only(seed: u64, margin: f64) -> Problem {
+    random_with(seed, margin, Some(0))
+}
+
+fn random_with(seed: u64, margin: f64, encounters: Option<usize>) -> Problem {
     let options = dsmpc::generate::RandomOptions {
         margin,
+        encounters,
         ..dsmpc::generate::RandomOptions::default()
     };
     dsmpc::build_scenario(

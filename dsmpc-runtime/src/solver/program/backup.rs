@@ -25,7 +25,7 @@ use super::layout::{Columns, Rows, Sink};
 use super::spec::{Block, SafetyForm};
 use super::work::RELAXED;
 use crate::backup::{brake, Brake};
-use crate::problem::Agent;
+use crate::problem::{Agent, BarrierUse};
 use crate::sparse::Slot;
 
 /// Segments of the rollout, each with its rows.
@@ -36,9 +36,9 @@ const SEGMENTS: usize = 6;
 enum Ask {
     /// The safety row of barrier `b` (an obstacle).
     Barrier(usize),
-    /// h of avoidance barrier `b` (`order`-th of them) against its
-    /// neighbour's commitment (`commitment.rs`).
-    Commitment { order: usize, b: usize },
+    /// h of the inter-agent barrier against the `order`-th commitment kept
+    /// (`commitment.rs`), at `distance`.
+    Commitment { order: usize, distance: f64 },
     /// sign x_i <= bound.
     Bound { i: usize, sign: f64, bound: f64 },
 }
@@ -103,11 +103,19 @@ fn row_value(a: &Agent, safety: SafetyForm, b: usize, x: &[f64], u: &[f64], gx: 
     }
 }
 
-/// The committed position of the neighbour of avoidance barrier `order` at
-/// stage k, if its commitment is heard.
-fn committed_at<'c>(a: &Agent, commitments: &'c [Vec<f64>], order: usize, k: usize) -> Option<&'c [f64]> {
+/// The `order`-th committed position kept at stage k, if it is heard, with
+/// the barrier that measures the distance from it.
+fn committed_at<'a, 'c>(
+    a: &'a Agent,
+    commitments: &'c [Vec<f64>],
+    order: usize,
+    k: usize,
+) -> Option<(&'c [f64], &'a BarrierUse)> {
     let c = commitments.get(order).filter(|c| !c.is_empty())?;
-    Some(commitment::at(c, a.position_indices().len(), k))
+    Some((
+        commitment::at(c, a.position_indices().len(), k),
+        commitment::inter_agent(a)?,
+    ))
 }
 
 /// Rolls the backup out from `x_end` into `buf`; returns the steps taken
@@ -128,7 +136,7 @@ impl Backup {
         for c in 1..=SEGMENTS {
             let obstacles = (a.barriers.iter().enumerate()).filter(|(_, b)| b.neighbour.is_none());
             asks.extend(obstacles.map(|(b, _)| (c, Ask::Barrier(b))));
-            asks.extend(commitment::avoidance(a).map(|(order, b)| (c, Ask::Commitment { order, b })));
+            asks.extend(commitment::kept(a).map(|(order, distance)| (c, Ask::Commitment { order, distance })));
             asks.extend(finite_state_bounds(a).map(|(i, sign, bound)| (c, Ask::Bound { i, sign, bound })));
         }
         let slots = (asks.iter())
@@ -212,10 +220,10 @@ impl Backup {
             }
             let value = match ask {
                 Ask::Barrier(b) => row_value(a, self.safety, b, x, u, gx, gu),
-                Ask::Commitment { order, b } => match committed_at(a, commitments, order, tp + t) {
-                    Some(q) => {
+                Ask::Commitment { order, distance } => match committed_at(a, commitments, order, tp + t) {
+                    Some((q, barrier)) => {
                         gu.iter_mut().for_each(|g| *g = 0.0);
-                        h_against(&a.barriers[b], x, q, BACKOFF, scratch, gx)
+                        h_against(barrier, x, q, distance + BACKOFF, scratch, gx)
                     }
                     None => continue,
                 },
@@ -287,9 +295,9 @@ impl Backup {
             for (b, _) in (a.barriers.iter().enumerate()).filter(|(_, b)| b.neighbour.is_none()) {
                 worst = worst.max(-row_value(a, self.safety, b, x, u, &mut buf.gx, &mut buf.gu));
             }
-            for (order, b) in commitment::avoidance(a) {
-                if let Some(q) = committed_at(a, commitments, order, tp + t) {
-                    worst = worst.max(-h_against(&a.barriers[b], x, q, 0.0, &mut buf.scratch, &mut buf.gx));
+            for (order, distance) in commitment::kept(a) {
+                if let Some((q, barrier)) = committed_at(a, commitments, order, tp + t) {
+                    worst = worst.max(-h_against(barrier, x, q, distance, &mut buf.scratch, &mut buf.gx));
                 }
             }
             for (i, v) in buf.brake.states[(t + 1) * nx..(t + 2) * nx].iter().enumerate() {

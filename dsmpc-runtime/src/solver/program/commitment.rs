@@ -3,8 +3,9 @@
 //!
 //! An agent's commitment is the plan it follows with its backup tail: the
 //! positions it will occupy at every future step if it never plans again
-//! (at rest at the end). Each agent's new plan must keep the distance of
-//! each avoidance barrier from the others' commitments at every stage
+//! (at rest at the end). Each agent's new plan must keep its distance from
+//! the commitments it keeps ([`kept`]: its formation neighbours', and the
+//! nearest others' in its encounter slots) at every stage
 //! k = 1..Tp (here, as h(x(k)) >= 0 with the other's committed position at
 //! k) and along its own backup tail (`backup.rs`). A new plan becomes the
 //! agent's commitment only once it is checked against the others' new
@@ -16,8 +17,8 @@
 //! `agent_distance`, h = ||p - q||^2 - d^2 is convex in p, so its
 //! linearisation under-estimates it and the linearised row is conservative;
 //! the convex iteration checks the rows on the true rollout
-//! ([`smallest_margin`]). A neighbour without a commitment (none heard
-//! this round) is guarded by its reach instead (`guard.rs`).
+//! ([`smallest_margin`]). A formation neighbour without a commitment (none
+//! heard this round) is guarded by its reach instead (`guard.rs`).
 
 use super::guard::BACKOFF;
 use super::layout::{Columns, Rows, Sink};
@@ -35,28 +36,37 @@ pub fn at(c: &[f64], dim: usize, k: usize) -> &[f64] {
     &c[k * dim..(k + 1) * dim]
 }
 
-/// The avoidance barriers of an agent: (index among them, index among all).
-pub fn avoidance(a: &Agent) -> impl Iterator<Item = (usize, usize)> + '_ {
-    (a.barriers.iter().enumerate())
-        .filter(|(_, b)| b.neighbour.is_some())
-        .enumerate()
-        .map(|(order, (j, _))| (order, j))
+/// The commitments an agent keeps its distance from, in the order of
+/// `BlockInput::commitments`, with the distance: one per avoidance barrier
+/// (the agents joined to it by an edge), then one per encounter slot (the
+/// nearest of the others, `controllers/encounters.rs`).
+pub fn kept(a: &Agent) -> impl Iterator<Item = (usize, f64)> + '_ {
+    let neighbours = a.barriers.iter().filter_map(|b| b.neighbour).map(|n| n.distance);
+    let slots = (a.encounters.iter()).flat_map(|e| std::iter::repeat_n(e.distance, e.slots));
+    neighbours.chain(slots).enumerate()
 }
 
-/// h of avoidance barrier `b` at state x against the committed position `q`
-/// at the barrier's distance plus `backoff`, with its gradient in `gx`.
-pub fn h_against(b: &BarrierUse, x: &[f64], q: &[f64], backoff: f64, scratch: &mut Vec<f64>, gx: &mut [f64]) -> f64 {
+/// The barrier that measures an agent's distance from the others: its
+/// inter-agent barrier (one per model, its parameters all filled in from
+/// the other's position and the distance).
+pub fn inter_agent(a: &Agent) -> Option<&BarrierUse> {
+    let neighbours = a.barriers.iter().find(|b| b.neighbour.is_some());
+    neighbours.or(a.encounters.as_ref().map(|e| &e.barrier))
+}
+
+/// h of inter-agent barrier `b` at state x against the committed position
+/// `q` at `distance`, with its gradient in `gx`.
+pub fn h_against(b: &BarrierUse, x: &[f64], q: &[f64], distance: f64, scratch: &mut Vec<f64>, gx: &mut [f64]) -> f64 {
     let identity: [usize; 3] = [0, 1, 2];
-    let distance = b.neighbour.map_or(0.0, |n| n.distance) + backoff;
     let p = b.params_with(&identity[..q.len()], q, distance, scratch);
     b.barrier.h_gradient(x, p, gx)
 }
 
-/// The commitment rows of one block: per avoidance barrier and stage one row.
+/// The commitment rows of one block: per commitment kept and stage one row.
 pub struct Commitments {
     row: usize,
-    /// Per row: (index among the avoidance barriers, barrier, stage, slots of x(stage)).
-    rows: Vec<(usize, usize, usize, Vec<(usize, Slot)>)>,
+    /// Per row: (index among the commitments kept, distance, stage, slots of x(stage)).
+    rows: Vec<(usize, f64, usize, Vec<(usize, Slot)>)>,
 }
 
 impl Commitments {
@@ -64,22 +74,25 @@ impl Commitments {
     pub fn layout(rows: &mut Rows, cols: &Columns, bi: usize, a: &Agent, tp: usize) -> Commitments {
         let row = rows.next();
         let mut out = Vec::new();
-        for (order, j) in avoidance(a) {
-            let pattern = a.barriers[j].barrier.gradient_pattern().1;
+        let Some(barrier) = inter_agent(a) else {
+            return Commitments { row, rows: out };
+        };
+        let pattern = barrier.barrier.gradient_pattern().1;
+        for (order, distance) in kept(a) {
             for k in 1..=tp {
                 let r = rows.push(0.0);
                 let x = (0..a.nx())
                     .filter(|&i| pattern[i])
                     .map(|i| (i, rows.entry(r, cols.x(bi, k, i))))
                     .collect();
-                out.push((order, j, k, x));
+                out.push((order, distance, k, x));
             }
         }
         Commitments { row, rows: out }
     }
 
     /// Writes h + gx (x - xbar) >= 0 against each committed position; a
-    /// barrier whose neighbour has no commitment asks nothing here.
+    /// commitment not heard (or a slot not filled) asks nothing.
     pub fn assemble(&self, out: &mut Sink, a: &Agent, bi: usize, xbar: &[f64], input: &StepInput, work: &mut Work) {
         let (nx, dim) = (a.nx(), a.position_indices().len());
         let Work {
@@ -87,14 +100,14 @@ impl Commitments {
         } = work;
         gx.resize(nx, 0.0);
         let commitments = &input.blocks[bi].commitments;
-        for (r, (order, j, k, slots)) in self.rows.iter().enumerate() {
-            let Some(c) = commitments.get(*order).filter(|c| !c.is_empty()) else {
+        for (r, (order, distance, k, slots)) in self.rows.iter().enumerate() {
+            let (Some(c), Some(barrier)) = (commitments.get(*order).filter(|c| !c.is_empty()), inter_agent(a)) else {
                 out.b[self.row + r] = RELAXED;
                 slots.iter().for_each(|&(_, s)| out.set(s, 0.0));
                 continue;
             };
             let x = &xbar[k * nx..(k + 1) * nx];
-            let value = h_against(&a.barriers[*j], x, at(c, dim, *k), BACKOFF, scratch, gx);
+            let value = h_against(barrier, x, at(c, dim, *k), distance + BACKOFF, scratch, gx);
             out.b[self.row + r] = value - gx.iter().zip(x).map(|(g, x)| g * x).sum::<f64>();
             for &(e, s) in slots {
                 out.set(s, -gx[e]);
@@ -119,20 +132,16 @@ pub fn smallest_margin(a: &Agent, tp: usize, x: &[f64], commitments: &[Vec<f64>]
         ..
     } = work;
     gx.resize(nx, 0.0);
+    let Some(barrier) = inter_agent(a) else {
+        return f64::INFINITY;
+    };
     let mut smallest = f64::INFINITY;
-    for (order, j) in avoidance(a) {
+    for (order, distance) in kept(a) {
         let Some(c) = commitments.get(order).filter(|c| !c.is_empty()) else {
             continue;
         };
         for k in 1..=tp {
-            let h = h_against(
-                &a.barriers[j],
-                &x[k * nx..(k + 1) * nx],
-                at(c, dim, k),
-                0.0,
-                scratch,
-                gx,
-            );
+            let h = h_against(barrier, &x[k * nx..(k + 1) * nx], at(c, dim, k), distance, scratch, gx);
             smallest = smallest.min(h);
         }
     }

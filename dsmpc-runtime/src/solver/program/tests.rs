@@ -56,6 +56,7 @@ fn agent(u_max: f64, barriers: Vec<BarrierUse>) -> Agent {
         lyapunov: &square::Lyapunov,
         lyapunov_params: Vec::new(),
         barriers,
+        encounters: None,
     }
 }
 

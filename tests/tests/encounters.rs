@@ -1,0 +1,74 @@
+//! Encounters (`docs/method.md#encounters`): agents that no edge joins keep
+//! their distance as they meet, whatever their models, through the
+//! commitments of the agents nearest to them.
+
+mod common;
+
+use dsmpc::{run_dsmpc, Metrics, Problem, Run, RunSettings, RunStatus};
+
+/// The smallest distance between any two agents over the run, less 0.3.
+fn closest_pair(p: &Problem, run: &Run) -> f64 {
+    let position =
+        |x: &[f64], i: usize| -> Vec<f64> { p.agents()[i].position_indices().iter().map(|&k| x[k]).collect() };
+    let mut smallest = f64::INFINITY;
+    for states in &run.states {
+        for i in 0..states.len() {
+            for j in i + 1..states.len() {
+                let (a, b) = (position(&states[i], i), position(&states[j], j));
+                let gap = a.iter().zip(&b).map(|(x, y)| (x - y).powi(2)).sum::<f64>().sqrt();
+                smallest = smallest.min(gap - 0.3);
+            }
+        }
+    }
+    smallest
+}
+
+#[test]
+fn agents_of_two_models_without_an_edge_keep_their_distance_as_they_cross() {
+    let p = common::scenario("crossing.toml");
+    assert!(p.agents().iter().all(|a| a.encounters.is_some()));
+    let run = run_dsmpc(&p, &RunSettings::default());
+    let m = Metrics::of(&p, &run, "dsmpc", None, None);
+    assert_eq!(m.status, RunStatus::Solved, "{}", m.summary());
+    assert!(m.min_agent_d.unwrap() >= 0.0, "{:?}", m.min_agent_d);
+    assert!(closest_pair(&p, &run) >= 0.0);
+    assert!(m.min_d.unwrap() >= 0.0);
+    // Each agent meets the three others; every pair is counted once.
+    assert!(m.encounter_pairs >= 4, "{} pairs met", m.encounter_pairs);
+    assert!(m.converged_step.is_some(), "{}", m.summary());
+
+    // Without encounter slots nothing keeps them apart: they collide.
+    let builder = common::scenario_builder("crossing.toml");
+    let mut avoidance = builder.avoidance.clone().unwrap();
+    avoidance.encounter_slots = 0;
+    let off = dsmpc::ProblemBuilder {
+        avoidance: Some(avoidance),
+        ..builder
+    }
+    .build()
+    .unwrap();
+    assert!(off.agents().iter().all(|a| a.encounters.is_none()));
+    let run = run_dsmpc(&off, &RunSettings::default());
+    assert!(closest_pair(&off, &run) < 0.0);
+}
+
+#[test]
+fn agents_that_start_too_close_or_too_many_slots_are_errors() {
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/crossing.toml")).unwrap();
+    let catalog = dsmpc::Catalog::built_in();
+    let close = text.replace("x0 = [0.1, -3.0]", "x0 = [-2.9, 0.2]");
+    let e = dsmpc::parse_scenario(&close, "close", &catalog)
+        .err()
+        .expect("an error")
+        .to_string();
+    assert!(
+        e.contains("agents `east` and `north` start 0.141 apart, closer than 0.3"),
+        "{e}"
+    );
+    let many = format!("{text}encounters = 40\n");
+    let e = dsmpc::parse_scenario(&many, "many", &catalog)
+        .err()
+        .expect("an error")
+        .to_string();
+    assert!(e.contains("avoidance.encounters") && e.contains("at most 32"), "{e}");
+}
