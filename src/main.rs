@@ -1,7 +1,7 @@
 //! The `dsmpc` command-line tool.
 
 use clap::{Parser, Subcommand, ValueEnum};
-use dsmpc::cli::{overridden, RunOptions, SolverArgs};
+use dsmpc::cli::{overridden, InfeasiblePolicy, RunOptions, SolverArgs};
 use dsmpc::generate::RandomOptions;
 use dsmpc::{load_scenario, Problem, RunSettings};
 use std::path::{Path, PathBuf};
@@ -54,6 +54,9 @@ enum Command {
         /// Output directory: zoo.json, zoo.md, index.html and each run's records.
         #[arg(long)]
         out: PathBuf,
+        /// What to do when a subproblem fails.
+        #[arg(long, value_enum, default_value = "fallback")]
+        on_infeasible: InfeasiblePolicy,
         #[command(flatten)]
         solver: SolverArgs,
     },
@@ -249,7 +252,12 @@ fn main() -> ExitCode {
             kind: GenKind::Zoo { out },
         } => gen_zoo(&out),
         Command::Bench(args) => bench(args),
-        Command::Zoo { dir, out, solver } => zoo(&dir, &out, &solver),
+        Command::Zoo {
+            dir,
+            out,
+            on_infeasible,
+            solver,
+        } => zoo(&dir, &out, on_infeasible, &solver),
         Command::Agent { args } => agent_program(&["agent".to_string()], &args),
     };
     match result {
@@ -275,8 +283,11 @@ fn gen_zoo(out: &Path) -> Result<(), String> {
     Ok(())
 }
 
-fn zoo(dir: &Path, out: &Path, solver: &SolverArgs) -> Result<(), String> {
-    let mut settings = RunSettings::default();
+fn zoo(dir: &Path, out: &Path, on_infeasible: InfeasiblePolicy, solver: &SolverArgs) -> Result<(), String> {
+    let mut settings = RunSettings {
+        on_infeasible: on_infeasible.runtime(),
+        ..RunSettings::default()
+    };
     solver.apply(&mut settings)?;
     output_dir(out)?;
     let rows = dsmpc::zoo::run_zoo(dir, out, &dsmpc::Catalog::built_in(), &settings).map_err(|e| e.to_string())?;
