@@ -28,6 +28,10 @@ pub struct BenchReport {
     /// delta / round time: above 1 is faster than real time.
     pub realtime_factor: f64,
     pub peak_rss_mb: Option<f64>,
+    /// Pairs of agents not joined by an edge that met in an encounter slot,
+    /// and agent steps with more near than slots (`docs/method.md#encounters`).
+    pub encounter_pairs: usize,
+    pub crowded_steps: usize,
     /// Shares of the agents' step time spent in the conic solver and in assembling its data.
     pub solver_share: f64,
     pub assembly_share: f64,
@@ -88,6 +92,8 @@ pub fn bench(problem: &Problem, settings: &RunSettings) -> BenchReport {
         round_median_ms: round_median * 1e3,
         realtime_factor: problem.delta() / round_median,
         peak_rss_mb: peak_rss_mb(),
+        encounter_pairs: run.encounter_pairs(),
+        crowded_steps: run.crowded.len(),
         solver_share: solver / total,
         assembly_share: assembly / total,
         wall_s,
@@ -114,8 +120,8 @@ impl std::fmt::Display for BenchReport {
         )?;
         writeln!(
             f,
-            "round: median {:.3} ms, real-time factor {:.1}",
-            self.round_median_ms, self.realtime_factor
+            "round: median {:.3} ms, real-time factor {:.1}; {} pairs met without an edge, {} crowded agent steps",
+            self.round_median_ms, self.realtime_factor, self.encounter_pairs, self.crowded_steps
         )?;
         writeln!(
             f,

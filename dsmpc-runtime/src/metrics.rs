@@ -350,13 +350,7 @@ impl Metrics {
             fallbacks: run.fallbacks.len(),
             fallback_steps: run.fallbacks.iter().map(|f| f.step).collect(),
             deferred_plans: run.deferrals.len(),
-            encounter_pairs: {
-                let mut pairs: Vec<(usize, usize)> =
-                    (run.encounters.iter()).map(|&(i, j)| (i.min(j), i.max(j))).collect();
-                pairs.sort_unstable();
-                pairs.dedup();
-                pairs.len()
-            },
+            encounter_pairs: run.encounter_pairs(),
             crowded_steps: run.crowded.len(),
             solves_mean: (!times.is_empty())
                 .then(|| run.solves.iter().flatten().sum::<usize>() as f64 / times.len() as f64),
@@ -385,12 +379,18 @@ impl Metrics {
                 None => format!("agent {} from step {}", d.agent, d.step),
             })
             .collect();
-        let deadlocks = match stalls.is_empty() {
+        let mut notes = match stalls.is_empty() {
             true => String::new(),
             false => format!("; deadlock: {}", stalls.join(", ")),
         };
+        if self.crowded_steps > 0 {
+            notes += &format!(
+                "; crowded: {} agent steps with more agents near than encounter slots (`[avoidance] encounters`)",
+                self.crowded_steps
+            );
+        }
         format!(
-            "{} tp={} gamma={} {}: act {} +- {} s, min d {}, max r {}, cost {}, converged at step {}, {} steps, {} fallbacks, {} deferred plans{deadlocks}",
+            "{} tp={} gamma={} {}: act {} +- {} s, min d {}, max r {}, cost {}, converged at step {}, {} steps, {} fallbacks, {} deferred plans{notes}",
             self.controller,
             self.tp.map_or("-".into(), |t| t.to_string()),
             self.gamma.map_or("-".into(), |g| g.to_string()),

@@ -255,6 +255,15 @@ impl Run {
         self.inputs.len()
     }
 
+    /// How many pairs of agents met in an encounter slot (each pair once,
+    /// whichever of the two took the other).
+    pub fn encounter_pairs(&self) -> usize {
+        let mut pairs: Vec<(usize, usize)> = (self.encounters.iter()).map(|&(i, j)| (i.min(j), i.max(j))).collect();
+        pairs.sort_unstable();
+        pairs.dedup();
+        pairs.len()
+    }
+
     /// The current states.
     pub fn current(&self) -> &[Vec<f64>] {
         &self.states[self.states.len() - 1]

@@ -72,3 +72,22 @@ fn agents_that_start_too_close_or_too_many_slots_are_errors() {
         .to_string();
     assert!(e.contains("avoidance.encounters") && e.contains("at most 32"), "{e}");
 }
+
+#[test]
+fn two_agents_at_full_speed_straight_at_each_other_never_come_closer_than_the_distance() {
+    // The two double integrators of the crossing start 6 m apart on one
+    // line at their speed bound (1 m/s) toward each other, with |u| <= 0.5:
+    // 2 m of braking between them, and no edge joining them.
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/crossing.toml")).unwrap();
+    let head_on = text
+        .replace("x0 = [-3.0, 0.1, 0.0, 0.0]", "x0 = [-3.0, 0.0, 1.0, 0.0]")
+        .replace("x0 = [3.0, -0.1, 0.0, 0.0]", "x0 = [3.0, 0.0, -1.0, 0.0]")
+        .replace("state = [3.0, 0.1, 0.0, 0.0]", "state = [3.0, 0.0, 0.0, 0.0]")
+        .replace("state = [-3.0, -0.1, 0.0, 0.0]", "state = [-3.0, 0.0, 0.0, 0.0]");
+    let p = dsmpc::parse_scenario(&head_on, "head-on", &dsmpc::Catalog::built_in()).unwrap_or_else(|e| panic!("{e}"));
+    let run = run_dsmpc(&p, &RunSettings::default());
+    let m = Metrics::of(&p, &run, "dsmpc", None, None);
+    assert_eq!(m.status, RunStatus::Solved, "{}", m.summary());
+    assert!(closest_pair(&p, &run) >= 0.0, "{}", closest_pair(&p, &run));
+    assert!(m.min_d.unwrap() >= 0.0);
+}
