@@ -145,6 +145,9 @@ fn run_launch(args: LaunchArgs) -> Result<String, String> {
 }
 
 fn main() -> ExitCode {
+    // Zenoh's own log on standard error, as `RUST_LOG` asks (its access
+    // control names every message it denies at `debug`).
+    zenoh::try_init_log_from_env();
     let result = match Cli::parse().command {
         Command::Agent(args) => run_agent(args),
         Command::Launch(args) => run_launch(args),

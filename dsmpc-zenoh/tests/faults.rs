@@ -291,9 +291,26 @@ fn a_killed_process_is_reported_and_the_others_finish() {
 /// Publishes, until `run` ends, estimates of agent `2` (index 1) for the
 /// next two rounds of the run (followed from its plan reports) from a
 /// session with the given user and password file (if any): well-formed and
-/// finite, so a run that took one in would change.
-fn forge_estimates(run: &mut Run, started: Instant, credentials: Option<(&str, &Path)>) {
+/// finite, so a run that took one in would change. Under `keys`: its
+/// canonical key and any other spellings of it, each also deleted; with
+/// liveliness tokens of agents `2` and `3` declared under `tokens`.
+fn forge_estimates(
+    run: &mut Run,
+    started: Instant,
+    credentials: Option<(&str, &Path)>,
+    keys: &[&str],
+    tokens: &[&str],
+) {
     let session = session_with(run, credentials);
+    let _tokens: Vec<_> = (tokens.iter())
+        .map(|t| {
+            session
+                .liveliness()
+                .declare_token(format!("{}/{t}", run.prefix))
+                .wait()
+                .unwrap()
+        })
+        .collect();
     let now = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
     let seen = now.clone();
     let _plans = session
@@ -305,7 +322,7 @@ fn forge_estimates(run: &mut Run, started: Instant, credentials: Option<(&str, &
         })
         .wait()
         .unwrap();
-    let key = format!("{}/estimate/1", run.prefix);
+    let keys: Vec<String> = keys.iter().map(|k| format!("{}/{k}", run.prefix)).collect();
     while !ended(run, started) {
         let step = now.load(std::sync::atomic::Ordering::Relaxed);
         for step in [step + 1, step + 2] {
@@ -319,7 +336,10 @@ fn forge_estimates(run: &mut Run, started: Instant, credentials: Option<(&str, &
                     commitment: Vec::new(),
                 },
             };
-            session.put(&key, encode(&forged)).wait().unwrap();
+            for key in &keys {
+                session.put(key, encode(&forged)).wait().unwrap();
+                session.delete(key).wait().unwrap();
+            }
         }
         std::thread::sleep(Duration::from_micros(200));
     }
@@ -363,7 +383,23 @@ fn run_with_forger(name: &str, forger: Forger) -> bool {
         Forger::WrongPassword => Some(file("password", "guess")),
         Forger::Impostor => Some(file("password", "secret-zero")),
     };
-    forge_estimates(&mut run, started, password.as_deref().map(|p| ("process-0", p)));
+    // The owner of agent `1` also tries every other spelling of agent `2`'s
+    // key (`parse::<usize>` would read `01` and `+1` as 1) and fakes the
+    // tokens of agents `2` and `3` (a false start or a false loss).
+    let (keys, tokens): (&[&str], &[&str]) = match forger {
+        Forger::Impostor => (
+            &["estimate/1", "estimate/01", "estimate/+1", "plan/01", "ready/01"],
+            &["alive/1", "alive/01", "alive/+2", "done/1", "done/02"],
+        ),
+        _ => (&["estimate/1"], &[]),
+    };
+    forge_estimates(
+        &mut run,
+        started,
+        password.as_deref().map(|p| ("process-0", p)),
+        keys,
+        tokens,
+    );
     for (p, c) in run.children.iter_mut().enumerate() {
         assert!(c.wait().unwrap().success(), "process {p}:\n{}", log_of(&run.dirs[p]));
     }
@@ -374,6 +410,13 @@ fn run_with_forger(name: &str, forger: Forger) -> bool {
         .collect();
     let apart = dsmpc_zenoh::records::merge(&problem, &parts).unwrap();
     let alone = dsmpc::run_controller(&problem, dsmpc::Controller::Dsmpc, &Default::default());
+    if forger == Forger::Impostor {
+        let log = log_of(&run.dirs[0]) + &log_of(&run.dirs[1]);
+        assert!(
+            log.contains("not a key of this run"),
+            "the other spellings were not rejected:\n{log}"
+        );
+    }
     apart.states == alone.states
 }
 
