@@ -43,3 +43,21 @@ fn bad_scenarios_give_their_exact_message() {
     }
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));
 }
+
+#[test]
+fn an_obstacle_may_have_gains_of_its_own_and_q_and_r_may_be_full() {
+    let text = std::fs::read_to_string(root().join("../scenarios/crossing.toml")).unwrap();
+    let text = text.replacen(
+        "q = [2.0, 2.0, 0.5, 0.5]",
+        "q = [[2.0, 0.5, 0.0, 0.0], [0.5, 2.0, 0.0, 0.0], [0.0, 0.0, 0.5, 0.0], [0.0, 0.0, 0.0, 0.5]]\nr = [[1.0, 0.2], [0.2, 1.0]]\nphi_of = { rock-ne = [0.2, 0.6] }",
+        1,
+    );
+    let p = dsmpc::parse_scenario(&text, "crossing", &dsmpc::Catalog::built_in()).unwrap_or_else(|e| panic!("{e}"));
+    let east = &p.agents()[0];
+    let phi = |label: &str| east.barriers.iter().find(|b| b.label == label).unwrap().phi.clone();
+    assert_eq!((phi("rock-ne"), phi("rock-sw")), (vec![0.2, 0.6], vec![0.4, 0.4]));
+    assert_eq!(east.q[(0, 1)], 0.5);
+    assert_eq!(east.r[(1, 0)], 0.2);
+    // The second agent keeps the defaults.
+    assert_eq!(p.agents()[1].barriers[0].phi, vec![0.4, 0.4]);
+}

@@ -57,9 +57,13 @@ impl Context<'_> {
             agent.k = Some(self.matrix(k, &field("k"))?);
         }
         agent.lyapunov = self.catalog.lyapunov(model).map(|l| (l, Vec::new()));
-        agent.phi = a.phi.as_ref().or(defaults.phi.as_ref()).map(|p| match p.get_ref() {
+        let phi = |p: &PhiSpec| match p {
             PhiSpec::Same(v) => Phi::Same(*v),
             PhiSpec::PerLevel(v) => Phi::PerLevel(v.clone()),
+        };
+        agent.phi = a.phi.as_ref().or(defaults.phi.as_ref()).map(|p| phi(p.get_ref()));
+        agent.phi_of = (a.phi_of.as_ref().or(defaults.phi_of.as_ref())).map_or(Vec::new(), |m| {
+            m.get_ref().iter().map(|(o, p)| (o.clone(), phi(p))).collect()
         });
         agent.avoid = a
             .avoid

@@ -101,6 +101,9 @@ pub struct AgentSpec {
     pub k: Option<Spanned<Vec<Vec<f64>>>>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub phi: Option<Spanned<PhiSpec>>,
+    /// Gains of single obstacles' barriers, by obstacle name, in place of `phi`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub phi_of: Option<Spanned<BTreeMap<String, PhiSpec>>>,
     /// Obstacles this agent avoids (default: all).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub avoid: Option<Spanned<Vec<String>>>,

@@ -25,6 +25,7 @@ fn agent_field(a: &AgentSpec, field: &str) -> Option<Range<usize>> {
         "r" => span(&a.r),
         "k" => span(&a.k),
         "phi" => span(&a.phi),
+        "phi_of" => span(&a.phi_of),
         "avoid" => span(&a.avoid),
         _ => None,
     }
@@ -81,6 +82,7 @@ impl Scenario {
                     "phi" => spec.phi.span(),
                     "barrier" => span(&spec.barrier).unwrap_or(a.span()),
                     "margin" => span(&spec.margin).unwrap_or(a.span()),
+                    "encounters" => span(&spec.encounters).unwrap_or(a.span()),
                     _ => a.span(),
                 }
             }),

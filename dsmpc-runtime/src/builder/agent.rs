@@ -59,6 +59,9 @@ pub struct AgentBuilder {
     pub lyapunov: Option<(&'static dyn LyapunovFunction, Parameters)>,
     /// Class-K gains of its obstacle barriers.
     pub phi: Option<Phi>,
+    /// Gains of the barriers of single obstacles, by obstacle name, in place
+    /// of `phi` (barriers of different relative degrees each get their own).
+    pub phi_of: Vec<(String, Phi)>,
     /// The obstacles it avoids, by name (`None`: every obstacle).
     pub avoid: Option<Vec<String>>,
 }
@@ -80,6 +83,7 @@ impl AgentBuilder {
             k: None,
             lyapunov: None,
             phi: None,
+            phi_of: Vec::new(),
             avoid: None,
         }
     }
@@ -122,6 +126,18 @@ impl AgentBuilder {
         self
     }
 
+    /// State weight Q in full (symmetric positive definite, nx x nx).
+    pub fn q_matrix(mut self, q: DMatrix<f64>) -> Self {
+        self.q = Some(WeightInput::Full(q));
+        self
+    }
+
+    /// Input weight R in full (symmetric positive definite, nu x nu).
+    pub fn r_matrix(mut self, r: DMatrix<f64>) -> Self {
+        self.r = Some(WeightInput::Full(r));
+        self
+    }
+
     /// Consensus gain K (nu x nx) of the nominal input.
     pub fn gain(mut self, k: DMatrix<f64>) -> Self {
         self.k = Some(k);
@@ -137,6 +153,14 @@ impl AgentBuilder {
     /// Class-K gains of its obstacle barriers.
     pub fn phi(mut self, phi: Phi) -> Self {
         self.phi = Some(phi);
+        self
+    }
+
+    /// Class-K gains of the barrier of obstacle `obstacle`, in place of
+    /// [`AgentBuilder::phi`] for that one.
+    pub fn phi_for(mut self, obstacle: &str, phi: Phi) -> Self {
+        self.phi_of.retain(|(name, _)| name != obstacle);
+        self.phi_of.push((obstacle.to_string(), phi));
         self
     }
 
@@ -289,10 +313,12 @@ impl AgentBuilder {
     /// must lie in every safe set C^0..C^{m-1}.
     fn obstacle_barriers(&self, index: usize, agent: &Agent, obstacles: &[Checked]) -> Result<Vec<BarrierUse>> {
         let at = |field| self.place(index, field);
-        if let Some(avoid) = &self.avoid {
-            if let Some(name) = avoid.iter().find(|n| !obstacles.iter().any(|o| &o.obstacle.name == *n)) {
-                return error(at("avoid"), format!("unknown obstacle `{name}`"));
-            }
+        let known = |name: &&String| obstacles.iter().any(|o| &o.obstacle.name == *name);
+        if let Some(name) = self.avoid.iter().flatten().find(|n| !known(n)) {
+            return error(at("avoid"), format!("unknown obstacle `{name}`"));
+        }
+        if let Some(name) = self.phi_of.iter().map(|(n, _)| n).find(|n| !known(n)) {
+            return error(at("phi_of"), format!("unknown obstacle `{name}`"));
         }
         let model = agent.model;
         let mut uses = Vec::new();
@@ -309,12 +335,16 @@ impl AgentBuilder {
                 return error(at("avoid"), message);
             };
             let m = barrier.relative_degree();
-            let gains = match &self.phi {
+            let (field, phi) = match self.phi_of.iter().find(|(name, _)| name == &o.name) {
+                Some((_, phi)) => ("phi_of", Some(phi)),
+                None => ("phi", self.phi.as_ref()),
+            };
+            let gains = match phi {
                 None => return error(at("phi"), "missing class-K gain `phi` of its obstacle barriers"),
                 Some(Phi::Same(v)) => vec![*v; m],
                 Some(Phi::PerLevel(v)) if v.len() != m => {
                     return error(
-                        at("phi"),
+                        at(field),
                         format!(
                             "barrier `{}` has relative degree {m}: give one phi or {m} values, found {}",
                             barrier.name(),
@@ -325,7 +355,7 @@ impl AgentBuilder {
                 Some(Phi::PerLevel(v)) => v.clone(),
             };
             if let Some(bad) = gains.iter().find(|p| !(**p > 0.0 && **p <= 1.0)) {
-                return error(at("phi"), format!("every phi must be in (0, 1], found {bad}"));
+                return error(at(field), format!("every phi must be in (0, 1], found {bad}"));
             }
             let mut psi = vec![0.0; m + 1];
             barrier.psi(
