@@ -96,3 +96,70 @@ fn a_detour_along_the_way_it_can_move_brings_the_unicycle_to_its_place() {
     assert!(m.converged_step.is_some(), "{}", m.summary());
     assert!(m.min_d.unwrap() >= 0.0, "{}", m.summary());
 }
+
+/// A leader's follower in place, and a follower of it (no leader edge)
+/// whose straight way to its place, 4 m behind, runs through a rock's
+/// centre: single integrators, Tp 6.
+fn follower_behind_a_rock() -> dsmpc::Problem {
+    let text = r#"
+name = "follower-behind-a-rock"
+delta = 0.1
+steps = 300
+
+[controller]
+tp = 6
+gamma = 0.5
+lambda = 0.9
+
+[defaults]
+model = "single_integrator"
+state_min = [-inf, -inf]
+state_max = [inf, inf]
+input_min = [-0.5, -0.5]
+input_max = [0.5, 0.5]
+k = [[1.0, 0.0], [0.0, 1.0]]
+phi = 0.4
+
+[[agents]]
+name = "head"
+x0 = [2.0, 0.0]
+
+[[agents]]
+name = "tail"
+x0 = [-6.0, 0.0]
+
+[[leaders]]
+name = "L"
+state = [2.0, 0.0]
+
+[[edges]]
+from = "L"
+to = "head"
+offset = [0.0, 0.0]
+
+[[edges]]
+from = "head"
+to = "tail"
+offset = [-4.0, 0.0]
+
+[[obstacles]]
+name = "rock"
+barrier = "circle"
+params = { cx = -4.0, cy = 0.0, r = 0.5 }
+"#;
+    dsmpc::parse_scenario(text, "follower-behind-a-rock", &dsmpc::Catalog::built_in()).unwrap_or_else(|e| panic!("{e}"))
+}
+
+#[test]
+fn a_formation_follower_stalled_at_a_rock_takes_a_detour_too() {
+    let p = follower_behind_a_rock();
+    let (_, m) = without_resolution(&p);
+    assert!(m.deadlocks.iter().any(|d| d.agent == "tail"), "{:?}", m.deadlocks);
+    let run = run_dsmpc(&p, &RunSettings::default());
+    let m = Metrics::of(&p, &run, "dsmpc", None, None);
+    assert!(run.detours.iter().any(|&(_, i)| i == 1), "{:?}", run.detours);
+    assert!(m.min_d.unwrap() >= 0.0);
+    let tail = &run.states[run.steps()][1];
+    let error = ((tail[0] + 2.0).powi(2) + tail[1].powi(2)).sqrt();
+    assert!(error < 0.05, "the tail ends {error:.3} from its place: {}", m.summary());
+}

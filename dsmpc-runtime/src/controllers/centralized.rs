@@ -75,6 +75,7 @@ pub fn run(problem: &Problem, settings: &RunSettings) -> Run {
                 .map(|l| leader_trajectory(problem, l, t, tp))
                 .collect(),
             beta: vec![0.0; n],
+            reference_shift: Vec::new(),
         };
         input.beta = match &v_prev {
             Some(v) => v.iter().map(|v| lambda * v).collect(),

@@ -79,6 +79,7 @@ pub fn run(problem: &Problem, slack: Option<f64>, settings: &RunSettings) -> Run
                 .map(|l| leader_trajectory(problem, l, t, 1))
                 .collect(),
             beta,
+            reference_shift: Vec::new(),
         };
         let start = Instant::now();
         let solution = solver.solve(&input);

@@ -1,7 +1,9 @@
 //! Deadlock resolution by a temporary detour of the reference: an agent that
-//! has stood still for [`STALL_STEPS`] steps away from its place behind its
-//! leader has that leader reference moved sideways for [`DETOUR_STEPS`]
-//! steps. Which way depends on what holds it.
+//! has stood still for [`STALL_STEPS`] steps away from its place (where its
+//! in-edges put it, behind a leader or in a formation) has its references
+//! moved sideways for [`DETOUR_STEPS`] steps (`StepInput::reference_shift`:
+//! the cost and the terminal set see them moved, the safety rows the others
+//! as they are). Which way depends on what holds it.
 //!
 //! - **An obstacle barrier blocks the straight way to the target** (h < 0
 //!   somewhere on it). Barrier-based controllers stall where the barrier's
@@ -50,14 +52,42 @@ const SEGMENT_SAMPLES: usize = 16;
 /// One agent's detour: the shift of its leader reference and when it ends.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Detour {
-    /// Added to the position states of its leader targets.
+    /// Added to the position states of its references (`StepInput::reference_shift`).
     pub shift: Vec<f64>,
     /// The first step without it.
     pub until: usize,
 }
 
+/// Where agent `i`'s in-edges put it at step t, less where it is: the mean
+/// over its edges of the source's position (a leader's reference, an
+/// agent's state as heard) plus the offset. `None` when no source is known.
+fn place_error(problem: &Problem, run: &Run, i: usize, t: usize) -> Option<Vec<f64>> {
+    let position = problem.agents[i].position_indices();
+    let now = &run.states[t][i];
+    let places: Vec<Vec<f64>> = (problem.in_edges(i))
+        .map(|e| {
+            let source = match e.from {
+                Node::Leader(l) => problem.leaders[l].reference.at(t as f64 * problem.delta),
+                Node::Agent(j) => run.states[t][j].clone(),
+            };
+            position
+                .iter()
+                .map(|&k| source[k] + e.offset[k] - now[k])
+                .collect::<Vec<f64>>()
+        })
+        .filter(|p| p.iter().all(|v| v.is_finite()))
+        .collect();
+    let n = places.len() as f64;
+    (n > 0.0).then(|| {
+        (0..position.len())
+            .map(|d| places.iter().map(|p| p[d]).sum::<f64>() / n)
+            .collect()
+    })
+}
+
 /// The shift to apply now for agent `i` at step `t`, if it has just stalled:
-/// `None` when it moves, is in place or follows no leader.
+/// `None` when it moves or is in place. Its place is where its in-edges put
+/// it, a formation follower's as well as a leader's follower's.
 pub fn start(problem: &Problem, run: &Run, i: usize, t: usize) -> Option<Vec<f64>> {
     if t < STALL_STEPS {
         return None;
@@ -70,18 +100,7 @@ pub fn start(problem: &Problem, run: &Run, i: usize, t: usize) -> Option<Vec<f64
         position.iter().map(|&k| (x[k] - start[k]).abs()).sum()
     };
     let moved = (t - STALL_STEPS..=t).map(from).fold(0.0, f64::max);
-    let target = problem.in_edges(i).find_map(|e| match e.from {
-        Node::Leader(l) => {
-            let r = problem.leaders[l].reference.at(t as f64 * problem.delta);
-            Some(
-                position
-                    .iter()
-                    .map(|&k| r[k] + e.offset[k] - now[k])
-                    .collect::<Vec<f64>>(),
-            )
-        }
-        Node::Agent(_) => None,
-    })?;
+    let target = place_error(problem, run, i, t)?;
     let distance = target.iter().map(|v| v * v).sum::<f64>().sqrt();
     if moved >= REST_DISTANCE || distance <= CONVERGENCE_TOLERANCE {
         return None;
@@ -124,19 +143,6 @@ fn blocking_barrier(a: &Agent, now: &[f64], error: &[f64]) -> Option<Vec<f64>> {
         })
         .min_by(|x, y| x.0.total_cmp(&y.0))?;
     Some(g)
-}
-
-/// Moves the position states of agent `i`'s leader targets by `shift` at
-/// every stage (targets in in-edge order, as `StepInput::targets`).
-pub fn apply(problem: &Problem, i: usize, shift: &[f64], targets: &mut [Vec<f64>]) {
-    let nx = shift.len();
-    for (e, target) in problem.in_edges(i).zip(targets.iter_mut()) {
-        if let Node::Leader(_) = e.from {
-            for stage in target.chunks_mut(nx) {
-                stage.iter_mut().zip(shift).for_each(|(x, s)| *x += s);
-            }
-        }
-    }
 }
 
 #[cfg(test)]

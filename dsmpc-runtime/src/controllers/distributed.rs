@@ -193,6 +193,7 @@ pub fn isolated_input(problem: &Problem, i: usize) -> StepInput {
         }],
         targets: received(problem, &history, 0, i, 0),
         beta: vec![1e3],
+        reference_shift: Vec::new(),
     }
 }
 
@@ -467,10 +468,11 @@ impl<'p> Distributed<'p> {
         let (grid, lookouts) = (&grid, &self.lookouts[..]);
         (self.local.par_iter().zip(&self.solvers).zip(inputs))
             .map(|((&i, solver), input)| {
-                let mut targets = received(problem, history, delay, i, t);
+                let targets = received(problem, history, delay, i, t);
                 let eta = compatibility_bound(problem, i, &states[i], &estimates.states[i], &targets);
+                input.reference_shift.clear();
                 if let Some(d) = &detours[i] {
-                    detour::apply(problem, i, &d.shift, &mut targets);
+                    input.reference_shift.extend_from_slice(&d.shift);
                 }
                 input.targets = targets;
                 input.blocks.resize_with(1, BlockInput::default);

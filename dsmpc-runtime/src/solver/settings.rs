@@ -35,9 +35,9 @@ pub struct RunSettings {
     /// The estimates before the first step (default: the input-free rollout).
     pub initial_estimate: InitialEstimate,
     /// DSMPC resolves deadlocks by a temporary detour of a stalled agent's
-    /// leader reference (`controllers/detour.rs`; default on: it changes
-    /// nothing in a run without a stall). Only agents with a leader edge
-    /// have a reference to detour.
+    /// references (`controllers/detour.rs`; default on: it changes nothing
+    /// in a run without a stall), for every agent, formation followers
+    /// included.
     pub deadlock_resolution: bool,
 }
 

@@ -109,7 +109,7 @@ pub fn linear(spec: &ProgramSpec, cols: &Columns, input: &StepInput, soft: bool,
         for k in 1..=tp {
             // c = offset (+ target for a given trajectory): the term is ||x_b - x_o - c||_Q^2.
             let c = |j: usize| match e.other {
-                Other::Target(t) => e.offset[j] + input.targets[t][k * nx + j],
+                Other::Target(t) => e.offset[j] + input.targets[t][k * nx + j] + input.shift(j),
                 Other::Block(_) => e.offset[j],
             };
             for i in 0..nx {
@@ -149,7 +149,14 @@ pub fn add_coupling(spec: &ProgramSpec, x: &[Vec<f64>], input: &StepInput, total
         let nx = a.nx();
         for k in 1..=spec.tp {
             let xo = other_state(e.other, k, nx, x, input);
-            let y = |i: usize| x[e.block][k * nx + i] - xo[i] - e.offset[i];
+            let shift = |i: usize| {
+                if let Other::Target(_) = e.other {
+                    input.shift(i)
+                } else {
+                    0.0
+                }
+            };
+            let y = |i: usize| x[e.block][k * nx + i] - xo[i] - e.offset[i] - shift(i);
             *total += q_norm_of(&a.q, y).powi(2);
         }
     }

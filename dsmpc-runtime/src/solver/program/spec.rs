@@ -143,4 +143,16 @@ pub struct StepInput {
     pub targets: Vec<Vec<f64>>,
     /// Bound of each terminal group.
     pub beta: Vec<f64>,
+    /// Added to the states of every target where the cost and the terminal
+    /// set read it: a deadlock detour moves the agent's references
+    /// (`controllers/detour.rs`), while the safety rows read the others'
+    /// trajectories as they are. Empty: no shift.
+    pub reference_shift: Vec<f64>,
+}
+
+impl StepInput {
+    /// The reference shift of state j (0 without one).
+    pub fn shift(&self, j: usize) -> f64 {
+        self.reference_shift.get(j).copied().unwrap_or(0.0)
+    }
 }

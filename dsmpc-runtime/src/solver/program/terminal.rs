@@ -145,8 +145,12 @@ impl Terminal {
             let mut at = None;
             match o {
                 Other::Target(t) => {
-                    for (c, x) in ce.iter_mut().zip(&input.targets[*t][tp * nx..(tp + 1) * nx]) {
-                        *c += x;
+                    for (j, (c, x)) in ce
+                        .iter_mut()
+                        .zip(&input.targets[*t][tp * nx..(tp + 1) * nx])
+                        .enumerate()
+                    {
+                        *c += x + input.shift(j);
                     }
                 }
                 Other::Block(j) => {
@@ -230,8 +234,9 @@ pub fn value(spec: &ProgramSpec, group: &TerminalGroup, x: &[Vec<f64>], input: &
     let mut total = 0.0;
     for (o, d) in &group.edges {
         let xo = other_state(*o, tp, nx, x, input);
+        let shift = |i: usize| if let Other::Target(_) = o { input.shift(i) } else { 0.0 };
         for (i, yi) in y.iter_mut().enumerate() {
-            *yi = xb[i] - xo[i] - d[i];
+            *yi = xb[i] - xo[i] - d[i] - shift(i);
         }
         total += a.lyapunov.value(y, &a.lyapunov_params);
     }

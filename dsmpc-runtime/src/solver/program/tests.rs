@@ -97,6 +97,7 @@ fn step_input(x0: f64, target: f64, beta: Vec<f64>) -> StepInput {
         blocks: vec![BlockInput::at(&[x0], &[0.0], vec![0.0])],
         targets: vec![vec![target, target]],
         beta,
+        reference_shift: Vec::new(),
     }
 }
 
@@ -751,6 +752,7 @@ fn the_backup_rows_are_the_linearised_brake() {
         blocks: vec![BlockInput::at(&x0, &[0.0; 2], vec![0.0; 2])],
         targets: vec![vec![0.0; 6]],
         beta: Vec::new(),
+        reference_shift: Vec::new(),
     };
     let step = |x: &[f64], u: &[f64]| {
         let mut next = [0.0; 2];
