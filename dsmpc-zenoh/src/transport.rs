@@ -315,7 +315,12 @@ impl<'p> ZenohExchange<'p> {
     /// lost when its `alive` token goes before that.
     fn token(&mut self, key: &str, up: bool, step: usize) {
         if let (Some(j), true) = (self.agent_of(key, "done"), up) {
-            self.done.insert(j);
+            if self.done.insert(j) && step != usize::MAX && !self.local.contains(&j) {
+                let agent = &self.problem.agents()[j].name;
+                self.log.event(format!(
+                    "step {step}: agent `{agent}` has finished; not awaited any more"
+                ));
+            }
         }
         if let (Some(j), false) = (self.agent_of(key, "alive"), up) {
             if !self.done.contains(&j) && self.lost.insert(j) {
@@ -424,7 +429,9 @@ impl<'p> ZenohExchange<'p> {
         }
         let until = Instant::now() + self.link.deadline;
         let name = if kind == PLAN { "plan" } else { "estimate" };
-        while awaited.iter().any(|j| !got.contains_key(j) && !self.lost.contains(j)) {
+        // A finished agent (its `done` token up) sends nothing more: not awaited.
+        let gone = |this: &Self, j: &usize| this.lost.contains(j) || this.done.contains(j);
+        while awaited.iter().any(|j| !got.contains_key(j) && !gone(self, j)) {
             let event = match self.pending.pop_front() {
                 Some(e) => e,
                 None => match self
@@ -485,10 +492,10 @@ impl<'p> ZenohExchange<'p> {
                 }
             }
         }
-        for j in awaited
-            .iter()
-            .filter(|j| !got.contains_key(j) && !self.lost.contains(j))
-        {
+        let missing: Vec<usize> = (awaited.iter().copied())
+            .filter(|j| !got.contains_key(j) && !gone(self, j))
+            .collect();
+        for j in &missing {
             let agent = &self.problem.agents()[*j].name;
             self.log.event(format!(
                 "step {step}: no {name} report of agent `{agent}` within {:?}",

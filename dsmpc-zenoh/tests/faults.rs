@@ -55,14 +55,15 @@ fn start(name: &str, groups: &[&str], deadline_ms: u64) -> Run {
 type Login<'a> = (&'a str, &'a Path, &'a Path);
 
 /// [`start`] on `scenario`, each process with its login, if any, and the
-/// further agent `options`.
+/// further agent `options`: process p's `options[p]`, or the first for all
+/// when there are fewer.
 fn start_with(
     name: &str,
     scenario: &Path,
     groups: &[&str],
     deadline_ms: u64,
     logins: &[Option<Login>],
-    options: &[&str],
+    options: &[&[&str]],
 ) -> Run {
     let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("zenoh-faults-{name}"));
     let _ = std::fs::remove_dir_all(&out);
@@ -85,7 +86,7 @@ fn start_with(
             .args(["--agents", agents, "--prefix", &prefix])
             .args(["--listen", &format!("tcp/127.0.0.1:{}", ports[p])])
             .args(["--deadline-ms", &deadline_ms.to_string(), "--start-timeout-s", "30"])
-            .args(options)
+            .args(options.get(p).or(options.first()).copied().unwrap_or_default())
             .arg("--out")
             .arg(&dir);
         for port in &ports[..p] {
@@ -377,7 +378,14 @@ fn run_with_forger(name: &str, forger: Forger) -> bool {
         .map(|p| (forger != Forger::Open).then_some((users[p], credentials.as_path(), owners.as_path())))
         .collect();
     let steps = FORGED_STEPS.to_string();
-    let mut run = start_with(name, &scenario(), &["1", "2,3"], 10_000, &logins, &["--steps", &steps]);
+    let mut run = start_with(
+        name,
+        &scenario(),
+        &["1", "2,3"],
+        10_000,
+        &logins,
+        &[&["--steps", &steps]],
+    );
     let password = match forger {
         Forger::Open => None,
         Forger::WrongPassword => Some(file("password", "guess")),
@@ -483,7 +491,7 @@ fn a_stalled_process_is_heard_as_stale_estimates_agents_stay_apart_and_it_catche
     // their formation targets, not only rows that cannot bind.
     let groups = [names(8..16), names(0..8)];
     let groups = [groups[0].as_str(), groups[1].as_str()];
-    let mut run = start_with("stalled", &file, &groups, 250, &[None, None], &["--rti"]);
+    let mut run = start_with("stalled", &file, &groups, 250, &[None, None], &[&["--rti"]]);
     // Stop the second process for 2.5 s (10 deadlines) once it has reported step 10 (or later).
     let stalled_at = plan_heard(&run, 0, 10, started);
     assert!(stalled_at + 40 < STALLED_STEPS, "joined too late, at step {stalled_at}");
@@ -550,4 +558,25 @@ fn a_flood_before_the_start_keeps_what_the_first_round_needs() {
     let _ = run.children[0].kill();
     let _ = run.children[0].wait();
     assert!(after < before + 60.0, "resident memory {before:.1} -> {after:.1} MB");
+}
+
+#[test]
+fn a_process_that_has_finished_is_not_awaited() {
+    // Agent `1`'s process runs 30 steps, the other 60: from step 30 on it
+    // hears nothing from agent `1`, whose `done` token says why, and goes
+    // on at once instead of waiting out every round's deadline (5 s).
+    let started = Instant::now();
+    let options: [&[&str]; 2] = [&["--steps", "30"], &["--steps", "60"]];
+    let mut run = start_with("finished", &scenario(), &["1", "2,3"], 5_000, &[None, None], &options);
+    while !ended(&mut run, started) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let log = log_of(&run.dirs[1]);
+    assert!(log.contains("agent `1` has finished; not awaited any more"), "{log}");
+    assert!(!log.contains("no plan report"), "{log}");
+    assert!(
+        started.elapsed() < Duration::from_secs(30),
+        "took {:?}",
+        started.elapsed()
+    );
 }
