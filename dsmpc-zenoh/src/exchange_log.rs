@@ -25,8 +25,12 @@ pub enum Rejected {
     TooFarAhead,
     /// Of a round already over.
     Late,
-    /// A second message of one agent, kind and round.
+    /// A second message of one agent, kind and round, the same as the first.
     SecondCopy,
+    /// A second message of one agent, kind and round that differs from the
+    /// first: someone else speaks under that agent's key, or its sender is
+    /// faulty. A security event, kept apart from the harmless copies.
+    Conflicting,
 }
 
 impl Rejected {
@@ -37,6 +41,7 @@ impl Rejected {
             Rejected::TooFarAhead => "messages too far ahead",
             Rejected::Late => "late messages",
             Rejected::SecondCopy => "second copies",
+            Rejected::Conflicting => "conflicting copies",
         }
     }
 }

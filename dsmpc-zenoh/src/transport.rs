@@ -477,17 +477,25 @@ impl<'p> ZenohExchange<'p> {
                             .rejected(step, Rejected::TooFarAhead, &key, &format!("of step {at}"));
                         continue;
                     }
-                    let duplicate = if kind_of == kind && at == step {
+                    let copy = if kind_of == kind && at == step {
                         keep_first(&mut got, from, message)
                     } else if at > step || (at == step && kind_of > kind) {
                         keep_first(&mut self.early, (kind_of, at, from), message)
                     } else {
                         self.log.rejected(step, Rejected::Late, &key, &format!("of step {at}"));
-                        false
+                        Copy::First
                     };
-                    if duplicate {
-                        self.log
-                            .rejected(step, Rejected::SecondCopy, &key, &format!("of step {at}"));
+                    match copy {
+                        Copy::First => {}
+                        Copy::Same => self
+                            .log
+                            .rejected(step, Rejected::SecondCopy, &key, &format!("of step {at}")),
+                        Copy::Different => self.log.rejected(
+                            step,
+                            Rejected::Conflicting,
+                            &key,
+                            &format!("of step {at}, unlike the first: the first is kept"),
+                        ),
                     }
                 }
             }
@@ -576,12 +584,21 @@ impl Exchange for ZenohExchange<'_> {
 }
 
 /// Keeps the first message under `key`; says whether this one is a second copy.
-fn keep_first<K: Ord>(map: &mut BTreeMap<K, Message>, key: K, message: Message) -> bool {
+/// Whether a message is the first of its agent, kind and round, or a copy
+/// of it, the same or not.
+enum Copy {
+    First,
+    Same,
+    Different,
+}
+
+fn keep_first<K: Ord>(map: &mut BTreeMap<K, Message>, key: K, message: Message) -> Copy {
     match map.entry(key) {
-        std::collections::btree_map::Entry::Occupied(_) => true,
+        std::collections::btree_map::Entry::Occupied(first) if *first.get() == message => Copy::Same,
+        std::collections::btree_map::Entry::Occupied(_) => Copy::Different,
         std::collections::btree_map::Entry::Vacant(slot) => {
             slot.insert(message);
-            false
+            Copy::First
         }
     }
 }

@@ -418,12 +418,17 @@ fn run_with_forger(name: &str, forger: Forger) -> bool {
         .collect();
     let apart = dsmpc_zenoh::records::merge(&problem, &parts).unwrap();
     let alone = dsmpc::run_controller(&problem, dsmpc::Controller::Dsmpc, &Default::default());
+    let log = log_of(&run.dirs[0]) + &log_of(&run.dirs[1]);
     if forger == Forger::Impostor {
-        let log = log_of(&run.dirs[0]) + &log_of(&run.dirs[1]);
         assert!(
             log.contains("not a key of this run"),
             "the other spellings were not rejected:\n{log}"
         );
+    }
+    if forger == Forger::Open {
+        // The forged estimates and agent `2`'s own for one round differ:
+        // whichever came second is a security event, not a harmless copy.
+        assert!(log.contains("conflicting copies"), "no conflicting copy logged:\n{log}");
     }
     apart.states == alone.states
 }
