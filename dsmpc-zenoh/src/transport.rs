@@ -109,6 +109,10 @@ pub struct ZenohExchange<'p> {
     lost: BTreeSet<usize>,
     /// Agents that have finished the run.
     done: BTreeSet<usize>,
+    /// The round in which each finished agent's `done` token came.
+    finished_at: BTreeMap<usize, usize>,
+    /// Finished agents no longer awaited.
+    unawaited: BTreeSet<usize>,
     /// What was rejected, late, missing or lost (`exchange_log.rs`).
     log: ExchangeLog,
 }
@@ -202,6 +206,8 @@ impl<'p> ZenohExchange<'p> {
             early: BTreeMap::new(),
             lost: BTreeSet::new(),
             done: BTreeSet::new(),
+            finished_at: BTreeMap::new(),
+            unawaited: BTreeSet::new(),
             log: ExchangeLog::default(),
         };
         exchange.await_everyone()?;
@@ -315,11 +321,8 @@ impl<'p> ZenohExchange<'p> {
     /// lost when its `alive` token goes before that.
     fn token(&mut self, key: &str, up: bool, step: usize) {
         if let (Some(j), true) = (self.agent_of(key, "done"), up) {
-            if self.done.insert(j) && step != usize::MAX && !self.local.contains(&j) {
-                let agent = &self.problem.agents()[j].name;
-                self.log.event(format!(
-                    "step {step}: agent `{agent}` has finished; not awaited any more"
-                ));
+            if self.done.insert(j) {
+                self.finished_at.insert(j, step);
             }
         }
         if let (Some(j), false) = (self.agent_of(key, "alive"), up) {
@@ -429,8 +432,20 @@ impl<'p> ZenohExchange<'p> {
         }
         let until = Instant::now() + self.link.deadline;
         let name = if kind == PLAN { "plan" } else { "estimate" };
-        // A finished agent (its `done` token up) sends nothing more: not awaited.
-        let gone = |this: &Self, j: &usize| this.lost.contains(j) || this.done.contains(j);
+        // An agent whose `done` token came in an earlier round sends nothing
+        // more: not awaited (in the round the token came its last reports,
+        // sent before it, may still be on their way).
+        let finished: Vec<usize> = (awaited.iter().copied())
+            .filter(|j| self.finished_at.get(j).is_some_and(|&at| at < step) && !self.unawaited.contains(j))
+            .collect();
+        for j in finished {
+            self.unawaited.insert(j);
+            let agent = &self.problem.agents()[j].name;
+            self.log.event(format!(
+                "step {step}: agent `{agent}` has finished; not awaited any more"
+            ));
+        }
+        let gone = |this: &Self, j: &usize| this.lost.contains(j) || this.unawaited.contains(j);
         while awaited.iter().any(|j| !got.contains_key(j) && !gone(self, j)) {
             let event = match self.pending.pop_front() {
                 Some(e) => e,

@@ -568,8 +568,10 @@ fn a_flood_before_the_start_keeps_what_the_first_round_needs() {
 #[test]
 fn a_process_that_has_finished_is_not_awaited() {
     // Agent `1`'s process runs 30 steps, the other 60: from step 30 on it
-    // hears nothing from agent `1`, whose `done` token says why, and goes
-    // on at once instead of waiting out every round's deadline (5 s).
+    // hears nothing from agent `1`, whose `done` token says why. It waits
+    // out the deadline (5 s) of the round in which the token comes (the
+    // last reports sent before it may still be on their way), then goes on
+    // at once instead of waiting out every later round's.
     let started = Instant::now();
     let options: [&[&str]; 2] = [&["--steps", "30"], &["--steps", "60"]];
     let mut run = start_with("finished", &scenario(), &["1", "2,3"], 5_000, &[None, None], &options);
@@ -578,7 +580,7 @@ fn a_process_that_has_finished_is_not_awaited() {
     }
     let log = log_of(&run.dirs[1]);
     assert!(log.contains("agent `1` has finished; not awaited any more"), "{log}");
-    assert!(!log.contains("no plan report"), "{log}");
+    assert!(log.matches("no plan report").count() <= 1, "{log}");
     assert!(
         started.elapsed() < Duration::from_secs(30),
         "took {:?}",
