@@ -110,11 +110,12 @@ impl Grid {
     fn cells_of(&self, b: &Bounds) -> Option<impl Iterator<Item = [i64; 3]>> {
         let (mut lo, mut hi) = ([0i64; 3], [0i64; 3]);
         for k in 0..b.dim {
-            lo[k] = (b.lo[k] / self.cell).floor() as i64;
-            hi[k] = (b.hi[k] / self.cell).floor() as i64;
-            if hi[k] - lo[k] >= MAX_CELLS_PER_AXIS {
+            let (l, h) = ((b.lo[k] / self.cell).floor(), (b.hi[k] / self.cell).floor());
+            // Also an infinite or NaN side (a box grown by an unbounded reach).
+            if !(h - l < MAX_CELLS_PER_AXIS as f64) {
                 return None;
             }
+            (lo[k], hi[k]) = (l as i64, h as i64);
         }
         let cells = (lo[0]..=hi[0])
             .flat_map(move |x| (lo[1]..=hi[1]).map(move |y| (x, y)))
@@ -161,5 +162,8 @@ mod tests {
             .collect();
         assert_eq!(out, all);
         assert_eq!(out, vec![5, 6, 50]);
+        // A query without bounds looks at every box.
+        grid.near(&query.grown(f64::INFINITY), &mut out);
+        assert_eq!(out.len(), 51);
     }
 }

@@ -91,3 +91,14 @@ fn two_agents_at_full_speed_straight_at_each_other_never_come_closer_than_the_di
     assert!(closest_pair(&p, &run) >= 0.0, "{}", closest_pair(&p, &run));
     assert!(m.min_d.unwrap() >= 0.0);
 }
+
+#[test]
+fn a_lookout_without_bound_looks_at_everyone_instead_of_every_cell() {
+    // Input bounds of 1e308 make an agent's lookout (its reach) astronomic:
+    // its encounter search compares it with every agent, and the run goes on.
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/crossing.toml")).unwrap();
+    let huge = text.replacen("input_max = [0.5, 0.5]", "input_max = [1e308, 0.5]", 1);
+    let p = dsmpc::parse_scenario(&huge, "huge", &dsmpc::Catalog::built_in()).unwrap_or_else(|e| panic!("{e}"));
+    let run = run_dsmpc(&p.with_steps(2), &RunSettings::default());
+    assert_eq!(run.steps(), 2);
+}

@@ -1,9 +1,16 @@
 //! Mutated scenario files never panic the loader, every rejection names
-//! the file and a line, and a problem that loads does not panic a run.
+//! the file and a line, and a problem that loads does not panic a run: the
+//! paper's scenario, and mixed teams with avoidance of every pair.
 
 use proptest::prelude::*;
 
-const BASE: &str = include_str!("../../scenarios/paper-3v.toml");
+/// The files mutated: one model with edges; two and three models, with and
+/// without edges between agents, avoiding each other as they meet.
+const BASES: [&str; 3] = [
+    include_str!("../../scenarios/paper-3v.toml"),
+    include_str!("../../scenarios/crossing.toml"),
+    include_str!("../../scenarios/mixed-team.toml"),
+];
 
 /// Replacement tokens for a value: odd numbers, wrong types, broken syntax.
 const TOKENS: [&str; 14] = [
@@ -80,8 +87,8 @@ fn apply(text: &str, m: &Mutation) -> String {
 proptest! {
     #![proptest_config(ProptestConfig { cases: 400, ..ProptestConfig::default() })]
     #[test]
-    fn mutated_scenarios_never_panic(mutations in proptest::collection::vec(mutation(), 1..4)) {
-        let text = mutations.iter().fold(BASE.to_string(), |t, m| apply(&t, m));
+    fn mutated_scenarios_never_panic(base in 0..BASES.len(), mutations in proptest::collection::vec(mutation(), 1..4)) {
+        let text = mutations.iter().fold(BASES[base].to_string(), |t, m| apply(&t, m));
         let result = std::panic::catch_unwind(|| dsmpc::parse_scenario(&text, "fuzz.toml", &dsmpc::Catalog::built_in()));
         prop_assert!(result.is_ok(), "the loader panicked on:\n{text}");
         if let Ok(Err(e)) = &result {
