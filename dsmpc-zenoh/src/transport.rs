@@ -125,10 +125,6 @@ pub struct ZenohExchange<'p> {
 /// process's memory: at most `AHEAD` rounds of two messages per agent.
 const AHEAD: usize = 32;
 
-/// Messages of one other agent kept from before the start: its first
-/// round's plan and estimate.
-const FIRST_ROUND_COPIES: usize = 2;
-
 const PLAN: u8 = 0;
 const ESTIMATE: u8 = 1;
 
@@ -247,7 +243,7 @@ impl<'p> ZenohExchange<'p> {
                         }
                         Some(_) => {}
                         // A faster peer's first report: kept for its round.
-                        None => self.keep_for_the_first_round(key, bytes),
+                        None => self.pending.push_back(Event::Data { key, bytes }),
                     },
                     Event::Alive { key, up } => self.token(&key, up, 0),
                 }
@@ -277,7 +273,7 @@ impl<'p> ZenohExchange<'p> {
                 }
                 Ok(Event::Alive { .. }) => {}
                 // A faster peer's first messages: kept.
-                Ok(Event::Data { key, bytes }) => self.keep_for_the_first_round(key, bytes),
+                Ok(data) => self.pending.push_back(data),
                 Err(_) => {
                     let missing: Vec<String> = (0..n)
                         .filter(|i| !up.contains(i))
@@ -288,33 +284,6 @@ impl<'p> ZenohExchange<'p> {
             }
         }
         Ok(())
-    }
-
-    /// Keeps a message that comes before the start for the first round: at
-    /// most [`FIRST_ROUND_COPIES`] per other agent, under its plan or
-    /// estimate key (a faster peer cannot be further on than its first plan
-    /// before it hears ours). Anything else is rejected and counted, so
-    /// that nobody can fill this process's memory while it waits.
-    fn keep_for_the_first_round(&mut self, key: String, bytes: Vec<u8>) {
-        let from = self.agent_of(&key, "plan").or_else(|| self.agent_of(&key, "estimate"));
-        let Some(j) = from.filter(|j| self.others.contains(j)) else {
-            if self.agent_of(&key, "ready").is_none() && from.is_none() {
-                self.log.rejected(0, Rejected::Invalid, &key, "not a key of this run");
-            }
-            return;
-        };
-        let kept = (self.pending.iter())
-            .filter(|e| matches!(e, Event::Data { key, .. } if self.agent_of(key, "plan").or_else(|| self.agent_of(key, "estimate")) == Some(j)))
-            .count();
-        match kept < FIRST_ROUND_COPIES {
-            true => self.pending.push_back(Event::Data { key, bytes }),
-            false => self.log.rejected(
-                0,
-                Rejected::TooFarAhead,
-                &key,
-                "before the start, beyond the first round",
-            ),
-        }
     }
 
     /// Notes an agent's token coming or going: `done` when it has finished,

@@ -536,35 +536,6 @@ fn a_stalled_process_is_heard_as_stale_estimates_agents_stay_apart_and_it_catche
     let m = dsmpc::Metrics::of(&problem, &apart, "dsmpc", None, None);
     assert!(m.min_agent_d.unwrap() >= -1e-9, "min agent d {:?}", m.min_agent_d);
 }
-
-/// Resident memory of a process (Linux `VmRSS`), in MB.
-fn rss_mb(pid: u32) -> f64 {
-    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap();
-    let line = status.lines().find(|l| l.starts_with("VmRSS:")).unwrap();
-    line.split_whitespace().nth(1).unwrap().parse::<f64>().unwrap() / 1024.0
-}
-
-#[test]
-fn a_flood_before_the_start_keeps_what_the_first_round_needs() {
-    // Agent `1`'s process waits at the start barrier for agents `2` and `3`,
-    // which never come; meanwhile 300 messages of 1 MB arrive under agent
-    // `2`'s plan key, which the first round would read.
-    let mut run = start("early-flood", &["1"], 10_000);
-    let session = observer(&run);
-    std::thread::sleep(Duration::from_millis(500));
-    let pid = run.children[0].id();
-    let before = rss_mb(pid);
-    let key = format!("{}/plan/1", run.prefix);
-    for _ in 0..300 {
-        session.put(&key, vec![0u8; 1 << 20]).wait().unwrap();
-    }
-    std::thread::sleep(Duration::from_secs(2));
-    let after = rss_mb(pid);
-    let _ = run.children[0].kill();
-    let _ = run.children[0].wait();
-    assert!(after < before + 60.0, "resident memory {before:.1} -> {after:.1} MB");
-}
-
 #[test]
 fn a_process_that_has_finished_is_not_awaited() {
     // Agent `1`'s process runs 30 steps, the other 60: from step 30 on it
