@@ -311,7 +311,13 @@ pub fn swarm(spec: &SwarmSpec) -> Scenario {
 pub const RANDOM_MODELS: [&str; 3] = ["paper_vehicle", "double_integrator", "single_integrator"];
 
 /// Every built-in planar model, for [`RandomOptions::model`].
-pub const PLANAR_MODELS: [&str; 4] = ["paper_vehicle", "double_integrator", "unicycle", "single_integrator"];
+pub const PLANAR_MODELS: [&str; 5] = [
+    "paper_vehicle",
+    "double_integrator",
+    "unicycle",
+    "bicycle",
+    "single_integrator",
+];
 
 /// Options of [`random_with`].
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -345,7 +351,7 @@ fn planar(model: &str) -> Planar {
     let (bound, k, input) = match model {
         "single_integrator" => (vec![12.0, 12.0], vec![vec![1.0, 0.0], vec![0.0, 1.0]], 0.5),
         // Heading towards the leader's, speed towards the formation's.
-        "unicycle" => (
+        "unicycle" | "bicycle" => (
             vec![12.0, 12.0, inf, 2.0],
             vec![vec![0.0, 0.0, 1.0, 0.0], vec![0.5, 0.5, 0.0, 1.0]],
             1.0,
@@ -356,10 +362,7 @@ fn planar(model: &str) -> Planar {
             0.5,
         ),
     };
-    let params = match model {
-        "paper_vehicle" => BTreeMap::from([("a".to_string(), -3.0)]),
-        _ => BTreeMap::new(),
-    };
+    let params = model_params(model);
     Planar {
         bound,
         k,
@@ -368,12 +371,22 @@ fn planar(model: &str) -> Planar {
     }
 }
 
+/// The generated scenarios' model parameters besides delta: the paper's
+/// drag, a small car's wheelbase.
+pub(crate) fn model_params(model: &str) -> BTreeMap<String, f64> {
+    match model {
+        "paper_vehicle" => BTreeMap::from([("a".to_string(), -3.0)]),
+        "bicycle" => BTreeMap::from([("wheelbase".to_string(), 0.3)]),
+        _ => BTreeMap::new(),
+    }
+}
+
 /// A model's state at position (x, y) moving with `speed` along `heading` (4 decimals).
 fn planar_state(model: &str, (x, y): (f64, f64), speed: f64, heading: f64) -> Vec<f64> {
     let r = |v: f64| rounded(v, 4);
     match model {
         "single_integrator" => vec![r(x), r(y)],
-        "unicycle" => vec![r(x), r(y), r(heading), r(speed)],
+        "unicycle" | "bicycle" => vec![r(x), r(y), r(heading), r(speed)],
         _ => vec![r(x), r(y), r(speed * heading.cos()), r(speed * heading.sin())],
     }
 }

@@ -15,6 +15,7 @@ mod replay;
 mod report;
 mod scenario;
 pub mod table;
+pub mod tasks;
 pub mod zoo;
 
 pub use catalog::Catalog;

@@ -21,17 +21,18 @@ use std::io;
 use std::path::Path;
 
 /// The built-in models, each with the zoo's settings for it.
-pub const ZOO_MODELS: [&str; 5] = [
+pub const ZOO_MODELS: [&str; 6] = [
     "paper_vehicle",
     "double_integrator",
     "unicycle",
+    "bicycle",
     "point_mass_3d",
     "single_integrator",
 ];
 
 /// A model's settings: bounds, gain, weights, and its state from a planar
 /// position, a speed and a heading.
-struct Kit {
+pub(crate) struct Kit {
     model: &'static str,
     state_bound: Vec<f64>,
     input_wide: Vec<f64>,
@@ -46,7 +47,7 @@ struct Kit {
     spatial: bool,
 }
 
-fn kit(model: &'static str) -> Kit {
+pub(crate) fn kit(model: &'static str) -> Kit {
     let inf = f64::INFINITY;
     let planar_k = vec![vec![1.0, 0.0, 1.5, 0.0], vec![0.0, 1.0, 0.0, 1.5]];
     let (state_bound, input_wide, input_tight, k, q, r) = match model {
@@ -62,6 +63,15 @@ fn kit(model: &'static str) -> Kit {
             vec![inf, inf, inf, 2.0],
             vec![2.0, 2.0],
             vec![1.0, 0.5],
+            vec![vec![0.0, 0.0, 1.0, 0.0], vec![0.5, 0.5, 0.0, 1.0]],
+            vec![1.0, 1.0, 0.05, 0.2],
+            vec![0.5, 0.5],
+        ),
+        // Steering within 0.5 rad (29 degrees) either way.
+        "bicycle" => (
+            vec![inf, inf, inf, 2.0],
+            vec![0.5, 2.0],
+            vec![0.5, 0.5],
             vec![vec![0.0, 0.0, 1.0, 0.0], vec![0.5, 0.5, 0.0, 1.0]],
             vec![1.0, 1.0, 0.05, 0.2],
             vec![0.5, 0.5],
@@ -98,10 +108,7 @@ fn kit(model: &'static str) -> Kit {
         "unicycle" => vec![0.1, 0.5],
         _ => r.clone(),
     };
-    let params = match model {
-        "paper_vehicle" => BTreeMap::from([("a".to_string(), -3.0)]),
-        _ => BTreeMap::new(),
-    };
+    let params = crate::generate::model_params(model);
     Kit {
         model,
         state_bound,
@@ -118,16 +125,16 @@ fn kit(model: &'static str) -> Kit {
 
 impl Kit {
     /// The state at (x, y) (z = 0) moving with `speed` along the x axis.
-    fn state(&self, (x, y): (f64, f64), speed: f64) -> Vec<f64> {
+    pub(crate) fn state(&self, (x, y): (f64, f64), speed: f64) -> Vec<f64> {
         match self.model {
             "single_integrator" => vec![x, y],
-            "unicycle" => vec![x, y, 0.0, speed],
+            "unicycle" | "bicycle" => vec![x, y, 0.0, speed],
             "point_mass_3d" => vec![x, y, 0.0, speed, 0.0, 0.0, 0.0, 0.0, 0.0],
             _ => vec![x, y, speed, 0.0],
         }
     }
 
-    fn defaults(&self, tight: bool) -> AgentSpec {
+    pub(crate) fn defaults(&self, tight: bool) -> AgentSpec {
         let (input, r) = match tight {
             true => (&self.input_tight, &self.r),
             false => (&self.input_wide, &self.r_wide),
@@ -148,7 +155,7 @@ impl Kit {
     }
 
     /// A disk (a ball in 3-D, centred in the plane z = 0).
-    fn disk(&self, name: &str, cx: f64, cy: f64, r: f64) -> ObstacleSpec {
+    pub(crate) fn disk(&self, name: &str, cx: f64, cy: f64, r: f64) -> ObstacleSpec {
         let mut params = BTreeMap::from([("cx".to_string(), cx), ("cy".to_string(), cy), ("r".to_string(), r)]);
         if self.spatial {
             params.insert("cz".into(), 0.0);
@@ -161,7 +168,7 @@ impl Kit {
     }
 }
 
-fn scenario(name: String, tp: usize, steps: usize, defaults: AgentSpec) -> Scenario {
+pub(crate) fn scenario(name: String, tp: usize, steps: usize, defaults: AgentSpec) -> Scenario {
     Scenario {
         name: Some(spanned(name)),
         delta: spanned(0.1),

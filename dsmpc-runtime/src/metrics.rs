@@ -7,7 +7,7 @@ use crate::proximity::{Bounds, Grid};
 use crate::simulation::{node_state, Outcome, Run};
 use crate::solver::status::SolveStatus;
 
-/// Formation and target errors below this count as converged.
+/// Place errors ([`place_error`]) below this count as converged.
 pub const CONVERGENCE_TOLERANCE: f64 = 0.05;
 
 /// A deadlock lasts at least this many steps: the agent stays at rest ...
@@ -141,7 +141,7 @@ pub struct Metrics {
     pub max_r: Option<f64>,
     /// sum over steps and agents of sum_j ||y_ij||_Q^2 + ||u_i||_R^2 (leader edges included).
     pub cost: Option<f64>,
-    /// First step from which every formation and target error stays below 0.05.
+    /// First step from which every place error ([`place_error`]) stays below 0.05.
     pub converged_step: Option<usize>,
     /// Steps applied.
     pub steps: usize,
@@ -195,6 +195,31 @@ pub fn formation_error(problem: &Problem, run: &Run, t: usize) -> f64 {
     edge_errors(problem, run, t)
         .iter()
         .map(|(_, y)| y.iter().map(|v| v * v).sum::<f64>().sqrt())
+        .fold(0.0, f64::max)
+}
+
+/// The largest error of an agent's place over all edges at step t, the
+/// measure of convergence for every model: the position part of y_ij with
+/// its rate of change, ||[p_ij, (p_ij(t+1) - p_ij(t)) / delta]|| (the rate
+/// backward at the last step). An agent is in its place and moving with it,
+/// whatever its heading or other states: for a model whose state is
+/// position and velocity (forward Euler) this is ||y_ij|| itself.
+pub fn place_error(problem: &Problem, run: &Run, t: usize) -> f64 {
+    let last = run.states.len() - 1;
+    let (a, b) = if t < last { (t, t + 1) } else { (t.saturating_sub(1), t) };
+    let position_errors = |t: usize| -> Vec<Vec<f64>> {
+        edge_errors(problem, run, t)
+            .into_iter()
+            .map(|(i, y)| problem.agents[i].position_indices().iter().map(|&k| y[k]).collect())
+            .collect()
+    };
+    let (now, from, to) = (position_errors(t), position_errors(a), position_errors(b));
+    let rate = |e: usize, k: usize| if a == b { 0.0 } else { (to[e][k] - from[e][k]) / problem.delta };
+    (now.iter().enumerate())
+        .map(|(e, p)| {
+            let squares = p.iter().enumerate().map(|(k, v)| v * v + rate(e, k).powi(2));
+            squares.sum::<f64>().sqrt()
+        })
         .fold(0.0, f64::max)
 }
 
@@ -316,7 +341,7 @@ impl Metrics {
         let cost = closed_loop_cost(problem, run);
         let converged_step = (0..run.states.len())
             .rev()
-            .take_while(|&t| formation_error(problem, run, t) < CONVERGENCE_TOLERANCE)
+            .take_while(|&t| place_error(problem, run, t) < CONVERGENCE_TOLERANCE)
             .last();
         let (status, infeasible_step, infeasible_agent, infeasible_cause) = match &run.outcome {
             Outcome::Completed => (RunStatus::Solved, None, None, None),

@@ -63,6 +63,7 @@ macro_rules! planar_barriers {
 planar_barriers!(paper_vehicle);
 planar_barriers!(double_integrator);
 planar_barriers!(unicycle);
+planar_barriers!(bicycle);
 planar_barriers!(single_integrator);
 
 /// Barriers for [`crate::point_mass_3d`].

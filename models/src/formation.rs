@@ -30,6 +30,16 @@ pub mod unicycle {
     }
 }
 
+/// v(y) = ||y||^2 in position and speed for [`crate::bicycle`]; the heading
+/// is not part of the formation error.
+#[dsmpc::lyapunov(model = crate::bicycle)]
+pub mod bicycle {
+    use crate::bicycle::State;
+    pub fn v(y: &State) -> f64 {
+        y.px * y.px + y.py * y.py + y.v * y.v
+    }
+}
+
 /// v(y) = ||y||^2 for [`crate::point_mass_3d`].
 #[dsmpc::lyapunov(model = crate::point_mass_3d)]
 pub mod point_mass_3d {

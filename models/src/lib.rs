@@ -6,6 +6,7 @@
 //! - [`paper_vehicle`]: the paper's vehicle (`docs/method.md#paper-vehicle`); position barriers have relative degree 2.
 //! - [`double_integrator`]: planar double integrator (forward Euler); relative degree 2.
 //! - [`unicycle`]: kinematic unicycle with speed state; relative degree 2.
+//! - [`bicycle`]: kinematic bicycle (car-like: steering angle and acceleration, wheelbase); relative degree 2.
 //! - [`point_mass_3d`]: 3-D point mass with jerk input; relative degree 3.
 //! - [`single_integrator`]: planar single integrator; relative degree 1.
 //!
@@ -23,4 +24,4 @@ mod registry;
 mod vehicles;
 
 pub use registry::{Vehicle, BUILT_IN};
-pub use vehicles::{double_integrator, paper_vehicle, point_mass_3d, single_integrator, unicycle};
+pub use vehicles::{bicycle, double_integrator, paper_vehicle, point_mass_3d, single_integrator, unicycle};

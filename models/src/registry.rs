@@ -33,6 +33,7 @@ built_in!(
     paper_vehicle,
     double_integrator,
     unicycle,
+    bicycle,
     point_mass_3d,
     single_integrator
 );

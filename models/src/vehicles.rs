@@ -116,6 +116,48 @@ pub mod unicycle {
     }
 }
 
+/// Kinematic bicycle (a car-like robot), its reference point at the rear
+/// axle: position, heading and forward speed; the inputs are the front
+/// wheels' steering angle (its bounds are the steering limits) and the
+/// forward acceleration.
+#[dsmpc::model(position = [px, py])]
+pub mod bicycle {
+    /// Position of the rear axle, heading and forward speed.
+    pub struct State {
+        pub px: f64,
+        pub py: f64,
+        pub theta: f64,
+        pub v: f64,
+    }
+    /// Steering angle (rad) and forward acceleration.
+    pub struct Input {
+        pub steer: f64,
+        pub accel: f64,
+    }
+    /// Sampling time and wheelbase (m).
+    pub struct Params {
+        pub delta: f64,
+        pub wheelbase: f64,
+    }
+    /// Forward Euler of the kinematic bicycle: the heading turns at
+    /// v tan(steer) / wheelbase.
+    pub fn step(x: &State, u: &Input, p: &Params) -> State {
+        State {
+            px: x.px + p.delta * x.v * x.theta.cos(),
+            py: x.py + p.delta * x.v * x.theta.sin(),
+            theta: x.theta + p.delta * x.v * u.steer.tan() / p.wheelbase,
+            v: x.v + p.delta * u.accel,
+        }
+    }
+    /// Steers straight and brakes the speed to zero.
+    pub fn backup(x: &State, p: &Params, lo: &Input, hi: &Input) -> Input {
+        Input {
+            steer: (0.0_f64).max(lo.steer).min(hi.steer),
+            accel: (-x.v / p.delta).max(lo.accel).min(hi.accel),
+        }
+    }
+}
+
 /// 3-D point mass driven by jerk: position, velocity and acceleration states.
 #[dsmpc::model(position = [px, py, pz])]
 pub mod point_mass_3d {

@@ -44,6 +44,7 @@ fn relative_degrees_of_every_model_and_barrier() {
         ("paper_vehicle", 2),
         ("double_integrator", 2),
         ("unicycle", 2),
+        ("bicycle", 2),
         ("point_mass_3d", 3),
         ("single_integrator", 1),
     ];
@@ -67,6 +68,7 @@ fn structure_classes() {
     assert_eq!(double_integrator::Model::DYNAMICS_STRUCTURE, Structure::Affine);
     assert_eq!(point_mass_3d::Model::DYNAMICS_STRUCTURE, Structure::Affine);
     assert_eq!(unicycle::Model::DYNAMICS_STRUCTURE, Structure::General);
+    assert_eq!(bicycle::Model::DYNAMICS_STRUCTURE, Structure::General);
     assert_eq!(
         barriers::paper_vehicle::circle::Barrier::H_STRUCTURE,
         Structure::ConvexQuadratic
