@@ -9,8 +9,8 @@
 //! column, the robot beside it).
 
 use crate::generate::{agent, edge, Rng};
-use crate::scenario::schema::{spanned, AvoidanceSpec, LeaderSpec, Scenario};
-use crate::zoo::{kit, scenario, ZOO_MODELS};
+use crate::scenario::schema::{spanned, LeaderSpec, Scenario};
+use crate::zoo::{avoidance, kit, scenario, ZOO_MODELS};
 
 /// The speed limit (m/s) and acceleration limit (m/s^2) of every model.
 const SPEED: f64 = 1.5;
@@ -111,13 +111,7 @@ pub fn formation_task(seed: u64, model: &str, tp: Option<usize>) -> Result<Scena
     s.obstacles = (placed.iter().enumerate())
         .map(|(k, &(x, y, r))| spanned(kit.disk(&format!("o{k}"), round(x), round(y), round(r))))
         .collect();
-    s.avoidance = Some(spanned(AvoidanceSpec {
-        distance: spanned(0.3),
-        phi: spanned(0.5),
-        barrier: None,
-        margin: None,
-        encounters: None,
-    }));
+    s.avoidance = Some(spanned(avoidance()));
     Ok(s)
 }
 

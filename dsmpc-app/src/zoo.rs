@@ -217,14 +217,19 @@ fn formation(kit: &Kit) -> Scenario {
         .iter()
         .map(|&(n, x, y, r)| spanned(kit.disk(n, x, y, r)))
         .collect();
-    s.avoidance = Some(spanned(AvoidanceSpec {
+    s.avoidance = Some(spanned(avoidance()));
+    s
+}
+
+/// The zoo's inter-agent avoidance: 0.3 m, gain 0.5, the defaults otherwise.
+pub(crate) fn avoidance() -> AvoidanceSpec {
+    AvoidanceSpec {
         distance: spanned(0.3),
         phi: spanned(0.5),
         barrier: None,
         margin: None,
         encounters: None,
-    }));
-    s
+    }
 }
 
 /// One agent at rest, tight inputs, its target right behind a disk.
