@@ -2,7 +2,7 @@
 //! of `dsmpc-zenoh` (feature `cli`): how programs are solved, what a failing
 //! one does, and the scenario's overrides.
 
-use crate::{InitialEstimate, IterationSettings, OnInfeasible, Problem, RunSettings};
+use crate::{InitialEstimate, IterationSettings, OnInfeasible, Problem, RunSettings, TerminalCost};
 use clap::ValueEnum;
 use std::path::{Path, PathBuf};
 
@@ -75,6 +75,11 @@ pub struct SolverArgs {
     /// bounds (`docs/method.md#backup`).
     #[arg(long, default_value_t = IterationSettings::default().backup_steps)]
     pub backup_steps: usize,
+    /// The weight of the formation errors at the end of each plan: the
+    /// LQR's cost-to-go at the agent's place (default), or Q as at every
+    /// stage (the paper's).
+    #[arg(long, value_enum, default_value_t = TerminalCostArg::Lqr)]
+    pub terminal_cost: TerminalCostArg,
     /// No deadlock resolution (by default a DSMPC agent that stalls away
     /// from its target takes a temporary detour of its leader reference).
     #[arg(long)]
@@ -83,6 +88,15 @@ pub struct SolverArgs {
     /// (default) or x(0) held at every stage (the paper's literal choice).
     #[arg(long, value_enum, default_value_t = InitialEstimateArg::Rollout)]
     pub initial_estimate: InitialEstimateArg,
+}
+
+/// The weight of the formation errors at the end of each plan.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum TerminalCostArg {
+    /// The cost-to-go of the LQR at the agent's place.
+    Lqr,
+    /// Q, as at every stage (the paper's).
+    Formation,
 }
 
 /// The estimates before the first step.
@@ -124,6 +138,10 @@ impl SolverArgs {
         if self.no_screening {
             settings.iteration.conic.screening = false;
         }
+        settings.iteration.terminal_cost = match self.terminal_cost {
+            TerminalCostArg::Lqr => TerminalCost::Lqr,
+            TerminalCostArg::Formation => TerminalCost::Formation,
+        };
         settings.initial_estimate = match self.initial_estimate {
             InitialEstimateArg::Rollout => InitialEstimate::Rollout,
             InitialEstimateArg::Hold => InitialEstimate::Hold,
@@ -207,6 +225,11 @@ impl RunOptions {
             InitialEstimateArg::Rollout => "rollout",
             InitialEstimateArg::Hold => "hold",
         };
+        let terminal = match s.terminal_cost {
+            TerminalCostArg::Lqr => "lqr",
+            TerminalCostArg::Formation => "formation",
+        };
+        args.extend(["--terminal-cost".into(), terminal.into()]);
         args.extend(["--lookahead".into(), s.lookahead.to_string()]);
         args.extend(["--backup-steps".into(), s.backup_steps.to_string()]);
         args.extend(["--on-infeasible".into(), policy.into()]);
@@ -273,6 +296,8 @@ mod tests {
             "--no-deadlock-resolution",
             "--initial-estimate",
             "hold",
+            "--terminal-cost",
+            "formation",
         ];
         let launcher = Command::parse_from(given).run;
         let args = std::iter::once("dsmpc".to_string()).chain(launcher.to_args());
@@ -280,5 +305,6 @@ mod tests {
         assert_eq!(format!("{agent:?}"), format!("{launcher:?}"));
         assert_eq!(agent.solver.lookahead, 20);
         assert_eq!(agent.solver.backup_steps, 50);
+        assert_eq!(agent.solver.terminal_cost, super::TerminalCostArg::Formation);
     }
 }

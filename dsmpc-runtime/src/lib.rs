@@ -49,7 +49,7 @@ pub use simulation::{node_state, Fallback, Outcome, Run, Timing};
 pub use solver::convex_iteration::ConvexIteration;
 pub use solver::program::{Block, BlockInput, CostEdge, Other, ProgramSpec, SafetyForm, StepInput, TerminalGroup};
 pub use solver::settings::{
-    ConicSettings, InitialEstimate, IterationSettings, OnInfeasible, RunSettings, SettingsError,
+    ConicSettings, InitialEstimate, IterationSettings, OnInfeasible, RunSettings, SettingsError, TerminalCost,
 };
 #[cfg(feature = "fault-injection")]
 pub use solver::settings::{Fault, FaultKind};

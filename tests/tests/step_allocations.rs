@@ -24,7 +24,7 @@ static SERIAL: Mutex<()> = Mutex::new(());
 fn allocations_per_conic_solve(p: &dsmpc::Problem, i: usize, settings: IterationSettings) -> (usize, usize) {
     let (nx, nu) = (p.agents()[i].nx(), p.agents()[i].nu());
     let mut input = dsmpc::isolated_input(p, i);
-    let mut solver = ConvexIteration::new(agent_program(p, i, SafetyForm::Dhcbf), settings);
+    let mut solver = ConvexIteration::new(agent_program(p, i, SafetyForm::Dhcbf, settings.terminal_cost), settings);
     let mut out = Solution::default();
     let (mut allocations, mut solves) = (0, 0);
     let mut setups = 0;

@@ -29,7 +29,8 @@ use crate::solver::program::{Block, BlockInput, CostEdge, Other, ProgramSpec, Sa
 use crate::solver::reach::{self, Reach};
 #[cfg(feature = "fault-injection")]
 use crate::solver::settings::FaultKind;
-use crate::solver::settings::{InitialEstimate, OnInfeasible, RunSettings};
+use crate::solver::lqr;
+use crate::solver::settings::{InitialEstimate, OnInfeasible, RunSettings, TerminalCost};
 use crate::solver::solution::Solution;
 #[cfg(feature = "fault-injection")]
 use crate::solver::status::{Failure, Group, SolveStatus};
@@ -41,18 +42,24 @@ use std::time::Instant;
 const RHO_WEIGHT: f64 = 1.0;
 
 /// Agent i's program: its neighbours are targets 0.. in edge order.
-pub fn agent_program(problem: &Problem, i: usize, safety: SafetyForm) -> ProgramSpec {
+pub fn agent_program(problem: &Problem, i: usize, safety: SafetyForm, terminal: TerminalCost) -> ProgramSpec {
     let edges: Vec<(Other, Vec<f64>)> = problem
         .in_edges(i)
         .enumerate()
         .map(|(t, e)| (Other::Target(t), e.offset.clone()))
         .collect();
+    let agent = &problem.agents[i];
+    let terminal_weight = match terminal {
+        TerminalCost::Formation => None,
+        TerminalCost::Lqr => lqr::terminal_weight(agent, &first_place(problem, i), edges.len()),
+    };
     ProgramSpec {
         tp: problem.tuning.tp,
         blocks: vec![Block {
-            agent: problem.agents[i].clone(),
+            agent: agent.clone(),
             safety,
             compatibility: true,
+            terminal_weight,
         }],
         cost_edges: edges
             .iter()
@@ -67,6 +74,28 @@ pub fn agent_program(problem: &Problem, i: usize, safety: SafetyForm) -> Program
             edges,
             slack: Some(RHO_WEIGHT),
         }],
+    }
+}
+
+/// Agent i's place at the start: the mean over its in-edges of the
+/// neighbour's state at step 0 plus the edge's offset (its x(0) without edges).
+fn first_place(problem: &Problem, i: usize) -> Vec<f64> {
+    let nx = problem.agents[i].nx();
+    let mut place = vec![0.0; nx];
+    let mut count = 0.0;
+    for e in problem.in_edges(i) {
+        let from = match e.from {
+            Node::Agent(j) => problem.agents[j].x0.clone(),
+            Node::Leader(l) => problem.leaders[l].reference.at(0.0),
+        };
+        for (p, (x, d)) in place.iter_mut().zip(from.iter().zip(&e.offset)) {
+            *p += x + d;
+        }
+        count += 1.0;
+    }
+    match count > 0.0 {
+        true => place.iter().map(|p| p / count).collect(),
+        false => problem.agents[i].x0.clone(),
     }
 }
 
@@ -293,7 +322,10 @@ impl<'p> Distributed<'p> {
         exchange: Box<dyn Exchange + Send + 'p>,
     ) -> Self {
         let solvers = (local.iter())
-            .map(|&i| ConvexIteration::new(agent_program(problem, i, safety), settings.iteration.clone()))
+            .map(|&i| ConvexIteration::new(
+                    agent_program(problem, i, safety, settings.iteration.terminal_cost),
+                    settings.iteration.clone(),
+                ))
             .collect();
         let initial = Estimates::initial(problem, settings.initial_estimate);
         let (steps, tp) = (settings.iteration.backup_steps, problem.tuning.tp);

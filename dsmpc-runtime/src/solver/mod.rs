@@ -11,6 +11,7 @@ pub mod convex_iteration;
 pub mod diagnosis;
 pub mod evaluation;
 pub mod fallback;
+pub mod lqr;
 pub mod program;
 pub mod reach;
 pub mod settings;

@@ -59,7 +59,7 @@ impl RunSettings {
     /// The paper's method, as its Table 1 runs it: every choice that
     /// changes what is solved pinned to the paper's (a failing program stops
     /// the run, x(0) held as the first estimates, no deadlock detours, no
-    /// decay relaxation, no look-ahead, no backup); how precisely it is solved left to
+    /// decay relaxation, no look-ahead, no backup, Q as terminal weight); how precisely it is solved left to
     /// the defaults. `dsmpc table` runs this, so the defaults of `dsmpc run`
     /// may go beyond the paper while the table keeps reproducing it.
     pub fn paper() -> Self {
@@ -69,6 +69,7 @@ impl RunSettings {
                 decay_relaxation: false,
                 lookahead: 0,
                 backup_steps: 0,
+                terminal_cost: TerminalCost::Formation,
                 ..IterationSettings::default()
             },
             #[cfg(feature = "fault-injection")]
@@ -175,8 +176,24 @@ pub struct IterationSettings {
     /// (`program/backup.rs`, `docs/method.md#backup`); a brake that needs
     /// more steps to come to rest counts as violated.
     pub backup_steps: usize,
+    /// The weight of the formation errors at the end of the horizon
+    /// (default [`TerminalCost::Lqr`]; the paper's: [`TerminalCost::Formation`]).
+    pub terminal_cost: TerminalCost,
     /// The conic solver's settings.
     pub conic: ConicSettings,
+}
+
+/// The weight of an agent's formation errors at the last stage of its plan.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum TerminalCost {
+    /// Q, as at every other stage (the paper's).
+    Formation,
+    /// The cost-to-go of the LQR of the formation error linearised at rest
+    /// at the agent's place (`solver/lqr.rs`, `docs/method.md#lqr-terminal-cost`):
+    /// the cost beyond the horizon, so that a short horizon brakes in time
+    /// and does not creep.
+    #[default]
+    Lqr,
 }
 
 impl Default for IterationSettings {
@@ -192,6 +209,7 @@ impl Default for IterationSettings {
             curvature: true,
             lookahead: 0,
             backup_steps: 200,
+            terminal_cost: TerminalCost::Lqr,
             conic: ConicSettings::default(),
         }
     }

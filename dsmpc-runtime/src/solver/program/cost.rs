@@ -1,5 +1,5 @@
 //! The objective: ||u - u_ref||_R^2 over the inputs, ||x_b - x_o - d||_Q^2
-//! over the coupling terms, weight rho^2 over the terminal slacks, and the
+//! over the coupling terms (the block's terminal weight in place of Q at Tp), weight rho^2 over the terminal slacks, and the
 //! avoidance and look-ahead slacks' linear costs. P's pattern is fixed; q changes with the references.
 
 use super::layout::Columns;
@@ -33,9 +33,9 @@ pub fn hessian(spec: &ProgramSpec, cols: &Columns, curvature: bool) -> CscMatrix
         }
     }
     for e in &spec.cost_edges {
-        let q = &spec.blocks[e.block].agent.q;
-        let nx = q.nrows();
+        let nx = spec.blocks[e.block].agent.nx();
         for k in 1..=tp {
+            let q = spec.blocks[e.block].weight_at(k, tp);
             for i in 0..nx {
                 for j in 0..nx {
                     let (xb, xbj) = (cols.x(e.block, k, i), cols.x(e.block, k, j));
@@ -104,9 +104,9 @@ pub fn linear(spec: &ProgramSpec, cols: &Columns, input: &StepInput, soft: bool,
         }
     }
     for e in &spec.cost_edges {
-        let qm = &spec.blocks[e.block].agent.q;
-        let (xb, nx) = (cols.x(e.block, 1, 0), qm.nrows());
+        let (xb, nx) = (cols.x(e.block, 1, 0), spec.blocks[e.block].agent.nx());
         for k in 1..=tp {
+            let qm = spec.blocks[e.block].weight_at(k, tp);
             // c = offset (+ target for a given trajectory): the term is ||x_b - x_o - c||_Q^2.
             let c = |j: usize| match e.other {
                 Other::Target(t) => e.offset[j] + input.targets[t][k * nx + j] + input.shift(j),
@@ -145,8 +145,7 @@ pub fn add_inputs(spec: &ProgramSpec, bi: usize, u: &[f64], input: &StepInput, t
 /// Adds the coupling costs of trajectories x of every block to `total`.
 pub fn add_coupling(spec: &ProgramSpec, x: &[Vec<f64>], input: &StepInput, total: &mut f64) {
     for e in &spec.cost_edges {
-        let a = &spec.blocks[e.block].agent;
-        let nx = a.nx();
+        let nx = spec.blocks[e.block].agent.nx();
         for k in 1..=spec.tp {
             let xo = other_state(e.other, k, nx, x, input);
             let shift = |i: usize| {
@@ -157,7 +156,7 @@ pub fn add_coupling(spec: &ProgramSpec, x: &[Vec<f64>], input: &StepInput, total
                 }
             };
             let y = |i: usize| x[e.block][k * nx + i] - xo[i] - e.offset[i] - shift(i);
-            *total += q_norm_of(&a.q, y).powi(2);
+            *total += q_norm_of(spec.blocks[e.block].weight_at(k, spec.tp), y).powi(2);
         }
     }
 }

@@ -195,7 +195,8 @@ impl Curvature {
 }
 
 /// The Hessian of the cost's terms that lie in stage k's free variables of
-/// block `bi` alone: 2R on u(k) and, from k = 1, 2Q on x(k) for every edge
+/// block `bi` alone: 2R on u(k) and, from k = 1, 2Q (at Tp the block's
+/// terminal weight) on x(k) for every edge
 /// to a fixed target (an edge to another block couples two blocks' states,
 /// so its Hessian stays outside the projection). Each is positive
 /// semidefinite, so projecting it with the curvature keeps P so.
@@ -207,10 +208,11 @@ fn local_cost(spec: &ProgramSpec, bi: usize, k: usize) -> Vec<f64> {
     let targets = (spec.cost_edges.iter())
         .filter(|e| e.block == bi && matches!(e.other, Other::Target(_)))
         .count() as f64;
+    let q = spec.blocks[bi].weight_at(k, spec.tp);
     let mut local = vec![0.0; n * n];
     for i in 0..states {
         for j in 0..states {
-            local[j * n + i] = 2.0 * targets * a.q[(i, j)];
+            local[j * n + i] = 2.0 * targets * q[(i, j)];
         }
     }
     for i in 0..nu {

@@ -4,6 +4,7 @@
 
 use crate::problem::Agent;
 use crate::solver::reach::Reach;
+use nalgebra::DMatrix;
 
 /// What the safety rows of a block constrain.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -23,6 +24,9 @@ pub struct Block {
     pub safety: SafetyForm,
     /// Whether the compatibility cones of DSMPC apply.
     pub compatibility: bool,
+    /// The weight of its coupling terms at stage Tp (`solver/lqr.rs`);
+    /// `None`: Q, as at every stage (the paper's).
+    pub terminal_weight: Option<DMatrix<f64>>,
 }
 
 impl Block {
@@ -34,6 +38,15 @@ impl Block {
             agent: agent.without_neighbour_barriers(),
             safety: SafetyForm::Dhcbf,
             compatibility: false,
+            terminal_weight: None,
+        }
+    }
+
+    /// The weight of its coupling terms at stage k of a horizon `tp`.
+    pub fn weight_at(&self, k: usize, tp: usize) -> &DMatrix<f64> {
+        match &self.terminal_weight {
+            Some(w) if k == tp => w,
+            _ => &self.agent.q,
         }
     }
 }

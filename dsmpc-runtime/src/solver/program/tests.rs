@@ -69,6 +69,7 @@ fn program(agent: Agent, target: bool, terminal: bool) -> Program {
             agent,
             safety: SafetyForm::Dhcbf,
             compatibility: false,
+            terminal_weight: None,
         }],
         cost_edges: target
             .then(|| CostEdge {
@@ -240,6 +241,7 @@ fn the_curvature_is_the_dynamics_lagrangian_hessian_made_positive_semidefinite_w
                 },
                 safety: SafetyForm::Dhcbf,
                 compatibility: false,
+                terminal_weight: None,
             }],
             cost_edges: (target.then(|| CostEdge {
                 block: 0,
@@ -308,6 +310,7 @@ fn the_lookahead_rows_are_the_linearised_continuation() {
             agent: bounded_bend(),
             safety: SafetyForm::Dhcbf,
             compatibility: false,
+            terminal_weight: None,
         }],
         cost_edges: Vec::new(),
         terminal: Vec::new(),
@@ -464,6 +467,7 @@ fn screened_program(agent: Agent, screening: bool, compatibility: bool) -> Progr
             agent,
             safety: SafetyForm::Dhcbf,
             compatibility,
+            terminal_weight: None,
         }],
         cost_edges: vec![CostEdge {
             block: 0,
@@ -741,6 +745,7 @@ fn the_backup_rows_are_the_linearised_brake() {
             agent: bounded_cart(),
             safety: SafetyForm::Dhcbf,
             compatibility: false,
+            terminal_weight: None,
         }],
         cost_edges: Vec::new(),
         terminal: Vec::new(),

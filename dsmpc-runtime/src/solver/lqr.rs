@@ -1,0 +1,188 @@
+//! The terminal cost that carries the formation cost beyond the horizon
+//! (`docs/method.md#lqr-terminal-cost`): the cost-to-go of the LQR of an
+//! agent's formation error, linearised at rest at its place. With it a
+//! short horizon sees what stopping in its place costs, so it brakes in
+//! time and does not creep: the state terms sum_j ||x - x_j - d_ij||_Q^2 of
+//! W in-edges are W ||x - xbar||_Q^2 plus a constant, whose infinite-horizon
+//! cost from x(Tp) under the linearised dynamics is ||x(Tp) - xbar||_P^2,
+//! P the stabilising solution of the discrete algebraic Riccati equation
+//! with weights W Q and R. Each edge's term at Tp is then weighted P / W.
+//!
+//! A linearisation that cannot move every state (a unicycle or a car at
+//! rest cannot step sideways) has no such P: the Riccati equation is solved
+//! on its controllable subspace, and the rest of the error keeps the
+//! paper's weight Q there.
+
+use crate::backup::{brake, Brake};
+use crate::problem::Agent;
+use nalgebra::DMatrix;
+
+/// Singular values of the controllability matrix below this fraction of
+/// the largest count as zero (directions the inputs cannot move).
+const RANK_TOLERANCE: f64 = 1e-8;
+
+/// Doubling steps of the Riccati solution; each squares the horizon it
+/// covers, so 2^60 steps are far more than any settling.
+const DOUBLINGS: usize = 60;
+
+/// The longest brake rolled out to find the rest state at a place.
+const BRAKE_STEPS: usize = 1000;
+
+/// The weight of each of agent `a`'s `edges` coupling terms at stage Tp:
+/// P / W as above, linearised at rest at `place` (reached by the model's
+/// backup from there, or `place` itself with the input nearest zero for a
+/// model without one). `None` where the agent has no edges or the
+/// linearisation gives no usable solution (then Q stays, the paper's).
+pub fn terminal_weight(a: &Agent, place: &[f64], edges: usize) -> Option<DMatrix<f64>> {
+    if edges == 0 {
+        return None;
+    }
+    let (nx, nu) = (a.nx(), a.nu());
+    let mut rollout = Brake::default();
+    let (x, u) = if brake(a, place, BRAKE_STEPS, &mut rollout) {
+        let last = rollout.inputs.len() / nu - 1;
+        (
+            rollout.states[last * nx..(last + 1) * nx].to_vec(),
+            rollout.inputs[last * nu..].to_vec(),
+        )
+    } else {
+        let u = (0..nu).map(|i| 0.0_f64.clamp(a.u_min[i], a.u_max[i])).collect();
+        (place.to_vec(), u)
+    };
+    let (mut fx, mut dfdx, mut dfdu) = (vec![0.0; nx], vec![0.0; nx * nx], vec![0.0; nx * nu]);
+    a.model.linearize(&x, &u, &a.params, &mut fx, &mut dfdx, &mut dfdu);
+    let big_a = DMatrix::from_column_slice(nx, nx, &dfdx);
+    let big_b = DMatrix::from_column_slice(nx, nu, &dfdu);
+    let q = &*a.q * edges as f64;
+    let p = cost_to_go(&big_a, &big_b, &q, &a.r)?;
+    let weight = p / edges as f64;
+    Some((&weight + weight.transpose()) * 0.5)
+}
+
+/// ||e||_P^2, the infinite-horizon cost of e+ = A e + B u with stage cost
+/// ||e||_Q^2 + ||u||_R^2 under its optimal feedback, on the controllable
+/// subspace of (A, B); Q on the rest (finite, though such a mode may not
+/// decay). `None` if the inputs move nothing or the Riccati solution does
+/// not converge.
+pub fn cost_to_go(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let n = a.nrows();
+    let u = controllable_basis(a, b);
+    if u.ncols() == 0 {
+        return None;
+    }
+    let (ac, bc, qc) = (u.transpose() * a * &u, u.transpose() * b, u.transpose() * q * &u);
+    let pc = riccati(&ac, &bc, &qc, r)?;
+    let rest = DMatrix::identity(n, n) - &u * u.transpose();
+    let p = &u * pc * u.transpose() + &rest * q * &rest;
+    p.iter().all(|v| v.is_finite()).then_some(p)
+}
+
+/// An orthonormal basis of the range of [B, AB, ..., A^(n-1) B].
+fn controllable_basis(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
+    let (n, m) = (a.nrows(), b.ncols());
+    let mut krylov = DMatrix::zeros(n, n * m);
+    let mut block = b.clone();
+    for k in 0..n {
+        krylov.columns_mut(k * m, m).copy_from(&block);
+        block = a * block;
+    }
+    let svd = krylov.svd(true, false);
+    let Some(left) = svd.u else {
+        return DMatrix::zeros(n, 0);
+    };
+    let largest = svd.singular_values.max();
+    let rank = (svd.singular_values.iter())
+        .filter(|&&s| s > RANK_TOLERANCE * largest && largest > 0.0)
+        .count();
+    left.columns(0, rank).into_owned()
+}
+
+/// The stabilising solution of P = Q + A'PA - A'PB (R + B'PB)^-1 B'PA by
+/// the structure-preserving doubling algorithm (Chu, Fan, Lin 2005), with
+/// G = B R^-1 B': quadratic convergence where (A, B) is stabilisable and
+/// Q positive definite.
+fn riccati(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let n = a.nrows();
+    let identity = DMatrix::<f64>::identity(n, n);
+    let (mut a_k, mut h) = (a.clone(), q.clone());
+    let mut g = b * r.clone().try_inverse()? * b.transpose();
+    for _ in 0..DOUBLINGS {
+        let w = (&identity + &g * &h).try_inverse()?;
+        let a_next = &a_k * &w * &a_k;
+        let g_next = &g + &a_k * &w * &g * a_k.transpose();
+        let h_next = &h + a_k.transpose() * &h * &w * &a_k;
+        let change = (&h_next - &h).amax();
+        (a_k, g, h) = (a_next, g_next, h_next);
+        if !h.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        if change <= 1e-13 * h.amax() {
+            return Some(h);
+        }
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    fn residual(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>, p: &DMatrix<f64>) -> f64 {
+        let gain = (r + b.transpose() * p * b).try_inverse().unwrap() * b.transpose() * p * a;
+        let rhs = q + a.transpose() * p * a - a.transpose() * p * b * gain;
+        (p - rhs).amax()
+    }
+
+    /// A double integrator: the doubling meets the Riccati equation, and
+    /// its scalar case matches the closed form.
+    #[test]
+    fn riccati_of_a_double_integrator() {
+        let d = 0.1;
+        let a = DMatrix::from_row_slice(2, 2, &[1.0, d, 0.0, 1.0]);
+        let b = DMatrix::from_row_slice(2, 1, &[0.0, d]);
+        let (q, r) = (DMatrix::from_diagonal_element(2, 2, 2.0), DMatrix::from_element(1, 1, 0.5));
+        let p = cost_to_go(&a, &b, &q, &r).unwrap();
+        assert!(residual(&a, &b, &q, &r, &p) < 1e-9 * p.amax());
+        // Scalar x+ = x + u: p = q/2 + sqrt(q^2/4 + q r).
+        let one = DMatrix::from_element(1, 1, 1.0);
+        let p1 = cost_to_go(&one, &one, &(&one * 2.0), &(&one * 0.5)).unwrap();
+        assert_relative_eq!(p1[(0, 0)], 1.0 + (1.0_f64 + 1.0).sqrt(), epsilon = 1e-10);
+    }
+
+    /// A unicycle at rest facing x cannot step sideways: y keeps Q, the
+    /// rest is the Riccati solution of the controllable part.
+    #[test]
+    fn an_uncontrollable_direction_keeps_q() {
+        let d = 0.1;
+        // States px, py, theta, v; inputs omega, accel; linearised at rest, heading 0.
+        let mut a = DMatrix::identity(4, 4);
+        a[(0, 3)] = d;
+        let mut b = DMatrix::zeros(4, 2);
+        (b[(2, 0)], b[(3, 1)]) = (d, d);
+        let q = DMatrix::from_diagonal(&nalgebra::DVector::from_row_slice(&[1.0, 3.0, 0.05, 0.2]));
+        let r = DMatrix::from_diagonal_element(2, 2, 0.5);
+        let p = cost_to_go(&a, &b, &q, &r).unwrap();
+        assert_relative_eq!(p[(1, 1)], 3.0, epsilon = 1e-12);
+        assert_eq!((p[(0, 1)], p[(1, 2)], p[(1, 3)]), (0.0, 0.0, 0.0));
+        assert!(p[(0, 0)] > 1.0);
+        // On (px, v) it is the double integrator's.
+        let keep = [0, 3];
+        let sub = |m: &DMatrix<f64>, c: &[usize]| DMatrix::from_fn(2, c.len(), |i, j| m[(keep[i], c[j])]);
+        let p2 = cost_to_go(&sub(&a, &keep), &sub(&b, &[1]), &sub(&q, &keep), &DMatrix::from_element(1, 1, 0.5));
+        assert_relative_eq!(sub(&p, &keep), p2.unwrap(), epsilon = 1e-9);
+    }
+
+    /// A mode the input cannot reach keeps Q even where it grows; without
+    /// any input there is no cost-to-go.
+    #[test]
+    fn an_unreachable_mode_keeps_q() {
+        let a = DMatrix::from_row_slice(2, 2, &[1.1, 0.0, 0.0, 1.0]);
+        let b = DMatrix::from_row_slice(2, 1, &[0.0, 1.0]);
+        let eye = DMatrix::identity(2, 2);
+        let p = cost_to_go(&a, &b, &eye, &DMatrix::from_element(1, 1, 1.0)).unwrap();
+        assert_relative_eq!(p[(0, 0)], 1.0);
+        assert_relative_eq!(p[(1, 1)], (1.0 + 5.0_f64.sqrt()) / 2.0, epsilon = 1e-10);
+        assert!(cost_to_go(&a, &DMatrix::zeros(2, 1), &eye, &DMatrix::from_element(1, 1, 1.0)).is_none());
+    }
+}
