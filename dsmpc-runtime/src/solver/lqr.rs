@@ -9,9 +9,14 @@
 //! with weights W Q and R. Each edge's term at Tp is then weighted P / W.
 //!
 //! A linearisation that cannot move every state (a unicycle or a car at
-//! rest cannot step sideways) has no such P: the Riccati equation is solved
-//! on its controllable subspace, and the rest of the error keeps the
-//! paper's weight Q there.
+//! rest cannot step sideways) has no such P, and one whose positions do not
+//! see a state at rest (a unicycle's heading) would price that state as if
+//! it were free of the positions, which it is not once the vehicle has to
+//! steer round to a sideways place. The Riccati equation is therefore
+//! solved on the part of the error that the inputs move and the positions
+//! see (the controllable and observable part of the linearisation with the
+//! positions as output, Kalman's decomposition), and the rest of the error
+//! keeps the paper's weight Q.
 
 use crate::backup::{brake, Brake};
 use crate::problem::Agent;
@@ -53,40 +58,67 @@ pub fn terminal_weight(a: &Agent, place: &[f64], edges: usize) -> Option<DMatrix
     a.model.linearize(&x, &u, &a.params, &mut fx, &mut dfdx, &mut dfdu);
     let big_a = DMatrix::from_column_slice(nx, nx, &dfdx);
     let big_b = DMatrix::from_column_slice(nx, nu, &dfdu);
+    let mut c = DMatrix::zeros(a.model.position().len(), nx);
+    for (row, &k) in a.model.position().iter().enumerate() {
+        c[(row, k)] = 1.0;
+    }
     let q = &*a.q * edges as f64;
-    let p = cost_to_go(&big_a, &big_b, &q, &a.r)?;
+    let p = cost_to_go(&big_a, &big_b, &c, &q, &a.r)?;
     let weight = p / edges as f64;
     Some((&weight + weight.transpose()) * 0.5)
 }
 
 /// ||e||_P^2, the infinite-horizon cost of e+ = A e + B u with stage cost
-/// ||e||_Q^2 + ||u||_R^2 under its optimal feedback, on the controllable
-/// subspace of (A, B); Q on the rest (finite, though such a mode may not
-/// decay). `None` if the inputs move nothing or the Riccati solution does
-/// not converge.
-pub fn cost_to_go(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+/// ||e||_Q^2 + ||u||_R^2 under its optimal feedback, on the part of e that
+/// the inputs move and the output y = C e sees; Q on the rest. `None` if
+/// that part is empty or the Riccati solution does not converge.
+pub fn cost_to_go(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+) -> Option<DMatrix<f64>> {
     let n = a.nrows();
-    let u = controllable_basis(a, b);
-    if u.ncols() == 0 {
+    // The controllable subspace (range U), then within it the part the
+    // output sees: the unobservable part of (U'AU, CU) is invariant, so the
+    // coordinates z = V'U'e along the observable rows evolve on their own.
+    let u = range_basis(&krylov(a, b));
+    let (ac, cc) = (u.transpose() * a * &u, c * &u);
+    let v = range_basis(&krylov(&ac.transpose(), &cc.transpose()));
+    let basis = &u * v;
+    if basis.ncols() == 0 {
         return None;
     }
-    let (ac, bc, qc) = (u.transpose() * a * &u, u.transpose() * b, u.transpose() * q * &u);
-    let pc = riccati(&ac, &bc, &qc, r)?;
-    let rest = DMatrix::identity(n, n) - &u * u.transpose();
-    let p = &u * pc * u.transpose() + &rest * q * &rest;
+    let t = basis.transpose();
+    let (az, bz, qz) = (&t * a * &basis, &t * b, &t * q * &basis);
+    let pz = riccati(&az, &bz, &qz, r)?;
+    let rest = DMatrix::identity(n, n) - &basis * &t;
+    let p = &basis * pz * &t + &rest * q * &rest;
     p.iter().all(|v| v.is_finite()).then_some(p)
 }
 
-/// An orthonormal basis of the range of [B, AB, ..., A^(n-1) B].
-fn controllable_basis(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
+/// [B, AB, ..., A^(n-1) B]: its range is the controllable subspace of
+/// (A, B); with (A', C') in place of (A, B), the observable one of (A, C).
+fn krylov(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
     let (n, m) = (a.nrows(), b.ncols());
-    let mut krylov = DMatrix::zeros(n, n * m);
+    let mut columns = DMatrix::zeros(n, n * m);
     let mut block = b.clone();
     for k in 0..n {
-        krylov.columns_mut(k * m, m).copy_from(&block);
+        columns.columns_mut(k * m, m).copy_from(&block);
         block = a * block;
     }
-    let svd = krylov.svd(true, false);
+    columns
+}
+
+/// An orthonormal basis of the range of `m` (its left singular vectors
+/// with singular values above [`RANK_TOLERANCE`] of the largest).
+fn range_basis(m: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = m.nrows();
+    if m.ncols() == 0 {
+        return DMatrix::zeros(n, 0);
+    }
+    let svd = m.clone().svd(true, false);
     let Some(left) = svd.u else {
         return DMatrix::zeros(n, 0);
     };
@@ -134,43 +166,49 @@ mod tests {
         (p - rhs).amax()
     }
 
-    /// A double integrator: the doubling meets the Riccati equation, and
-    /// its scalar case matches the closed form.
+    /// A double integrator seen by its position: the doubling meets the
+    /// Riccati equation, and the scalar case matches the closed form.
     #[test]
     fn riccati_of_a_double_integrator() {
         let d = 0.1;
         let a = DMatrix::from_row_slice(2, 2, &[1.0, d, 0.0, 1.0]);
         let b = DMatrix::from_row_slice(2, 1, &[0.0, d]);
+        let c = DMatrix::from_row_slice(1, 2, &[1.0, 0.0]);
         let (q, r) = (DMatrix::from_diagonal_element(2, 2, 2.0), DMatrix::from_element(1, 1, 0.5));
-        let p = cost_to_go(&a, &b, &q, &r).unwrap();
+        let p = cost_to_go(&a, &b, &c, &q, &r).unwrap();
         assert!(residual(&a, &b, &q, &r, &p) < 1e-9 * p.amax());
-        // Scalar x+ = x + u: p = q/2 + sqrt(q^2/4 + q r).
+        // Scalar x+ = x + u, q = 2, r = 1/2: p^2 - 2p - 1 = 0.
         let one = DMatrix::from_element(1, 1, 1.0);
-        let p1 = cost_to_go(&one, &one, &(&one * 2.0), &(&one * 0.5)).unwrap();
-        assert_relative_eq!(p1[(0, 0)], 1.0 + (1.0_f64 + 1.0).sqrt(), epsilon = 1e-10);
+        let p1 = cost_to_go(&one, &one, &one, &(&one * 2.0), &(&one * 0.5)).unwrap();
+        assert_relative_eq!(p1[(0, 0)], 1.0 + 2.0_f64.sqrt(), epsilon = 1e-10);
     }
 
-    /// A unicycle at rest facing x cannot step sideways: y keeps Q, the
-    /// rest is the Riccati solution of the controllable part.
+    /// A unicycle at rest facing x cannot step sideways and its positions
+    /// do not see its heading: y and theta keep Q, (px, v) is the double
+    /// integrator's Riccati solution.
     #[test]
-    fn an_uncontrollable_direction_keeps_q() {
+    fn what_the_inputs_cannot_move_or_the_positions_cannot_see_keeps_q() {
         let d = 0.1;
         // States px, py, theta, v; inputs omega, accel; linearised at rest, heading 0.
         let mut a = DMatrix::identity(4, 4);
         a[(0, 3)] = d;
         let mut b = DMatrix::zeros(4, 2);
         (b[(2, 0)], b[(3, 1)]) = (d, d);
+        let c = DMatrix::from_row_slice(2, 4, &[1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0]);
         let q = DMatrix::from_diagonal(&nalgebra::DVector::from_row_slice(&[1.0, 3.0, 0.05, 0.2]));
         let r = DMatrix::from_diagonal_element(2, 2, 0.5);
-        let p = cost_to_go(&a, &b, &q, &r).unwrap();
+        let p = cost_to_go(&a, &b, &c, &q, &r).unwrap();
         assert_relative_eq!(p[(1, 1)], 3.0, epsilon = 1e-12);
-        assert_eq!((p[(0, 1)], p[(1, 2)], p[(1, 3)]), (0.0, 0.0, 0.0));
-        assert!(p[(0, 0)] > 1.0);
-        // On (px, v) it is the double integrator's.
+        assert_relative_eq!(p[(2, 2)], 0.05, epsilon = 1e-12);
+        for (i, j) in [(0, 1), (1, 2), (1, 3), (0, 2), (2, 3)] {
+            assert!(p[(i, j)].abs() < 1e-12, "P[{i}, {j}] = {}", p[(i, j)]);
+        }
         let keep = [0, 3];
-        let sub = |m: &DMatrix<f64>, c: &[usize]| DMatrix::from_fn(2, c.len(), |i, j| m[(keep[i], c[j])]);
-        let p2 = cost_to_go(&sub(&a, &keep), &sub(&b, &[1]), &sub(&q, &keep), &DMatrix::from_element(1, 1, 0.5));
+        let sub = |m: &DMatrix<f64>, cols: &[usize]| DMatrix::from_fn(2, cols.len(), |i, j| m[(keep[i], cols[j])]);
+        let c2 = DMatrix::from_row_slice(1, 2, &[1.0, 0.0]);
+        let p2 = cost_to_go(&sub(&a, &keep), &sub(&b, &[1]), &c2, &sub(&q, &keep), &DMatrix::from_element(1, 1, 0.5));
         assert_relative_eq!(sub(&p, &keep), p2.unwrap(), epsilon = 1e-9);
+        assert!(p[(0, 0)] > 1.0);
     }
 
     /// A mode the input cannot reach keeps Q even where it grows; without
@@ -180,9 +218,10 @@ mod tests {
         let a = DMatrix::from_row_slice(2, 2, &[1.1, 0.0, 0.0, 1.0]);
         let b = DMatrix::from_row_slice(2, 1, &[0.0, 1.0]);
         let eye = DMatrix::identity(2, 2);
-        let p = cost_to_go(&a, &b, &eye, &DMatrix::from_element(1, 1, 1.0)).unwrap();
+        let r = DMatrix::from_element(1, 1, 1.0);
+        let p = cost_to_go(&a, &b, &eye, &eye, &r).unwrap();
         assert_relative_eq!(p[(0, 0)], 1.0);
         assert_relative_eq!(p[(1, 1)], (1.0 + 5.0_f64.sqrt()) / 2.0, epsilon = 1e-10);
-        assert!(cost_to_go(&a, &DMatrix::zeros(2, 1), &eye, &DMatrix::from_element(1, 1, 1.0)).is_none());
+        assert!(cost_to_go(&a, &DMatrix::zeros(2, 1), &eye, &eye, &r).is_none());
     }
 }
