@@ -63,7 +63,8 @@ pub fn terminal_weight(a: &Agent, place: &[f64], edges: usize) -> Option<DMatrix
         c[(row, k)] = 1.0;
     }
     let q = &*a.q * edges as f64;
-    let p = cost_to_go(&big_a, &big_b, &c, &q, &a.r)?;
+    let p = cost_to_go(&big_a, &big_b, &c, &q, &a.r);
+    let p = p?;
     let weight = p / edges as f64;
     Some((&weight + weight.transpose()) * 0.5)
 }
@@ -94,8 +95,40 @@ pub fn cost_to_go(
     let (az, bz, qz) = (&t * a * &basis, &t * b, &t * q * &basis);
     let pz = riccati(&az, &bz, &qz, r)?;
     let rest = DMatrix::identity(n, n) - &basis * &t;
-    let p = &basis * pz * &t + &rest * q * &rest;
+    let mut p = &basis * pz * &t + &rest * q * &rest;
+    price_unmoved_outputs(&mut p, &basis, c, q);
     p.iter().all(|v| v.is_finite()).then_some(p)
+}
+
+/// Gives each output direction the linearisation cannot move (a
+/// unicycle's sideways position) the cost-to-go of the dearest one it can
+/// move, per unit of Q: at rest such a vehicle reaches a sideways place by
+/// turning towards it and driving, so the error costs about what an error
+/// along its heading costs, not the stage weight alone. Each such
+/// direction w (in output coordinates, e = C'w in the state) gets
+/// e'Pe = ratio e'Qe.
+fn price_unmoved_outputs(p: &mut DMatrix<f64>, basis: &DMatrix<f64>, c: &DMatrix<f64>, q: &DMatrix<f64>) {
+    let moved = range_basis(&(c * basis));
+    let outputs = c.nrows();
+    if moved.ncols() == 0 || moved.ncols() == outputs {
+        return;
+    }
+    let ratio = |w: &DMatrix<f64>, m: &DMatrix<f64>| {
+        let e = c.transpose() * w;
+        (e.transpose() * m * &e)[(0, 0)]
+    };
+    let column = |m: &DMatrix<f64>, k: usize| m.columns(k, 1).into_owned();
+    let dearest = (0..moved.ncols())
+        .map(|k| ratio(&column(&moved, k), p) / ratio(&column(&moved, k), q))
+        .fold(0.0_f64, f64::max);
+    let unmoved = DMatrix::identity(outputs, outputs) - &moved * moved.transpose();
+    let unmoved = range_basis(&unmoved);
+    for k in 0..unmoved.ncols() {
+        let w = column(&unmoved, k);
+        let e = c.transpose() * &w;
+        let (have, want) = (ratio(&w, p), dearest * ratio(&w, q));
+        *p += &e * e.transpose() * (want - have);
+    }
 }
 
 /// [B, AB, ..., A^(n-1) B]: its range is the controllable subspace of
