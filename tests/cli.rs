@@ -65,6 +65,8 @@ fn an_infeasible_run_says_where_and_why() {
         "3",
         "--backup-steps",
         "0",
+        "--terminal-cost",
+        "formation",
         "--on-infeasible",
         "stop",
         "--out",

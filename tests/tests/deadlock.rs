@@ -5,11 +5,13 @@
 mod common;
 
 use common::*;
-use dsmpc::{run_dsmpc, Metrics, RunSettings, DEADLOCK_STEPS};
+use dsmpc::{run_dsmpc, Metrics, RunSettings, TerminalCost, DEADLOCK_STEPS};
 
+/// With the paper's terminal cost the vehicle rests on the disk's boundary
+/// (with the LQR's it slides round the disk on its own and converges).
 #[test]
 fn a_vehicle_braked_to_rest_on_the_obstacle_is_a_deadlock() {
-    let (run, m) = without_resolution(&head_on());
+    let (run, m) = without_resolution(&head_on(), TerminalCost::Formation);
     assert_eq!(m.deadlocks.len(), 1, "{:?}", m.deadlocks);
     let d = &m.deadlocks[0];
     assert_eq!(d.agent, "1");
@@ -28,11 +30,12 @@ fn a_vehicle_braked_to_rest_on_the_obstacle_is_a_deadlock() {
 }
 
 /// A DSMPC run of `p` with deadlock resolution off, and its metrics.
-fn without_resolution(p: &dsmpc::Problem) -> (dsmpc::Run, Metrics) {
-    let settings = RunSettings {
+fn without_resolution(p: &dsmpc::Problem, terminal_cost: TerminalCost) -> (dsmpc::Run, Metrics) {
+    let mut settings = RunSettings {
         deadlock_resolution: false,
         ..RunSettings::default()
     };
+    settings.iteration.terminal_cost = terminal_cost;
     let run = run_dsmpc(p, &settings);
     let m = Metrics::of(p, &run, "dsmpc", Some(p.tuning().tp), Some(p.tuning().gamma));
     (run, m)
@@ -74,7 +77,7 @@ fn beside_target() -> dsmpc::Problem {
 
 #[test]
 fn a_unicycle_at_rest_beside_its_target_stalls_with_no_barrier_holding_it() {
-    let (run, m) = without_resolution(&beside_target());
+    let (run, m) = without_resolution(&beside_target(), TerminalCost::default());
     assert_eq!(m.deadlocks.len(), 1, "{}", m.summary());
     assert_eq!(m.deadlocks[0].step, 0);
     // It never moves: staying is its program's optimum.
@@ -153,7 +156,7 @@ params = { cx = -4.0, cy = 0.0, r = 0.5 }
 #[test]
 fn a_formation_follower_stalled_at_a_rock_takes_a_detour_too() {
     let p = follower_behind_a_rock();
-    let (_, m) = without_resolution(&p);
+    let (_, m) = without_resolution(&p, TerminalCost::default());
     assert!(m.deadlocks.iter().any(|d| d.agent == "tail"), "{:?}", m.deadlocks);
     let run = run_dsmpc(&p, &RunSettings::default());
     let m = Metrics::of(&p, &run, "dsmpc", None, None);

@@ -231,6 +231,7 @@ fn fast_settings_and_real_time_iteration_stay_close_to_the_tight_run() {
                 let mut settings = RunSettings {
                     iteration: dsmpc::IterationSettings {
                         backup_steps: base.iteration.backup_steps,
+                        terminal_cost: base.iteration.terminal_cost,
                         ..dsmpc::IterationSettings::fast()
                     },
                     ..base.clone()

@@ -7,9 +7,11 @@ mod common;
 use dsmpc::{run_dsmpc, Metrics, Outcome, RunSettings};
 
 /// Battery seed 77 with the avoidance margin 0.3 (`dsmpc gen random --seed
-/// 77 --margin 0.3`), without backups: agent a0 closes on an obstacle at up
-/// to 1.7 m/s with |u| <= 0.5 and Tp = 6, and the DHCBF stops it at step 33;
-/// 20 steps of look-ahead see it coming and the run completes.
+/// 77 --margin 0.3`), without backups and with the paper's terminal cost:
+/// agent a0 closes on an obstacle at up to 1.7 m/s with |u| <= 0.5 and Tp =
+/// 6, and the DHCBF stops it at step 33; 20 steps of look-ahead see it
+/// coming and the run completes. (The LQR terminal cost alone also carries
+/// this run past its stop: it brakes in time.)
 #[test]
 fn the_lookahead_carries_a_run_past_its_dhcbf_stop() {
     // Without backups only formation neighbours keep their distance.
@@ -20,6 +22,7 @@ fn the_lookahead_carries_a_run_past_its_dhcbf_stop() {
             ..RunSettings::default()
         };
         settings.iteration.backup_steps = 0;
+        settings.iteration.terminal_cost = dsmpc::TerminalCost::Formation;
         settings.iteration.lookahead = lookahead;
         let run = run_dsmpc(&p, &settings);
         let m = Metrics::of(&p, &run, "dsmpc", None, None);

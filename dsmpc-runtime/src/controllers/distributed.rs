@@ -587,11 +587,24 @@ impl<'p> Distributed<'p> {
             }
             let terminal = terminal_of_estimate(&self.solvers[li], &inputs[li]);
             if let Some(record) = &self.records[li] {
-                // The plan of record keeps every hard row by construction.
-                self.run.fail(settings, t, &agent.name, &solution.status, false);
-                let (inputs, states) = record.plan(agent, tp);
+                // The plan of record keeps every hard row by construction,
+                // the distance from the others' records included while
+                // commitments are heard; with late estimates they are not
+                // (`heard`), and its first input is filtered as a shifted
+                // plan's is.
+                let (mut planned, states) = record.plan(agent, tp);
+                let late = settings.estimate_delay > 0;
+                let nu = agent.nu();
+                let replaced = late
+                    .then(|| safe_first_input(agent, &states[..agent.nx()], &planned[..nu], &inputs[li], tp))
+                    .flatten();
+                if let Some(u) = &replaced {
+                    planned[..nu].copy_from_slice(u);
+                }
+                self.run
+                    .fail(settings, t, &agent.name, &solution.status, replaced.is_some());
                 plans.push(Plan {
-                    inputs,
+                    inputs: planned,
                     states,
                     terminal,
                 });

@@ -217,10 +217,10 @@ mod tests {
     }
 
     /// A unicycle at rest facing x cannot step sideways and its positions
-    /// do not see its heading: y and theta keep Q, (px, v) is the double
-    /// integrator's Riccati solution.
+    /// do not see its heading: theta keeps Q, (px, v) is the double
+    /// integrator's Riccati solution, and y costs per unit of Q what x does.
     #[test]
-    fn what_the_inputs_cannot_move_or_the_positions_cannot_see_keeps_q() {
+    fn a_unicycle_prices_its_sideways_error_as_its_forward_one() {
         let d = 0.1;
         // States px, py, theta, v; inputs omega, accel; linearised at rest, heading 0.
         let mut a = DMatrix::identity(4, 4);
@@ -231,7 +231,7 @@ mod tests {
         let q = DMatrix::from_diagonal(&nalgebra::DVector::from_row_slice(&[1.0, 3.0, 0.05, 0.2]));
         let r = DMatrix::from_diagonal_element(2, 2, 0.5);
         let p = cost_to_go(&a, &b, &c, &q, &r).unwrap();
-        assert_relative_eq!(p[(1, 1)], 3.0, epsilon = 1e-12);
+        assert_relative_eq!(p[(1, 1)], 3.0 * p[(0, 0)], epsilon = 1e-12);
         assert_relative_eq!(p[(2, 2)], 0.05, epsilon = 1e-12);
         for (i, j) in [(0, 1), (1, 2), (1, 3), (0, 2), (2, 3)] {
             assert!(p[(i, j)].abs() < 1e-12, "P[{i}, {j}] = {}", p[(i, j)]);
@@ -244,17 +244,17 @@ mod tests {
         assert!(p[(0, 0)] > 1.0);
     }
 
-    /// A mode the input cannot reach keeps Q even where it grows; without
-    /// any input there is no cost-to-go.
+    /// A mode the input cannot reach and the output does not see keeps Q
+    /// even where it grows; without any input there is no cost-to-go.
     #[test]
     fn an_unreachable_mode_keeps_q() {
         let a = DMatrix::from_row_slice(2, 2, &[1.1, 0.0, 0.0, 1.0]);
         let b = DMatrix::from_row_slice(2, 1, &[0.0, 1.0]);
-        let eye = DMatrix::identity(2, 2);
+        let (eye, c) = (DMatrix::identity(2, 2), DMatrix::from_row_slice(1, 2, &[0.0, 1.0]));
         let r = DMatrix::from_element(1, 1, 1.0);
-        let p = cost_to_go(&a, &b, &eye, &eye, &r).unwrap();
+        let p = cost_to_go(&a, &b, &c, &eye, &r).unwrap();
         assert_relative_eq!(p[(0, 0)], 1.0);
         assert_relative_eq!(p[(1, 1)], (1.0 + 5.0_f64.sqrt()) / 2.0, epsilon = 1e-10);
-        assert!(cost_to_go(&a, &DMatrix::zeros(2, 1), &eye, &eye, &r).is_none());
+        assert!(cost_to_go(&a, &DMatrix::zeros(2, 1), &c, &eye, &r).is_none());
     }
 }
