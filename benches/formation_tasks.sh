@@ -5,7 +5,8 @@
 # horizon, seed, status, converged step, min d, min agent d), then per model
 # and horizon the share that converged and the median converged step (a run
 # that does not converge counts as never). `cargo build --release` first,
-# then `benches/formation_tasks.sh [N] [MODELS...] > out.txt` from the repository.
+# then `benches/formation_tasks.sh [N] [MODELS...] > out.txt` from the
+# repository; OPTS="--terminal-cost formation" (say) adds options to each run.
 D=${DSMPC:-$PWD/target/release/dsmpc}
 N=${1:-40}
 shift
@@ -16,13 +17,13 @@ one() { # model tp seed
   [ "$2" != task ] && tp=(--tp "$2")
   mkdir -p "$dir"
   "$D" gen task --seed "$3" --model "$1" "${tp[@]}" --out "$dir/t.toml" >/dev/null
-  "$D" run "$dir/t.toml" --out "$dir/r" >/dev/null 2>&1
+  "$D" run "$dir/t.toml" $OPTS --out "$dir/r" >/dev/null 2>&1
   jq -r --arg m "$1" --arg t "$2" --arg s "$3" \
     '[$m, $t, $s, .status, (.converged_step // "-"), .min_d, (.min_agent_d // "-")] | @tsv' "$dir/r/metrics.json"
   rm -rf "$dir"
 }
 export -f one
-export D W
+export D W OPTS
 for m in $MODELS; do for t in task 4 8; do for s in $(seq 1 "$N"); do echo "$m $t $s"; done; done; done |
   xargs -P 2 -n 3 bash -c 'one "$@"' _ | sort -k1,1 -k2,2 -k3,3n | tee "$W/runs.tsv"
 python3 - "$W/runs.tsv" <<'PY'
