@@ -26,6 +26,9 @@ use nalgebra::DMatrix;
 /// the largest count as zero (directions the inputs cannot move).
 const RANK_TOLERANCE: f64 = 1e-8;
 
+/// Sweeps of the SVD before it gives up (it converges in a few dozen).
+const SVD_ITERATIONS: usize = 1000;
+
 /// Doubling steps of the Riccati solution; each squares the horizon it
 /// covers, so 2^60 steps are far more than any settling.
 const DOUBLINGS: usize = 60;
@@ -56,6 +59,9 @@ pub fn terminal_weight(a: &Agent, place: &[f64], edges: usize) -> Option<DMatrix
     };
     let (mut fx, mut dfdx, mut dfdu) = (vec![0.0; nx], vec![0.0; nx * nx], vec![0.0; nx * nu]);
     a.model.linearize(&x, &u, &a.params, &mut fx, &mut dfdx, &mut dfdu);
+    if !(dfdx.iter().chain(&dfdu).chain(a.q.iter()).chain(a.r.iter())).all(|v| v.is_finite()) {
+        return None;
+    }
     let big_a = DMatrix::from_column_slice(nx, nx, &dfdx);
     let big_b = DMatrix::from_column_slice(nx, nu, &dfdu);
     let mut c = DMatrix::zeros(a.model.position().len(), nx);
@@ -151,8 +157,9 @@ fn range_basis(m: &DMatrix<f64>) -> DMatrix<f64> {
     if m.ncols() == 0 {
         return DMatrix::zeros(n, 0);
     }
-    let svd = m.clone().svd(true, false);
-    let Some(left) = svd.u else {
+    // A bounded SVD: an unbounded one may not end on extreme values.
+    let svd = m.clone().try_svd(true, false, f64::EPSILON, SVD_ITERATIONS);
+    let Some((left, svd)) = svd.and_then(|svd| Some((svd.u.clone()?, svd))) else {
         return DMatrix::zeros(n, 0);
     };
     let largest = svd.singular_values.max();
@@ -242,6 +249,16 @@ mod tests {
         let p2 = cost_to_go(&sub(&a, &keep), &sub(&b, &[1]), &c2, &sub(&q, &keep), &DMatrix::from_element(1, 1, 0.5));
         assert_relative_eq!(sub(&p, &keep), p2.unwrap(), epsilon = 1e-9);
         assert!(p[(0, 0)] > 1.0);
+    }
+
+    /// Extreme values (a fuzzed scenario's) end promptly without a cost-to-go.
+    #[test]
+    fn extreme_values_give_no_cost_to_go() {
+        let one = DMatrix::from_element(1, 1, 1.0);
+        for bad in [f64::NAN, f64::INFINITY, 1e308] {
+            let a = DMatrix::from_element(1, 1, bad);
+            assert!(cost_to_go(&a, &one, &one, &one, &one).is_none(), "{bad}");
+        }
     }
 
     /// A mode the input cannot reach and the output does not see keeps Q
