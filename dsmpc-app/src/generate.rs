@@ -327,8 +327,10 @@ pub struct RandomOptions {
     pub model: Option<String>,
     /// Agents start moving (speeds in [0, 2), headed within 0.5 rad of their
     /// target) instead of at rest. A start that the builder would reject
-    /// (inside a safe set's complement, bound to collide) is slowed down,
-    /// halving the speeds until the scenario is valid.
+    /// (inside a safe set's complement, bound to collide) or from which the
+    /// agents' brakes break a barrier (`dsmpc_runtime::unviable_starts`: no
+    /// controller could promise safety) is slowed down, halving the speeds
+    /// until the scenario is valid.
     pub moving: bool,
     /// The avoidance margin (m, `[avoidance] margin`; 0: none, the field is left out).
     pub margin: f64,
@@ -537,7 +539,11 @@ pub fn random_with(seed: u64, options: &RandomOptions) -> Scenario {
         }
     };
     let catalog = crate::Catalog::built_in();
-    let valid = |s: f64| crate::build_scenario(scenario(s), "random", &catalog).is_ok();
+    let steps = dsmpc_runtime::IterationSettings::default().backup_steps;
+    let valid = |s: f64| {
+        crate::build_scenario(scenario(s), "random", &catalog)
+            .is_ok_and(|p| dsmpc_runtime::unviable_starts(&p, steps).is_empty())
+    };
     let slowdown = std::iter::successors(Some(1.0), |s| Some(s * 0.5))
         .take(8)
         .find(|&s| valid(s))

@@ -80,7 +80,8 @@ impl fmt::Display for UnviableStart {
 /// The starts from which an agent's brake, rolled out for at most `steps`
 /// steps (or until at rest), breaks h >= 0 of an obstacle barrier or a
 /// state bound, or comes closer to another braking agent than their
-/// avoidance distance: the first of each agent, in agent order. Agents
+/// avoidance distance (formation neighbours, and any two agents that both
+/// keep encounter slots): the first of each agent, in agent order. Agents
 /// whose model declares no backup are not tested.
 pub fn unviable_starts(problem: &Problem, steps: usize) -> Vec<UnviableStart> {
     let agents = &problem.agents;
@@ -91,9 +92,12 @@ pub fn unviable_starts(problem: &Problem, steps: usize) -> Vec<UnviableStart> {
             (!b.inputs.is_empty()).then_some(b)
         })
         .collect();
+    let boxes: Vec<Option<(Vec<f64>, Vec<f64>)>> = (agents.iter().zip(&brakes))
+        .map(|(a, b)| b.as_ref().map(|b| position_box(a, b)))
+        .collect();
     let mut found = Vec::new();
     let mut grad = Vec::new();
-    for (a, b) in agents.iter().zip(&brakes) {
+    for (ai, (a, b)) in agents.iter().zip(&brakes).enumerate() {
         let Some(b) = b else { continue };
         let nx = a.nx();
         grad.resize(nx, 0.0);
@@ -116,7 +120,8 @@ pub fn unviable_starts(problem: &Problem, steps: usize) -> Vec<UnviableStart> {
                 let p = u.params_with(&other.position_indices(), y, n.distance, &mut scratch);
                 (u.barrier.h_gradient(x, p, &mut grad) < 0.0).then(|| format!("agent `{}`", agents[n.agent].name))
             });
-            obstacle.or(bound).or(other).map(|what| (k, what))
+            let met = || encountered(problem, ai, x, k, &brakes, &boxes, &mut grad);
+            obstacle.or(bound).or(other).or_else(met).map(|what| (k, what))
         });
         if let Some((step, what)) = broken {
             found.push(UnviableStart {
@@ -127,4 +132,52 @@ pub fn unviable_starts(problem: &Problem, steps: usize) -> Vec<UnviableStart> {
         }
     }
     found
+}
+
+/// The smallest box holding every position of brake `b` of agent `a`.
+fn position_box(a: &Agent, b: &Brake) -> (Vec<f64>, Vec<f64>) {
+    let (nx, position) = (a.nx(), a.position_indices());
+    let mut lo = vec![f64::INFINITY; position.len()];
+    let mut hi = vec![f64::NEG_INFINITY; position.len()];
+    for x in b.states.chunks(nx) {
+        for (d, &k) in position.iter().enumerate() {
+            (lo[d], hi[d]) = (lo[d].min(x[k]), hi[d].max(x[k]));
+        }
+    }
+    (lo, hi)
+}
+
+/// The first other agent, not a formation neighbour of agent `ai`, whose
+/// brake at step k is closer to `x` (agent `ai`'s brake then) than their
+/// encounter distance (`docs/method.md#encounters`): both agents keep
+/// encounter slots and their brakes' boxes come within that distance.
+fn encountered(
+    problem: &Problem,
+    ai: usize,
+    x: &[f64],
+    k: usize,
+    brakes: &[Option<Brake>],
+    boxes: &[Option<(Vec<f64>, Vec<f64>)>],
+    grad: &mut Vec<f64>,
+) -> Option<String> {
+    let agents = &problem.agents;
+    let (a, mine) = (&agents[ai], boxes[ai].as_ref()?);
+    let e = a.encounters.as_ref()?;
+    let neighbour = |j: usize| a.barriers.iter().any(|u| u.neighbour.is_some_and(|n| n.agent == j));
+    let near = |(lo, hi): &(Vec<f64>, Vec<f64>)| {
+        (lo.len() == mine.0.len())
+            && (0..lo.len()).all(|d| lo[d] - e.distance <= mine.1[d] && mine.0[d] - e.distance <= hi[d])
+    };
+    let mut scratch = Vec::new();
+    (0..agents.len()).find_map(|j| {
+        let other = &agents[j];
+        let theirs = brakes[j].as_ref()?;
+        if j == ai || other.encounters.is_none() || neighbour(j) || !near(boxes[j].as_ref()?) {
+            return None;
+        }
+        let (onx, last) = (other.nx(), theirs.states.len() / other.nx() - 1);
+        let y = &theirs.states[k.min(last) * onx..][..onx];
+        let p = e.barrier.params_with(other.position_indices(), y, e.distance, &mut scratch);
+        (e.barrier.barrier.h_gradient(x, p, grad) < 0.0).then(|| format!("agent `{}`", other.name))
+    })
 }

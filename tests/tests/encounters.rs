@@ -102,3 +102,66 @@ fn a_lookout_without_bound_looks_at_everyone_instead_of_every_cell() {
     let run = run_dsmpc(&p.with_steps(2), &RunSettings::default());
     assert_eq!(run.steps(), 2);
 }
+
+/// Two agents that no edge joins, one 1 m behind the other and much
+/// faster: braking, the one behind runs into the one ahead, and the start
+/// is reported unviable (with encounter slots; without them nothing keeps
+/// the two apart, and nothing is promised).
+#[test]
+fn a_start_from_which_two_strangers_brake_into_each_other_is_unviable() {
+    let text = |encounters: usize| {
+        format!(
+            r#"
+delta = 0.1
+steps = 10
+
+[controller]
+tp = 5
+gamma = 0.5
+lambda = 0.9
+
+[defaults]
+model = "double_integrator"
+state_min = [-inf, -inf, -2.0, -2.0]
+state_max = [inf, inf, 2.0, 2.0]
+input_min = [-0.5, -0.5]
+input_max = [0.5, 0.5]
+k = [[1.0, 0.0, 1.5, 0.0], [0.0, 1.0, 0.0, 1.5]]
+
+[[agents]]
+name = "back"
+x0 = [0.0, 0.0, 1.5, 0.0]
+
+[[agents]]
+name = "front"
+x0 = [1.0, 0.0, 0.2, 0.0]
+
+[[leaders]]
+name = "L"
+state = [10.0, 0.0, 0.0, 0.0]
+
+[[edges]]
+from = "L"
+to = "back"
+offset = [-1.0, 0.0, 0.0, 0.0]
+
+[[edges]]
+from = "L"
+to = "front"
+offset = [0.0, 0.0, 0.0, 0.0]
+
+[avoidance]
+distance = 0.3
+phi = 0.5
+encounters = {encounters}
+"#
+        )
+    };
+    let parse = |n: usize| dsmpc::parse_scenario(&text(n), "strangers", &dsmpc::Catalog::built_in()).unwrap();
+    let unviable = dsmpc::unviable_starts(&parse(4), 200);
+    let names: Vec<_> = unviable.iter().map(|u| (u.agent.as_str(), u.what.as_str())).collect();
+    // (Each agent's brake is checked over its own steps: the front one is
+    // at rest before the back one reaches it.)
+    assert_eq!(names, [("back", "agent `front`")], "{unviable:?}");
+    assert!(dsmpc::unviable_starts(&parse(0), 200).is_empty());
+}
