@@ -74,7 +74,10 @@ fn agent_steps(c: &mut Criterion) {
         ("real-time iteration, fast settings", fast_rti()),
         ("converged, tight settings", RunSettings::default()),
     ] {
-        let mut solver = ConvexIteration::new(agent_program(&problem, 0, SafetyForm::Dhcbf, settings.iteration.terminal_cost), settings.iteration);
+        let mut solver = ConvexIteration::new(
+            agent_program(&problem, 0, SafetyForm::Dhcbf, settings.iteration.terminal_cost),
+            settings.iteration,
+        );
         let mut out = Solution::default();
         solver.solve_into(&input, &mut out);
         assert!(out.status.is_usable(), "{}", out.status);

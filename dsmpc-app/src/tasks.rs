@@ -48,7 +48,9 @@ pub fn formation_task(seed: u64, model: &str, tp: Option<usize>) -> Result<Scena
         .find(|m| **m == model)
         .ok_or_else(|| format!("`{model}` is not a built-in model ({})", ZOO_MODELS.join(", ")))?;
     let mut rng = Rng::new(seed);
-    let pick = |rng: &mut Rng, lo: usize, hi: usize| lo + ((rng.uniform(0.0, 1.0) * (hi - lo + 1) as f64) as usize).min(hi - lo);
+    let pick = |rng: &mut Rng, lo: usize, hi: usize| {
+        lo + ((rng.uniform(0.0, 1.0) * (hi - lo + 1) as f64) as usize).min(hi - lo)
+    };
     let n = pick(&mut rng, 3, 8);
     let cols = if n >= 4 { pick(&mut rng, 1, 2) } else { 1 };
     let drawn_tp = pick(&mut rng, 6, 10);
@@ -70,7 +72,11 @@ pub fn formation_task(seed: u64, model: &str, tp: Option<usize>) -> Result<Scena
         if placed.len() == disks {
             break;
         }
-        let (cx, cy, r) = (rng.uniform(-travel + 2.0, -2.0), rng.uniform(y_lo, y_hi), rng.uniform(0.2, 0.5));
+        let (cx, cy, r) = (
+            rng.uniform(-travel + 2.0, -2.0),
+            rng.uniform(y_lo, y_hi),
+            rng.uniform(0.2, 0.5),
+        );
         let apart = |(x, y): (f64, f64), gap: f64| ((x - cx).powi(2) + (y - cy).powi(2)).sqrt() > r + gap;
         let clear = placed.iter().all(|&(x, y, q)| apart((x, y), q + 1.0))
             && (0..n).all(|i| apart(starts[i], 0.8) && apart(place(i), 0.8));

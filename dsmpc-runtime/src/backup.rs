@@ -177,7 +177,9 @@ fn encountered(
         }
         let (onx, last) = (other.nx(), theirs.states.len() / other.nx() - 1);
         let y = &theirs.states[k.min(last) * onx..][..onx];
-        let p = e.barrier.params_with(other.position_indices(), y, e.distance, &mut scratch);
+        let p = e
+            .barrier
+            .params_with(other.position_indices(), y, e.distance, &mut scratch);
         (e.barrier.barrier.h_gradient(x, p, grad) < 0.0).then(|| format!("agent `{}`", other.name))
     })
 }

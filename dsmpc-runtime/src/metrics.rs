@@ -214,7 +214,13 @@ pub fn place_error(problem: &Problem, run: &Run, t: usize) -> f64 {
             .collect()
     };
     let (now, from, to) = (position_errors(t), position_errors(a), position_errors(b));
-    let rate = |e: usize, k: usize| if a == b { 0.0 } else { (to[e][k] - from[e][k]) / problem.delta };
+    let rate = |e: usize, k: usize| {
+        if a == b {
+            0.0
+        } else {
+            (to[e][k] - from[e][k]) / problem.delta
+        }
+    };
     (now.iter().enumerate())
         .map(|(e, p)| {
             let squares = p.iter().enumerate().map(|(k, v)| v * v + rate(e, k).powi(2));

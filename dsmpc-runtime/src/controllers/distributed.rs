@@ -24,12 +24,12 @@ use crate::proximity::{Bounds, Grid};
 use crate::simulation::{Outcome, Run, StepRecord};
 use crate::solver::convex_iteration::ConvexIteration;
 use crate::solver::fallback::{safest_input, stage_zero};
+use crate::solver::lqr;
 use crate::solver::program::compatibility::compatibility_bound;
 use crate::solver::program::{Block, BlockInput, CostEdge, Other, ProgramSpec, SafetyForm, StepInput, TerminalGroup};
 use crate::solver::reach::{self, Reach};
 #[cfg(feature = "fault-injection")]
 use crate::solver::settings::FaultKind;
-use crate::solver::lqr;
 use crate::solver::settings::{InitialEstimate, OnInfeasible, RunSettings, TerminalCost};
 use crate::solver::solution::Solution;
 #[cfg(feature = "fault-injection")]
@@ -322,10 +322,12 @@ impl<'p> Distributed<'p> {
         exchange: Box<dyn Exchange + Send + 'p>,
     ) -> Self {
         let solvers = (local.iter())
-            .map(|&i| ConvexIteration::new(
+            .map(|&i| {
+                ConvexIteration::new(
                     agent_program(problem, i, safety, settings.iteration.terminal_cost),
                     settings.iteration.clone(),
-                ))
+                )
+            })
             .collect();
         let initial = Estimates::initial(problem, settings.initial_estimate);
         let (steps, tp) = (settings.iteration.backup_steps, problem.tuning.tp);

@@ -214,7 +214,10 @@ mod tests {
         let a = DMatrix::from_row_slice(2, 2, &[1.0, d, 0.0, 1.0]);
         let b = DMatrix::from_row_slice(2, 1, &[0.0, d]);
         let c = DMatrix::from_row_slice(1, 2, &[1.0, 0.0]);
-        let (q, r) = (DMatrix::from_diagonal_element(2, 2, 2.0), DMatrix::from_element(1, 1, 0.5));
+        let (q, r) = (
+            DMatrix::from_diagonal_element(2, 2, 2.0),
+            DMatrix::from_element(1, 1, 0.5),
+        );
         let p = cost_to_go(&a, &b, &c, &q, &r).unwrap();
         assert!(residual(&a, &b, &q, &r, &p) < 1e-9 * p.amax());
         // Scalar x+ = x + u, q = 2, r = 1/2: p^2 - 2p - 1 = 0.
@@ -246,7 +249,13 @@ mod tests {
         let keep = [0, 3];
         let sub = |m: &DMatrix<f64>, cols: &[usize]| DMatrix::from_fn(2, cols.len(), |i, j| m[(keep[i], cols[j])]);
         let c2 = DMatrix::from_row_slice(1, 2, &[1.0, 0.0]);
-        let p2 = cost_to_go(&sub(&a, &keep), &sub(&b, &[1]), &c2, &sub(&q, &keep), &DMatrix::from_element(1, 1, 0.5));
+        let p2 = cost_to_go(
+            &sub(&a, &keep),
+            &sub(&b, &[1]),
+            &c2,
+            &sub(&q, &keep),
+            &DMatrix::from_element(1, 1, 0.5),
+        );
         assert_relative_eq!(sub(&p, &keep), p2.unwrap(), epsilon = 1e-9);
         assert!(p[(0, 0)] > 1.0);
     }
