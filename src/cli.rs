@@ -168,6 +168,51 @@ pub fn overridden(
     })
 }
 
+/// The scenario's values a run overrides (`None`: the scenario's).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Overrides {
+    /// Prediction horizon.
+    pub tp: Option<usize>,
+    /// Compatibility gain.
+    pub gamma: Option<f64>,
+    /// Number of steps.
+    pub steps: Option<usize>,
+}
+
+/// The problem with its overrides and the run settings, checked: what
+/// `dsmpc run` (and the Python package's `run`) runs.
+pub fn run_setup(
+    problem: Problem,
+    overrides: Overrides,
+    on_infeasible: InfeasiblePolicy,
+    solver: &SolverArgs,
+) -> Result<(Problem, RunSettings), String> {
+    let problem = overridden(problem, overrides.tp, overrides.gamma, overrides.steps)?;
+    let mut settings = RunSettings {
+        on_infeasible: on_infeasible.runtime(),
+        ..RunSettings::default()
+    };
+    solver.apply(&mut settings)?;
+    Ok((problem, settings))
+}
+
+/// What `dsmpc run` warns of before it runs: unviable starts, and
+/// encounters the settings leave inactive.
+pub fn run_warnings(problem: &Problem, settings: &RunSettings) -> Vec<String> {
+    let unviable = crate::unviable_starts(problem, settings.iteration.backup_steps);
+    let mut warnings: Vec<String> = unviable.iter().map(|u| format!("unviable start: {u}")).collect();
+    warnings.extend(crate::encounters_inactive(problem, settings));
+    warnings
+}
+
+/// A controller by its name (`Controller::name`).
+pub fn controller(name: &str) -> Result<crate::Controller, String> {
+    crate::Controller::from_name(name).ok_or_else(|| {
+        let names: Vec<_> = crate::Controller::ALL.iter().map(|c| c.name()).collect();
+        format!("unknown controller `{name}` (controllers: {})", names.join(", "))
+    })
+}
+
 /// A run's scenario, its overrides and its solver settings.
 #[derive(Clone, Debug, clap::Args)]
 pub struct RunOptions {
@@ -194,13 +239,12 @@ impl RunOptions {
     /// The problem and the run settings.
     pub fn load(&self) -> Result<(Problem, RunSettings), String> {
         let problem = crate::load_scenario(&self.scenario, &crate::Catalog::built_in()).map_err(|e| e.to_string())?;
-        let problem = overridden(problem, self.tp, self.gamma, self.steps)?;
-        let mut settings = RunSettings {
-            on_infeasible: self.on_infeasible.runtime(),
-            ..RunSettings::default()
+        let overrides = Overrides {
+            tp: self.tp,
+            gamma: self.gamma,
+            steps: self.steps,
         };
-        self.solver.apply(&mut settings)?;
-        Ok((problem, settings))
+        run_setup(problem, overrides, self.on_infeasible, &self.solver)
     }
 
     /// The same options as command-line arguments (for agent processes).

@@ -1,7 +1,7 @@
 //! The `dsmpc` command-line tool.
 
 use clap::{Parser, Subcommand, ValueEnum};
-use dsmpc::cli::{overridden, InfeasiblePolicy, RunOptions, SolverArgs};
+use dsmpc::cli::{controller, overridden, InfeasiblePolicy, RunOptions, SolverArgs};
 use dsmpc::generate::RandomOptions;
 use dsmpc::{load_scenario, Problem, RunSettings};
 use std::path::{Path, PathBuf};
@@ -149,14 +149,6 @@ struct BenchArgs {
     /// Also write the figures as JSON.
     #[arg(long)]
     json: Option<PathBuf>,
-}
-
-/// A controller by its name (`Controller::name`), for clap.
-fn controller(name: &str) -> Result<dsmpc::Controller, String> {
-    dsmpc::Controller::from_name(name).ok_or_else(|| {
-        let names: Vec<_> = dsmpc::Controller::ALL.iter().map(|c| c.name()).collect();
-        format!("unknown controller `{name}` (controllers: {})", names.join(", "))
-    })
 }
 
 /// The shapes of `dsmpc gen swarm`.
@@ -376,11 +368,8 @@ fn run(args: RunArgs) -> Result<(), String> {
         return agent_program(&["launch".to_string()], &forwarded);
     }
     let (problem, settings) = args.run.load()?;
-    for u in dsmpc::unviable_starts(&problem, settings.iteration.backup_steps) {
-        eprintln!("warning: unviable start: {u}");
-    }
-    if let Some(why) = dsmpc::encounters_inactive(&problem, &settings) {
-        eprintln!("warning: {why}");
+    for warning in dsmpc::cli::run_warnings(&problem, &settings) {
+        eprintln!("warning: {warning}");
     }
     let (_, metrics) =
         dsmpc::run_and_write(&problem, args.controller, &settings, &args.out).map_err(|e| e.to_string())?;

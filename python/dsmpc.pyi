@@ -1,0 +1,164 @@
+"""Distributed safety-critical MPC (DHCBF + DCLF) for multi-agent formation
+control: dsmpc's Rust API from Python (docs/guide/python.md)."""
+
+import os
+from typing import Any, Optional, Union, final
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = [
+    "__version__",
+    "ScenarioError",
+    "Problem",
+    "Run",
+    "load",
+    "parse",
+    "build",
+    "run",
+    "controllers",
+    "describe_models",
+]
+
+__version__: str
+
+_Path = Union[str, os.PathLike[str]]
+_Array = npt.NDArray[np.float64]
+
+class ScenarioError(ValueError):
+    """A rejected scenario, with the command line's message; its attributes
+    `file`, `line` (0: none), `field` and `message` say where and what."""
+
+    file: str
+    line: int
+    field: str
+    message: str
+
+@final
+class Problem:
+    """A validated multi-agent problem: agents, leaders, edges, obstacles and
+    tuning, as a scenario file describes it."""
+
+    @property
+    def name(self) -> str:
+        """The scenario's name."""
+    @property
+    def delta(self) -> float:
+        """The sampling time delta (s)."""
+    @property
+    def steps(self) -> int:
+        """The number of steps a run takes."""
+    @property
+    def tp(self) -> int:
+        """The prediction horizon Tp."""
+    @property
+    def gamma(self) -> float:
+        """The compatibility gain gamma."""
+    @property
+    def agents(self) -> list[str]:
+        """The agents' names, in the problem's order."""
+    @property
+    def models(self) -> list[tuple[str, str]]:
+        """Each agent's model, by name."""
+    def describe(self) -> str:
+        """What the problem describes (`dsmpc check`)."""
+    def unviable_starts(self, backup_steps: int = ...) -> list[str]:
+        """What a start already breaks under the backup brake (empty: every
+        start is viable)."""
+
+@final
+class Run:
+    """A finished run: the records of every step, the metrics and the
+    command line's files. Each array property builds new arrays on access."""
+
+    @property
+    def controller(self) -> str:
+        """The controller's name."""
+    @property
+    def problem(self) -> Problem:
+        """The problem as run (with `tp`, `gamma` and `steps` overridden)."""
+    @property
+    def agents(self) -> list[str]:
+        """The agents' names, in the problem's order."""
+    @property
+    def time(self) -> _Array:
+        """t * delta for every state recorded, shape (steps + 1,)."""
+    @property
+    def states(self) -> dict[str, _Array]:
+        """Each agent's states x(t), t = 0..=steps: shape (steps + 1, nx)."""
+    @property
+    def inputs(self) -> dict[str, _Array]:
+        """Each agent's applied inputs u(t), t = 0..steps: shape (steps, nu)."""
+    @property
+    def state_names(self) -> dict[str, list[str]]:
+        """Each agent's state names, the columns of `states`."""
+    @property
+    def input_names(self) -> dict[str, list[str]]:
+        """Each agent's input names, the columns of `inputs`."""
+    @property
+    def psi(self) -> dict[str, dict[str, _Array]]:
+        """psi_0..psi_m of each agent's barriers: per agent a dict from the
+        obstacle's name (`agent <name>` for a neighbour's avoidance barrier)
+        to shape (steps, m + 1)."""
+    @property
+    def predictions(self) -> dict[str, _Array]:
+        """Each agent's predicted positions p(k|t), k = 0..=tp, at every step:
+        shape (steps, tp + 1, position dimension)."""
+    @property
+    def metrics(self) -> dict[str, Any]:
+        """The metrics, as `metrics.json` holds them."""
+    @property
+    def summary(self) -> str:
+        """The one-line summary `dsmpc run` prints."""
+    def write(self, out: _Path) -> None:
+        """Writes metrics.json, trajectory.csv, run.svg and replay.html into
+        the directory `out`, as `dsmpc run --out` does."""
+    def write_metrics(self, path: _Path) -> None:
+        """Writes metrics.json."""
+    def write_trajectory(self, path: _Path) -> None:
+        """Writes trajectory.csv."""
+    def write_figure(self, path: _Path, title: Optional[str] = None) -> None:
+        """Writes the run's figure (SVG)."""
+    def write_replay(self, path: _Path) -> None:
+        """Writes the replay page (one self-contained HTML file)."""
+
+def load(path: _Path) -> Problem:
+    """Reads and validates a scenario file (TOML), as `dsmpc run` does."""
+
+def parse(text: str, file: str = "<string>") -> Problem:
+    """Parses and validates scenario text; `file` names it in errors."""
+
+def build(scenario: dict[str, Any], name: str = "<dict>") -> Problem:
+    """Validates a scenario given as a dict of a scenario file's shape."""
+
+def run(
+    problem: Problem,
+    controller: str = "dsmpc",
+    *,
+    tp: Optional[int] = None,
+    gamma: Optional[float] = None,
+    steps: Optional[int] = None,
+    on_infeasible: str = "fallback",
+    rti: bool = False,
+    fast: bool = False,
+    tolerance: Optional[float] = None,
+    kkt_tolerance: Optional[float] = None,
+    no_refinement: bool = False,
+    no_curvature: bool = False,
+    no_equilibration: bool = False,
+    no_screening: bool = False,
+    relax_decay: bool = False,
+    lookahead: int = 0,
+    backup_steps: int = ...,
+    terminal_cost: str = "lqr",
+    no_deadlock_resolution: bool = False,
+    initial_estimate: str = "rollout",
+) -> Run:
+    """Runs `controller` on `problem` with the options of `dsmpc run`."""
+
+def controllers() -> list[str]:
+    """The controllers `run` takes, by name."""
+
+def describe_models() -> str:
+    """Every model scenarios can name, with its barriers and formation
+    Lyapunov function (`dsmpc models`)."""

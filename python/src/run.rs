@@ -1,0 +1,286 @@
+//! `run`: one controller on a problem with `dsmpc run`'s options, and its
+//! results as numpy arrays, dicts and the command line's files.
+
+use crate::arrays::{array, padded};
+use crate::problem::Problem;
+use clap::ValueEnum;
+use dsmpc::cli::{run_setup, InfeasiblePolicy, InitialEstimateArg, Overrides, SolverArgs, TerminalCostArg};
+use dsmpc::{Controller, IterationSettings, Metrics};
+use pyo3::exceptions::{PyIOError, PyRuntimeError, PyUserWarning, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::ffi::CString;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// A keyword's value among a command-line option's values.
+fn choice<T: ValueEnum>(keyword: &str, value: &str) -> PyResult<T> {
+    T::from_str(value, false).map_err(|_| {
+        let names: Vec<String> = (T::value_variants().iter())
+            .filter_map(|v| v.to_possible_value().map(|p| p.get_name().to_string()))
+            .collect();
+        PyValueError::new_err(format!("{keyword}: unknown value `{value}` ({})", names.join(", ")))
+    })
+}
+
+/// Runs `controller` on `problem` with the options of `dsmpc run` (the same
+/// names, `-` spelled `_`; `docs/reference/commands.md`). The GIL is
+/// released while it runs. Warns (`UserWarning`) where `dsmpc run` warns.
+#[pyfunction]
+#[pyo3(signature = (
+    problem, controller = "dsmpc", *, tp = None, gamma = None, steps = None,
+    on_infeasible = "fallback", rti = false, fast = false, tolerance = None,
+    kkt_tolerance = None, no_refinement = false, no_curvature = false,
+    no_equilibration = false, no_screening = false, relax_decay = false,
+    lookahead = 0, backup_steps = IterationSettings::default().backup_steps,
+    terminal_cost = "lqr", no_deadlock_resolution = false, initial_estimate = "rollout",
+))]
+#[allow(clippy::too_many_arguments)]
+pub fn run(
+    py: Python<'_>,
+    problem: &Problem,
+    controller: &str,
+    tp: Option<usize>,
+    gamma: Option<f64>,
+    steps: Option<usize>,
+    on_infeasible: &str,
+    rti: bool,
+    fast: bool,
+    tolerance: Option<f64>,
+    kkt_tolerance: Option<f64>,
+    no_refinement: bool,
+    no_curvature: bool,
+    no_equilibration: bool,
+    no_screening: bool,
+    relax_decay: bool,
+    lookahead: usize,
+    backup_steps: usize,
+    terminal_cost: &str,
+    no_deadlock_resolution: bool,
+    initial_estimate: &str,
+) -> PyResult<Run> {
+    let controller = dsmpc::cli::controller(controller).map_err(PyValueError::new_err)?;
+    let on_infeasible: InfeasiblePolicy = choice("on_infeasible", on_infeasible)?;
+    let solver = SolverArgs {
+        rti,
+        fast,
+        tolerance,
+        kkt_tolerance,
+        no_refinement,
+        no_curvature,
+        no_equilibration,
+        no_screening,
+        relax_decay,
+        lookahead,
+        backup_steps,
+        terminal_cost: choice::<TerminalCostArg>("terminal_cost", terminal_cost)?,
+        no_deadlock_resolution,
+        initial_estimate: choice::<InitialEstimateArg>("initial_estimate", initial_estimate)?,
+    };
+    let overrides = Overrides { tp, gamma, steps };
+    let (problem, settings) =
+        run_setup((*problem.inner).clone(), overrides, on_infeasible, &solver).map_err(PyValueError::new_err)?;
+    for warning in dsmpc::cli::run_warnings(&problem, &settings) {
+        let message = CString::new(warning.replace('\0', " ")).unwrap_or_default();
+        PyErr::warn(py, &py.get_type::<PyUserWarning>(), &message, 1)?;
+    }
+    let outcome = py.detach(|| {
+        catch_unwind(AssertUnwindSafe(|| {
+            let run = dsmpc::run_controller(&problem, controller, &settings);
+            let metrics = Metrics::for_controller(&problem, &run, controller);
+            (run, metrics)
+        }))
+    });
+    let (run, metrics) = outcome.map_err(|panic| {
+        let what = (panic.downcast_ref::<&str>().map(|s| s.to_string()))
+            .or_else(|| panic.downcast_ref::<String>().cloned())
+            .unwrap_or_default();
+        PyRuntimeError::new_err(format!("dsmpc failed inside the run (a bug, please report it): {what}"))
+    })?;
+    Ok(Run {
+        problem: Arc::new(problem),
+        run,
+        metrics,
+        controller,
+    })
+}
+
+/// A finished run: the records of every step, the metrics and the command
+/// line's files. Each array property builds new arrays on access.
+#[pyclass(frozen, module = "dsmpc")]
+pub struct Run {
+    problem: Arc<dsmpc::Problem>,
+    run: dsmpc::Run,
+    metrics: Metrics,
+    controller: Controller,
+}
+
+/// A dict with one entry per agent, in the problem's order.
+fn per_agent<'py>(
+    py: Python<'py>,
+    problem: &dsmpc::Problem,
+    mut entry: impl FnMut(usize, &dsmpc::Agent) -> PyResult<Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let dict = PyDict::new(py);
+    for (i, a) in problem.agents().iter().enumerate() {
+        dict.set_item(&a.name, entry(i, a)?)?;
+    }
+    Ok(dict)
+}
+
+#[pymethods]
+impl Run {
+    /// The controller's name.
+    #[getter]
+    fn controller(&self) -> &'static str {
+        self.controller.name()
+    }
+
+    /// The problem as run (with `tp`, `gamma` and `steps` overridden).
+    #[getter]
+    fn problem(&self) -> Problem {
+        Problem {
+            inner: self.problem.clone(),
+        }
+    }
+
+    /// The agents' names, in the problem's order.
+    #[getter]
+    fn agents(&self) -> Vec<String> {
+        self.problem.agents().iter().map(|a| a.name.clone()).collect()
+    }
+
+    /// t * delta for every state recorded, shape (steps + 1,).
+    #[getter]
+    fn time<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let delta = self.problem.delta();
+        let t: Vec<f64> = (0..self.run.states.len()).map(|t| t as f64 * delta).collect();
+        array(py, &t, &[t.len()])
+    }
+
+    /// Each agent's states x(t), t = 0..=steps: shape (steps + 1, nx).
+    #[getter]
+    fn states<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        per_agent(py, &self.problem, |i, a| {
+            let rows: Vec<&[f64]> = self.run.states.iter().map(|s| s[i].as_slice()).collect();
+            padded(py, &rows, a.nx())
+        })
+    }
+
+    /// Each agent's applied inputs u(t), t = 0..steps: shape (steps, nu).
+    #[getter]
+    fn inputs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        per_agent(py, &self.problem, |i, a| {
+            let rows: Vec<&[f64]> = self.run.inputs.iter().map(|u| u[i].as_slice()).collect();
+            padded(py, &rows, a.nu())
+        })
+    }
+
+    /// Each agent's state names, the columns of `states`.
+    #[getter]
+    fn state_names<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        per_agent(py, &self.problem, |_, a| {
+            Ok(a.model.state_names().into_pyobject(py)?.into_any())
+        })
+    }
+
+    /// Each agent's input names, the columns of `inputs`.
+    #[getter]
+    fn input_names<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        per_agent(py, &self.problem, |_, a| {
+            Ok(a.model.input_names().into_pyobject(py)?.into_any())
+        })
+    }
+
+    /// psi_0..psi_m of each agent's barriers at (x(t), u(t)): per agent a
+    /// dict from the obstacle's name (`agent <name>` for a neighbour's
+    /// avoidance barrier) to shape (steps, m + 1).
+    #[getter]
+    fn psi<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        per_agent(py, &self.problem, |i, a| {
+            let barriers = PyDict::new(py);
+            for (j, b) in a.barriers.iter().enumerate() {
+                let name = match b.neighbour {
+                    Some(n) => format!("agent {}", self.problem.agents()[n.agent].name),
+                    None => b.label.clone(),
+                };
+                let rows: Vec<&[f64]> = (self.run.barrier_values.iter())
+                    .map(|v| v[i].get(j).map_or(&[][..], |p| p.as_slice()))
+                    .collect();
+                barriers.set_item(name, padded(py, &rows, b.barrier.relative_degree() + 1)?)?;
+            }
+            Ok(barriers.into_any())
+        })
+    }
+
+    /// Each agent's predicted positions p(k|t), k = 0..=tp, at every step:
+    /// shape (steps, tp + 1, position dimension); empty for controllers
+    /// without a horizon, NaN where a step has no plan.
+    #[getter]
+    fn predictions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let stages = self.problem.tuning().tp + 1;
+        per_agent(py, &self.problem, |i, a| {
+            let dim = a.position_indices().len();
+            let rows: Vec<&[f64]> = self.run.predictions.iter().map(|p| p[i].as_slice()).collect();
+            let flat = padded(py, &rows, stages * dim)?;
+            flat.call_method1("reshape", ((rows.len(), stages, dim),))
+        })
+    }
+
+    /// The metrics, as `metrics.json` holds them
+    /// (`docs/reference/metrics.md`).
+    #[getter]
+    fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let json = serde_json::to_string(&self.metrics).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        py.import("json")?.call_method1("loads", (json,))
+    }
+
+    /// The one-line summary `dsmpc run` prints.
+    #[getter]
+    fn summary(&self) -> String {
+        self.metrics.summary()
+    }
+
+    /// Writes `metrics.json`, `trajectory.csv`, `run.svg` and `replay.html`
+    /// into the directory `out` (made if missing), as `dsmpc run --out` does.
+    fn write(&self, out: PathBuf) -> PyResult<()> {
+        dsmpc::write_run(&self.problem, &self.run, &self.metrics, &out).map_err(io_error)
+    }
+
+    /// Writes `metrics.json`.
+    fn write_metrics(&self, path: PathBuf) -> PyResult<()> {
+        dsmpc::write_metrics(&path, &self.metrics).map_err(|e| io_error_at(&path, e))
+    }
+
+    /// Writes `trajectory.csv` (`docs/reference/metrics.md#trajectory-csv`).
+    fn write_trajectory(&self, path: PathBuf) -> PyResult<()> {
+        dsmpc::write_trajectory(&path, &self.problem, &self.run).map_err(|e| io_error_at(&path, e))
+    }
+
+    /// Writes the run's figure (SVG): the paths in the plane, the
+    /// formation error and the barriers over time.
+    #[pyo3(signature = (path, title = None))]
+    fn write_figure(&self, path: PathBuf, title: Option<String>) -> PyResult<()> {
+        let title = title.unwrap_or_else(|| format!("{}: {}", self.problem.name(), self.metrics.summary()));
+        dsmpc::run_figure(&path, &self.problem, &self.run, &title)
+            .map_err(|e| PyIOError::new_err(format!("{}: {e}", path.display())))
+    }
+
+    /// Writes the replay page (one self-contained HTML file).
+    fn write_replay(&self, path: PathBuf) -> PyResult<()> {
+        dsmpc::write_replay(&path, &self.problem, &self.run, &self.metrics).map_err(|e| io_error_at(&path, e))
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Run({:?}, {})", self.problem.name(), self.metrics.summary())
+    }
+}
+
+fn io_error(e: std::io::Error) -> PyErr {
+    PyIOError::new_err(e.to_string())
+}
+
+fn io_error_at(path: &std::path::Path, e: std::io::Error) -> PyErr {
+    PyIOError::new_err(format!("{}: {e}", path.display()))
+}
