@@ -1,0 +1,176 @@
+"""The Python package against the command line: the same problems, the same
+numbers, the same messages."""
+
+import csv
+import json
+import subprocess
+import sys
+import threading
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import dsmpc
+
+WALL_TIMES = {"act_mean_s", "act_std_s"}
+
+
+def test_paper_3v_gives_the_command_lines_records(root: Path, dsmpc_bin: str, tmp_path: Path) -> None:
+    scenario = root / "scenarios" / "paper-3v.toml"
+    cli, py = tmp_path / "cli", tmp_path / "py"
+    subprocess.run([dsmpc_bin, "run", str(scenario), "--out", str(cli)], check=True, capture_output=True)
+    dsmpc.run(dsmpc.load(scenario)).write(py)
+
+    assert (py / "trajectory.csv").read_bytes() == (cli / "trajectory.csv").read_bytes()
+    ours, theirs = (json.loads((d / "metrics.json").read_text()) for d in (py, cli))
+    assert ours.keys() == theirs.keys()
+    assert {k: v for k, v in ours.items() if k not in WALL_TIMES} == {
+        k: v for k, v in theirs.items() if k not in WALL_TIMES
+    }
+    assert all((py / f).stat().st_size > 0 for f in ("run.svg", "replay.html"))
+
+
+def test_arrays_have_the_runs_shapes_names_and_values(root: Path) -> None:
+    problem = dsmpc.load(root / "scenarios" / "paper-3v.toml")
+    run = dsmpc.run(problem, steps=40)
+    steps, tp = 40, problem.tp
+    assert run.agents == ["1", "2", "3"] == problem.agents
+    assert run.problem.steps == steps and problem.steps == 300
+    assert run.time.shape == (steps + 1,) and run.time[1] == pytest.approx(problem.delta)
+    for agent in run.agents:
+        assert run.state_names[agent] == ["px", "py", "vx", "vy"]
+        assert run.input_names[agent] == ["ux", "uy"]
+        assert run.states[agent].shape == (steps + 1, 4)
+        assert run.inputs[agent].shape == (steps, 2)
+        assert run.predictions[agent].shape == (steps, tp + 1, 2)
+        assert list(run.psi[agent]) == ["obstacle"]
+        assert run.psi[agent]["obstacle"].shape[1] == 3  # psi_0..psi_2: relative degree 2
+    # The first predicted position is where the agent is.
+    np.testing.assert_array_equal(run.predictions["2"][:, 0, :], run.states["2"][:-1, :2])
+    assert run.states["1"][0].tolist() == [-3.5, -2.0, 0.0, 0.0]
+    metrics = run.metrics
+    assert metrics["steps"] == steps and metrics["controller"] == "dsmpc" and metrics["status"] == "solved"
+    assert run.summary.startswith("dsmpc tp=5")
+
+    # The arrays are the values of trajectory.csv.
+    written = Path(run.problem.name + "-trajectory.csv")
+    try:
+        run.write_trajectory(written)
+        rows = [r for r in csv.DictReader(written.open()) if r["agent"] == "3"]
+    finally:
+        written.unlink(missing_ok=True)
+    assert len(rows) == steps + 1
+    assert [float(r["vx"]) for r in rows] == run.states["3"][:, 2].tolist()
+    assert [float(r["uy"]) for r in rows[:-1]] == run.inputs["3"][:, 1].tolist()
+    assert [float(r["obstacle_psi1"]) for r in rows[:-1]] == run.psi["3"]["obstacle"][:steps, 1].tolist()
+
+
+def test_a_dict_of_the_files_shape_is_the_same_problem(root: Path) -> None:
+    path = root / "scenarios" / "paper-3v.toml"
+    with path.open("rb") as f:
+        scenario = tomllib.load(f)
+    scenario["agents"][0]["x0"] = np.array(scenario["agents"][0]["x0"])  # numpy arrays where lists go
+    from_dict = dsmpc.run(dsmpc.build(scenario), steps=30)
+    from_file = dsmpc.run(dsmpc.load(path), steps=30)
+    for agent in from_file.agents:
+        np.testing.assert_array_equal(from_dict.states[agent], from_file.states[agent])
+
+
+def test_a_bad_scenario_raises_the_command_lines_message(root: Path, dsmpc_bin: str) -> None:
+    bad = root / "tests" / "scenarios" / "bad" / "agent-inside-obstacle.toml"
+    cli = subprocess.run([dsmpc_bin, "check", str(bad)], capture_output=True, text=True)
+    assert cli.returncode != 0
+    with pytest.raises(dsmpc.ScenarioError) as raised:
+        dsmpc.load(bad)
+    assert cli.stderr.strip() == f"error: {raised.value}"
+    e = raised.value
+    assert (e.file, e.line, e.field) == (str(bad), 43, "agent `3`, field `x0`")
+    assert e.message.startswith("starts inside obstacle `obstacle`")
+    assert isinstance(e, ValueError)
+
+
+def test_a_bad_dict_names_the_agent_and_field(root: Path) -> None:
+    with (root / "scenarios" / "paper-3v.toml").open("rb") as f:
+        scenario = tomllib.load(f)
+    scenario["agents"][1]["x0"] = [0.0, 1.0]
+    with pytest.raises(dsmpc.ScenarioError) as raised:
+        dsmpc.build(scenario, name="mine")
+    assert raised.value.line == 0 and raised.value.field == "agent `2`, field `x0`"
+    assert str(raised.value).startswith("mine: agent `2`, field `x0`: expected 4 values")
+    scenario["agents"][1]["x0"] = [0.0, 1.0, object(), 0.0]
+    with pytest.raises(TypeError, match=r"scenario\.agents\[1\]\.x0\[2\]"):
+        dsmpc.build(scenario)
+
+
+def test_bad_options_raise_with_what_is_wrong(root: Path) -> None:
+    problem = dsmpc.load(root / "scenarios" / "paper-3v.toml")
+    with pytest.raises(ValueError, match="unknown controller `mpc` \\(controllers: dsmpc, mpc-dc"):
+        dsmpc.run(problem, "mpc")
+    with pytest.raises(ValueError, match="--tp/--gamma"):
+        dsmpc.run(problem, tp=0)
+    with pytest.raises(ValueError, match="terminal_cost: unknown value `paper` \\(lqr, formation\\)"):
+        dsmpc.run(problem, terminal_cost="paper")
+    with pytest.raises(OverflowError):
+        dsmpc.run(problem, steps=-1)
+
+
+def test_every_controller_runs(root: Path) -> None:
+    problem = dsmpc.load(root / "scenarios" / "paper-3v.toml")
+    for controller in dsmpc.controllers():
+        run = dsmpc.run(problem, controller, steps=5, on_infeasible="stop")
+        steps = run.metrics["steps"]  # CLF-CBF stops at once on paper-3v, as in Table 1
+        assert run.controller == controller and steps <= 5
+        assert run.states["1"].shape == (steps + 1, 4) and run.inputs["1"].shape == (steps, 2)
+
+
+def test_the_gil_is_released_while_a_run_runs(root: Path) -> None:
+    problem = dsmpc.load(root / "scenarios" / "paper-3v.toml")
+    started = time.perf_counter()
+    worker = threading.Thread(target=dsmpc.run, args=(problem,), kwargs={"steps": 150})
+    worker.start()
+    ticks = 0
+    while worker.is_alive():
+        ticks += 1
+        time.sleep(0.001)
+    elapsed = time.perf_counter() - started
+    # Holding the GIL, the run would have let this loop tick at most a few times.
+    assert elapsed > 0.05 and ticks > 20
+
+
+def test_figures_and_replay_are_written(root: Path, tmp_path: Path) -> None:
+    run = dsmpc.run(dsmpc.load(root / "scenarios" / "crossing.toml"), steps=20)
+    run.write_figure(tmp_path / "f.svg", title="crossing")
+    run.write_replay(tmp_path / "r.html")
+    run.write_metrics(tmp_path / "m.json")
+    assert (tmp_path / "f.svg").read_text().startswith("<svg")
+    assert "crossing" in (tmp_path / "r.html").read_text()
+    assert json.loads((tmp_path / "m.json").read_text()) == run.metrics
+    with pytest.raises(OSError, match="no-such-dir"):
+        run.write_metrics(tmp_path / "no-such-dir" / "m.json")
+    # Agents of two models: each its own state names.
+    assert run.state_names["north"] == ["px", "py"] and run.state_names["east"] == ["px", "py", "vx", "vy"]
+
+
+def test_models_are_listed_as_the_command_line_lists_them(dsmpc_bin: str) -> None:
+    cli = subprocess.run([dsmpc_bin, "models"], capture_output=True, text=True, check=True)
+    assert dsmpc.describe_models() == cli.stdout
+
+
+def test_the_readmes_python_block_runs_as_it_stands(root: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    readme = (root / "README.md").read_text()
+    block = readme.split("```python\n", 1)[1].split("```", 1)[0]
+    (tmp_path / "scenarios").symlink_to(root / "scenarios")
+    monkeypatch.chdir(tmp_path)
+    exec(compile(block, "README.md", "exec"), {})
+    assert (tmp_path / "paper-3v-py" / "trajectory.csv").is_file()
+
+
+def test_the_comparison_example_runs(root: Path, tmp_path: Path) -> None:
+    example = root / "python" / "examples" / "compare_controllers.py"
+    done = subprocess.run([sys.executable, str(example), str(tmp_path / "c.png")], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert [line.split()[:2] for line in done.stdout.splitlines()] == [["dsmpc", "solved"], ["mpc-dc", "solved"]]
+    assert (tmp_path / "c.png").stat().st_size > 10_000
