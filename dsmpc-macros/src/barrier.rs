@@ -85,14 +85,17 @@ fn no_relative_degree(model: &ModelSpec, module: &Module, h: Id) -> String {
         .collect();
     let inputs: Vec<String> = model.input.fields.iter().map(|s| format!("`{s}`")).collect();
     let depends = if states.is_empty() {
-        "no state".to_string()
+        "h depends on no state, so no input can change it".to_string()
     } else {
-        format!("the states {}", states.join(", "))
+        format!(
+            "h depends on the states {}, which the inputs never reach",
+            states.join(", ")
+        )
     };
     format!(
         "barrier `{}` has no discrete-time relative degree up to the state dimension {} of model `{}`: \
          d/du [h o fbar^l o f(x, u)] is identically zero for every input ({}) and l = 0..{}; \
-         h depends on {depends}, which the inputs never reach",
+         {depends}",
         module.name,
         model.nx(),
         model.name,

@@ -43,7 +43,7 @@ impl Scope {
 
 /// Lowers the `let` statements of a body; returns its tail expression.
 pub fn lower_lets<'b>(g: &mut Graph, scope: &mut Scope, body: &'b Block, errors: &mut Errors) -> Option<&'b Expr> {
-    let mut tail = None;
+    let (mut tail, mut last_reported) = (None, false);
     for (i, stmt) in body.stmts.iter().enumerate() {
         let last = i + 1 == body.stmts.len();
         match stmt {
@@ -72,13 +72,25 @@ pub fn lower_lets<'b>(g: &mut Graph, scope: &mut Scope, body: &'b Block, errors:
                 scope.locals.push((name.to_string(), id));
             }
             Stmt::Expr(e, None) if last => tail = Some(e),
-            other => errors.at(
-                other,
-                format!("unsupported statement in a dsmpc declaration; {SUPPORTED}"),
-            ),
+            Stmt::Expr(Expr::Return(_), _) => {
+                errors.at(
+                    stmt,
+                    "`return` is not supported in a dsmpc declaration: end the body with the value itself \
+                     (no `return`, no `;`)",
+                );
+                last_reported |= last;
+            }
+            other => {
+                errors.at(
+                    other,
+                    format!("unsupported statement in a dsmpc declaration; {SUPPORTED}"),
+                );
+                last_reported |= last;
+            }
         }
     }
-    if tail.is_none() {
+    // A last statement already reported needs no second error for it.
+    if tail.is_none() && !last_reported {
         errors.at(
             body.stmts
                 .last()

@@ -19,18 +19,26 @@ use quote::quote;
 
 pub fn expand(model: &mut ModelSpec, module: &Module) -> TokenStream {
     let mut errors = Errors::new();
+    let first_param = model.next_var();
     let lowered = lower_state_function(model, module, "v", "a Lyapunov function", &mut errors);
     if let Some((v, tail)) = lowered.as_ref().filter(|_| errors.is_empty()) {
         let nx = model.nx() as u32;
         let class = classify(&mut model.graph, &[*v], 0..nx);
         if class != Structure::ConvexQuadratic {
+            let found = match hessian_params(model, module, *v, first_param) {
+                params if params.is_empty() => describe(class).to_string(),
+                params => format!(
+                    "its Hessian depends on the parameter{} {}; it must be numeric",
+                    if params.len() == 1 { "" } else { "s" },
+                    params.join(", ")
+                ),
+            };
             errors.at(
                 tail,
                 format!(
                     "Lyapunov function `{}` must be a convex quadratic in the state with a numeric Hessian \
-                     (the DCLF terminal constraint is encoded exactly as a second-order cone); found: {}",
+                     (the DCLF terminal constraint is encoded exactly as a second-order cone); found: {found}",
                     module.name,
-                    describe(class)
                 ),
             );
         }
@@ -39,6 +47,20 @@ pub fn expand(model: &mut ModelSpec, module: &Module) -> TokenStream {
         (Some((v, _)), Ok(())) => generate(model, module, v),
         (_, result) => with_errors(result.err(), module, TokenStream::new()),
     }
+}
+
+/// The parameters (`p.w`) that v's Hessian in the state depends on.
+fn hessian_params(model: &mut ModelSpec, module: &Module, v: Id, first_param: u32) -> Vec<String> {
+    let nx = model.nx() as u32;
+    let grad: Vec<Id> = jacobian(&mut model.graph, &[v], 0..nx).remove(0);
+    let hess: Vec<Id> = jacobian(&mut model.graph, &grad, 0..nx).concat();
+    (module.params.fields.iter().enumerate())
+        .filter(|&(k, _)| {
+            let var = first_param + k as u32;
+            model.graph.depends_on(&hess, var..var + 1)
+        })
+        .map(|(_, name)| format!("`{name}`"))
+        .collect()
 }
 
 fn describe(class: Structure) -> &'static str {

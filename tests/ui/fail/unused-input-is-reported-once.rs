@@ -1,0 +1,29 @@
+//! A model rejected for an input it never uses is reported at the input
+//! only: the barrier and the Lyapunov function declared on it add nothing.
+#[dsmpc::model(position = [px, py])]
+pub mod vehicle {
+    pub struct State { pub px: f64, pub py: f64 }
+    pub struct Input { pub ux: f64, pub uy: f64 }
+    pub fn step(x: &State, u: &Input) -> State {
+        State { px: x.px + 0.1 * u.ux, py: x.py }
+    }
+}
+
+#[dsmpc::barrier(model = vehicle, circle(center = [cx, cy], radius = r))]
+pub mod rock {
+    use super::vehicle::State;
+    pub struct Params { pub cx: f64, pub cy: f64, pub r: f64 }
+    pub fn h(x: &State, o: &Params) -> f64 {
+        (x.px - o.cx).powi(2) + (x.py - o.cy).powi(2) - o.r * o.r
+    }
+}
+
+#[dsmpc::lyapunov(model = vehicle)]
+pub mod formation {
+    use super::vehicle::State;
+    pub fn v(y: &State) -> f64 {
+        y.px * y.px + y.py * y.py
+    }
+}
+
+fn main() {}
