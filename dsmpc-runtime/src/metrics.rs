@@ -158,6 +158,9 @@ pub struct Metrics {
     pub encounter_pairs: usize,
     /// Agent steps with more agents near than encounter slots.
     pub crowded_steps: usize,
+    /// The agents that were crowded at least once, by their first crowded
+    /// step (then by index).
+    pub crowded_agents: Vec<String>,
     /// Mean number of convex solves per agent and step.
     pub solves_mean: Option<f64>,
     /// Mean number of Clarabel's interior-point iterations per conic solve.
@@ -188,6 +191,18 @@ pub fn edge_errors(problem: &Problem, run: &Run, t: usize) -> Vec<(usize, Vec<f6
             (e.to, y)
         })
         .collect()
+}
+
+/// The agents crowded at least once (`Run::crowded`), by first crowded step.
+fn crowded_agents(problem: &Problem, run: &Run) -> Vec<String> {
+    let mut first: Vec<(usize, usize)> = Vec::new();
+    for &(step, agent) in &run.crowded {
+        if !first.iter().any(|&(_, a)| a == agent) {
+            first.push((step, agent));
+        }
+    }
+    first.sort_unstable();
+    first.iter().map(|&(_, a)| problem.agents[a].name.clone()).collect()
 }
 
 /// The largest formation error ||y_ij(t)|| over all edges at step t.
@@ -383,6 +398,7 @@ impl Metrics {
             deferred_plans: run.deferrals.len(),
             encounter_pairs: run.encounter_pairs(),
             crowded_steps: run.crowded.len(),
+            crowded_agents: crowded_agents(problem, run),
             solves_mean: (!times.is_empty())
                 .then(|| run.solves.iter().flatten().sum::<usize>() as f64 / times.len() as f64),
             ipm_iterations_mean: {
@@ -415,9 +431,21 @@ impl Metrics {
             false => format!("; deadlock: {}", stalls.join(", ")),
         };
         if self.crowded_steps > 0 {
+            const NAMED: usize = 3;
+            let mut who: Vec<String> = self
+                .crowded_agents
+                .iter()
+                .take(NAMED)
+                .map(|a| format!("`{a}`"))
+                .collect();
+            if self.crowded_agents.len() > NAMED {
+                who.push(format!("{} more", self.crowded_agents.len() - NAMED));
+            }
             notes += &format!(
-                "; crowded: {} agent steps with more agents near than encounter slots (`[avoidance] encounters`)",
-                self.crowded_steps
+                "; crowded: {} agent steps of agents {} with more agents near than encounter slots \
+                 (raise `[avoidance] encounters`)",
+                self.crowded_steps,
+                who.join(", ")
             );
         }
         format!(

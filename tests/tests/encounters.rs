@@ -53,6 +53,27 @@ fn agents_of_two_models_without_an_edge_keep_their_distance_as_they_cross() {
 }
 
 #[test]
+fn agents_with_more_agents_near_than_slots_are_named_and_still_kept_apart() {
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/crossing.toml")).unwrap();
+    let one_slot = format!("{text}encounters = 1\n");
+    let p = dsmpc::parse_scenario(&one_slot, "one slot", &dsmpc::Catalog::built_in()).unwrap();
+    let run = run_dsmpc(&p, &RunSettings::default());
+    let m = Metrics::of(&p, &run, "dsmpc", None, None);
+    assert!(m.crowded_steps > 0, "{}", m.summary());
+    let names: Vec<&str> = p.agents().iter().map(|a| a.name.as_str()).collect();
+    assert!(!m.crowded_agents.is_empty() && m.crowded_agents.iter().all(|a| names.contains(&a.as_str())));
+    let first = &m.crowded_agents[0];
+    assert!(
+        m.summary()
+            .contains(&format!("crowded: {} agent steps of agents `{first}`", m.crowded_steps)),
+        "{}",
+        m.summary()
+    );
+    // Beyond the cap the commitments still keep them apart.
+    assert!(m.min_agent_d.unwrap() >= 0.0, "{}", m.summary());
+}
+
+#[test]
 fn agents_that_start_too_close_or_too_many_slots_are_errors() {
     let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/crossing.toml")).unwrap();
     let catalog = dsmpc::Catalog::built_in();
