@@ -5,136 +5,8 @@
 //! run), a team of both with one obstacle builds, and a catalogue that
 //! holds both names both.
 
-use dsmpc::nalgebra::DMatrix;
-use dsmpc::{AgentBuilder, Catalog, Phi, Problem, ProblemBuilder, Reference, Tuning, VehicleModel};
-
-pub mod fleet_a {
-    /// A single integrator in the plane.
-    #[dsmpc::model(position = [px, py])]
-    pub mod vehicle {
-        pub struct State {
-            pub px: f64,
-            pub py: f64,
-        }
-        pub struct Input {
-            pub ux: f64,
-            pub uy: f64,
-        }
-        pub fn step(x: &State, u: &Input) -> State {
-            State {
-                px: x.px + 0.1 * u.ux,
-                py: x.py + 0.1 * u.uy,
-            }
-        }
-    }
-
-    #[dsmpc::barrier(model = vehicle, circle(center = [cx, cy], radius = r))]
-    pub mod rock {
-        use super::vehicle::State;
-        pub struct Params {
-            pub cx: f64,
-            pub cy: f64,
-            pub r: f64,
-        }
-        pub fn h(x: &State, o: &Params) -> f64 {
-            (x.px - o.cx).powi(2) + (x.py - o.cy).powi(2) - o.r * o.r
-        }
-    }
-
-    #[dsmpc::lyapunov(model = vehicle)]
-    pub mod formation {
-        use super::vehicle::State;
-        pub fn v(y: &State) -> f64 {
-            y.px * y.px + y.py * y.py
-        }
-    }
-}
-
-pub mod fleet_b {
-    /// A double integrator in the plane.
-    #[dsmpc::model(position = [px, py])]
-    pub mod vehicle {
-        pub struct State {
-            pub px: f64,
-            pub py: f64,
-            pub vx: f64,
-            pub vy: f64,
-        }
-        pub struct Input {
-            pub ax: f64,
-            pub ay: f64,
-        }
-        pub fn step(x: &State, u: &Input) -> State {
-            State {
-                px: x.px + 0.1 * x.vx,
-                py: x.py + 0.1 * x.vy,
-                vx: x.vx + 0.1 * u.ax,
-                vy: x.vy + 0.1 * u.ay,
-            }
-        }
-    }
-
-    #[dsmpc::barrier(model = vehicle, circle(center = [cx, cy], radius = r))]
-    pub mod rock {
-        use super::vehicle::State;
-        pub struct Params {
-            pub cx: f64,
-            pub cy: f64,
-            pub r: f64,
-        }
-        pub fn h(x: &State, o: &Params) -> f64 {
-            (x.px - o.cx).powi(2) + (x.py - o.cy).powi(2) - o.r * o.r
-        }
-    }
-
-    #[dsmpc::lyapunov(model = vehicle)]
-    pub mod formation {
-        use super::vehicle::State;
-        pub fn v(y: &State) -> f64 {
-            y.px * y.px + y.py * y.py + y.vx * y.vx + y.vy * y.vy
-        }
-    }
-}
-
-fn agent_a(name: &str) -> AgentBuilder {
-    AgentBuilder::new(name, &fleet_a::vehicle::Model)
-        .x0(&[-3.0, 0.5])
-        .state_bounds(&[-5.0, -5.0], &[5.0, 5.0])
-        .input_bounds(&[-1.0, -1.0], &[1.0, 1.0])
-        .gain(DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 1.0]))
-        .lyapunov(&fleet_a::formation::Lyapunov, &[])
-        .phi(Phi::Same(0.5))
-}
-
-fn agent_b(name: &str) -> AgentBuilder {
-    AgentBuilder::new(name, &fleet_b::vehicle::Model)
-        .x0(&[-3.0, -0.5, 0.0, 0.0])
-        .state_bounds(&[-5.0, -5.0, -2.0, -2.0], &[5.0, 5.0, 2.0, 2.0])
-        .input_bounds(&[-1.0, -1.0], &[1.0, 1.0])
-        .gain(DMatrix::from_row_slice(2, 4, &[1.0, 0.0, 1.5, 0.0, 0.0, 1.0, 0.0, 1.5]))
-        .lyapunov(&fleet_b::formation::Lyapunov, &[])
-        .phi(Phi::Same(0.5))
-}
-
-/// One agent of each fleet behind its own leader, and one rock that each
-/// fleet's barrier encodes.
-fn team() -> ProblemBuilder {
-    let tuning = Tuning {
-        tp: 5,
-        gamma: 0.1,
-        lambda: 0.9,
-    };
-    let rock = [("cx", 0.0), ("cy", 0.0), ("r", 0.3)];
-    Problem::builder("fleets", 0.1, 60, tuning)
-        .agent(agent_a("a"))
-        .agent(agent_b("b"))
-        .leader("La", Reference::Constant(vec![3.0, 0.5]))
-        .leader("Lb", Reference::Constant(vec![3.0, -0.5, 0.0, 0.0]))
-        .edge("La", "a", &[0.0; 2])
-        .edge("Lb", "b", &[0.0; 4])
-        .obstacle("rock", &fleet_a::rock::Barrier, &rock)
-        .obstacle("rock", &fleet_b::rock::Barrier, &rock)
-}
+use dsmpc::{Catalog, ProblemBuilder, VehicleModel};
+use dsmpc_tests::fleets::{agent_b, fleet_a, fleet_b, team};
 
 fn message(b: &ProblemBuilder) -> String {
     match b.build() {
@@ -167,7 +39,7 @@ fn a_team_of_both_with_one_obstacle_builds_and_runs() {
 #[test]
 fn the_other_fleets_lyapunov_function_is_rejected() {
     let mut b = team();
-    b.agents[1] = agent_b("b").lyapunov(&fleet_a::formation::Lyapunov, &[]);
+    b.agents[1] = agent_b("b", -0.5).lyapunov(&fleet_a::formation::Lyapunov, &[]);
     assert_eq!(
         message(&b),
         "agent `b`, field `lyapunov`: Lyapunov function `formation` is declared for another model called \

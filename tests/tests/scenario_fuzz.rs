@@ -104,3 +104,99 @@ proptest! {
         }
     }
 }
+
+/// A team drawn from two same-named fleets: per agent its model and
+/// whether its formation function is the other fleet's (one in four), per obstacle the fleets whose barrier
+/// encodes it, and the fleets whose barrier between agents avoidance is
+/// given (0: no avoidance, 1: a's, 2: b's, 3: both).
+#[derive(Clone, Debug)]
+struct Team {
+    agents: Vec<(bool, bool)>,
+    obstacles: Vec<(bool, bool)>,
+    avoidance: u8,
+}
+
+fn team() -> impl Strategy<Value = Team> {
+    let pair = (any::<bool>(), any::<bool>());
+    let agent = (any::<bool>(), (0..4u8).prop_map(|k| k > 0));
+    (
+        proptest::collection::vec(agent, 1..5),
+        proptest::collection::vec(pair, 0..3),
+        0..4u8,
+    )
+        .prop_map(|(agents, obstacles, avoidance)| Team {
+            agents,
+            obstacles,
+            avoidance,
+        })
+}
+
+fn builder(t: &Team) -> dsmpc::ProblemBuilder {
+    use dsmpc_tests::fleets::{agent_a, agent_b, fleet_a, fleet_b};
+    let mut b = dsmpc_tests::fleets::team();
+    (b.agents, b.edges, b.obstacles) = (Vec::new(), Vec::new(), Vec::new());
+    for (k, &(in_a, own_lyapunov)) in t.agents.iter().enumerate() {
+        let (name, y) = (format!("agent{k}"), 2.0 - 0.8 * k as f64);
+        let agent = match (in_a, own_lyapunov) {
+            (true, true) => agent_a(&name, y),
+            (true, false) => agent_a(&name, y).lyapunov(&fleet_b::formation::Lyapunov, &[]),
+            (false, false) => agent_b(&name, y).lyapunov(&fleet_a::formation::Lyapunov, &[]),
+            (false, true) => agent_b(&name, y),
+        };
+        let (leader, offset) = if in_a {
+            ("La", vec![0.0; 2])
+        } else {
+            ("Lb", vec![0.0; 4])
+        };
+        b = b.agent(agent).edge(leader, &name, &offset);
+    }
+    for (k, &(a, other)) in t.obstacles.iter().enumerate() {
+        let rock = [("cx", 0.0), ("cy", 3.0 * k as f64 - 3.0), ("r", 0.3)];
+        let name = format!("rock{k}");
+        b = match (a, other) {
+            (true, false) => b.obstacle(&name, &fleet_a::rock::Barrier, &rock),
+            (false, false) => b.obstacle(&name, &fleet_b::rock::Barrier, &rock),
+            _ => b
+                .obstacle(&name, &fleet_a::rock::Barrier, &rock)
+                .obstacle(&name, &fleet_b::rock::Barrier, &rock),
+        };
+    }
+    let (a, other): (&'static dyn dsmpc::SafetyBarrier, &'static dyn dsmpc::SafetyBarrier) =
+        (&fleet_a::apart::Barrier, &fleet_b::apart::Barrier);
+    match t.avoidance {
+        1 => b = b.avoidance(0.3, 0.4, &[a]),
+        2 => b = b.avoidance(0.3, 0.4, &[other]),
+        3 => b = b.avoidance(0.3, 0.4, &[a, other]),
+        _ => {}
+    }
+    b
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 100, ..ProptestConfig::default() })]
+    /// Teams of same-named declarations, mixed every way: the builder
+    /// accepts or rejects with a message, never panics, and what it
+    /// accepts runs without a panic. A scenario file that names the shared
+    /// name is an error naming both declarations.
+    #[test]
+    fn same_named_declarations_never_panic(t in team()) {
+        let built = std::panic::catch_unwind(|| builder(&t).build());
+        prop_assert!(built.is_ok(), "build panicked on {t:?}");
+        match built.unwrap() {
+            Err(e) => prop_assert!(!e.to_string().is_empty()),
+            Ok(problem) => {
+                let problem = problem.with_steps(2);
+                let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    dsmpc::run_controller(&problem, dsmpc::Controller::Dsmpc, &dsmpc::RunSettings::default())
+                }));
+                prop_assert!(run.is_ok(), "a run panicked on {t:?}");
+            }
+        }
+        let catalog = dsmpc::Catalog::built_in()
+            .with_model(&dsmpc_tests::fleets::fleet_a::vehicle::Model)
+            .with_model(&dsmpc_tests::fleets::fleet_b::vehicle::Model);
+        let text = BASES[0].replace("model = \"paper_vehicle\"", "model = \"vehicle\"");
+        let e = dsmpc::parse_scenario(&text, "fleets.toml", &catalog).err().expect("an ambiguous name");
+        prop_assert!(e.message.contains("fleet_a::vehicle") && e.message.contains("fleet_b::vehicle"), "{e}");
+    }
+}
