@@ -66,6 +66,8 @@ pub fn run_agent(problem: &Problem, settings: &RunSettings, args: &AgentProcess)
         prefix: args.prefix.clone(),
         deadline: args.deadline,
         start_timeout: args.start_timeout,
+        // The plan's Tp + 1 states and the backup tail's, and x(t+1) before them.
+        commitment_stages: problem.tuning().tp + settings.iteration.backup_steps + 2,
     };
     let exchange = ZenohExchange::join(problem, local.clone(), link).map_err(|e| e.to_string())?;
     let mut d = Distributed::partition(problem, SafetyForm::Dhcbf, settings, local.clone(), Box::new(exchange));

@@ -26,7 +26,7 @@ use crate::exchange_log::{ExchangeLog, Rejected};
 use crate::owners::Owners;
 use crate::wire::{self, Message};
 use dsmpc::{EstimateReport, Exchange, PlanReport, Problem};
-use std::collections::{BTreeMap, BTreeSet, VecDeque};
+use std::collections::{BTreeMap, BTreeSet};
 use std::sync::mpsc::{channel, Receiver, RecvTimeoutError, Sender};
 use std::time::{Duration, Instant};
 use zenoh::qos::CongestionControl;
@@ -67,12 +67,28 @@ pub struct Link {
     pub deadline: Duration,
     /// How long the start waits for every agent to come up.
     pub start_timeout: Duration,
+    /// The most stages a commitment holds (a plan with its longest backup
+    /// tail): a longer one is rejected, so that a valid-looking report
+    /// cannot be of any size.
+    pub commitment_stages: usize,
 }
 
 /// What arrives from the network, in one queue.
 enum Event {
-    Data { key: String, bytes: Vec<u8> },
-    Alive { key: String, up: bool },
+    Data {
+        key: String,
+        bytes: Vec<u8>,
+    },
+    /// A payload longer than any report of the run: dropped on arrival,
+    /// so that a flood of large payloads is not queued.
+    TooLong {
+        key: String,
+        len: usize,
+    },
+    Alive {
+        key: String,
+        up: bool,
+    },
 }
 
 /// Why a process could not join its run.
@@ -101,8 +117,6 @@ pub struct ZenohExchange<'p> {
     /// Every agent this process does not run, and those whose estimates it hears.
     others: BTreeSet<usize>,
     heard: BTreeSet<usize>,
-    /// Events that came during the handshake, to be read first.
-    pending: VecDeque<Event>,
     /// Messages of rounds not yet awaited, by (kind, step, agent).
     early: BTreeMap<(u8, usize, usize), Message>,
     /// Agents whose token went away.
@@ -132,7 +146,8 @@ impl<'p> ZenohExchange<'p> {
     /// Opens the session, subscribes, raises the local agents' tokens and
     /// waits until every agent of the problem is up.
     pub fn join(problem: &'p Problem, local: Vec<usize>, link: Link) -> Result<Self, TransportError> {
-        let config = config(&link.endpoints, &link.prefix, problem.agents().len())?;
+        let longest = longest_report(problem, link.commitment_stages);
+        let config = config(&link.endpoints, &link.prefix, problem.agents().len(), longest)?;
         let session = zenoh::open(config).wait().map_err(zenoh_error)?;
         let (tx, events) = channel();
         let heard: BTreeSet<usize> = dsmpc::heard_by(problem, &local).into_iter().collect();
@@ -140,10 +155,14 @@ impl<'p> ZenohExchange<'p> {
         let data = |tx: &Sender<Event>| {
             let tx = tx.clone();
             move |sample: Sample| {
-                let bytes = sample.payload().to_bytes().into_owned();
-                let _ = tx.send(Event::Data {
-                    key: sample.key_expr().as_str().to_string(),
-                    bytes,
+                let key = sample.key_expr().as_str().to_string();
+                let len = sample.payload().len();
+                let _ = tx.send(match len > longest {
+                    true => Event::TooLong { key, len },
+                    false => Event::Data {
+                        key,
+                        bytes: sample.payload().to_bytes().into_owned(),
+                    },
                 });
             }
         };
@@ -198,7 +217,6 @@ impl<'p> ZenohExchange<'p> {
             others: (0..problem.agents().len()).filter(|i| !local.contains(i)).collect(),
             local,
             heard,
-            pending: VecDeque::new(),
             early: BTreeMap::new(),
             lost: BTreeSet::new(),
             done: BTreeSet::new(),
@@ -242,9 +260,10 @@ impl<'p> ZenohExchange<'p> {
                             }
                         }
                         Some(_) => {}
-                        // A faster peer's first report: kept for its round.
-                        None => self.pending.push_back(Event::Data { key, bytes }),
+                        // A faster peer's first report: checked, kept for its round.
+                        None => self.receive(None, key, bytes, &mut BTreeMap::new()),
                     },
+                    Event::TooLong { key, len } => self.too_long(0, &key, len),
                     Event::Alive { key, up } => self.token(&key, up, 0),
                 }
             }
@@ -272,8 +291,9 @@ impl<'p> ZenohExchange<'p> {
                     self.token(&key, true, 0);
                 }
                 Ok(Event::Alive { .. }) => {}
-                // A faster peer's first messages: kept.
-                Ok(data) => self.pending.push_back(data),
+                // A faster peer's first messages: checked, kept for their round.
+                Ok(Event::Data { key, bytes }) => self.receive(None, key, bytes, &mut BTreeMap::new()),
+                Ok(Event::TooLong { key, len }) => self.too_long(0, &key, len),
                 Err(_) => {
                     let missing: Vec<String> = (0..n)
                         .filter(|i| !up.contains(i))
@@ -353,6 +373,14 @@ impl<'p> ZenohExchange<'p> {
             Message::Plan { report, .. } => &report.candidate,
             Message::Estimate { report, .. } => &report.commitment,
         };
+        if positions.len() > self.link.commitment_stages * dim {
+            let why = format!(
+                "a commitment of {} values, more than the {} stages of a plan with its backup",
+                positions.len(),
+                self.link.commitment_stages
+            );
+            return Err((Rejected::Invalid, why));
+        }
         if positions.len() % dim != 0 {
             let why = format!(
                 "a commitment of {} values, not a whole number of {dim}-D positions",
@@ -416,72 +444,17 @@ impl<'p> ZenohExchange<'p> {
         }
         let gone = |this: &Self, j: &usize| this.lost.contains(j) || this.unawaited.contains(j);
         while awaited.iter().any(|j| !got.contains_key(j) && !gone(self, j)) {
-            let event = match self.pending.pop_front() {
-                Some(e) => e,
-                None => match self
-                    .events
-                    .recv_timeout(until.saturating_duration_since(Instant::now()))
-                {
-                    Ok(e) => e,
-                    Err(RecvTimeoutError::Timeout | RecvTimeoutError::Disconnected) => break,
-                },
+            let event = match self
+                .events
+                .recv_timeout(until.saturating_duration_since(Instant::now()))
+            {
+                Ok(e) => e,
+                Err(RecvTimeoutError::Timeout | RecvTimeoutError::Disconnected) => break,
             };
             match event {
                 Event::Alive { key, up } => self.token(&key, up, step),
-                Event::Data { key, bytes } => {
-                    let (kind_of, from) = match (self.agent_of(&key, "plan"), self.agent_of(&key, "estimate")) {
-                        (Some(j), _) => (PLAN, j),
-                        (None, Some(j)) => (ESTIMATE, j),
-                        // The last handshake messages of slower peers.
-                        _ if self.agent_of(&key, "ready").is_some() => continue,
-                        (None, None) => {
-                            self.log
-                                .rejected(step, Rejected::Invalid, &key, "not a key of this run");
-                            continue;
-                        }
-                    };
-                    if self.local.contains(&from) {
-                        // Our own report, back from the subscription to every plan.
-                        continue;
-                    }
-                    let message = match wire::decode(&bytes) {
-                        Ok(m) => m,
-                        Err(e) => {
-                            self.log.rejected(step, Rejected::Invalid, &key, &e.to_string());
-                            continue;
-                        }
-                    };
-                    if let Err((kind, why)) = self.check(&message, from) {
-                        self.log.rejected(step, kind, &key, &why);
-                        continue;
-                    }
-                    let at = message.step();
-                    if at > step + AHEAD {
-                        self.log
-                            .rejected(step, Rejected::TooFarAhead, &key, &format!("of step {at}"));
-                        continue;
-                    }
-                    let copy = if kind_of == kind && at == step {
-                        keep_first(&mut got, from, message)
-                    } else if at > step || (at == step && kind_of > kind) {
-                        keep_first(&mut self.early, (kind_of, at, from), message)
-                    } else {
-                        self.log.rejected(step, Rejected::Late, &key, &format!("of step {at}"));
-                        Copy::First
-                    };
-                    match copy {
-                        Copy::First => {}
-                        Copy::Same => self
-                            .log
-                            .rejected(step, Rejected::SecondCopy, &key, &format!("of step {at}")),
-                        Copy::Different => self.log.rejected(
-                            step,
-                            Rejected::Conflicting,
-                            &key,
-                            &format!("of step {at}, unlike the first: the first is kept"),
-                        ),
-                    }
-                }
+                Event::Data { key, bytes } => self.receive(Some((kind, step)), key, bytes, &mut got),
+                Event::TooLong { key, len } => self.too_long(step, &key, len),
             }
         }
         let missing: Vec<usize> = (awaited.iter().copied())
@@ -495,6 +468,73 @@ impl<'p> ZenohExchange<'p> {
             ));
         }
         got.into_values().collect()
+    }
+
+    fn too_long(&mut self, step: usize, key: &str, len: usize) {
+        let why = format!("a payload of {len} bytes, longer than any report of this run");
+        self.log.rejected(step, Rejected::Invalid, key, &why);
+    }
+
+    /// One message from the network, checked: a report of the round
+    /// awaited (`round`: its kind and step) into `got`, one of a later round
+    /// into `early` (at most `AHEAD` rounds ahead, the first per kind,
+    /// step and agent), anything else logged. Before the first round
+    /// (`round` None) every valid report is kept for its round, so what
+    /// the start barrier holds is bounded like the rounds' (no raw payloads).
+    fn receive(&mut self, round: Option<(u8, usize)>, key: String, bytes: Vec<u8>, got: &mut BTreeMap<usize, Message>) {
+        let step = round.map_or(0, |(_, step)| step);
+        let (kind_of, from) = match (self.agent_of(&key, "plan"), self.agent_of(&key, "estimate")) {
+            (Some(j), _) => (PLAN, j),
+            (None, Some(j)) => (ESTIMATE, j),
+            // The last handshake messages of slower peers.
+            _ if self.agent_of(&key, "ready").is_some() => return,
+            (None, None) => {
+                self.log
+                    .rejected(step, Rejected::Invalid, &key, "not a key of this run");
+                return;
+            }
+        };
+        if self.local.contains(&from) {
+            // Our own report, back from the subscription to every plan.
+            return;
+        }
+        let message = match wire::decode(&bytes) {
+            Ok(m) => m,
+            Err(e) => {
+                self.log.rejected(step, Rejected::Invalid, &key, &e.to_string());
+                return;
+            }
+        };
+        if let Err((kind, why)) = self.check(&message, from) {
+            self.log.rejected(step, kind, &key, &why);
+            return;
+        }
+        let at = message.step();
+        if at > step + AHEAD {
+            self.log
+                .rejected(step, Rejected::TooFarAhead, &key, &format!("of step {at}"));
+            return;
+        }
+        let copy = match round {
+            Some((kind, step)) if kind_of == kind && at == step => keep_first(got, from, message),
+            Some((kind, step)) if at < step || (at == step && kind_of < kind) => {
+                self.log.rejected(step, Rejected::Late, &key, &format!("of step {at}"));
+                Copy::First
+            }
+            _ => keep_first(&mut self.early, (kind_of, at, from), message),
+        };
+        match copy {
+            Copy::First => {}
+            Copy::Same => self
+                .log
+                .rejected(step, Rejected::SecondCopy, &key, &format!("of step {at}")),
+            Copy::Different => self.log.rejected(
+                step,
+                Rejected::Conflicting,
+                &key,
+                &format!("of step {at}, unlike the first: the first is kept"),
+            ),
+        }
     }
 }
 
@@ -548,7 +588,7 @@ impl Exchange for ZenohExchange<'_> {
                 .recv_timeout(until.saturating_duration_since(Instant::now()))
             {
                 Ok(Event::Alive { key, up }) => self.token(&key, up, usize::MAX),
-                Ok(Event::Data { .. }) => {}
+                Ok(Event::Data { .. } | Event::TooLong { .. }) => {}
                 Err(_) => {
                     let count = self.done.len();
                     self.log.event(format!(
@@ -565,6 +605,22 @@ impl Exchange for ZenohExchange<'_> {
         }
         std::mem::take(&mut self.log).finish()
     }
+}
+
+/// The longest encoding a report of this run can have: the header, the
+/// vectors of the longer report of the largest agent with its longest
+/// commitment, and room for a stop's status.
+fn longest_report(problem: &Problem, commitment_stages: usize) -> usize {
+    let tp = problem.tuning().tp;
+    let values = (problem.agents().iter())
+        .map(|a| {
+            let commitment = commitment_stages * a.position_indices().len().max(1);
+            let estimate = (tp + 1) * a.nx() + tp * a.nu() + a.nu();
+            commitment + estimate.max(a.nx())
+        })
+        .max()
+        .unwrap_or(0);
+    64 + 8 * values + 4096
 }
 
 /// Keeps the first message under `key`; says whether this one is a second copy.
@@ -588,8 +644,11 @@ fn keep_first<K: Ord>(map: &mut BTreeMap<K, Message>, key: K, message: Message) 
 }
 
 /// Peer mode on the given endpoints only: no multicast scouting, no wait
-/// for it; with credentials, authenticated links and the owners' access control.
-fn config(endpoints: &Endpoints, prefix: &str, agents: usize) -> Result<zenoh::Config, TransportError> {
+/// for it; messages longer than any report (`longest`, or one batch,
+/// whichever is more) dropped by Zenoh as they are reassembled, before they
+/// take memory; with credentials, authenticated links and the owners'
+/// access control.
+fn config(endpoints: &Endpoints, prefix: &str, agents: usize, longest: usize) -> Result<zenoh::Config, TransportError> {
     let mut c = zenoh::Config::default();
     let list = |v: &[String]| serde_json::to_string(v).map_err(zenoh_error);
     let settings = [
@@ -598,6 +657,7 @@ fn config(endpoints: &Endpoints, prefix: &str, agents: usize) -> Result<zenoh::C
         ("connect/endpoints", list(&endpoints.connect)?),
         ("scouting/multicast/enabled", "false".into()),
         ("scouting/delay", "0".into()),
+        ("transport/link/rx/max_message_size", longest.max(1 << 16).to_string()),
     ];
     for (key, value) in settings {
         c.insert_json5(key, &value).map_err(zenoh_error)?;

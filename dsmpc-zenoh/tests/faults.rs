@@ -558,3 +558,87 @@ fn a_process_that_has_finished_is_not_awaited() {
         started.elapsed()
     );
 }
+
+/// Runs `run` to its end, reading each process's peak resident memory
+/// (VmHWM, kB) while it lives.
+fn peak_memory_to_the_end(run: &mut Run, started: Instant) -> Vec<u64> {
+    let mut peak = vec![0; run.children.len()];
+    while !ended(run, started) {
+        for (p, c) in run.children.iter().enumerate() {
+            let status = std::fs::read_to_string(format!("/proc/{}/status", c.id())).unwrap_or_default();
+            let kb = (status.lines().find_map(|l| l.strip_prefix("VmHWM:")))
+                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok());
+            peak[p] = peak[p].max(kb.unwrap_or(0));
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    peak
+}
+
+#[test]
+fn a_flood_of_large_payloads_from_the_start_changes_nothing_and_memory_stays_bounded() {
+    let started = Instant::now();
+    let mut quiet = start("flood-quiet", &["1", "2,3"], 10_000);
+    let undisturbed = peak_memory_to_the_end(&mut quiet, started);
+
+    let mut run = start("flood", &["1", "2,3"], 10_000);
+    let session = observer(&run);
+    let (plan_of_1, estimate_of_1) = (format!("{}/plan/1", run.prefix), format!("{}/estimate/1", run.prefix));
+    // From the start barrier on: 300 payloads of 1 MB under agent 2's keys,
+    // garbage and well-formed reports whose commitment is far too long
+    // (dropped by Zenoh as they are reassembled), and 100 of 20 kB (longer
+    // than any report of the run: dropped and logged by the transport).
+    let flood = std::thread::spawn(move || {
+        let huge = vec![0.5; 131_072];
+        for k in 0..400usize {
+            let step = k % 10;
+            let (key, bytes) = match k % 4 {
+                3 => (&plan_of_1, vec![7u8; 20_000]),
+                0 => (&plan_of_1, vec![7u8; 1 << 20]),
+                1 => {
+                    let report = PlanReport {
+                        agent: 1,
+                        terminal: vec![0.0; 4],
+                        stop: None,
+                        candidate: huge.clone(),
+                    };
+                    (&plan_of_1, encode(&Message::Plan { step, report }))
+                }
+                _ => {
+                    let report = EstimateReport {
+                        agent: 1,
+                        states: vec![0.0; 24],
+                        inputs: vec![0.0; 10],
+                        applied: vec![0.0; 2],
+                        commitment: huge.clone(),
+                    };
+                    (&estimate_of_1, encode(&Message::Estimate { step, report }))
+                }
+            };
+            session.put(key, bytes).wait().unwrap();
+        }
+    });
+    let flooded = peak_memory_to_the_end(&mut run, started);
+    flood.join().unwrap();
+    for (p, c) in run.children.iter_mut().enumerate() {
+        assert!(c.wait().unwrap().success(), "process {p}:\n{}", log_of(&run.dirs[p]));
+    }
+    for p in 0..2 {
+        assert!(
+            flooded[p] as f64 <= 1.2 * undisturbed[p] as f64,
+            "process {p}: peak {} kB flooded, {} kB undisturbed",
+            flooded[p],
+            undisturbed[p]
+        );
+    }
+    let problem = dsmpc::load_scenario(&scenario(), &dsmpc::Catalog::built_in()).unwrap();
+    let parts: Vec<Part> = (run.dirs.iter())
+        .map(|d| Part::decode(&std::fs::read(d.join("part.bin")).unwrap(), &problem).unwrap())
+        .collect();
+    let apart = dsmpc_zenoh::records::merge(&problem, &parts).unwrap();
+    let alone = dsmpc::run_controller(&problem, dsmpc::Controller::Dsmpc, &Default::default());
+    assert_eq!(apart.states, alone.states);
+    let log = log_of(&run.dirs[0]);
+    assert!(log.contains("longer than any report of this run"), "{log}");
+    eprintln!("peak kB undisturbed {undisturbed:?}, flooded {flooded:?}");
+}
