@@ -169,6 +169,17 @@ fn ended(run: &mut Run, start: Instant) -> bool {
     run.children.iter_mut().all(|c| c.try_wait().unwrap().is_some())
 }
 
+/// The parts of `run` (on paper-3v), merged, are the in-process run's.
+fn assert_records_are_the_in_process_runs(run: &Run) {
+    let problem = dsmpc::load_scenario(&scenario(), &dsmpc::Catalog::built_in()).unwrap();
+    let parts: Vec<Part> = (run.dirs.iter())
+        .map(|d| Part::decode(&std::fs::read(d.join("part.bin")).unwrap(), &problem).unwrap())
+        .collect();
+    let apart = dsmpc_zenoh::records::merge(&problem, &parts).unwrap();
+    let alone = dsmpc::run_controller(&problem, dsmpc::Controller::Dsmpc, &Default::default());
+    assert_eq!(apart.states, alone.states);
+}
+
 fn log_of(dir: &Path) -> String {
     std::fs::read_to_string(dir.join("log.txt")).unwrap_or_default()
 }
@@ -241,13 +252,7 @@ fn bad_messages_are_rejected_with_a_reason_and_change_nothing() {
         assert!(c.wait().unwrap().success(), "process {p}:\n{}", log_of(&run.dirs[p]));
     }
     // The records are those of the run without the noise.
-    let problem = dsmpc::load_scenario(&scenario(), &dsmpc::Catalog::built_in()).unwrap();
-    let parts: Vec<Part> = (run.dirs.iter())
-        .map(|d| Part::decode(&std::fs::read(d.join("part.bin")).unwrap(), &problem).unwrap())
-        .collect();
-    let apart = dsmpc_zenoh::records::merge(&problem, &parts).unwrap();
-    let alone = dsmpc::run_controller(&problem, dsmpc::Controller::Dsmpc, &Default::default());
-    assert_eq!(apart.states, alone.states);
+    assert_records_are_the_in_process_runs(&run);
     let logs: String = run.dirs.iter().map(|d| log_of(d)).collect();
     for reason in [
         "bad magic",
@@ -631,13 +636,7 @@ fn a_flood_of_large_payloads_from_the_start_changes_nothing_and_memory_stays_bou
             undisturbed[p]
         );
     }
-    let problem = dsmpc::load_scenario(&scenario(), &dsmpc::Catalog::built_in()).unwrap();
-    let parts: Vec<Part> = (run.dirs.iter())
-        .map(|d| Part::decode(&std::fs::read(d.join("part.bin")).unwrap(), &problem).unwrap())
-        .collect();
-    let apart = dsmpc_zenoh::records::merge(&problem, &parts).unwrap();
-    let alone = dsmpc::run_controller(&problem, dsmpc::Controller::Dsmpc, &Default::default());
-    assert_eq!(apart.states, alone.states);
+    assert_records_are_the_in_process_runs(&run);
     let log = log_of(&run.dirs[0]);
     assert!(log.contains("longer than any report of this run"), "{log}");
     eprintln!("peak kB undisturbed {undisturbed:?}, flooded {flooded:?}");
