@@ -2,8 +2,10 @@
 //! network can send messages this process rejects, so rejections are
 //! counted by kind and only the first [`SAMPLED`] of each kind are kept as
 //! lines, each naming its key escaped (no line breaks of the sender's) and
-//! cut to [`KEY_CHARS`] characters. Events of the run itself (a report that
-//! did not come, an agent lost) are bounded by the run and kept in full.
+//! cut to [`KEY_CHARS`] characters; rejections are also counted per key,
+//! for the first [`KEYS_COUNTED`] keys (the rest together), so that the
+//! log says where a flood came from. Events of the run itself (a report
+//! that did not come, an agent lost) are bounded by the run and kept in full.
 
 use std::collections::BTreeMap;
 
@@ -12,6 +14,9 @@ pub const SAMPLED: usize = 50;
 
 /// Characters of a rejected message's key kept in its line.
 pub const KEY_CHARS: usize = 120;
+
+/// Keys whose rejections are counted one by one; the others' together.
+pub const KEYS_COUNTED: usize = 32;
 
 /// A rejected message's kind, as its line and the closing count name it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -51,6 +56,9 @@ impl Rejected {
 pub struct ExchangeLog {
     lines: Vec<String>,
     rejected: BTreeMap<Rejected, usize>,
+    /// Rejections per key (as shown in lines), and of all other keys.
+    by_key: BTreeMap<String, usize>,
+    other_keys: usize,
 }
 
 impl ExchangeLog {
@@ -64,9 +72,18 @@ impl ExchangeLog {
     pub fn rejected(&mut self, step: usize, kind: Rejected, key: &str, why: &str) {
         let count = self.rejected.entry(kind).or_default();
         *count += 1;
-        if *count <= SAMPLED {
-            self.lines
-                .push(format!("step {step}: {} on {}: {why}", kind.name(), shown(key)));
+        let sampled = *count <= SAMPLED;
+        let key = shown(key);
+        if sampled {
+            self.lines.push(format!("step {step}: {} on {key}: {why}", kind.name()));
+        }
+        let room = self.by_key.len() < KEYS_COUNTED;
+        match self.by_key.get_mut(&key) {
+            Some(n) => *n += 1,
+            None if room => {
+                self.by_key.insert(key, 1);
+            }
+            None => self.other_keys += 1,
         }
     }
 
@@ -78,6 +95,15 @@ impl ExchangeLog {
                 self.lines
                     .push(format!("{count} {} in all (the first {SAMPLED} logged)", kind.name()));
             }
+        }
+        if !self.by_key.is_empty() {
+            let mut keys: Vec<(&String, &usize)> = self.by_key.iter().collect();
+            keys.sort_by(|a, b| b.1.cmp(a.1).then(a.0.cmp(b.0)));
+            let mut counts: Vec<String> = keys.iter().map(|(k, n)| format!("{k}: {n}")).collect();
+            if self.other_keys > 0 {
+                counts.push(format!("other keys: {}", self.other_keys));
+            }
+            self.lines.push(format!("rejected per key: {}", counts.join(", ")));
         }
         self.lines
     }
@@ -104,7 +130,7 @@ mod tests {
         }
         log.rejected(7, Rejected::Late, "dsmpc/run/plan/1", "of step 6");
         let lines = log.finish();
-        assert_eq!(lines.len(), SAMPLED + 1 + 1);
+        assert_eq!(lines.len(), SAMPLED + 1 + 1 + 1);
         assert!(
             lines.iter().all(|l| !l.contains('\n') && l.len() < 300),
             "{:?}",
@@ -113,5 +139,22 @@ mod tests {
         assert!(lines[0].starts_with("step 0: rejected messages on \"dsmpc/run/plan/1\\nstep 3"));
         assert!(lines.contains(&"2000 rejected messages in all (the first 50 logged)".to_string()));
         assert!(lines.contains(&"step 7: late messages on \"dsmpc/run/plan/1\": of step 6".to_string()));
+        let per_key = lines.last().unwrap();
+        assert!(
+            per_key.starts_with("rejected per key: \"dsmpc/run/plan/1\\nstep 3"),
+            "{per_key}"
+        );
+        assert!(per_key.ends_with("...: 2000, \"dsmpc/run/plan/1\": 1"), "{per_key}");
+    }
+
+    #[test]
+    fn keys_beyond_the_counted_are_counted_together() {
+        let mut log = ExchangeLog::default();
+        for k in 0..KEYS_COUNTED + 10 {
+            log.rejected(0, Rejected::Invalid, &format!("key/{k}"), "not a key of this run");
+        }
+        let per_key = log.finish().pop().unwrap();
+        assert_eq!(per_key.matches("\"key/").count(), KEYS_COUNTED);
+        assert!(per_key.ends_with("other keys: 10"), "{per_key}");
     }
 }
