@@ -186,8 +186,12 @@ struct RunArgs {
     processes: Option<usize>,
     /// With --processes: authenticate every link (one random password per
     /// process in OUT/credentials.txt).
-    #[arg(long, requires = "processes")]
+    #[arg(long, requires = "processes", conflicts_with = "tls")]
     authenticate: bool,
+    /// With --processes: mutual TLS on every link (one certificate per
+    /// process from a CA made for the run, in OUT/tls/).
+    #[arg(long, requires = "processes")]
+    tls: bool,
     /// Output directory.
     #[arg(long)]
     out: PathBuf,

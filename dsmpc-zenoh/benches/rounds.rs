@@ -2,6 +2,8 @@
 //! process and over N agent processes on loopback, back to back, with the
 //! median and p99 of the round time (a process's round: solving its agents
 //! and waiting for the reports it needs; a step's, the slowest process's).
+//! Then paper-3v over 3 processes with open, user/password and mutual TLS
+//! links, interleaved.
 //!
 //!   cargo bench -p dsmpc-zenoh --bench rounds
 
@@ -87,5 +89,25 @@ fn main() {
             problem.steps(),
             apart - one
         );
+    }
+
+    let problem = dsmpc::load_scenario(&paper, &dsmpc::Catalog::built_in()).unwrap();
+    let links: [(&str, &[&str]); 3] = [
+        ("open (TCP)", &[]),
+        ("user/password (TCP)", &["--authenticate"]),
+        ("mutual TLS (QUIC)", &["--tls"]),
+    ];
+    let mut rounds = vec![Vec::new(); links.len()];
+    for _ in 0..3 {
+        for (k, (_, flags)) in links.iter().enumerate() {
+            rounds[k].extend(over_processes(&problem, &paper, 3, flags, &out.join("run")));
+        }
+    }
+    println!();
+    println!("| paper-3v, 3 processes, links (3 runs each, interleaved) | median / p99 round (ms) | median against user/password |");
+    println!("|---|---|---|");
+    let medians: Vec<(f64, f64)> = rounds.into_iter().map(quantiles).collect();
+    for ((name, _), (median, p99)) in links.iter().zip(&medians) {
+        println!("| {name} | {median:.2} / {p99:.2} | {:.2}x |", median / medians[1].0);
     }
 }

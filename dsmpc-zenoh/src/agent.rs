@@ -3,7 +3,7 @@
 //! (`part.bin`) for the launcher (or `dsmpc-agent merge`) to put together.
 
 use crate::records::Part;
-use crate::transport::{credentials, Endpoints, Link, ZenohExchange};
+use crate::transport::{credentials, tls_credentials, Endpoints, Link, ZenohExchange};
 use dsmpc::{Distributed, Problem, RunSettings, SafetyForm};
 use std::path::PathBuf;
 use std::time::Duration;
@@ -33,13 +33,24 @@ pub struct AgentProcess {
 /// Who an agent process is, and who the run's users are.
 #[derive(Clone, Debug)]
 pub struct Authentication {
-    /// The user this process authenticates as; it must own the process's agents.
+    /// The user this process authenticates as (under TLS its certificate's
+    /// common name); it must own the process's agents.
     pub user: String,
-    /// File of the run's users, `user:password` per line: links are accepted
-    /// only from them.
-    pub credentials: PathBuf,
+    /// How it proves it.
+    pub proof: ProofFiles,
     /// Which agents each user speaks for (TOML, `user = ["agent", ...]`).
     pub owners: PathBuf,
+}
+
+/// Where a process's proof of who it is lies.
+#[derive(Clone, Debug)]
+pub enum ProofFiles {
+    /// File of the run's users, `user:password` per line: links are
+    /// accepted only from them (feature `auth`; every host holds every
+    /// password: for a lab).
+    Passwords(PathBuf),
+    /// A host's directory of `dsmpc-agent certs`: mutual TLS (feature `tls`).
+    Certificates(PathBuf),
 }
 
 /// Runs the agent process to its end; returns its summary line.
@@ -59,7 +70,10 @@ pub fn run_agent(problem: &Problem, settings: &RunSettings, args: &AgentProcess)
             listen: args.listen.clone(),
             connect: args.connect.clone(),
             credentials: match &args.authentication {
-                Some(a) => Some(credentials(&a.credentials, &a.user, &a.owners, problem, &local)?),
+                Some(a) => Some(match &a.proof {
+                    ProofFiles::Passwords(file) => credentials(file, &a.user, &a.owners, problem, &local)?,
+                    ProofFiles::Certificates(dir) => tls_credentials(dir, &a.user, &a.owners, problem, &local)?,
+                }),
                 None => None,
             },
         },

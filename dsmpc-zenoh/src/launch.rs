@@ -3,6 +3,8 @@
 //! every earlier one), waits for them within a time bound, and puts their
 //! parts together into the records an in-process run writes.
 
+#[cfg(feature = "tls")]
+use crate::certs::write_certificates;
 use crate::owners::Owners;
 use crate::records::{merge, Part};
 use dsmpc::{Controller, Metrics, Problem, Run};
@@ -31,6 +33,9 @@ pub struct Launch {
     /// random password, in DIR/credentials.txt, speaking only for its agents
     /// (DIR/owners.toml).
     pub authenticate: bool,
+    /// Mutual TLS on every link (feature `tls`): one certificate per process
+    /// from a CA made for the run (DIR/tls/), the same owners.
+    pub tls: bool,
 }
 
 /// A random password: 128 bits from the standard library's randomly keyed hasher.
@@ -46,6 +51,11 @@ fn password() -> String {
         h.finish()
     };
     format!("{:016x}{:016x}", half(), half())
+}
+
+#[cfg(not(feature = "tls"))]
+fn write_certificates(_: &Path, _: &[String]) -> Result<(), String> {
+    Err("--tls: mutual TLS needs dsmpc-agent built with the `tls` feature".into())
 }
 
 /// The user of process `p` of an authenticated launch.
@@ -107,13 +117,20 @@ pub fn launch(problem: &Problem, args: &Launch) -> Result<String, String> {
         .map(|p| args.out.join("processes").join(p.to_string()))
         .collect();
     let (credentials, owners) = (args.out.join("credentials.txt"), args.out.join("owners.toml"));
-    if args.authenticate {
+    let tls = args.out.join("tls");
+    if args.authenticate || args.tls {
         std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
-        write_credentials(&credentials, parts.len())?;
         let by_user = (parts.iter().enumerate()).map(|(p, agents)| (user(p), agents.clone()));
         let text = Owners::new(by_user.collect()).to_toml(problem);
         std::fs::write(&owners, text).map_err(|e| format!("{}: {e}", owners.display()))?;
     }
+    if args.authenticate {
+        write_credentials(&credentials, parts.len())?;
+    }
+    if args.tls {
+        write_certificates(&tls, &(0..parts.len()).map(user).collect::<Vec<_>>())?;
+    }
+    let scheme = if args.tls { "quic" } else { "tcp" };
     let mut children: Vec<Child> = Vec::new();
     for (p, agents) in parts.iter().enumerate() {
         std::fs::create_dir_all(&dirs[p]).map_err(|e| format!("{}: {e}", dirs[p].display()))?;
@@ -124,7 +141,7 @@ pub fn launch(problem: &Problem, args: &Launch) -> Result<String, String> {
             .arg("agent")
             .args(&args.run_args)
             .args(["--agents", &names.join(",")])
-            .args(["--listen", &format!("tcp/127.0.0.1:{}", ports[p])])
+            .args(["--listen", &format!("{scheme}/127.0.0.1:{}", ports[p])])
             .args([
                 "--prefix",
                 &prefix,
@@ -134,14 +151,16 @@ pub fn launch(problem: &Problem, args: &Launch) -> Result<String, String> {
             .arg("--out")
             .arg(&dirs[p]);
         for port in &ports[..p] {
-            command.args(["--connect", &format!("tcp/127.0.0.1:{port}")]);
+            command.args(["--connect", &format!("{scheme}/127.0.0.1:{port}")]);
         }
         if args.authenticate {
-            command
-                .args(["--user", &user(p)])
-                .arg("--credentials")
-                .arg(&credentials);
-            command.arg("--owners").arg(&owners);
+            command.arg("--credentials").arg(&credentials);
+        }
+        if args.tls {
+            command.arg("--tls").arg(tls.join(user(p)));
+        }
+        if args.authenticate || args.tls {
+            command.args(["--user", &user(p)]).arg("--owners").arg(&owners);
         }
         let stderr = log.try_clone().map_err(|e| e.to_string())?;
         match command.stdout(log).stderr(stderr).stdin(Stdio::null()).spawn() {

@@ -3,11 +3,11 @@
 //! `dsmpc-agent agent` runs some agents of a scenario; `dsmpc-agent launch`
 //! starts N such processes on loopback and writes the run's records;
 //! `dsmpc-agent merge` puts together the parts of processes that ran on
-//! other hosts. `dsmpc agent ...` and `dsmpc run ... --processes N` call it.
+//! other hosts; `dsmpc-agent certs` makes a run's certificates for mutual TLS. `dsmpc agent ...` and `dsmpc run ... --processes N` call it.
 
 use clap::{Parser, Subcommand};
 use dsmpc::cli::RunOptions;
-use dsmpc_zenoh::agent::{self, AgentProcess, Authentication};
+use dsmpc_zenoh::agent::{self, AgentProcess, Authentication, ProofFiles};
 use dsmpc_zenoh::launch::{self, Launch};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -41,6 +41,17 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Makes a run's CA and one certificate per host for mutual TLS
+    /// (`--tls`): OUT/ca.pem and OUT/ca-key.pem (keep the key off the
+    /// hosts), and OUT/NAME/ (ca.pem, cert.pem, key.pem) to copy to each host.
+    Certs {
+        /// The hosts' names (their users in the owners file; comma-separated or repeated).
+        #[arg(long, value_delimiter = ',', required = true)]
+        names: Vec<String>,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+    },
 }
 
 /// `dsmpc-agent agent`: the options of one agent process.
@@ -66,14 +77,20 @@ struct AgentArgs {
     /// How long the start waits for every agent of the scenario (s).
     #[arg(long, default_value_t = 60)]
     start_timeout_s: u64,
-    /// Authenticate as this user (feature `auth`), with its password from
-    /// `--credentials`; it must own `--agents` in `--owners`.
-    #[arg(long, requires_all = ["credentials", "owners"])]
+    /// Authenticate as this user, with its password from `--credentials`
+    /// (feature `auth`) or its certificate from `--tls` (feature `tls`, the
+    /// certificate's common name); it must own `--agents` in `--owners`.
+    #[arg(long, requires = "owners")]
     user: Option<String>,
     /// File of the run's users, `user:password` per line: links are accepted
-    /// only from them.
-    #[arg(long, requires = "user")]
+    /// only from them (every host holds every password: for a lab).
+    #[arg(long, requires = "user", conflicts_with = "tls")]
     credentials: Option<PathBuf>,
+    /// This host's directory of `dsmpc-agent certs` (ca.pem, cert.pem,
+    /// key.pem): mutual TLS on every link, over QUIC endpoints only
+    /// (`quic/HOST:PORT`).
+    #[arg(long, requires = "user")]
+    tls: Option<PathBuf>,
     /// Which agents each user of the run speaks for (TOML, `user = ["agent", ...]`):
     /// what arrives under another agent's key from a user is dropped.
     #[arg(long, requires = "user")]
@@ -104,18 +121,25 @@ struct LaunchArgs {
     /// Authenticate every link (feature `auth`): one user per process with a
     /// random password, in DIR/credentials.txt, speaking only for its agents
     /// (DIR/owners.toml).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "tls")]
     authenticate: bool,
+    /// Mutual TLS on every link (feature `tls`): one certificate per process
+    /// from a CA made for the run (DIR/tls/), speaking only for its agents
+    /// (DIR/owners.toml).
+    #[arg(long)]
+    tls: bool,
 }
 
 fn run_agent(args: AgentArgs) -> Result<String, String> {
     let (problem, settings) = args.run.load()?;
-    let authentication = match (args.user, args.credentials, args.owners) {
-        (Some(user), Some(credentials), Some(owners)) => Some(Authentication {
-            user,
-            credentials,
-            owners,
-        }),
+    let proof = match (args.credentials, args.tls) {
+        (Some(file), _) => Some(ProofFiles::Passwords(file)),
+        (None, Some(dir)) => Some(ProofFiles::Certificates(dir)),
+        (None, None) => None,
+    };
+    let authentication = match (args.user, proof, args.owners) {
+        (Some(user), Some(proof), Some(owners)) => Some(Authentication { user, proof, owners }),
+        (Some(_), None, _) => return Err("--user: give --credentials FILE or --tls DIR".into()),
         _ => None,
     };
     let process = AgentProcess {
@@ -140,8 +164,24 @@ fn run_launch(args: LaunchArgs) -> Result<String, String> {
         timeout: Duration::from_secs(args.timeout_s),
         deadline: Duration::from_millis(args.deadline_ms),
         authenticate: args.authenticate,
+        tls: args.tls,
     };
     launch::launch(&problem, &run)
+}
+
+#[cfg(feature = "tls")]
+fn certs(names: &[String], out: &std::path::Path) -> Result<String, String> {
+    dsmpc_zenoh::certs::write_certificates(out, names)?;
+    Ok(format!(
+        "wrote {} (the CA's key: keep it off the hosts) and one directory per host under {}",
+        out.join("ca-key.pem").display(),
+        out.display()
+    ))
+}
+
+#[cfg(not(feature = "tls"))]
+fn certs(_: &[String], _: &std::path::Path) -> Result<String, String> {
+    Err("certificates need dsmpc-agent built with the `tls` feature".into())
 }
 
 fn main() -> ExitCode {
@@ -154,6 +194,7 @@ fn main() -> ExitCode {
         Command::Merge { run, parts, out } => run
             .load()
             .and_then(|(problem, _)| launch::merge_files(&problem, &parts, &out)),
+        Command::Certs { names, out } => certs(&names, &out),
     };
     match result {
         Ok(summary) => {

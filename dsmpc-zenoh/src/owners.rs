@@ -17,6 +17,14 @@ pub struct Owners {
     by_user: BTreeMap<String, Vec<usize>>,
 }
 
+/// What the access rules name a user by: its password login or its
+/// certificate's common name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Subjects {
+    Usernames,
+    CertCommonNames,
+}
+
 /// The keys under which only an agent's owner may put messages ...
 const PUTS: [&str; 3] = ["plan", "estimate", "ready"];
 /// ... and declare liveliness tokens.
@@ -60,6 +68,14 @@ impl Owners {
         Ok(Owners { by_user })
     }
 
+    /// The users an owners file names (the run's users under mutual TLS,
+    /// where no password file lists them).
+    pub fn users_of(file: &Path) -> Result<BTreeSet<String>, String> {
+        let text = std::fs::read_to_string(file).map_err(|e| format!("{}: {e}", file.display()))?;
+        let table: toml::Table = (text.parse()).map_err(|e: toml::de::Error| format!("{}: {e}", file.display()))?;
+        Ok(table.keys().cloned().collect())
+    }
+
     /// The agents `user` owns (none for a user the file does not name).
     pub fn of(&self, user: &str) -> &[usize] {
         self.by_user.get(user).map_or(&[], Vec::as_slice)
@@ -76,10 +92,16 @@ impl Owners {
     }
 
     /// Zenoh's `access_control` for a run under `prefix` of `agents` agents:
-    /// everything allowed but, on a link authenticated as one of `users`,
-    /// publishing under the keys of agents it does not own. A user the
-    /// file does not name owns none.
-    pub fn access_control(&self, prefix: &str, agents: usize, users: &BTreeSet<String>) -> serde_json::Value {
+    /// everything allowed but, on a link authenticated as one of `users`
+    /// (named as `subjects` says), publishing under the keys of agents it
+    /// does not own. A user the file does not name owns none.
+    pub fn access_control(
+        &self,
+        prefix: &str,
+        agents: usize,
+        users: &BTreeSet<String>,
+        subjects_by: Subjects,
+    ) -> serde_json::Value {
         let (mut rules, mut subjects, mut policies) = (Vec::new(), Vec::new(), Vec::new());
         for (n, user) in users.iter().enumerate() {
             let owned = self.of(user);
@@ -105,7 +127,11 @@ impl Owners {
                     "permission": "deny", "key_exprs": keys,
                 }));
             }
-            subjects.push(serde_json::json!({ "id": subject, "usernames": [user] }));
+            let by = match subjects_by {
+                Subjects::Usernames => "usernames",
+                Subjects::CertCommonNames => "cert_common_names",
+            };
+            subjects.push(serde_json::json!({ "id": subject, by: [user] }));
             policies.push(serde_json::json!({ "rules": [put_rule, token_rule], "subjects": [subject] }));
         }
         serde_json::json!({
@@ -168,7 +194,7 @@ mod tests {
     fn access_control_denies_each_user_the_keys_of_agents_it_does_not_own() {
         let owners = read("a = [\"1\"]\nb = [\"2\", \"3\"]\n").unwrap();
         let users = ["a", "b", "c"].map(String::from).into_iter().collect();
-        let acl = owners.access_control("run", 3, &users);
+        let acl = owners.access_control("run", 3, &users, Subjects::Usernames);
         let keys_of = |rule: usize| -> Vec<String> {
             let keys = acl["rules"][rule]["key_exprs"].as_array().unwrap();
             keys.iter().map(|k| k.as_str().unwrap().to_string()).collect()

@@ -23,7 +23,7 @@
 //! token goes away is reported lost and no longer awaited.
 
 use crate::exchange_log::{ExchangeLog, Rejected};
-use crate::owners::Owners;
+use crate::owners::{Owners, Subjects};
 use crate::wire::{self, Message};
 use dsmpc::{EstimateReport, Exchange, PlanReport, Problem};
 use std::collections::{BTreeMap, BTreeSet};
@@ -44,17 +44,30 @@ pub struct Endpoints {
     pub credentials: Option<Credentials>,
 }
 
-/// This process's user and password, the file of every user of the run
-/// (`user:password` per line) that links are accepted from, and which
-/// agents each of them may speak for.
+/// Who this process is (`user`: its user name, or its certificate's
+/// common name), how it proves it, the run's users that links are accepted
+/// from, and which agents each of them may speak for.
 #[derive(Clone, Debug)]
 pub struct Credentials {
     pub user: String,
-    pub password: String,
-    pub dictionary: std::path::PathBuf,
-    /// The users of the dictionary.
+    pub proof: Proof,
+    /// The run's users (of the password file, or of the owners file under TLS).
     pub users: BTreeSet<String>,
     pub owners: Owners,
+}
+
+/// How a process proves who it is.
+#[derive(Clone, Debug)]
+pub enum Proof {
+    /// Zenoh's user/password (feature `auth`): this user's password and the
+    /// file of every user's, which the accepting side checks against.
+    Password {
+        password: String,
+        dictionary: std::path::PathBuf,
+    },
+    /// Mutual TLS (feature `tls`): a directory of `dsmpc-agent certs` with
+    /// the run's CA and this host's certificate and key.
+    Certificate { dir: std::path::PathBuf },
 }
 
 /// What the transport needs to know besides the problem.
@@ -96,6 +109,8 @@ enum Event {
 pub enum TransportError {
     #[error("zenoh: {0}")]
     Zenoh(String),
+    #[error("{0}")]
+    Config(String),
     #[error("agents {0} did not come up within {1:?}")]
     Start(String, Duration),
 }
@@ -664,15 +679,48 @@ fn config(endpoints: &Endpoints, prefix: &str, agents: usize, longest: usize) ->
     }
     if let Some(cred) = &endpoints.credentials {
         let json = |v: &str| serde_json::to_string(v).map_err(zenoh_error);
-        let dictionary = cred.dictionary.to_string_lossy();
-        for (key, value) in [
-            ("transport/auth/usrpwd/user", json(&cred.user)?),
-            ("transport/auth/usrpwd/password", json(&cred.password)?),
-            ("transport/auth/usrpwd/dictionary_file", json(&dictionary)?),
-        ] {
+        let path = |p: std::path::PathBuf| json(&p.to_string_lossy());
+        let (settings, subjects) = match &cred.proof {
+            Proof::Password { password, dictionary } => (
+                vec![
+                    ("transport/auth/usrpwd/user", json(&cred.user)?),
+                    ("transport/auth/usrpwd/password", json(password)?),
+                    ("transport/auth/usrpwd/dictionary_file", path(dictionary.clone())?),
+                ],
+                Subjects::Usernames,
+            ),
+            Proof::Certificate { dir } => {
+                // QUIC only (TLS 1.3 with client certificates): a plain link
+                // would be one nobody authenticated.
+                let plain = endpoints
+                    .listen
+                    .iter()
+                    .chain(&endpoints.connect)
+                    .find(|e| !e.starts_with("quic/"));
+                if let Some(e) = plain {
+                    return Err(TransportError::Config(format!(
+                        "with --tls every endpoint is a QUIC one (`quic/HOST:PORT`), not `{e}`"
+                    )));
+                }
+                let (key, certificate) = (path(dir.join(crate::KEY))?, path(dir.join(crate::CERTIFICATE))?);
+                let settings = vec![
+                    ("transport/link/tls/root_ca_certificate", path(dir.join(crate::CA))?),
+                    ("transport/link/tls/listen_private_key", key.clone()),
+                    ("transport/link/tls/listen_certificate", certificate.clone()),
+                    ("transport/link/tls/connect_private_key", key),
+                    ("transport/link/tls/connect_certificate", certificate),
+                    ("transport/link/tls/enable_mtls", "true".into()),
+                    // Identity is the CA-signed common name, which the access
+                    // rules bind; a peer's address is not part of it.
+                    ("transport/link/tls/verify_name_on_connect", "false".into()),
+                ];
+                (settings, Subjects::CertCommonNames)
+            }
+        };
+        for (key, value) in settings {
             c.insert_json5(key, &value).map_err(zenoh_error)?;
         }
-        let acl = cred.owners.access_control(prefix, agents, &cred.users);
+        let acl = cred.owners.access_control(prefix, agents, &cred.users, subjects);
         c.insert_json5("access_control", &acl.to_string())
             .map_err(zenoh_error)?;
     }
@@ -701,6 +749,45 @@ pub fn credentials(
     let password =
         (entries.get(user).cloned()).ok_or_else(|| format!("{}: no line `{user}:PASSWORD`", file.display()))?;
     let users: BTreeSet<String> = entries.into_keys().collect();
+    let proof = Proof::Password {
+        password,
+        dictionary: file.to_path_buf(),
+    };
+    owning(user, proof, users, owners, problem, local)
+}
+
+/// A host's certificates (`dir`, from `dsmpc-agent certs`) for `user`, its
+/// certificate's common name; the run's users are the owners file's.
+pub fn tls_credentials(
+    dir: &std::path::Path,
+    user: &str,
+    owners: &std::path::Path,
+    problem: &Problem,
+    local: &[usize],
+) -> Result<Credentials, String> {
+    if !cfg!(feature = "tls") {
+        return Err("mutual TLS needs dsmpc-agent built with the `tls` feature".into());
+    }
+    for file in [crate::CA, crate::CERTIFICATE, crate::KEY] {
+        let path = dir.join(file);
+        if !path.is_file() {
+            return Err(format!("--tls: no {} (made by `dsmpc-agent certs`)", path.display()));
+        }
+    }
+    let users = Owners::users_of(owners)?;
+    let proof = Proof::Certificate { dir: dir.to_path_buf() };
+    owning(user, proof, users, owners, problem, local)
+}
+
+/// The credentials of `user`, who must own the process's agents `local`.
+fn owning(
+    user: &str,
+    proof: Proof,
+    users: BTreeSet<String>,
+    owners: &std::path::Path,
+    problem: &Problem,
+    local: &[usize],
+) -> Result<Credentials, String> {
     let owners = Owners::read(owners, problem, &users)?;
     if let Some(&i) = local.iter().find(|i| !owners.of(user).contains(i)) {
         return Err(format!(
@@ -710,8 +797,7 @@ pub fn credentials(
     }
     Ok(Credentials {
         user: user.to_string(),
-        password,
-        dictionary: file.to_path_buf(),
+        proof,
         users,
         owners,
     })

@@ -35,6 +35,8 @@ struct Run {
     dirs: Vec<PathBuf>,
     ports: Vec<u16>,
     prefix: String,
+    /// `tcp`, or `quic` for a run over mutual TLS.
+    scheme: &'static str,
 }
 
 impl Drop for Run {
@@ -51,8 +53,9 @@ fn start(name: &str, groups: &[&str], deadline_ms: u64) -> Run {
     start_with(name, &scenario(), groups, deadline_ms, &vec![None; groups.len()], &[])
 }
 
-/// A process's user, its credentials file and the run's owners file.
-type Login<'a> = (&'a str, &'a Path, &'a Path);
+/// A process's user, how it proves it (`--credentials FILE` or `--tls
+/// DIR`, with its path) and the run's owners file.
+type Login<'a> = (&'a str, (&'a str, &'a Path), &'a Path);
 
 /// [`start`] on `scenario`, each process with its login, if any, and the
 /// further agent `options`: process p's `options[p]`, or the first for all
@@ -69,11 +72,14 @@ fn start_with(
     let _ = std::fs::remove_dir_all(&out);
     let ports: Vec<u16> = groups.iter().map(|_| free_port()).collect();
     let prefix = format!("dsmpc-test/{name}-{}", std::process::id());
+    let tls = logins.iter().flatten().any(|(_, (flag, _), _)| *flag == "--tls");
+    let scheme = if tls { "quic" } else { "tcp" };
     let mut run = Run {
         children: Vec::new(),
         dirs: Vec::new(),
         ports: ports.clone(),
         prefix: prefix.clone(),
+        scheme,
     };
     for (p, agents) in groups.iter().enumerate() {
         let dir = out.join(p.to_string());
@@ -84,16 +90,16 @@ fn start_with(
             .arg("agent")
             .arg(scenario)
             .args(["--agents", agents, "--prefix", &prefix])
-            .args(["--listen", &format!("tcp/127.0.0.1:{}", ports[p])])
+            .args(["--listen", &format!("{scheme}/127.0.0.1:{}", ports[p])])
             .args(["--deadline-ms", &deadline_ms.to_string(), "--start-timeout-s", "30"])
             .args(options.get(p).or(options.first()).copied().unwrap_or_default())
             .arg("--out")
             .arg(&dir);
         for port in &ports[..p] {
-            command.args(["--connect", &format!("tcp/127.0.0.1:{port}")]);
+            command.args(["--connect", &format!("{scheme}/127.0.0.1:{port}")]);
         }
-        if let Some((user, credentials, owners)) = logins[p] {
-            command.args(["--user", user]).arg("--credentials").arg(credentials);
+        if let Some((user, (flag, proof), owners)) = logins[p] {
+            command.args(["--user", user]).arg(flag).arg(proof);
             command.arg("--owners").arg(owners);
         }
         let err = log.try_clone().unwrap();
@@ -104,12 +110,21 @@ fn start_with(
     run
 }
 
+/// How the test's own session proves who it is.
+#[derive(Clone, Copy)]
+enum Access<'a> {
+    /// A user and the file of its password.
+    Password(&'a str, &'a Path),
+    /// A directory of `dsmpc-agent certs` (ca.pem, cert.pem, key.pem).
+    Certificate(&'a Path),
+}
+
 /// A Zenoh session of the test itself, connected to every process of
-/// `run`, authenticated as `user` with the password in a file, if given.
-fn session_with(run: &Run, credentials: Option<(&str, &Path)>) -> zenoh::Session {
+/// `run`, authenticated as `access` says, if given.
+fn session_with(run: &Run, access: Option<Access>) -> zenoh::Session {
     // Linked at once, not after a connection retry's back-off: wait until
-    // every process listens.
-    for port in &run.ports {
+    // every process listens (on TCP; a QUIC link is retried until it opens).
+    for port in run.ports.iter().filter(|_| run.scheme == "tcp") {
         let until = Instant::now() + Duration::from_secs(30);
         while std::net::TcpStream::connect(("127.0.0.1", *port)).is_err() {
             assert!(Instant::now() < until, "port {port} never listened");
@@ -117,21 +132,48 @@ fn session_with(run: &Run, credentials: Option<(&str, &Path)>) -> zenoh::Session
         }
     }
     let mut c = zenoh::Config::default();
-    let endpoints: Vec<String> = run.ports.iter().map(|p| format!("tcp/127.0.0.1:{p}")).collect();
+    let endpoints: Vec<String> = (run.ports.iter())
+        .map(|p| format!("{}/127.0.0.1:{p}", run.scheme))
+        .collect();
     c.insert_json5("mode", "\"peer\"").unwrap();
     c.insert_json5("connect/endpoints", &serde_json::to_string(&endpoints).unwrap())
         .unwrap();
     c.insert_json5("listen/endpoints", "[]").unwrap();
     c.insert_json5("scouting/multicast/enabled", "false").unwrap();
     c.insert_json5("scouting/delay", "0").unwrap();
-    if let Some((user, password)) = credentials {
-        c.insert_json5("transport/auth/usrpwd/user", &format!("{user:?}"))
-            .unwrap();
-        let password = std::fs::read_to_string(password).unwrap();
-        c.insert_json5("transport/auth/usrpwd/password", &format!("{:?}", password.trim()))
-            .unwrap();
+    match access {
+        Some(Access::Password(user, password)) => {
+            c.insert_json5("transport/auth/usrpwd/user", &format!("{user:?}"))
+                .unwrap();
+            let password = std::fs::read_to_string(password).unwrap();
+            c.insert_json5("transport/auth/usrpwd/password", &format!("{:?}", password.trim()))
+                .unwrap();
+        }
+        Some(Access::Certificate(dir)) => {
+            let file = |f: &str| format!("{:?}", dir.join(f).to_string_lossy());
+            let tls = "transport/link/tls";
+            c.insert_json5(&format!("{tls}/root_ca_certificate"), &file("ca.pem"))
+                .unwrap();
+            c.insert_json5(&format!("{tls}/connect_private_key"), &file("key.pem"))
+                .unwrap();
+            c.insert_json5(&format!("{tls}/connect_certificate"), &file("cert.pem"))
+                .unwrap();
+            c.insert_json5(&format!("{tls}/verify_name_on_connect"), "false")
+                .unwrap();
+            // Without it Zenoh presents no client certificate.
+            c.insert_json5(&format!("{tls}/enable_mtls"), "true").unwrap();
+        }
+        None => {}
     }
-    zenoh::open(c).wait().unwrap()
+    let session = zenoh::open(c).wait().unwrap();
+    // A QUIC link is not waited for above: wait (a while) until the
+    // processes are peers (a session they refuse never links).
+    let until = Instant::now() + Duration::from_secs(5);
+    while run.scheme == "quic" && Instant::now() < until && session.info().peers_zid().wait().count() < run.ports.len()
+    {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    session
 }
 
 fn observer(run: &Run) -> zenoh::Session {
@@ -300,14 +342,8 @@ fn a_killed_process_is_reported_and_the_others_finish() {
 /// finite, so a run that took one in would change. Under `keys`: its
 /// canonical key and any other spellings of it, each also deleted; with
 /// liveliness tokens of agents `2` and `3` declared under `tokens`.
-fn forge_estimates(
-    run: &mut Run,
-    started: Instant,
-    credentials: Option<(&str, &Path)>,
-    keys: &[&str],
-    tokens: &[&str],
-) {
-    let session = session_with(run, credentials);
+fn forge_estimates(run: &mut Run, started: Instant, access: Option<Access>, keys: &[&str], tokens: &[&str]) {
+    let session = session_with(run, access);
     let _tokens: Vec<_> = (tokens.iter())
         .map(|t| {
             session
@@ -363,6 +399,11 @@ enum Forger {
     WrongPassword,
     /// The user of the process that runs agent `1`, with its password.
     Impostor,
+    /// Under mutual TLS: a certificate of another CA, with the common name
+    /// of the process that runs agent `1`.
+    Stranger,
+    /// Under mutual TLS: the certificate of the process that runs agent `1`.
+    TlsImpostor,
 }
 
 /// Starts paper-3v over two processes (agent `1`; agents `2`, `3`), with
@@ -379,8 +420,23 @@ fn run_with_forger(name: &str, forger: Forger) -> bool {
     let credentials = file("credentials.txt", "process-0:secret-zero\nprocess-1:secret-one\n");
     let owners = file("owners.toml", "process-0 = [\"1\"]\nprocess-1 = [\"2\", \"3\"]\n");
     let users = ["process-0", "process-1"];
+    let tls = matches!(forger, Forger::Stranger | Forger::TlsImpostor);
+    let certificates = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("zenoh-faults-{name}-tls"));
+    let strangers = certificates.join("elsewhere");
+    if tls {
+        dsmpc_zenoh::certs::write_certificates(&certificates, &users.map(String::from)).unwrap();
+        dsmpc_zenoh::certs::write_certificates(&strangers, &["process-0".to_string()]).unwrap();
+    }
+    let proofs: Vec<PathBuf> = (0..2).map(|p| certificates.join(users[p])).collect();
     let logins: Vec<Option<Login>> = (0..2)
-        .map(|p| (forger != Forger::Open).then_some((users[p], credentials.as_path(), owners.as_path())))
+        .map(|p| match tls {
+            true => Some((users[p], ("--tls", proofs[p].as_path()), owners.as_path())),
+            false => (forger != Forger::Open).then_some((
+                users[p],
+                ("--credentials", credentials.as_path()),
+                owners.as_path(),
+            )),
+        })
         .collect();
     let steps = FORGED_STEPS.to_string();
     let mut run = start_with(
@@ -392,27 +448,28 @@ fn run_with_forger(name: &str, forger: Forger) -> bool {
         &[&["--steps", &steps]],
     );
     let password = match forger {
-        Forger::Open => None,
         Forger::WrongPassword => Some(file("password", "guess")),
         Forger::Impostor => Some(file("password", "secret-zero")),
+        _ => None,
+    };
+    let stranger = strangers.join("process-0");
+    let access = match forger {
+        Forger::Open => None,
+        Forger::WrongPassword | Forger::Impostor => password.as_deref().map(|p| Access::Password("process-0", p)),
+        Forger::Stranger => Some(Access::Certificate(&stranger)),
+        Forger::TlsImpostor => Some(Access::Certificate(&proofs[0])),
     };
     // The owner of agent `1` also tries every other spelling of agent `2`'s
     // key (`parse::<usize>` would read `01` and `+1` as 1) and fakes the
     // tokens of agents `2` and `3` (a false start or a false loss).
     let (keys, tokens): (&[&str], &[&str]) = match forger {
-        Forger::Impostor => (
+        Forger::Impostor | Forger::TlsImpostor => (
             &["estimate/1", "estimate/01", "estimate/+1", "plan/01", "ready/01"],
             &["alive/1", "alive/01", "alive/+2", "done/1", "done/02"],
         ),
         _ => (&["estimate/1"], &[]),
     };
-    forge_estimates(
-        &mut run,
-        started,
-        password.as_deref().map(|p| ("process-0", p)),
-        keys,
-        tokens,
-    );
+    forge_estimates(&mut run, started, access, keys, tokens);
     for (p, c) in run.children.iter_mut().enumerate() {
         assert!(c.wait().unwrap().success(), "process {p}:\n{}", log_of(&run.dirs[p]));
     }
@@ -424,7 +481,7 @@ fn run_with_forger(name: &str, forger: Forger) -> bool {
     let apart = dsmpc_zenoh::records::merge(&problem, &parts).unwrap();
     let alone = dsmpc::run_controller(&problem, dsmpc::Controller::Dsmpc, &Default::default());
     let log = log_of(&run.dirs[0]) + &log_of(&run.dirs[1]);
-    if forger == Forger::Impostor {
+    if matches!(forger, Forger::Impostor | Forger::TlsImpostor) {
         assert!(
             log.contains("not a key of this run"),
             "the other spellings were not rejected:\n{log}"
@@ -458,6 +515,21 @@ fn a_user_of_the_run_cannot_speak_for_another_users_agent() {
     assert!(
         run_with_forger("impostor", Forger::Impostor),
         "an estimate published by the owner of another agent was used"
+    );
+}
+
+#[test]
+fn under_mutual_tls_no_host_speaks_for_another_hosts_agent() {
+    // A certificate of another CA cannot link ...
+    assert!(
+        run_with_forger("stranger", Forger::Stranger),
+        "a forged estimate from a certificate of another CA was used"
+    );
+    // ... and the host that runs agent `1`, linked with its own
+    // certificate, cannot speak for agent `2` (access rules by common name).
+    assert!(
+        run_with_forger("tls-impostor", Forger::TlsImpostor),
+        "an estimate published by another host's certificate was used"
     );
 }
 
