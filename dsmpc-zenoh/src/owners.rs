@@ -91,10 +91,15 @@ impl Owners {
         table.to_string()
     }
 
-    /// Zenoh's `access_control` for a run under `prefix` of `agents` agents:
-    /// everything allowed but, on a link authenticated as one of `users`
-    /// (named as `subjects` says), publishing under the keys of agents it
-    /// does not own. A user the file does not name owns none.
+    /// Zenoh's `access_control` for a run under `prefix` of `agents` agents.
+    /// On a link authenticated as one of `users` (named as `subjects_by`
+    /// says), publishing under the keys of agents it does not own is denied.
+    /// With certificates both ends of every link are known, so the rules
+    /// start from deny: each user may exchange under the run's prefix only,
+    /// and a peer that is none of them (a certificate of another issuer that
+    /// the connecting side's roots accept) may do nothing. With passwords
+    /// the side that opens a link learns no user name, so the rules start
+    /// from allow. A user the file does not name owns none.
     pub fn access_control(
         &self,
         prefix: &str,
@@ -103,6 +108,19 @@ impl Owners {
         subjects_by: Subjects,
     ) -> serde_json::Value {
         let (mut rules, mut subjects, mut policies) = (Vec::new(), Vec::new(), Vec::new());
+        let default_deny = subjects_by == Subjects::CertCommonNames;
+        if default_deny {
+            rules.push(serde_json::json!({
+                "id": "run",
+                "messages": [
+                    "put", "delete", "declare_subscriber", "query", "reply", "declare_queryable",
+                    "liveliness_token", "liveliness_query", "declare_liveliness_subscriber",
+                ],
+                "flows": ["ingress", "egress"],
+                "permission": "allow",
+                "key_exprs": [format!("{prefix}/**")],
+            }));
+        }
         for (n, user) in users.iter().enumerate() {
             let owned = self.of(user);
             let keys = |kinds: &[&str]| -> Vec<String> {
@@ -112,31 +130,36 @@ impl Owners {
                     .collect()
             };
             let (puts, tokens) = (keys(&PUTS), keys(&TOKENS));
-            if puts.is_empty() {
-                continue;
+            let mut applied: Vec<String> = default_deny.then(|| "run".to_string()).into_iter().collect();
+            if !puts.is_empty() {
+                let (put_rule, token_rule) = (format!("puts-{n}"), format!("tokens-{n}"));
+                // A delete under another agent's key is as much a forgery as a put.
+                let writes = [
+                    (&put_rule, vec!["put", "delete"], puts),
+                    (&token_rule, vec!["liveliness_token"], tokens),
+                ];
+                for (id, messages, keys) in writes {
+                    rules.push(serde_json::json!({
+                        "id": id, "messages": messages, "flows": ["ingress"],
+                        "permission": "deny", "key_exprs": keys,
+                    }));
+                }
+                applied.extend([put_rule, token_rule]);
             }
-            let (put_rule, token_rule, subject) = (format!("puts-{n}"), format!("tokens-{n}"), format!("user-{n}"));
-            // A delete under another agent's key is as much a forgery as a put.
-            let writes = [
-                (&put_rule, vec!["put", "delete"], puts),
-                (&token_rule, vec!["liveliness_token"], tokens),
-            ];
-            for (id, messages, keys) in writes {
-                rules.push(serde_json::json!({
-                    "id": id, "messages": messages, "flows": ["ingress"],
-                    "permission": "deny", "key_exprs": keys,
-                }));
+            if applied.is_empty() {
+                continue;
             }
             let by = match subjects_by {
                 Subjects::Usernames => "usernames",
                 Subjects::CertCommonNames => "cert_common_names",
             };
+            let subject = format!("user-{n}");
             subjects.push(serde_json::json!({ "id": subject, by: [user] }));
-            policies.push(serde_json::json!({ "rules": [put_rule, token_rule], "subjects": [subject] }));
+            policies.push(serde_json::json!({ "rules": applied, "subjects": [subject] }));
         }
         serde_json::json!({
             "enabled": true,
-            "default_permission": "allow",
+            "default_permission": if default_deny { "deny" } else { "allow" },
             "rules": rules,
             "subjects": subjects,
             "policies": policies,
@@ -188,6 +211,26 @@ mod tests {
             assert_eq!(read(text), Err(message.to_string()), "{text}");
         }
         assert!(read("a = [").unwrap_err().contains("line 1"));
+    }
+
+    #[test]
+    fn with_certificates_the_rules_start_from_deny_and_allow_the_run_to_its_users() {
+        let owners = read("a = [\"1\"]\nb = [\"2\", \"3\"]\n").unwrap();
+        let users = ["a", "b"].map(String::from).into_iter().collect();
+        let acl = owners.access_control("run", 3, &users, Subjects::CertCommonNames);
+        assert_eq!(acl["default_permission"], "deny");
+        assert_eq!(acl["rules"][0]["id"], "run");
+        assert_eq!(acl["rules"][0]["key_exprs"], serde_json::json!(["run/**"]));
+        assert_eq!(
+            acl["policies"][0],
+            serde_json::json!({"rules": ["run", "puts-0", "tokens-0"], "subjects": ["user-0"]})
+        );
+        assert_eq!(
+            acl["subjects"][1],
+            serde_json::json!({"id": "user-1", "cert_common_names": ["b"]})
+        );
+        let mut config = zenoh::Config::default();
+        config.insert_json5("access_control", &acl.to_string()).unwrap();
     }
 
     #[test]
