@@ -192,6 +192,10 @@ struct RunArgs {
     /// process from a CA made for the run, in OUT/tls/).
     #[arg(long, requires = "processes")]
     tls: bool,
+    /// With --processes: rounds in real time, one per sampling period, as
+    /// on robots.
+    #[arg(long, requires = "processes")]
+    pace: bool,
     /// Output directory.
     #[arg(long)]
     out: PathBuf,

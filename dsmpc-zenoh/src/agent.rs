@@ -6,7 +6,7 @@ use crate::records::Part;
 use crate::transport::{credentials, tls_credentials, Endpoints, Link, ZenohExchange};
 use dsmpc::{Distributed, Problem, RunSettings, SafetyForm};
 use std::path::PathBuf;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// What one agent process of a run does: which of the scenario's agents
 /// it runs, how it reaches the other processes, and where it writes.
@@ -24,6 +24,11 @@ pub struct AgentProcess {
     pub deadline: Duration,
     /// How long the start waits for every agent of the scenario.
     pub start_timeout: Duration,
+    /// How long a silent peer is taken to be alive (Zenoh's lease): after
+    /// it, its agents are lost until their tokens come again.
+    pub lease: Duration,
+    /// Rounds in real time, one per sampling period, as on a robot.
+    pub pace: bool,
     /// Authenticate as this user (feature `auth`).
     pub authentication: Option<Authentication>,
     /// Output directory: part.bin.
@@ -80,12 +85,21 @@ pub fn run_agent(problem: &Problem, settings: &RunSettings, args: &AgentProcess)
         prefix: args.prefix.clone(),
         deadline: args.deadline,
         start_timeout: args.start_timeout,
+        lease: args.lease,
         // The plan's Tp + 1 states and the backup tail's, and x(t+1) before them.
         commitment_stages: problem.tuning().tp + settings.iteration.backup_steps + 2,
     };
     let exchange = ZenohExchange::join(problem, local.clone(), link).map_err(|e| e.to_string())?;
     let mut d = Distributed::partition(problem, SafetyForm::Dhcbf, settings, local.clone(), Box::new(exchange));
-    for _ in 0..problem.steps() {
+    // Paced, round k starts k sampling periods after the start barrier; a
+    // process that fell behind (stalled, or lost and back) runs its rounds
+    // without waiting until it is on time again.
+    let (start, period) = (Instant::now(), Duration::from_secs_f64(problem.delta()));
+    for k in 0..problem.steps() {
+        if args.pace {
+            let due = start + period.mul_f64(k as f64);
+            std::thread::sleep(due.saturating_duration_since(Instant::now()));
+        }
         if !d.step() {
             break;
         }

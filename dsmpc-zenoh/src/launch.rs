@@ -36,6 +36,8 @@ pub struct Launch {
     /// Mutual TLS on every link (feature `tls`): one certificate per process
     /// from a CA made for the run (DIR/tls/), the same owners.
     pub tls: bool,
+    /// Rounds in real time, one per sampling period (each process's `--pace`).
+    pub pace: bool,
 }
 
 /// A random password: 128 bits from the standard library's randomly keyed hasher.
@@ -158,6 +160,9 @@ pub fn launch(problem: &Problem, args: &Launch) -> Result<String, String> {
         }
         if args.tls {
             command.arg("--tls").arg(tls.join(user(p)));
+        }
+        if args.pace {
+            command.arg("--pace");
         }
         if args.authenticate || args.tls {
             command.args(["--user", &user(p)]).arg("--owners").arg(&owners);

@@ -77,6 +77,14 @@ struct AgentArgs {
     /// How long the start waits for every agent of the scenario (s).
     #[arg(long, default_value_t = 60)]
     start_timeout_s: u64,
+    /// How long a silent peer is taken to be alive (ms, Zenoh's lease):
+    /// after it, its agents are lost, and heard again when they come back.
+    #[arg(long, default_value_t = 10_000)]
+    lease_ms: u64,
+    /// Rounds in real time: round k starts k sampling periods (the
+    /// scenario's delta) after the start, as a controller on a robot does.
+    #[arg(long)]
+    pace: bool,
     /// Authenticate as this user, with its password from `--credentials`
     /// (feature `auth`) or its certificate from `--tls` (feature `tls`, the
     /// certificate's common name); it must own `--agents` in `--owners`.
@@ -128,6 +136,9 @@ struct LaunchArgs {
     /// (DIR/owners.toml).
     #[arg(long)]
     tls: bool,
+    /// Rounds in real time, one per sampling period (each process's `--pace`).
+    #[arg(long)]
+    pace: bool,
 }
 
 fn run_agent(args: AgentArgs) -> Result<String, String> {
@@ -149,6 +160,8 @@ fn run_agent(args: AgentArgs) -> Result<String, String> {
         prefix: args.prefix,
         deadline: Duration::from_millis(args.deadline_ms),
         start_timeout: Duration::from_secs(args.start_timeout_s),
+        lease: Duration::from_millis(args.lease_ms),
+        pace: args.pace,
         authentication,
         out: args.out,
     };
@@ -165,6 +178,7 @@ fn run_launch(args: LaunchArgs) -> Result<String, String> {
         deadline: Duration::from_millis(args.deadline_ms),
         authenticate: args.authenticate,
         tls: args.tls,
+        pace: args.pace,
     };
     launch::launch(&problem, &run)
 }

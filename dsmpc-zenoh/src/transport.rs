@@ -27,7 +27,7 @@ use crate::owners::{Owners, Subjects};
 use crate::wire::{self, Message};
 use dsmpc::{EstimateReport, Exchange, PlanReport, Problem};
 use std::collections::{BTreeMap, BTreeSet};
-use std::sync::mpsc::{channel, Receiver, RecvTimeoutError, Sender};
+use std::sync::mpsc::{channel, Receiver, Sender};
 use std::time::{Duration, Instant};
 use zenoh::qos::CongestionControl;
 use zenoh::sample::{Sample, SampleKind};
@@ -80,6 +80,8 @@ pub struct Link {
     pub deadline: Duration,
     /// How long the start waits for every agent to come up.
     pub start_timeout: Duration,
+    /// How long a silent peer's links live (Zenoh's lease).
+    pub lease: Duration,
     /// The most stages a commitment holds (a plan with its longest backup
     /// tail): a longer one is rejected, so that a valid-looking report
     /// cannot be of any size.
@@ -134,8 +136,14 @@ pub struct ZenohExchange<'p> {
     heard: BTreeSet<usize>,
     /// Messages of rounds not yet awaited, by (kind, step, agent).
     early: BTreeMap<(u8, usize, usize), Message>,
-    /// Agents whose token went away.
+    /// Agents whose token went away (and has not come again).
     lost: BTreeSet<usize>,
+    /// The latest round each other agent has been heard in (valid reports
+    /// only; beyond the [`AHEAD`] rounds kept only under authentication,
+    /// where nobody else can publish under its key).
+    newest: BTreeMap<usize, usize>,
+    /// Agents that have gone on past the rounds this process is in.
+    gone_on: BTreeSet<usize>,
     /// Agents that have finished the run.
     done: BTreeSet<usize>,
     /// The round in which each finished agent's `done` token came.
@@ -162,7 +170,7 @@ impl<'p> ZenohExchange<'p> {
     /// waits until every agent of the problem is up.
     pub fn join(problem: &'p Problem, local: Vec<usize>, link: Link) -> Result<Self, TransportError> {
         let longest = longest_report(problem, link.commitment_stages);
-        let config = config(&link.endpoints, &link.prefix, problem.agents().len(), longest)?;
+        let config = config(&link, problem.agents().len(), longest)?;
         let session = zenoh::open(config).wait().map_err(zenoh_error)?;
         let (tx, events) = channel();
         let heard: BTreeSet<usize> = dsmpc::heard_by(problem, &local).into_iter().collect();
@@ -234,6 +242,8 @@ impl<'p> ZenohExchange<'p> {
             heard,
             early: BTreeMap::new(),
             lost: BTreeSet::new(),
+            newest: BTreeMap::new(),
+            gone_on: BTreeSet::new(),
             done: BTreeSet::new(),
             finished_at: BTreeMap::new(),
             unawaited: BTreeSet::new(),
@@ -322,20 +332,32 @@ impl<'p> ZenohExchange<'p> {
     }
 
     /// Notes an agent's token coming or going: `done` when it has finished,
-    /// lost when its `alive` token goes before that.
+    /// lost when its `alive` token goes before that, back when it comes again.
     fn token(&mut self, key: &str, up: bool, step: usize) {
         if let (Some(j), true) = (self.agent_of(key, "done"), up) {
             if self.done.insert(j) {
                 self.finished_at.insert(j, step);
             }
         }
-        if let (Some(j), false) = (self.agent_of(key, "alive"), up) {
-            if !self.done.contains(&j) && self.lost.insert(j) {
+        if let Some(j) = self.agent_of(key, "alive") {
+            if !up && !self.done.contains(&j) && self.lost.insert(j) {
                 let agent = &self.problem.agents()[j].name;
                 self.log.event(format!(
                     "step {step}: agent `{agent}` lost (its process left the network)"
                 ));
             }
+            if up {
+                self.back(j, step, "its token came again");
+            }
+        }
+    }
+
+    /// A lost agent heard of again: awaited from now on.
+    fn back(&mut self, j: usize, step: usize, how: &str) {
+        if self.lost.remove(&j) {
+            let agent = &self.problem.agents()[j].name;
+            self.log
+                .event(format!("step {step}: agent `{agent}` back ({how}): awaited again"));
         }
     }
 
@@ -457,19 +479,42 @@ impl<'p> ZenohExchange<'p> {
                 "step {step}: agent `{agent}` has finished; not awaited any more"
             ));
         }
-        let gone = |this: &Self, j: &usize| this.lost.contains(j) || this.unawaited.contains(j);
-        while awaited.iter().any(|j| !got.contains_key(j) && !gone(self, j)) {
-            let event = match self
-                .events
-                .recv_timeout(until.saturating_duration_since(Instant::now()))
-            {
-                Ok(e) => e,
-                Err(RecvTimeoutError::Timeout | RecvTimeoutError::Disconnected) => break,
+        // An agent heard in a round two or more ahead has gone on without
+        // this process (which it awaits, so in step it is at most one round
+        // ahead): its report of this round came and was dropped, or will
+        // not come.
+        let ahead = |this: &Self, j: &usize| this.newest.get(j).is_some_and(|&at| at >= step + 2);
+        let gone = |this: &Self, j: &usize| this.lost.contains(j) || this.unawaited.contains(j) || ahead(this, j);
+        loop {
+            // Waits while a report is awaited, then takes in what has come
+            // already (so that the reports of agents not awaited, lost or
+            // gone on, are still heard, and the queue does not grow), both
+            // until the deadline.
+            let waiting = awaited.iter().any(|j| !got.contains_key(j) && !gone(self, j));
+            let left = until.saturating_duration_since(Instant::now());
+            let event = match waiting {
+                true => self.events.recv_timeout(left).ok(),
+                false if !left.is_zero() => self.events.try_recv().ok(),
+                false => None,
             };
+            let Some(event) = event else { break };
             match event {
                 Event::Alive { key, up } => self.token(&key, up, step),
                 Event::Data { key, bytes } => self.receive(Some((kind, step)), key, bytes, &mut got),
                 Event::TooLong { key, len } => self.too_long(step, &key, len),
+            }
+        }
+        for &j in awaited {
+            let agent = &self.problem.agents()[j].name;
+            let heard = got.contains_key(&j);
+            if !heard && ahead(self, &j) && self.gone_on.insert(j) {
+                let at = self.newest[&j];
+                self.log.event(format!(
+                    "step {step}: agent `{agent}` has gone on to step {at}: not awaited until this process catches up"
+                ));
+            }
+            if heard && !ahead(self, &j) && self.gone_on.remove(&j) {
+                self.log.event(format!("step {step}: caught up with agent `{agent}`"));
             }
         }
         let missing: Vec<usize> = (awaited.iter().copied())
@@ -525,6 +570,15 @@ impl<'p> ZenohExchange<'p> {
             return;
         }
         let at = message.step();
+        if at <= step + AHEAD || self.link.endpoints.credentials.is_some() {
+            let newest = self.newest.entry(from).or_insert(at);
+            *newest = at.max(*newest);
+            // Zenoh does not always bring a token back to the process
+            // whose links had closed; a report not late says as much.
+            if round.is_some() && at >= step {
+                self.back(from, step, &format!("a report of step {at}"));
+            }
+        }
         if at > step + AHEAD {
             self.log
                 .rejected(step, Rejected::TooFarAhead, &key, &format!("of step {at}"));
@@ -663,7 +717,8 @@ fn keep_first<K: Ord>(map: &mut BTreeMap<K, Message>, key: K, message: Message) 
 /// whichever is more) dropped by Zenoh as they are reassembled, before they
 /// take memory; with credentials, authenticated links and the owners'
 /// access control.
-fn config(endpoints: &Endpoints, prefix: &str, agents: usize, longest: usize) -> Result<zenoh::Config, TransportError> {
+fn config(link: &Link, agents: usize, longest: usize) -> Result<zenoh::Config, TransportError> {
+    let (endpoints, prefix) = (&link.endpoints, &link.prefix);
     let mut c = zenoh::Config::default();
     let list = |v: &[String]| serde_json::to_string(v).map_err(zenoh_error);
     let settings = [
@@ -673,6 +728,7 @@ fn config(endpoints: &Endpoints, prefix: &str, agents: usize, longest: usize) ->
         ("scouting/multicast/enabled", "false".into()),
         ("scouting/delay", "0".into()),
         ("transport/link/rx/max_message_size", longest.max(1 << 16).to_string()),
+        ("transport/link/tx/lease", link.lease.as_millis().to_string()),
     ];
     for (key, value) in settings {
         c.insert_json5(key, &value).map_err(zenoh_error)?;

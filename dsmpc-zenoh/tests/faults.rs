@@ -554,10 +554,27 @@ fn swarm_of_16(name: &str) -> (PathBuf, dsmpc::Problem) {
     (file, problem)
 }
 
-/// The steps of the `no ... report` lines of a log.
-fn missing_steps(log: &str) -> Vec<usize> {
+/// Stops process `p` of `run` for `pause`, lets it go on, and waits for
+/// every process to end well.
+#[cfg(unix)]
+fn stall_and_finish(run: &mut Run, p: usize, pause: Duration, started: Instant) {
+    let pid = run.children[p].id().to_string();
+    let signal = |name: &str| assert!(Command::new("kill").args([name, &pid]).status().unwrap().success());
+    signal("-STOP");
+    std::thread::sleep(pause);
+    signal("-CONT");
+    while !ended(run, started) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    for (p, c) in run.children.iter_mut().enumerate() {
+        assert!(c.wait().unwrap().success(), "process {p}:\n{}", log_of(&run.dirs[p]));
+    }
+}
+
+/// The steps of `log`'s lines that contain `what`.
+fn steps_of(log: &str, what: &str) -> Vec<usize> {
     (log.lines())
-        .filter(|l| l.contains(": no estimate report"))
+        .filter(|l| l.contains(what))
         .filter_map(|l| l.strip_prefix("step ")?.split(':').next()?.parse().ok())
         .collect()
 }
@@ -577,22 +594,10 @@ fn a_stalled_process_is_heard_as_stale_estimates_agents_stay_apart_and_it_catche
     // Stop the second process for 2.5 s (10 deadlines) once it has reported step 10 (or later).
     let stalled_at = plan_heard(&run, 0, 10, started);
     assert!(stalled_at + 40 < STALLED_STEPS, "joined too late, at step {stalled_at}");
-    let signal = |name: &str| {
-        let pid = run.children[1].id().to_string();
-        assert!(Command::new("kill").args([name, &pid]).status().unwrap().success());
-    };
-    signal("-STOP");
-    std::thread::sleep(Duration::from_millis(2500));
-    signal("-CONT");
-    while !ended(&mut run, started) {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    for (p, c) in run.children.iter_mut().enumerate() {
-        assert!(c.wait().unwrap().success(), "process {p}:\n{}", log_of(&run.dirs[p]));
-    }
+    stall_and_finish(&mut run, 1, Duration::from_millis(2500), started);
     // The first process went on without the second's estimates ...
     let log = log_of(&run.dirs[0]);
-    let missing = missing_steps(&log);
+    let missing = steps_of(&log, ": no estimate report");
     assert!(missing.len() >= 3, "few stale rounds:\n{log}");
     // ... until the second caught up: the rounds after are heard in time.
     let caught_up = stalled_at + 20;
@@ -613,6 +618,44 @@ fn a_stalled_process_is_heard_as_stale_estimates_agents_stay_apart_and_it_catche
     let m = dsmpc::Metrics::of(&problem, &apart, "dsmpc", None, None);
     assert!(m.min_agent_d.unwrap() >= -1e-9, "min agent d {:?}", m.min_agent_d);
 }
+#[cfg(unix)]
+#[test]
+fn a_process_lost_and_back_is_heard_again_and_catches_up() {
+    // Paced rounds (0.1 s) with a lease of 1 s: agent `3`'s process,
+    // stopped for 3 s, is lost to the others; when it goes on, they hear
+    // its token again and it finds them gone on, runs its rounds without
+    // waiting until it is on time, and is heard in time again.
+    let started = Instant::now();
+    let options: &[&str] = &["--pace", "--lease-ms", "1000", "--steps", "100"];
+    let mut run = start_with("back", &scenario(), &["1", "2", "3"], 250, &[None; 3], &[options]);
+    plan_heard(&run, 2, 15, started);
+    stall_and_finish(&mut run, 2, Duration::from_millis(3000), started);
+    for p in 0..2 {
+        let log = log_of(&run.dirs[p]);
+        let lost = steps_of(&log, "agent `3` lost");
+        let back = steps_of(&log, "agent `3` back");
+        assert!(
+            lost.len() == 1 && back.len() == 1 && lost[0] < back[0],
+            "process {p}:\n{log}"
+        );
+        // Heard in time again within two rounds of its return.
+        let missing = steps_of(&log, "report of agent `3` within");
+        assert!(missing.iter().all(|&t| t <= back[0] + 2), "process {p}:\n{log}");
+    }
+    let log = log_of(&run.dirs[2]);
+    for agent in ["1", "2"] {
+        assert!(log.contains(&format!("caught up with agent `{agent}`")), "{log}");
+    }
+    let problem = dsmpc::load_scenario(&scenario(), &dsmpc::Catalog::built_in()).unwrap();
+    let parts: Vec<Part> = (run.dirs.iter())
+        .map(|d| Part::decode(&std::fs::read(d.join("part.bin")).unwrap(), &problem).unwrap())
+        .collect();
+    let apart = dsmpc_zenoh::records::merge(&problem, &parts).unwrap();
+    assert_eq!(apart.steps(), 100, "the run stopped");
+    let m = dsmpc::Metrics::of(&problem, &apart, "dsmpc", None, None);
+    assert!(m.min_d.unwrap() >= -1e-9, "min d {:?}", m.min_d);
+}
+
 #[test]
 fn a_process_that_has_finished_is_not_awaited() {
     // Agent `1`'s process runs 30 steps, the other 60: from step 30 on it
