@@ -142,7 +142,7 @@ pub fn write_trajectory(path: &Path, problem: &Problem, run: &Run) -> io::Result
                     .barriers
                     .iter()
                     .position(|b| &b.label == name)
-                    .and_then(|j| values.map(|v| &v[j]));
+                    .and_then(|j| values.and_then(|v| v.get(j)));
                 cells(&mut out, psi, *levels);
             }
             let avoid: Vec<usize> = (0..a.barriers.len())
@@ -153,7 +153,11 @@ pub fn write_trajectory(path: &Path, problem: &Problem, run: &Run) -> io::Result
                     .get(k)
                     .and_then(|&j| a.barriers[j].neighbour.map(|n| problem.agents()[n.agent].name.as_str()));
                 let _ = write!(out, ",{}", name.unwrap_or(""));
-                cells(&mut out, avoid.get(k).and_then(|&j| values.map(|v| &v[j])), *levels);
+                cells(
+                    &mut out,
+                    avoid.get(k).and_then(|&j| values.and_then(|v| v.get(j))),
+                    *levels,
+                );
             }
             out.push('\n');
         }

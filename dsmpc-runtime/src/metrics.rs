@@ -355,7 +355,14 @@ impl Metrics {
     /// Metrics of `run` under the name `controller`; an infeasible run's
     /// metrics cover the steps before it stopped.
     pub fn of(problem: &Problem, run: &Run, controller: &str, tp: Option<usize>, gamma: Option<f64>) -> Metrics {
-        let times: Vec<f64> = run.solve_times.iter().flatten().copied().collect();
+        // NaN: an agent whose solves nobody recorded (its process died).
+        let times: Vec<f64> = run
+            .solve_times
+            .iter()
+            .flatten()
+            .copied()
+            .filter(|t| t.is_finite())
+            .collect();
         let (act_mean_s, act_std_s) = mean_and_std(&times);
         let (min_d, max_r) = obstacle_and_edge_distances(problem, run);
         let min_agent_d = smallest_agent_gap(problem, run);

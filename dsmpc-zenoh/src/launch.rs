@@ -6,7 +6,7 @@
 #[cfg(feature = "tls")]
 use crate::certs::write_certificates;
 use crate::owners::Owners;
-use crate::records::{merge, Part};
+use crate::records::{merge, unrecorded, Part};
 use dsmpc::{Controller, Metrics, Problem, Run};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -177,17 +177,28 @@ pub fn launch(problem: &Problem, args: &Launch) -> Result<String, String> {
         }
     }
     let failures = wait_all(&mut children, args.timeout);
-    if !failures.is_empty() {
-        return Err(format!(
-            "{} (logs under {})",
-            failures.join("; "),
-            args.out.join("processes").display()
-        ));
+    if failures.is_empty() {
+        let parts: Vec<Part> = (dirs.iter())
+            .map(|d| read_part(&d.join("part.bin"), problem))
+            .collect::<Result<_, _>>()?;
+        return write_merged(problem, &parts, &args.out);
     }
+    // The survivors' records are written all the same, the lost agents marked.
     let parts: Vec<Part> = (dirs.iter())
-        .map(|d| read_part(&d.join("part.bin"), problem))
-        .collect::<Result<_, _>>()?;
-    write_merged(problem, &parts, &args.out)
+        .filter_map(|d| read_part(&d.join("part.bin"), problem).ok())
+        .collect();
+    let written = match parts.is_empty() {
+        true => "no process wrote its part".to_string(),
+        false => match write_merged(problem, &parts, &args.out) {
+            Ok(summary) => format!("the others' records are in {}: {summary}", args.out.display()),
+            Err(e) => e,
+        },
+    };
+    Err(format!(
+        "{} (logs under {}); {written}",
+        failures.join("; "),
+        args.out.join("processes").display()
+    ))
 }
 
 fn read_part(file: &Path, problem: &Problem) -> Result<Part, String> {
@@ -200,10 +211,14 @@ pub fn write_merged(problem: &Problem, parts: &[Part], out: &Path) -> Result<Str
     let run: Run = merge(problem, parts).map_err(|e| e.to_string())?;
     let metrics = Metrics::for_controller(problem, &run, Controller::Dsmpc);
     dsmpc::write_run(problem, &run, &metrics, out).map_err(|e| e.to_string())?;
-    let log: Vec<&String> = parts.iter().flat_map(|p| &p.log).collect();
-    let text: String = log.iter().map(|l| format!("{l}\n")).collect();
+    let unrecorded = unrecorded(problem, parts);
+    let log = parts.iter().flat_map(|p| &p.log).chain(&unrecorded);
+    let text: String = log.map(|l| format!("{l}\n")).collect();
     std::fs::write(out.join("exchange.log"), text).map_err(|e| format!("{}: {e}", out.display()))?;
-    Ok(metrics.summary())
+    Ok(std::iter::once(metrics.summary())
+        .chain(unrecorded)
+        .collect::<Vec<_>>()
+        .join("\n"))
 }
 
 /// `dsmpc-agent merge`: the parts of a run whose processes ran elsewhere.

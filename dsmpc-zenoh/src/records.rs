@@ -1,19 +1,20 @@
-//! What one agent process recorded (its agents' columns of the run, what it
-//! logged), written to `part.bin` in the encoding of `wire.rs`, and the
+//! What one agent process recorded (its agents' columns of the run, the
+//! states and inputs of every agent as it heard them, what it logged), written to `part.bin` in the encoding of `wire.rs`, and the
 //! merge of every process's part into the run of the whole problem.
 
 use crate::wire::{Reader, WireError, Writer};
-use dsmpc::{Fallback, Outcome, Problem, Run, Timing};
+use dsmpc::{Agent, Fallback, Outcome, Problem, Run, Timing};
 
 const MAGIC: &[u8; 4] = b"DSMR";
-const VERSION: u8 = 2;
+const VERSION: u8 = 3;
 
 /// One process's share of a run.
 #[derive(Clone, Debug)]
 pub struct Part {
     /// The agents it ran, in index order.
     pub local: Vec<usize>,
-    /// Its run (the other agents' entries are not its to record).
+    /// Its run (of the other agents, only their states and applied inputs
+    /// as their estimates told them, NaN where none came).
     pub run: Run,
     /// What it logged: peers lost, messages rejected or missing.
     pub log: Vec<String>,
@@ -40,7 +41,7 @@ impl Part {
             }
         }
         for states in &run.states {
-            local.iter().for_each(|&i| w.f64s(&states[i]));
+            states.iter().for_each(|x| w.f64s(x));
         }
         for t in 0..run.steps() {
             let timing = &run.timings[t];
@@ -48,8 +49,8 @@ impl Part {
             w.f64(timing.solver);
             w.f64(timing.assembly);
             w.f64s(&timing.conic_solves);
+            run.inputs[t].iter().for_each(|u| w.f64s(u));
             for &i in local {
-                w.f64s(&run.inputs[t][i]);
                 w.u32(run.barrier_values[t][i].len());
                 run.barrier_values[t][i].iter().for_each(|psi| w.f64s(psi));
                 w.f64(run.solve_times[t][i]);
@@ -124,11 +125,7 @@ impl Part {
         run.states.clear();
         run.outcome = outcome;
         for _ in 0..=steps {
-            let mut states = blank(Vec::new());
-            for &i in &local {
-                states[i] = r.f64s()?;
-            }
-            run.states.push(states);
+            run.states.push(per_agent(&mut r, problem, "states", Agent::nx)?);
         }
         for _ in 0..steps {
             run.timings.push(Timing {
@@ -137,13 +134,13 @@ impl Part {
                 assembly: r.f64()?,
                 conic_solves: r.f64s()?,
             });
-            let (mut inputs, mut psi, mut predictions) = (blank(Vec::new()), vec![Vec::new(); n], blank(Vec::new()));
+            let inputs = per_agent(&mut r, problem, "inputs", Agent::nu)?;
+            let (mut psi, mut predictions) = (vec![Vec::new(); n], blank(Vec::new()));
             let mut statuses = vec![dsmpc::SolveStatus::Failed(dsmpc::Failure::NotSolved); n];
             let (mut times, mut solves, mut ipm) = (vec![f64::NAN; n], vec![0; n], vec![0; n]);
             let (mut relax, mut etas, mut safety, mut compat) =
                 (vec![0.0; n], vec![f64::NAN; n], vec![f64::NAN; n], vec![f64::NAN; n]);
             for &i in &local {
-                inputs[i] = r.f64s()?;
                 let barriers = r.u32()?;
                 psi[i] = (0..barriers).map(|_| r.f64s()).collect::<Result<_, _>>()?;
                 times[i] = r.f64()?;
@@ -192,11 +189,34 @@ impl Part {
     }
 }
 
+/// One vector of every agent, each of its dimension `dim`.
+fn per_agent(
+    r: &mut Reader,
+    problem: &Problem,
+    what: &'static str,
+    dim: fn(&Agent) -> usize,
+) -> Result<Vec<Vec<f64>>, WireError> {
+    (problem.agents().iter().enumerate())
+        .map(|(agent, a)| {
+            let v = r.f64s()?;
+            match v.len() == dim(a) {
+                true => Ok(v),
+                false => Err(WireError::Dimension {
+                    what,
+                    agent,
+                    len: v.len(),
+                    expected: dim(a),
+                }),
+            }
+        })
+        .collect()
+}
+
 /// Why parts do not make one run.
 #[derive(Debug, thiserror::Error)]
 pub enum MergeError {
-    #[error("agent `{0}` is run by no process")]
-    Missing(String),
+    #[error("no part to merge")]
+    Nothing,
     #[error("agent `{0}` is run by two processes")]
     Twice(String),
     #[error("the processes disagree on how the run ended: {0}")]
@@ -206,6 +226,11 @@ pub enum MergeError {
 /// The run of the whole problem from every process's part: each agent's
 /// columns from the process that ran it; a step's time is the slowest
 /// process's round and the sum of their solver and assembly times.
+///
+/// An agent of no part (its process died before it wrote one) has the
+/// columns of the part that heard it longest: its states and applied
+/// inputs as its estimates told them, NaN from where none came on, and
+/// nothing of its solves ([`unrecorded`] says which and to when).
 pub fn merge(problem: &Problem, parts: &[Part]) -> Result<Run, MergeError> {
     let names = |i: usize| problem.agents()[i].name.clone();
     let mut owner = vec![None; problem.agents().len()];
@@ -216,10 +241,11 @@ pub fn merge(problem: &Problem, parts: &[Part]) -> Result<Run, MergeError> {
             }
         }
     }
+    let first = &parts.first().ok_or(MergeError::Nothing)?.run;
+    let unrecorded: Vec<usize> = (0..owner.len()).filter(|&i| owner[i].is_none()).collect();
     let owner: Vec<usize> = (owner.iter().enumerate())
-        .map(|(i, o)| o.ok_or_else(|| MergeError::Missing(names(i))))
-        .collect::<Result<_, _>>()?;
-    let first = &parts[0].run;
+        .map(|(i, o)| o.unwrap_or_else(|| longest_heard(parts, i).0))
+        .collect();
     if let Some(other) = parts
         .iter()
         .find(|p| p.run.outcome != first.outcome || p.run.steps() != first.steps())
@@ -240,10 +266,24 @@ pub fn merge(problem: &Problem, parts: &[Part]) -> Result<Run, MergeError> {
         all.sort_unstable();
         all
     };
+    let mut barrier_values = columns(parts, &owner, |r| &r.barrier_values);
+    let mut states = columns(parts, &owner, |r| &r.states);
+    for &i in &unrecorded {
+        // After the last state heard, what the hearer integrated without
+        // the agent's inputs is no state of it.
+        let last = longest_heard(parts, i).1;
+        states.iter_mut().skip(last + 1).for_each(|x| x[i].fill(f64::NAN));
+        // Not known: NaN in the shape of the agent's barriers.
+        let barriers = &problem.agents()[i].barriers;
+        let unknown: Vec<Vec<f64>> = (barriers.iter())
+            .map(|b| vec![f64::NAN; b.barrier.relative_degree() + 1])
+            .collect();
+        barrier_values.iter_mut().for_each(|v| v[i] = unknown.clone());
+    }
     Ok(Run {
-        states: columns(parts, &owner, |r| &r.states),
+        states,
         inputs: columns(parts, &owner, |r| &r.inputs),
-        barrier_values: columns(parts, &owner, |r| &r.barrier_values),
+        barrier_values,
         solve_times: columns(parts, &owner, |r| &r.solve_times),
         statuses: columns(parts, &owner, |r| &r.statuses),
         solves: columns(parts, &owner, |r| &r.solves),
@@ -271,6 +311,36 @@ pub fn merge(problem: &Problem, parts: &[Part]) -> Result<Run, MergeError> {
         predictions: columns(parts, &owner, |r| &r.predictions),
         outcome: first.outcome.clone(),
     })
+}
+
+/// The part that heard agent `i` longest, and the last step of its states
+/// that it heard (0: none but the start).
+fn longest_heard(parts: &[Part], i: usize) -> (usize, usize) {
+    let heard = |run: &Run| {
+        (run.states.iter())
+            .rposition(|x| x[i].iter().all(|v| v.is_finite()))
+            .unwrap_or(0)
+    };
+    (parts.iter().enumerate())
+        .map(|(p, part)| (p, heard(&part.run)))
+        .max_by_key(|&(p, t)| (t, std::cmp::Reverse(p)))
+        .unwrap_or((0, 0))
+}
+
+/// What the records hold of the agents no part holds: for each, the last
+/// step of its states heard by another process.
+pub fn unrecorded(problem: &Problem, parts: &[Part]) -> Vec<String> {
+    let recorded: Vec<usize> = parts.iter().flat_map(|p| p.local.iter().copied()).collect();
+    (0..problem.agents().len())
+        .filter(|i| !recorded.contains(i))
+        .map(|i| {
+            let (_, last) = longest_heard(parts, i);
+            format!(
+                "agent `{}`: its process left no record; its states are what the others heard of it, to step {last} (NaN after)",
+                problem.agents()[i].name
+            )
+        })
+        .collect()
 }
 
 /// One record of every step (`[t][agent]`), each agent's entry from the

@@ -54,6 +54,13 @@ pub enum WireError {
     Trailing(usize),
     #[error("unknown {what} tag {tag}")]
     Tag { what: &'static str, tag: u8 },
+    #[error("{what} of agent index {agent}: {len} values where {expected} belong")]
+    Dimension {
+        what: &'static str,
+        agent: usize,
+        len: usize,
+        expected: usize,
+    },
 }
 
 /// Appends values to a byte buffer.

@@ -334,6 +334,34 @@ fn a_killed_process_is_reported_and_the_others_finish() {
         );
         assert!(run.dirs[p].join("part.bin").exists());
     }
+    // The survivors' records, written with what they heard of agent 3.
+    let problem = dsmpc::load_scenario(&scenario(), &dsmpc::Catalog::built_in()).unwrap();
+    let parts: Vec<Part> = (run.dirs[..2].iter())
+        .map(|d| Part::decode(&std::fs::read(d.join("part.bin")).unwrap(), &problem).unwrap())
+        .collect();
+    let out = run.dirs[0].join("merged");
+    let summary = dsmpc_zenoh::launch::write_merged(&problem, &parts, &out).unwrap();
+    let note = "agent `3`: its process left no record; its states are what the others heard of it, to step ";
+    let last: usize = (summary.lines())
+        .find_map(|l| l.strip_prefix(note)?.split(' ').next()?.parse().ok())
+        .unwrap_or_else(|| panic!("{summary}"));
+    assert!(last >= 20, "{summary}");
+    let merged = dsmpc_zenoh::records::merge(&problem, &parts).unwrap();
+    assert_eq!(merged.steps(), problem.steps(), "the survivors stopped");
+    assert!(merged.states[last][2].iter().all(|v| v.is_finite()));
+    assert!(merged.states[last + 1][2].iter().all(|v| v.is_nan()));
+    for file in [
+        "metrics.json",
+        "trajectory.csv",
+        "run.svg",
+        "replay.html",
+        "exchange.log",
+    ] {
+        assert!(out.join(file).exists(), "no {file}");
+    }
+    let metrics: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("metrics.json")).unwrap()).unwrap();
+    assert!(metrics["min_d"].as_f64().is_some_and(|d| d >= -1e-9), "{metrics}");
+    assert!(metrics["act_mean_s"].as_f64().is_some(), "{metrics}");
 }
 
 /// Publishes, until `run` ends, estimates of agent `2` (index 1) for the
