@@ -6,7 +6,7 @@
 #[cfg(feature = "tls")]
 use crate::certs::write_certificates;
 use crate::owners::Owners;
-use crate::records::{merge, unrecorded, Part};
+use crate::records::{merge, notes, Part};
 use dsmpc::{Controller, Metrics, Problem, Run};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -206,17 +206,18 @@ fn read_part(file: &Path, problem: &Problem) -> Result<Part, String> {
     Part::decode(&bytes, problem).map_err(|e| format!("{}: {e}", file.display()))
 }
 
-/// Merges `parts` and writes the run's records into `out`; returns the summary.
+/// Merges `parts` and writes the run's records into `out`; returns the
+/// summary and what the records are not (`records::notes`).
 pub fn write_merged(problem: &Problem, parts: &[Part], out: &Path) -> Result<String, String> {
     let run: Run = merge(problem, parts).map_err(|e| e.to_string())?;
     let metrics = Metrics::for_controller(problem, &run, Controller::Dsmpc);
     dsmpc::write_run(problem, &run, &metrics, out).map_err(|e| e.to_string())?;
-    let unrecorded = unrecorded(problem, parts);
-    let log = parts.iter().flat_map(|p| &p.log).chain(&unrecorded);
+    let notes = notes(problem, parts);
+    let log = parts.iter().flat_map(|p| &p.log).chain(&notes);
     let text: String = log.map(|l| format!("{l}\n")).collect();
     std::fs::write(out.join("exchange.log"), text).map_err(|e| format!("{}: {e}", out.display()))?;
     Ok(std::iter::once(metrics.summary())
-        .chain(unrecorded)
+        .chain(notes)
         .collect::<Vec<_>>()
         .join("\n"))
 }

@@ -4,6 +4,7 @@
 
 use crate::wire::{Reader, WireError, Writer};
 use dsmpc::{Agent, Fallback, Outcome, Problem, Run, Timing};
+use std::collections::BTreeSet;
 
 const MAGIC: &[u8; 4] = b"DSMR";
 const VERSION: u8 = 3;
@@ -219,8 +220,6 @@ pub enum MergeError {
     Nothing,
     #[error("agent `{0}` is run by two processes")]
     Twice(String),
-    #[error("the processes disagree on how the run ended: {0}")]
-    Outcome(String),
 }
 
 /// The run of the whole problem from every process's part: each agent's
@@ -230,7 +229,7 @@ pub enum MergeError {
 /// An agent of no part (its process died before it wrote one) has the
 /// columns of the part that heard it longest: its states and applied
 /// inputs as its estimates told them, NaN from where none came on, and
-/// nothing of its solves ([`unrecorded`] says which and to when).
+/// nothing of its solves ([`notes`] says which and to when).
 pub fn merge(problem: &Problem, parts: &[Part]) -> Result<Run, MergeError> {
     let names = |i: usize| problem.agents()[i].name.clone();
     let mut owner = vec![None; problem.agents().len()];
@@ -241,24 +240,18 @@ pub fn merge(problem: &Problem, parts: &[Part]) -> Result<Run, MergeError> {
             }
         }
     }
-    let first = &parts.first().ok_or(MergeError::Nothing)?.run;
+    // Processes that disagree on the end (one stopped, or went on where
+    // another did not): the records end with the shortest part, and end
+    // as it did ([`notes`] says so).
+    let first = &(parts.iter().min_by_key(|p| p.run.steps()).ok_or(MergeError::Nothing)?).run;
     let unrecorded: Vec<usize> = (0..owner.len()).filter(|&i| owner[i].is_none()).collect();
     let owner: Vec<usize> = (owner.iter().enumerate())
         .map(|(i, o)| o.unwrap_or_else(|| longest_heard(parts, i).0))
         .collect();
-    if let Some(other) = parts
-        .iter()
-        .find(|p| p.run.outcome != first.outcome || p.run.steps() != first.steps())
-    {
-        return Err(MergeError::Outcome(format!(
-            "{:?} after {} steps and {:?} after {}",
-            first.outcome,
-            first.steps(),
-            other.run.outcome,
-            other.run.steps()
-        )));
-    }
-    let mut fallbacks: Vec<Fallback> = parts.iter().flat_map(|p| p.run.fallbacks.iter().cloned()).collect();
+    let steps = first.steps();
+    let mut fallbacks: Vec<Fallback> = (parts.iter())
+        .flat_map(|p| p.run.fallbacks.iter().filter(|f| f.step < steps).cloned())
+        .collect();
     let index = |name: &str| problem.agents().iter().position(|a| a.name == name);
     fallbacks.sort_by_key(|f| (f.step, index(&f.agent)));
     let pairs = |of: fn(&Run) -> &Vec<(usize, usize)>| {
@@ -292,7 +285,7 @@ pub fn merge(problem: &Problem, parts: &[Part]) -> Result<Run, MergeError> {
         etas: columns(parts, &owner, |r| &r.etas),
         safety_margins: columns(parts, &owner, |r| &r.safety_margins),
         compat_margins: columns(parts, &owner, |r| &r.compat_margins),
-        timings: (0..first.steps())
+        timings: (0..steps)
             .map(|t| Timing {
                 round: parts.iter().map(|p| p.run.timings[t].round).fold(0.0, f64::max),
                 solver: parts.iter().map(|p| p.run.timings[t].solver).sum(),
@@ -304,13 +297,19 @@ pub fn merge(problem: &Problem, parts: &[Part]) -> Result<Run, MergeError> {
             })
             .collect(),
         fallbacks,
-        detours: pairs(|r| &r.detours),
-        deferrals: pairs(|r| &r.deferrals),
+        detours: before(steps, pairs(|r| &r.detours)),
+        deferrals: before(steps, pairs(|r| &r.deferrals)),
         encounters: pairs(|r| &r.encounters),
-        crowded: pairs(|r| &r.crowded),
+        crowded: before(steps, pairs(|r| &r.crowded)),
         predictions: columns(parts, &owner, |r| &r.predictions),
         outcome: first.outcome.clone(),
     })
+}
+
+/// The (step, agent) pairs of the steps before `steps`.
+fn before(steps: usize, mut pairs: Vec<(usize, usize)>) -> Vec<(usize, usize)> {
+    pairs.retain(|&(t, _)| t < steps);
+    pairs
 }
 
 /// The part that heard agent `i` longest, and the last step of its states
@@ -327,11 +326,22 @@ fn longest_heard(parts: &[Part], i: usize) -> (usize, usize) {
         .unwrap_or((0, 0))
 }
 
-/// What the records hold of the agents no part holds: for each, the last
-/// step of its states heard by another process.
-pub fn unrecorded(problem: &Problem, parts: &[Part]) -> Vec<String> {
+/// What the merged records are not: the processes' disagreement on how
+/// the run ended, and the agents no part holds (for each, the last step of
+/// its states heard by another process).
+pub fn notes(problem: &Problem, parts: &[Part]) -> Vec<String> {
+    let ends: BTreeSet<String> = (parts.iter())
+        .map(|p| format!("{:?} after {} steps", p.run.outcome, p.run.steps()))
+        .collect();
+    let disagreement = (ends.len() > 1).then(|| {
+        let ends: Vec<String> = ends.into_iter().collect();
+        format!(
+            "the processes disagree on how the run ended ({}): the records end with the shortest",
+            ends.join("; ")
+        )
+    });
     let recorded: Vec<usize> = parts.iter().flat_map(|p| p.local.iter().copied()).collect();
-    (0..problem.agents().len())
+    let unrecorded = (0..problem.agents().len())
         .filter(|i| !recorded.contains(i))
         .map(|i| {
             let (_, last) = longest_heard(parts, i);
@@ -339,14 +349,14 @@ pub fn unrecorded(problem: &Problem, parts: &[Part]) -> Vec<String> {
                 "agent `{}`: its process left no record; its states are what the others heard of it, to step {last} (NaN after)",
                 problem.agents()[i].name
             )
-        })
-        .collect()
+        });
+    disagreement.into_iter().chain(unrecorded).collect()
 }
 
 /// One record of every step (`[t][agent]`), each agent's entry from the
 /// part of the process that ran it (`owner`).
 fn columns<T: Clone>(parts: &[Part], owner: &[usize], field: fn(&Run) -> &Vec<Vec<T>>) -> Vec<Vec<T>> {
-    let steps = field(&parts[0].run).len();
+    let steps = parts.iter().map(|p| field(&p.run).len()).min().unwrap_or(0);
     (0..steps)
         .map(|t| {
             (0..owner.len())

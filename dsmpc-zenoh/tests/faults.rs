@@ -700,6 +700,17 @@ fn a_process_that_has_finished_is_not_awaited() {
     let log = log_of(&run.dirs[1]);
     assert!(log.contains("agent `1` has finished; not awaited any more"), "{log}");
     assert!(log.matches("no plan report").count() <= 1, "{log}");
+    // Parts of 30 and 60 steps: the records end with the shorter, and say why.
+    let problem = dsmpc::load_scenario(&scenario(), &dsmpc::Catalog::built_in()).unwrap();
+    let parts: Vec<Part> = (run.dirs.iter())
+        .map(|d| Part::decode(&std::fs::read(d.join("part.bin")).unwrap(), &problem).unwrap())
+        .collect();
+    assert_eq!(dsmpc_zenoh::records::merge(&problem, &parts).unwrap().steps(), 30);
+    let notes = dsmpc_zenoh::records::notes(&problem, &parts);
+    assert!(
+        notes.iter().any(|n| n.contains("disagree on how the run ended")),
+        "{notes:?}"
+    );
     assert!(
         started.elapsed() < Duration::from_secs(30),
         "took {:?}",
