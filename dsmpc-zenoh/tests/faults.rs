@@ -214,12 +214,17 @@ fn ended(run: &mut Run, start: Instant) -> bool {
 /// The parts of `run` (on paper-3v), merged, are the in-process run's.
 fn assert_records_are_the_in_process_runs(run: &Run) {
     let problem = dsmpc::load_scenario(&scenario(), &dsmpc::Catalog::built_in()).unwrap();
-    let parts: Vec<Part> = (run.dirs.iter())
-        .map(|d| Part::decode(&std::fs::read(d.join("part.bin")).unwrap(), &problem).unwrap())
-        .collect();
+    let parts = parts_of(run, &problem);
     let apart = dsmpc_zenoh::records::merge(&problem, &parts).unwrap();
     let alone = dsmpc::run_controller(&problem, dsmpc::Controller::Dsmpc, &Default::default());
     assert_eq!(apart.states, alone.states);
+}
+
+/// The parts every process of `run` wrote.
+fn parts_of(run: &Run, problem: &dsmpc::Problem) -> Vec<Part> {
+    (run.dirs.iter())
+        .map(|d| Part::decode(&std::fs::read(d.join("part.bin")).unwrap(), problem).unwrap())
+        .collect()
 }
 
 fn log_of(dir: &Path) -> String {
@@ -503,9 +508,7 @@ fn run_with_forger(name: &str, forger: Forger) -> bool {
     }
     let problem = dsmpc::load_scenario(&scenario(), &dsmpc::Catalog::built_in()).unwrap();
     let problem = problem.with_steps(FORGED_STEPS);
-    let parts: Vec<Part> = (run.dirs.iter())
-        .map(|d| Part::decode(&std::fs::read(d.join("part.bin")).unwrap(), &problem).unwrap())
-        .collect();
+    let parts = parts_of(&run, &problem);
     let apart = dsmpc_zenoh::records::merge(&problem, &parts).unwrap();
     let alone = dsmpc::run_controller(&problem, dsmpc::Controller::Dsmpc, &Default::default());
     let log = log_of(&run.dirs[0]) + &log_of(&run.dirs[1]);
@@ -633,9 +636,7 @@ fn a_stalled_process_is_heard_as_stale_estimates_agents_stay_apart_and_it_catche
         missing.iter().all(|&t| t < caught_up),
         "not caught up by step {caught_up}:\n{log}"
     );
-    let parts: Vec<Part> = (run.dirs.iter())
-        .map(|d| Part::decode(&std::fs::read(d.join("part.bin")).unwrap(), &problem).unwrap())
-        .collect();
+    let parts = parts_of(&run, &problem);
     let apart = dsmpc_zenoh::records::merge(&problem, &parts).unwrap();
     assert_eq!(apart.steps(), STALLED_STEPS, "the run stopped");
     let mut rti = dsmpc::RunSettings::default();
@@ -649,38 +650,33 @@ fn a_stalled_process_is_heard_as_stale_estimates_agents_stay_apart_and_it_catche
 #[cfg(unix)]
 #[test]
 fn a_process_lost_and_back_is_heard_again_and_catches_up() {
-    // Paced rounds (0.1 s) with a lease of 1 s: agent `3`'s process,
-    // stopped for 3 s, is lost to the others; when it goes on, they hear
-    // its token again and it finds them gone on, runs its rounds without
-    // waiting until it is on time, and is heard in time again.
+    // Paced rounds (0.1 s) with a lease of 1 s: the process of a0..a7 of a
+    // swarm with avoidance, stopped for 3 s, is lost to the other; when it
+    // goes on, the other hears its tokens again, and it finds the other gone
+    // on, runs its rounds without waiting until it is on time, and is
+    // heard in time again. Every avoiding pair stays apart throughout.
     let started = Instant::now();
-    let options: &[&str] = &["--pace", "--lease-ms", "1000", "--steps", "100"];
-    let mut run = start_with("back", &scenario(), &["1", "2", "3"], 250, &[None; 3], &[options]);
-    plan_heard(&run, 2, 15, started);
-    stall_and_finish(&mut run, 2, Duration::from_millis(3000), started);
-    for p in 0..2 {
-        let log = log_of(&run.dirs[p]);
-        let lost = steps_of(&log, "agent `3` lost");
-        let back = steps_of(&log, "agent `3` back");
-        assert!(
-            lost.len() == 1 && back.len() == 1 && lost[0] < back[0],
-            "process {p}:\n{log}"
-        );
-        // Heard in time again within two rounds of its return.
-        let missing = steps_of(&log, "report of agent `3` within");
-        assert!(missing.iter().all(|&t| t <= back[0] + 2), "process {p}:\n{log}");
-    }
-    let log = log_of(&run.dirs[2]);
-    for agent in ["1", "2"] {
-        assert!(log.contains(&format!("caught up with agent `{agent}`")), "{log}");
-    }
-    let problem = dsmpc::load_scenario(&scenario(), &dsmpc::Catalog::built_in()).unwrap();
-    let parts: Vec<Part> = (run.dirs.iter())
-        .map(|d| Part::decode(&std::fs::read(d.join("part.bin")).unwrap(), &problem).unwrap())
-        .collect();
-    let apart = dsmpc_zenoh::records::merge(&problem, &parts).unwrap();
+    let (file, problem) = swarm_of_16("back");
+    let names = |r: std::ops::Range<usize>| r.map(|i| format!("a{i}")).collect::<Vec<_>>().join(",");
+    let groups = [names(8..16), names(0..8)];
+    let options: &[&str] = &["--pace", "--lease-ms", "1000", "--steps", "100", "--rti"];
+    let groups = [groups[0].as_str(), groups[1].as_str()];
+    let mut run = start_with("back", &file, &groups, 250, &[None, None], &[options]);
+    plan_heard(&run, 0, 15, started);
+    stall_and_finish(&mut run, 1, Duration::from_millis(3000), started);
+    let log = log_of(&run.dirs[0]);
+    let lost = steps_of(&log, "agent `a0` lost");
+    let back = steps_of(&log, "agent `a0` back");
+    assert!(lost.len() == 1 && back.len() == 1 && lost[0] < back[0], "{log}");
+    // Heard in time again within two rounds of its return.
+    let missing = steps_of(&log, "report of agent `a0` within");
+    assert!(missing.iter().all(|&t| t <= back[0] + 2), "{log}");
+    let log = log_of(&run.dirs[1]);
+    assert!(log.contains("caught up with agent `a8`"), "{log}");
+    let apart = dsmpc_zenoh::records::merge(&problem, &parts_of(&run, &problem)).unwrap();
     assert_eq!(apart.steps(), 100, "the run stopped");
     let m = dsmpc::Metrics::of(&problem, &apart, "dsmpc", None, None);
+    assert!(m.min_agent_d.unwrap() >= -1e-9, "min agent d {:?}", m.min_agent_d);
     assert!(m.min_d.unwrap() >= -1e-9, "min d {:?}", m.min_d);
 }
 
@@ -702,9 +698,7 @@ fn a_process_that_has_finished_is_not_awaited() {
     assert!(log.matches("no plan report").count() <= 1, "{log}");
     // Parts of 30 and 60 steps: the records end with the shorter, and say why.
     let problem = dsmpc::load_scenario(&scenario(), &dsmpc::Catalog::built_in()).unwrap();
-    let parts: Vec<Part> = (run.dirs.iter())
-        .map(|d| Part::decode(&std::fs::read(d.join("part.bin")).unwrap(), &problem).unwrap())
-        .collect();
+    let parts = parts_of(&run, &problem);
     assert_eq!(dsmpc_zenoh::records::merge(&problem, &parts).unwrap().steps(), 30);
     let notes = dsmpc_zenoh::records::notes(&problem, &parts);
     assert!(
