@@ -20,9 +20,10 @@ pyo3::create_exception!(
 /// whether the lines are the user's (a file or text) or of a dict's TOML.
 fn scenario_error(py: Python<'_>, e: dsmpc::ScenarioError, text_lines: bool) -> PyErr {
     let line = if text_lines { e.line } else { 0 };
-    let text = match line {
-        0 if !text_lines => format!("{}: {}: {}", e.file, e.field, e.message),
-        _ => e.to_string(),
+    let text = if text_lines {
+        e.to_string()
+    } else {
+        format!("{}: {}: {}", e.file, e.field, e.message)
     };
     let err = ScenarioError::new_err(text);
     let value = err.value(py);
