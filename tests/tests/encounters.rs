@@ -114,6 +114,65 @@ fn two_agents_at_full_speed_straight_at_each_other_never_come_closer_than_the_di
 }
 
 #[test]
+fn two_agents_at_rest_within_the_backoff_of_each_other_plan_and_go() {
+    // 0.0005 m beyond their distance, at rest: x(1) of a double integrator
+    // is x(0) whatever the input, so a row asking the backoff (1e-3 m)
+    // there could never be met, and both would stay on their records.
+    let text = r#"
+name = "touching"
+delta = 0.1
+steps = 150
+[controller]
+tp = 6
+gamma = 0.5
+lambda = 0.9
+[defaults]
+input_min = [-0.5, -0.5]
+input_max = [0.5, 0.5]
+phi = 0.4
+[[agents]]
+name = "east"
+model = "double_integrator"
+x0 = [-0.15025, 0.0, 0.0, 0.0]
+state_min = [-inf, -inf, -1.0, -1.0]
+state_max = [inf, inf, 1.0, 1.0]
+q = [2.0, 2.0, 0.5, 0.5]
+k = [[1.0, 0.0, 1.5, 0.0], [0.0, 1.0, 0.0, 1.5]]
+[[agents]]
+name = "west"
+model = "double_integrator"
+x0 = [0.15025, 0.0, 0.0, 0.0]
+state_min = [-inf, -inf, -1.0, -1.0]
+state_max = [inf, inf, 1.0, 1.0]
+q = [2.0, 2.0, 0.5, 0.5]
+k = [[1.0, 0.0, 1.5, 0.0], [0.0, 1.0, 0.0, 1.5]]
+[[leaders]]
+name = "east-goal"
+state = [-2.0, 0.0, 0.0, 0.0]
+[[leaders]]
+name = "west-goal"
+state = [2.0, 0.0, 0.0, 0.0]
+[[edges]]
+from = "east-goal"
+to = "east"
+offset = [0.0, 0.0, 0.0, 0.0]
+[[edges]]
+from = "west-goal"
+to = "west"
+offset = [0.0, 0.0, 0.0, 0.0]
+[avoidance]
+distance = 0.3
+phi = 0.4
+"#;
+    let p = dsmpc::parse_scenario(text, "touching", &dsmpc::Catalog::built_in()).unwrap_or_else(|e| panic!("{e}"));
+    let run = run_dsmpc(&p, &RunSettings::default());
+    let m = Metrics::of(&p, &run, "dsmpc", None, None);
+    assert_eq!(m.fallbacks, 0, "{}", m.summary());
+    assert!(m.converged_step.is_some(), "{}", m.summary());
+    assert!(closest_pair(&p, &run) >= 0.0, "{}", closest_pair(&p, &run));
+}
+
+#[test]
 fn a_lookout_without_bound_looks_at_everyone_instead_of_every_cell() {
     // Input bounds of 1e308 make an agent's lookout (its reach) astronomic:
     // its encounter search compares it with every agent, and the run goes on.

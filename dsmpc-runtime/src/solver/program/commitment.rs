@@ -13,7 +13,12 @@
 //! commitment, shifted, which keeps every distance by induction.
 //!
 //! The rows ask the guard's [`BACKOFF`] beyond the distance, so that a solve
-//! at the conic solver's tolerance keeps the distance exactly. For
+//! at the conic solver's tolerance keeps the distance exactly; but not at a
+//! stage whose position no input moves (x(1) of a model whose position
+//! integrates a velocity): there the row asks the distance itself, which the
+//! plan of record keeps. Asking more there would make every program of two
+//! agents at rest within the backoff of each other infeasible, and them
+//! stay so for ever. For
 //! `agent_distance`, h = ||p - q||^2 - d^2 is convex in p, so its
 //! linearisation under-estimates it and the linearised row is conservative;
 //! the convex iteration checks the rows on the true rollout
@@ -65,8 +70,18 @@ pub fn h_against(b: &BarrierUse, x: &[f64], q: &[f64], distance: f64, scratch: &
 /// The commitment rows of one block: per commitment kept and stage one row.
 pub struct Commitments {
     row: usize,
-    /// Per row: (index among the commitments kept, distance, stage, slots of x(stage)).
+    /// Per row: (index among the commitments kept, distance asked, stage,
+    /// slots of x(stage)).
     rows: Vec<(usize, f64, usize, Vec<(usize, Slot)>)>,
+}
+
+/// Whether the states of `a` that `pattern` marks are moved by no input at
+/// the next stage (their rows of df/du are structurally zero).
+fn unmoved_by_inputs(a: &Agent, pattern: &[bool]) -> bool {
+    let (nx, dfdu) = (a.nx(), a.model.jacobian_pattern().1);
+    (0..nx)
+        .filter(|&i| pattern[i])
+        .all(|i| (0..a.nu()).all(|j| !dfdu[j * nx + i]))
 }
 
 impl Commitments {
@@ -78,6 +93,7 @@ impl Commitments {
             return Commitments { row, rows: out };
         };
         let pattern = barrier.barrier.gradient_pattern().1;
+        let first_fixed = unmoved_by_inputs(a, pattern);
         for (order, distance) in kept(a) {
             for k in 1..=tp {
                 let r = rows.push(0.0);
@@ -85,7 +101,12 @@ impl Commitments {
                     .filter(|&i| pattern[i])
                     .map(|i| (i, rows.entry(r, cols.x(bi, k, i))))
                     .collect();
-                out.push((order, distance, k, x));
+                let asked = if k == 1 && first_fixed {
+                    distance
+                } else {
+                    distance + BACKOFF
+                };
+                out.push((order, asked, k, x));
             }
         }
         Commitments { row, rows: out }
@@ -107,7 +128,7 @@ impl Commitments {
                 continue;
             };
             let x = &xbar[k * nx..(k + 1) * nx];
-            let value = h_against(barrier, x, at(c, dim, *k), distance + BACKOFF, scratch, gx);
+            let value = h_against(barrier, x, at(c, dim, *k), *distance, scratch, gx);
             out.b[self.row + r] = value - gx.iter().zip(x).map(|(g, x)| g * x).sum::<f64>();
             for &(e, s) in slots {
                 out.set(s, -gx[e]);
