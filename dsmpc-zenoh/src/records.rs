@@ -1,6 +1,7 @@
 //! What one agent process recorded (its agents' columns of the run, the
-//! states and inputs of every agent as it heard them, what it logged), written to `part.bin` in the encoding of `wire.rs`, and the
-//! merge of every process's part into the run of the whole problem.
+//! states and inputs of every agent as it heard them, what it logged),
+//! written to `part.bin` in the encoding of `wire.rs`, and the merge of
+//! every process's part into the run of the whole problem.
 
 use crate::wire::{Reader, WireError, Writer};
 use dsmpc::{Agent, Fallback, Outcome, Problem, Run, Timing};
@@ -244,10 +245,15 @@ pub fn merge(problem: &Problem, parts: &[Part]) -> Result<Run, MergeError> {
     // another did not): the records end with the shortest part, and end
     // as it did ([`notes`] says so).
     let first = &(parts.iter().min_by_key(|p| p.run.steps()).ok_or(MergeError::Nothing)?).run;
-    let unrecorded: Vec<usize> = (0..owner.len()).filter(|&i| owner[i].is_none()).collect();
-    let owner: Vec<usize> = (owner.iter().enumerate())
-        .map(|(i, o)| o.unwrap_or_else(|| longest_heard(parts, i).0))
+    // Each agent of no part: (agent, (the part that heard it longest, to which step)).
+    let unrecorded: Vec<(usize, (usize, usize))> = (0..owner.len())
+        .filter(|&i| owner[i].is_none())
+        .map(|i| (i, longest_heard(parts, i)))
         .collect();
+    for &(i, (p, _)) in &unrecorded {
+        owner[i] = Some(p);
+    }
+    let owner: Vec<usize> = owner.into_iter().flatten().collect();
     let steps = first.steps();
     let mut fallbacks: Vec<Fallback> = (parts.iter())
         .flat_map(|p| p.run.fallbacks.iter().filter(|f| f.step < steps).cloned())
@@ -261,10 +267,9 @@ pub fn merge(problem: &Problem, parts: &[Part]) -> Result<Run, MergeError> {
     };
     let mut barrier_values = columns(parts, &owner, |r| &r.barrier_values);
     let mut states = columns(parts, &owner, |r| &r.states);
-    for &i in &unrecorded {
+    for &(i, (_, last)) in &unrecorded {
         // After the last state heard, what the hearer integrated without
         // the agent's inputs is no state of it.
-        let last = longest_heard(parts, i).1;
         states.iter_mut().skip(last + 1).for_each(|x| x[i].fill(f64::NAN));
         // Not known: NaN in the shape of the agent's barriers.
         let barriers = &problem.agents()[i].barriers;

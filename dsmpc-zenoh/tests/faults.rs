@@ -152,11 +152,11 @@ fn session_with(run: &Run, access: Option<Access>) -> zenoh::Session {
         Some(Access::Certificate(dir)) => {
             let file = |f: &str| format!("{:?}", dir.join(f).to_string_lossy());
             let tls = "transport/link/tls";
-            c.insert_json5(&format!("{tls}/root_ca_certificate"), &file("ca.pem"))
+            c.insert_json5(&format!("{tls}/root_ca_certificate"), &file(dsmpc_zenoh::CA))
                 .unwrap();
-            c.insert_json5(&format!("{tls}/connect_private_key"), &file("key.pem"))
+            c.insert_json5(&format!("{tls}/connect_private_key"), &file(dsmpc_zenoh::KEY))
                 .unwrap();
-            c.insert_json5(&format!("{tls}/connect_certificate"), &file("cert.pem"))
+            c.insert_json5(&format!("{tls}/connect_certificate"), &file(dsmpc_zenoh::CERTIFICATE))
                 .unwrap();
             c.insert_json5(&format!("{tls}/verify_name_on_connect"), "false")
                 .unwrap();
@@ -214,15 +214,15 @@ fn ended(run: &mut Run, start: Instant) -> bool {
 /// The parts of `run` (on paper-3v), merged, are the in-process run's.
 fn assert_records_are_the_in_process_runs(run: &Run) {
     let problem = dsmpc::load_scenario(&scenario(), &dsmpc::Catalog::built_in()).unwrap();
-    let parts = parts_of(run, &problem);
+    let parts = parts_of(&run.dirs, &problem);
     let apart = dsmpc_zenoh::records::merge(&problem, &parts).unwrap();
     let alone = dsmpc::run_controller(&problem, dsmpc::Controller::Dsmpc, &Default::default());
     assert_eq!(apart.states, alone.states);
 }
 
-/// The parts every process of `run` wrote.
-fn parts_of(run: &Run, problem: &dsmpc::Problem) -> Vec<Part> {
-    (run.dirs.iter())
+/// The parts the processes of `dirs` wrote.
+fn parts_of(dirs: &[PathBuf], problem: &dsmpc::Problem) -> Vec<Part> {
+    (dirs.iter())
         .map(|d| Part::decode(&std::fs::read(d.join("part.bin")).unwrap(), problem).unwrap())
         .collect()
 }
@@ -341,9 +341,7 @@ fn a_killed_process_is_reported_and_the_others_finish() {
     }
     // The survivors' records, written with what they heard of agent 3.
     let problem = dsmpc::load_scenario(&scenario(), &dsmpc::Catalog::built_in()).unwrap();
-    let parts: Vec<Part> = (run.dirs[..2].iter())
-        .map(|d| Part::decode(&std::fs::read(d.join("part.bin")).unwrap(), &problem).unwrap())
-        .collect();
+    let parts = parts_of(&run.dirs[..2], &problem);
     let out = run.dirs[0].join("merged");
     let summary = dsmpc_zenoh::launch::write_merged(&problem, &parts, &out).unwrap();
     let note = "agent `3`: its process left no record; its states are what the others heard of it, to step ";
@@ -508,7 +506,7 @@ fn run_with_forger(name: &str, forger: Forger) -> bool {
     }
     let problem = dsmpc::load_scenario(&scenario(), &dsmpc::Catalog::built_in()).unwrap();
     let problem = problem.with_steps(FORGED_STEPS);
-    let parts = parts_of(&run, &problem);
+    let parts = parts_of(&run.dirs, &problem);
     let apart = dsmpc_zenoh::records::merge(&problem, &parts).unwrap();
     let alone = dsmpc::run_controller(&problem, dsmpc::Controller::Dsmpc, &Default::default());
     let log = log_of(&run.dirs[0]) + &log_of(&run.dirs[1]);
@@ -585,6 +583,12 @@ fn swarm_of_16(name: &str) -> (PathBuf, dsmpc::Problem) {
     (file, problem)
 }
 
+/// The agents of [`swarm_of_16`] of its two processes: a8..a15, then a0..a7.
+fn swarm_halves() -> [String; 2] {
+    let names = |r: std::ops::Range<usize>| r.map(|i| format!("a{i}")).collect::<Vec<_>>().join(",");
+    [names(8..16), names(0..8)]
+}
+
 /// Stops process `p` of `run` for `pause`, lets it go on, and waits for
 /// every process to end well.
 #[cfg(unix)]
@@ -615,12 +619,11 @@ fn steps_of(log: &str, what: &str) -> Vec<usize> {
 fn a_stalled_process_is_heard_as_stale_estimates_agents_stay_apart_and_it_catches_up() {
     let started = Instant::now();
     let (file, problem) = swarm_of_16("stalled");
-    let names = |r: std::ops::Range<usize>| r.map(|i| format!("a{i}")).collect::<Vec<_>>().join(",");
     // The second process runs a0..a7, whose estimates the first's agents
     // follow (edges run from lower to higher indices): stale ones move
     // their formation targets, not only rows that cannot bind.
-    let groups = [names(8..16), names(0..8)];
-    let groups = [groups[0].as_str(), groups[1].as_str()];
+    let halves = swarm_halves();
+    let groups = [halves[0].as_str(), halves[1].as_str()];
     let mut run = start_with("stalled", &file, &groups, 250, &[None, None], &[&["--rti"]]);
     // Stop the second process for 2.5 s (10 deadlines) once it has reported step 10 (or later).
     let stalled_at = plan_heard(&run, 0, 10, started);
@@ -636,7 +639,7 @@ fn a_stalled_process_is_heard_as_stale_estimates_agents_stay_apart_and_it_catche
         missing.iter().all(|&t| t < caught_up),
         "not caught up by step {caught_up}:\n{log}"
     );
-    let parts = parts_of(&run, &problem);
+    let parts = parts_of(&run.dirs, &problem);
     let apart = dsmpc_zenoh::records::merge(&problem, &parts).unwrap();
     assert_eq!(apart.steps(), STALLED_STEPS, "the run stopped");
     let mut rti = dsmpc::RunSettings::default();
@@ -647,23 +650,23 @@ fn a_stalled_process_is_heard_as_stale_estimates_agents_stay_apart_and_it_catche
     let m = dsmpc::Metrics::of(&problem, &apart, "dsmpc", None, None);
     assert!(m.min_agent_d.unwrap() >= -1e-9, "min agent d {:?}", m.min_agent_d);
 }
+
 #[cfg(unix)]
 #[test]
 fn a_process_lost_and_back_is_heard_again_and_catches_up() {
     // Paced rounds (0.1 s) with a lease of 1 s: the process of a0..a7 of a
-    // swarm with avoidance, stopped for 3 s, is lost to the other; when it
+    // swarm with avoidance, stopped for 2 s (twice the lease), is lost to the other; when it
     // goes on, the other hears its tokens again, and it finds the other gone
     // on, runs its rounds without waiting until it is on time, and is
     // heard in time again. Every avoiding pair stays apart throughout.
     let started = Instant::now();
     let (file, problem) = swarm_of_16("back");
-    let names = |r: std::ops::Range<usize>| r.map(|i| format!("a{i}")).collect::<Vec<_>>().join(",");
-    let groups = [names(8..16), names(0..8)];
     let options: &[&str] = &["--pace", "--lease-ms", "1000", "--steps", "100", "--rti"];
-    let groups = [groups[0].as_str(), groups[1].as_str()];
+    let halves = swarm_halves();
+    let groups = [halves[0].as_str(), halves[1].as_str()];
     let mut run = start_with("back", &file, &groups, 250, &[None, None], &[options]);
     plan_heard(&run, 0, 15, started);
-    stall_and_finish(&mut run, 1, Duration::from_millis(3000), started);
+    stall_and_finish(&mut run, 1, Duration::from_millis(2000), started);
     let log = log_of(&run.dirs[0]);
     let lost = steps_of(&log, "agent `a0` lost");
     let back = steps_of(&log, "agent `a0` back");
@@ -673,7 +676,7 @@ fn a_process_lost_and_back_is_heard_again_and_catches_up() {
     assert!(missing.iter().all(|&t| t <= back[0] + 2), "{log}");
     let log = log_of(&run.dirs[1]);
     assert!(log.contains("caught up with agent `a8`"), "{log}");
-    let apart = dsmpc_zenoh::records::merge(&problem, &parts_of(&run, &problem)).unwrap();
+    let apart = dsmpc_zenoh::records::merge(&problem, &parts_of(&run.dirs, &problem)).unwrap();
     assert_eq!(apart.steps(), 100, "the run stopped");
     let m = dsmpc::Metrics::of(&problem, &apart, "dsmpc", None, None);
     assert!(m.min_agent_d.unwrap() >= -1e-9, "min agent d {:?}", m.min_agent_d);
@@ -698,7 +701,7 @@ fn a_process_that_has_finished_is_not_awaited() {
     assert!(log.matches("no plan report").count() <= 1, "{log}");
     // Parts of 30 and 60 steps: the records end with the shorter, and say why.
     let problem = dsmpc::load_scenario(&scenario(), &dsmpc::Catalog::built_in()).unwrap();
-    let parts = parts_of(&run, &problem);
+    let parts = parts_of(&run.dirs, &problem);
     assert_eq!(dsmpc_zenoh::records::merge(&problem, &parts).unwrap().steps(), 30);
     let notes = dsmpc_zenoh::records::notes(&problem, &parts);
     assert!(
