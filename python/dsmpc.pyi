@@ -154,7 +154,10 @@ def run(
     no_deadlock_resolution: bool = False,
     initial_estimate: str = "rollout",
 ) -> Run:
-    """Runs `controller` on `problem` with the options of `dsmpc run`."""
+    """Runs `controller` on `problem` with the options of `dsmpc run`.
+
+    Ctrl-C stops the run within a step and raises `KeyboardInterrupt`, whose
+    `run` attribute holds the steps taken (its status `interrupted`)."""
 
 def controllers() -> list[str]:
     """The controllers `run` takes, by name."""

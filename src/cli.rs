@@ -81,7 +81,8 @@ pub struct SolverArgs {
     #[arg(long, value_enum, default_value_t = TerminalCostArg::Lqr)]
     pub terminal_cost: TerminalCostArg,
     /// No deadlock resolution (by default a DSMPC agent that stalls away
-    /// from its target takes a temporary detour of its leader reference).
+    /// from its place, formation followers included, takes a temporary
+    /// detour of its references).
     #[arg(long)]
     pub no_deadlock_resolution: bool,
     /// The estimates before the first step: the input-free rollout from x(0)

@@ -70,6 +70,8 @@ pub use dsmpc_app::*;
 
 #[cfg(feature = "cli")]
 pub mod cli;
+#[cfg(feature = "app")]
+pub mod interrupt;
 
 // The README's and the guide's Rust blocks run as doctests.
 #[cfg(doctest)]

@@ -212,6 +212,8 @@ struct TableArgs {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    // Ctrl-C stops a run within a step; what it computed is written.
+    dsmpc::interrupt::flag();
     let result = match cli.command {
         Command::Run(args) => run(args),
         Command::Table(args) => table(args),
@@ -280,10 +282,17 @@ fn main() -> ExitCode {
         Command::Agent { args } => agent_program(&["agent".to_string()], &args),
     };
     match result {
+        Ok(()) if dsmpc::interrupt::interrupted() => {
+            eprintln!("interrupted: the records above end at the last finished step");
+            ExitCode::from(dsmpc::interrupt::EXIT_INTERRUPTED)
+        }
         Ok(()) => ExitCode::SUCCESS,
         Err(message) => {
             eprintln!("error: {message}");
-            ExitCode::FAILURE
+            match dsmpc::interrupt::interrupted() {
+                true => ExitCode::from(dsmpc::interrupt::EXIT_INTERRUPTED),
+                false => ExitCode::FAILURE,
+            }
         }
     }
 }
@@ -315,6 +324,7 @@ fn gen_zoo(out: &Path) -> Result<(), String> {
 fn zoo(dir: &Path, out: &Path, on_infeasible: InfeasiblePolicy, solver: &SolverArgs) -> Result<(), String> {
     let mut settings = RunSettings {
         on_infeasible: on_infeasible.runtime(),
+        cancel: dsmpc::interrupt::flag(),
         ..RunSettings::default()
     };
     solver.apply(&mut settings)?;
@@ -375,7 +385,8 @@ fn run(args: RunArgs) -> Result<(), String> {
         }
         return agent_program(&["launch".to_string()], &forwarded);
     }
-    let (problem, settings) = args.run.load()?;
+    let (problem, mut settings) = args.run.load()?;
+    settings.cancel = dsmpc::interrupt::flag();
     for warning in dsmpc::cli::run_warnings(&problem, &settings) {
         eprintln!("warning: {warning}");
     }
@@ -395,17 +406,29 @@ fn agent_program(command: &[String], args: &[String]) -> Result<(), String> {
     let program = beside
         .filter(|p| p.exists())
         .unwrap_or_else(|| PathBuf::from("dsmpc-agent"));
-    let status = std::process::Command::new(&program)
+    let mut child = std::process::Command::new(&program)
         .args(command)
         .args(args)
-        .status()
+        .spawn()
         .map_err(|e| {
             format!(
                 "{}: {e} (agents in separate processes need the dsmpc-agent program: cargo build --release -p dsmpc-zenoh)",
                 program.display()
             )
         })?;
-    match status.success() {
+    let mut forwarded = false;
+    let status = loop {
+        if let Some(status) = child.try_wait().map_err(|e| format!("dsmpc-agent: {e}"))? {
+            break status;
+        }
+        if dsmpc::interrupt::interrupted() && !forwarded {
+            dsmpc::interrupt::forward(&mut child);
+            forwarded = true;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    let interrupted = status.code() == Some(dsmpc::interrupt::EXIT_INTERRUPTED.into());
+    match status.success() || (interrupted && dsmpc::interrupt::interrupted()) {
         true => Ok(()),
         false => Err(format!("dsmpc-agent {}: {status}", command.join(" "))),
     }
@@ -414,7 +437,8 @@ fn agent_program(command: &[String], args: &[String]) -> Result<(), String> {
 fn table(args: TableArgs) -> Result<(), String> {
     let problem = load(&args.scenario)?;
     output_dir(&args.out)?;
-    let table = dsmpc::table::run_grid(&problem, &args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
+    let table = dsmpc::table::run_grid(&problem, &args.out, &dsmpc::interrupt::flag())
+        .map_err(|e| format!("{}: {e}", args.out.display()))?;
     print!("{}", table);
     Ok(())
 }
@@ -447,7 +471,10 @@ fn bench(args: BenchArgs) -> Result<(), String> {
         }
     };
     let problem = overridden(problem, args.tp, None, args.steps)?;
-    let mut settings = RunSettings::default();
+    let mut settings = RunSettings {
+        cancel: dsmpc::interrupt::flag(),
+        ..RunSettings::default()
+    };
     args.solver.apply(&mut settings)?;
     let report = dsmpc::bench::bench(&problem, &settings);
     print!("{report}");

@@ -102,6 +102,7 @@ pub fn bench(problem: &Problem, settings: &RunSettings) -> BenchReport {
             dsmpc_runtime::Outcome::Infeasible { step, agent, cause } => {
                 format!("infeasible at step {step} (agent {agent}): {cause}")
             }
+            dsmpc_runtime::Outcome::Interrupted { step } => format!("interrupted before step {step}"),
         },
     }
 }

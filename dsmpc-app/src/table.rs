@@ -5,8 +5,8 @@ use crate::plot::{overview_figure, run_figure};
 use crate::replay::{write_index, write_replay, IndexEntry};
 use dsmpc_runtime::Metrics;
 use dsmpc_runtime::{run_controller, Controller};
+use dsmpc_runtime::{Cancel, Outcome, Run, RunSettings};
 use dsmpc_runtime::{Problem, ProblemError};
-use dsmpc_runtime::{Run, RunSettings};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::fmt;
 use std::io;
@@ -87,8 +87,10 @@ impl Row {
 }
 
 /// Runs every row, writes `table.json`, one SVG and one replay page per
-/// run, `overview.svg` and `index.html` (the replays).
-pub fn run_grid(base: &Problem, out: &Path) -> io::Result<Table> {
+/// run, `overview.svg` and `index.html` (the replays). Once `cancel` is
+/// set the row under way stops within a step and is left out: the files
+/// hold the rows finished before it.
+pub fn run_grid(base: &Problem, out: &Path, cancel: &Cancel) -> io::Result<Table> {
     let rows = grid();
     let bar = ProgressBar::new(rows.len() as u64);
     bar.set_style(
@@ -96,7 +98,10 @@ pub fn run_grid(base: &Problem, out: &Path) -> io::Result<Table> {
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     // The paper's method, whatever the defaults of `dsmpc run` become.
-    let settings = RunSettings::paper();
+    let settings = RunSettings {
+        cancel: cancel.clone(),
+        ..RunSettings::paper()
+    };
     let mut runs: Vec<(Row, Problem, Run, String)> = Vec::new();
     let mut metrics = Vec::new();
     for row in rows {
@@ -105,6 +110,9 @@ pub fn run_grid(base: &Problem, out: &Path) -> io::Result<Table> {
             .problem(base)
             .map_err(|e| io::Error::other(format!("row {}: {e}", row.stem())))?;
         let run = run_controller(&problem, row.controller, &settings);
+        if matches!(run.outcome, Outcome::Interrupted { .. }) {
+            break;
+        }
         let m = Metrics::for_controller(&problem, &run, row.controller);
         let figure = out.join(format!("{}.svg", row.stem()));
         run_figure(&figure, &problem, &run, &row.title(&m)).map_err(|e| io::Error::other(e.to_string()))?;

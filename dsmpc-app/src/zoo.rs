@@ -297,6 +297,10 @@ pub fn run_zoo(dir: &Path, out: &Path, catalog: &Catalog, settings: &RunSettings
             metrics,
             agent_step_median_ms: (!steps.is_empty()).then(|| steps[steps.len() / 2] * 1e3),
         });
+        // Interrupted: the table holds the scenarios run so far, the last one marked.
+        if settings.cancel.is_cancelled() {
+            break;
+        }
     }
     let json = serde_json::to_string_pretty(&rows).map_err(io::Error::other)?;
     std::fs::write(out.join("zoo.json"), json + "\n")?;

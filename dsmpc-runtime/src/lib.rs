@@ -11,6 +11,7 @@ extern crate self as dsmpc;
 
 mod backup;
 mod builder;
+mod cancel;
 mod controllers;
 mod declarations;
 mod estimate;
@@ -30,6 +31,7 @@ pub use builder::{
     AgentBuilder, AvoidanceBuilder, EdgeBuilder, Named, ObstacleBuilder, Parameters, Phi, Place, ProblemBuilder,
     ProblemError, WeightInput, ENCOUNTER_SLOTS, MAX_ENCOUNTER_SLOTS,
 };
+pub use cancel::Cancel;
 pub use controllers::distributed::{agent_program, isolated_input, Distributed};
 pub use controllers::encounters::inactive as encounters_inactive;
 pub use controllers::exchange::{heard_by, AllLocal, EstimateReport, Exchange, PlanReport};

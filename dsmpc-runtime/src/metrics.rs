@@ -99,6 +99,8 @@ pub enum RunStatus {
     Solved,
     /// Stopped at a step whose program failed.
     Infeasible,
+    /// Stopped on request (Ctrl-C, [`crate::Cancel`]) after `steps` steps.
+    Interrupted,
 }
 
 impl std::fmt::Display for RunStatus {
@@ -106,6 +108,7 @@ impl std::fmt::Display for RunStatus {
         f.write_str(match self {
             RunStatus::Solved => "solved",
             RunStatus::Infeasible => "infeasible",
+            RunStatus::Interrupted => "interrupted",
         })
     }
 }
@@ -379,6 +382,7 @@ impl Metrics {
                 Some(agent.clone()),
                 Some(cause.clone()),
             ),
+            Outcome::Interrupted { .. } => (RunStatus::Interrupted, None, None, None),
         };
         Metrics {
             controller: controller.to_string(),
@@ -425,6 +429,7 @@ impl Metrics {
         let f = |v: Option<f64>, digits: usize| v.map_or("-".to_string(), |v| format!("{v:.digits$}"));
         let status = match (self.infeasible_step, &self.infeasible_agent) {
             (Some(s), Some(a)) => format!("infeasible at step {s} (agent {a})"),
+            _ if self.status == RunStatus::Interrupted => format!("interrupted before step {}", self.steps),
             _ => self.status.to_string(),
         };
         let stalls: Vec<String> = (self.deadlocks.iter())

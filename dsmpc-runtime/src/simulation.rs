@@ -50,6 +50,12 @@ pub enum Outcome {
         /// How its program ended.
         cause: SolveStatus,
     },
+    /// Stopped on request ([`RunSettings::cancel`]) before step `step`:
+    /// the records hold every step before it.
+    Interrupted {
+        /// The first step not taken.
+        step: usize,
+    },
 }
 
 /// Everything a run produced, indexed `[step][agent]` unless said otherwise.
@@ -218,6 +224,16 @@ impl Run {
             predictions: Vec::new(),
             outcome: Outcome::Completed,
         }
+    }
+
+    /// Whether the run was asked to stop before `step`; if so, records it
+    /// as interrupted there.
+    pub fn interrupted(&mut self, settings: &RunSettings, step: usize) -> bool {
+        if !settings.cancel.is_cancelled() {
+            return false;
+        }
+        self.outcome = Outcome::Interrupted { step };
+        true
     }
 
     /// Records a failed program of `agent` at `step`: stops the run (returns

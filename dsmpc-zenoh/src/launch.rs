@@ -7,7 +7,7 @@
 use crate::certs::write_certificates;
 use crate::owners::Owners;
 use crate::records::{merge, notes, Part};
-use dsmpc::{Controller, Metrics, Problem, Run};
+use dsmpc::{interrupt, Cancel, Controller, Metrics, Problem, Run};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -38,6 +38,8 @@ pub struct Launch {
     pub tls: bool,
     /// Rounds in real time, one per sampling period (each process's `--pace`).
     pub pace: bool,
+    /// Once set, the processes are interrupted and their parts merged.
+    pub cancel: Cancel,
 }
 
 /// A random password: 128 bits from the standard library's randomly keyed hasher.
@@ -176,7 +178,7 @@ pub fn launch(problem: &Problem, args: &Launch) -> Result<String, String> {
             }
         }
     }
-    let failures = wait_all(&mut children, args.timeout);
+    let failures = wait_all(&mut children, args.timeout, &args.cancel);
     if failures.is_empty() {
         let parts: Vec<Part> = (dirs.iter())
             .map(|d| read_part(&d.join("part.bin"), problem))
@@ -230,12 +232,22 @@ pub fn merge_files(problem: &Problem, files: &[PathBuf], out: &Path) -> Result<S
     write_merged(problem, &parts, out)
 }
 
-/// Waits for every child until `timeout`; stops the rest then. Returns what failed.
-fn wait_all(children: &mut [Child], timeout: Duration) -> Vec<String> {
+/// Waits for every child until `timeout`; stops the rest then. Once
+/// `cancel` is set, passes the interrupt to every child once: each writes
+/// its part up to its last round and ends with the interrupted status,
+/// which is not a failure. Returns what failed.
+fn wait_all(children: &mut [Child], timeout: Duration, cancel: &Cancel) -> Vec<String> {
     let start = Instant::now();
     let mut failures = Vec::new();
     let mut done = vec![false; children.len()];
+    let mut forwarded = false;
     while done.iter().any(|d| !d) {
+        if cancel.is_cancelled() && !forwarded {
+            (children.iter_mut().zip(&done))
+                .filter(|(_, d)| !**d)
+                .for_each(|(child, _)| interrupt::forward(child));
+            forwarded = true;
+        }
         for (p, child) in children.iter_mut().enumerate() {
             if done[p] {
                 continue;
@@ -243,7 +255,8 @@ fn wait_all(children: &mut [Child], timeout: Duration) -> Vec<String> {
             match child.try_wait() {
                 Ok(Some(status)) => {
                     done[p] = true;
-                    if !status.success() {
+                    let interrupted = forwarded && status.code() == Some(interrupt::EXIT_INTERRUPTED.into());
+                    if !status.success() && !interrupted {
                         failures.push(format!("agent process {p} ended with {status}"));
                     }
                 }

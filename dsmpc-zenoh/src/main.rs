@@ -142,7 +142,8 @@ struct LaunchArgs {
 }
 
 fn run_agent(args: AgentArgs) -> Result<String, String> {
-    let (problem, settings) = args.run.load()?;
+    let (problem, mut settings) = args.run.load()?;
+    settings.cancel = dsmpc::interrupt::flag();
     let proof = match (args.credentials, args.tls) {
         (Some(file), _) => Some(ProofFiles::Passwords(file)),
         (None, Some(dir)) => Some(ProofFiles::Certificates(dir)),
@@ -179,6 +180,7 @@ fn run_launch(args: LaunchArgs) -> Result<String, String> {
         authenticate: args.authenticate,
         tls: args.tls,
         pace: args.pace,
+        cancel: dsmpc::interrupt::flag(),
     };
     launch::launch(&problem, &run)
 }
@@ -213,7 +215,10 @@ fn main() -> ExitCode {
     match result {
         Ok(summary) => {
             println!("{summary}");
-            ExitCode::SUCCESS
+            match dsmpc::interrupt::interrupted() {
+                true => ExitCode::from(dsmpc::interrupt::EXIT_INTERRUPTED),
+                false => ExitCode::SUCCESS,
+            }
         }
         Err(message) => {
             eprintln!("error: {message}");

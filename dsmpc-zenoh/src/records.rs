@@ -41,6 +41,10 @@ impl Part {
                 w.str(agent);
                 w.status(cause);
             }
+            Outcome::Interrupted { step } => {
+                w.u8(2);
+                w.u32(*step);
+            }
         }
         for states in &run.states {
             states.iter().for_each(|x| w.f64s(x));
@@ -120,6 +124,7 @@ impl Part {
                 agent: r.str()?,
                 cause: r.status()?,
             },
+            2 => Outcome::Interrupted { step: r.u32()? },
             tag => return Err(WireError::Tag { what: "outcome", tag }),
         };
         let blank = |v: Vec<f64>| vec![v; n];

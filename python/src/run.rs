@@ -14,6 +14,9 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
 use std::sync::Arc;
 
+/// How often a run checks for Python's signals (Ctrl-C).
+const SIGNAL_CHECK: std::time::Duration = std::time::Duration::from_millis(50);
+
 /// A keyword's value among a command-line option's values.
 fn choice<T: ValueEnum>(keyword: &str, value: &str) -> PyResult<T> {
     T::from_str(value, false).map_err(|_| {
@@ -26,7 +29,9 @@ fn choice<T: ValueEnum>(keyword: &str, value: &str) -> PyResult<T> {
 
 /// Runs `controller` on `problem` with the options of `dsmpc run` (the same
 /// names, `-` spelled `_`; `docs/reference/commands.md`). The GIL is
-/// released while it runs. Warns (`UserWarning`) where `dsmpc run` warns.
+/// released while it runs; Ctrl-C (or any signal whose handler raises)
+/// stops it within a step and raises here. Warns (`UserWarning`) where
+/// `dsmpc run` warns.
 #[pyfunction]
 #[pyo3(signature = (
     problem, controller = "dsmpc", *, tp = None, gamma = None, steps = None,
@@ -85,12 +90,31 @@ pub fn run(
         let message = CString::new(warning.replace('\0', " ")).unwrap_or_default();
         PyErr::warn(py, &py.get_type::<PyUserWarning>(), &message, 1)?;
     }
-    let outcome = py.detach(|| {
-        catch_unwind(AssertUnwindSafe(|| {
-            let run = dsmpc::run_controller(&problem, controller, &settings);
-            let metrics = Metrics::for_controller(&problem, &run, controller);
-            (run, metrics)
-        }))
+    let cancel = settings.cancel.clone();
+    let (outcome, signal) = py.detach(|| {
+        std::thread::scope(|scope| {
+            let worker = scope.spawn(|| {
+                catch_unwind(AssertUnwindSafe(|| {
+                    let run = dsmpc::run_controller(&problem, controller, &settings);
+                    let metrics = Metrics::for_controller(&problem, &run, controller);
+                    (run, metrics)
+                }))
+            });
+            // Python runs its signal handlers only on the main thread with
+            // the GIL: check them here while the run goes on in the worker,
+            // and stop the run (within a step) when one raises.
+            let mut signal = None;
+            while !worker.is_finished() {
+                std::thread::sleep(SIGNAL_CHECK);
+                if signal.is_none() {
+                    if let Err(e) = Python::attach(|py| py.check_signals()) {
+                        cancel.cancel();
+                        signal = Some(e);
+                    }
+                }
+            }
+            (worker.join().unwrap_or_else(Err), signal)
+        })
     });
     let (run, metrics) = outcome.map_err(|panic| {
         let what = (panic.downcast_ref::<&str>().map(|s| s.to_string()))
@@ -98,12 +122,20 @@ pub fn run(
             .unwrap_or_default();
         PyRuntimeError::new_err(format!("dsmpc failed inside the run (a bug, please report it): {what}"))
     })?;
-    Ok(Run {
+    let run = Run {
         problem: Arc::new(problem),
         run,
         metrics,
         controller,
-    })
+    };
+    match signal {
+        // The steps taken before the interrupt travel with it, as `e.run`.
+        Some(e) => {
+            e.value(py).setattr("run", run)?;
+            Err(e)
+        }
+        None => Ok(run),
+    }
 }
 
 /// A finished run: the records of every step, the metrics and the command

@@ -295,3 +295,154 @@ fn the_link_parser_reads_what_it_should() {
         [(1, "docs/method.md#psi-chain".to_string())]
     );
 }
+
+/// The inline code spans of a Markdown text outside its fenced blocks, as
+/// CommonMark reads them (a run of backticks up to the next run of as many,
+/// across line breaks but not blank lines), each with the line it opens on
+/// and the text of that line before it.
+fn code_spans(text: &str) -> Vec<(usize, String, String)> {
+    let raw: Vec<&str> = text.lines().collect();
+    let mut paragraphs: Vec<Vec<usize>> = Vec::new();
+    let mut last = None;
+    for (number, _) in prose(text) {
+        if raw[number - 1].trim().is_empty() {
+            last = None;
+            continue;
+        }
+        if last != Some(number - 1) {
+            paragraphs.push(Vec::new());
+        }
+        paragraphs.last_mut().unwrap().push(number);
+        last = Some(number);
+    }
+    let mut spans = Vec::new();
+    for numbers in paragraphs {
+        let mut joined = String::new();
+        let mut starts = Vec::new();
+        for n in numbers {
+            starts.push((joined.len(), n));
+            joined.push_str(raw[n - 1]);
+            joined.push('\n');
+        }
+        let bytes = joined.as_bytes();
+        let mut runs = Vec::new();
+        let mut k = 0;
+        while k < bytes.len() {
+            let start = k;
+            while k < bytes.len() && bytes[k] == b'`' {
+                k += 1;
+            }
+            if k > start {
+                runs.push((start, k));
+            } else {
+                k += 1;
+            }
+        }
+        let mut i = 0;
+        while i < runs.len() {
+            let (open, body) = runs[i];
+            match (i + 1..runs.len()).find(|&j| runs[j].1 - runs[j].0 == body - open) {
+                Some(j) => {
+                    let &(line_start, number) = starts.iter().rev().find(|(s, _)| *s <= open).unwrap();
+                    let code = joined[body..runs[j].0].replace('\n', " ");
+                    spans.push((number, code.trim().to_string(), joined[line_start..open].to_string()));
+                    i = j + 1;
+                }
+                None => i += 1,
+            }
+        }
+    }
+    spans
+}
+
+/// The test a code span names, if it names one: `NAME` or `FILE.rs::NAME`,
+/// NAME in snake case with at least three underscores, or ending in
+/// `_report` (the ignored report tests), or right after the word "test".
+fn cited_test(code: &str, before: &str) -> Option<String> {
+    let name = code.rsplit_once(".rs::").map_or(code, |(_, name)| name);
+    let snake = name.starts_with(|c: char| c.is_ascii_lowercase())
+        && name
+            .chars()
+            .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_');
+    let after_test = before.split_whitespace().last() == Some("test");
+    let cited = name.matches('_').count() >= 3 || name.ends_with("_report") || after_test;
+    (snake && cited).then(|| name.to_string())
+}
+
+/// The test filter of a `cargo test ... -- [flags] NAME` command on a line.
+fn filters(line: &str) -> Vec<String> {
+    let Some((_, command)) = line.split_once("cargo test") else {
+        return Vec::new();
+    };
+    let command = command.split('`').next().unwrap_or("");
+    let Some((_, args)) = command.split_once(" -- ") else {
+        return Vec::new();
+    };
+    args.split_whitespace()
+        .take_while(|w| !w.starts_with('#'))
+        .filter(|w| !w.starts_with('-'))
+        .map(str::to_string)
+        .collect()
+}
+
+/// Every test that README.md and docs/ cite by name is a `fn NAME(` of
+/// some `.rs` file of the repository. A test is cited by an inline code
+/// span that `cited_test` accepts (snake case and at least three
+/// underscores, a `_report`, or right after the word "test", bare or as
+/// `FILE.rs::NAME`), and by the filter of a `cargo test ... -- NAME`
+/// command, in prose or in a code block.
+#[test]
+fn every_test_the_docs_cite_exists() {
+    let root = root();
+    let mut sources = Vec::new();
+    walk(&root, &mut |path| {
+        if path.extension().is_some_and(|e| e == "rs") {
+            sources.push(fs::read_to_string(path).unwrap_or_default());
+        }
+    });
+    let mut cited = Vec::new();
+    for file in book(&root) {
+        let text = fs::read_to_string(&file).unwrap();
+        let name = file.strip_prefix(&root).unwrap().display().to_string();
+        for (number, code, before) in code_spans(&text) {
+            if let Some(test) = cited_test(&code, &before) {
+                cited.push((name.clone(), number, test));
+            }
+        }
+        for (i, line) in text.lines().enumerate() {
+            for test in filters(line) {
+                cited.push((name.clone(), i + 1, test));
+            }
+        }
+    }
+    assert!(
+        cited.len() >= 10,
+        "only {} tests cited: is the parser broken?",
+        cited.len()
+    );
+    let missing: Vec<String> = (cited.iter())
+        .filter(|(_, _, test)| !sources.iter().any(|s| s.contains(&format!("fn {test}("))))
+        .map(|(file, number, test)| format!("{file}:{number}: `{test}`"))
+        .collect();
+    assert!(
+        missing.is_empty(),
+        "tests the docs cite that no .rs file defines:\n{}",
+        missing.join("\n")
+    );
+}
+
+#[test]
+fn the_test_citation_parser_reads_what_it_should() {
+    let spans: Vec<String> = (code_spans("``a `b` c`` and `d\ne`\n\n`f").into_iter())
+        .map(|(_, code, _)| code)
+        .collect();
+    assert_eq!(spans, ["a `b` c", "d e"]);
+    assert_eq!(cited_test("tests/tests/x.rs::a_b_c_d", "").as_deref(), Some("a_b_c_d"));
+    assert_eq!(cited_test("ui", "the report test ").as_deref(), Some("ui"));
+    assert_eq!(cited_test("min_agent_d", "the "), None);
+    assert_eq!(cited_test("dsmpc::heard_by_all_of_them", ""), None);
+    assert_eq!(
+        filters("    cargo test -p x --test y -- --ignored sweep_report # z"),
+        ["sweep_report"]
+    );
+}

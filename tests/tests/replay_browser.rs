@@ -4,7 +4,8 @@
 //! request, plays it and saves a screenshot.
 //!
 //! Needs Chromium (`/usr/bin/chromium`, or `CHROMIUM`), Node.js and
-//! `npm ci --prefix tests/browser`; `.ci/run` installs all three. Where one
+//! `npm ci --prefix tests/browser`; `.ci/run` installs Chromium (apt) and
+//! playwright-core (`npm ci`) and relies on the machine's Node.js. Where one
 //! is missing, the build script (`tests/build.rs`) says which in a warning
 //! and the test is listed as ignored; with `DSMPC_REQUIRE_BROWSER=1` (as
 //! `.ci/run` sets it) it runs and fails with the reason instead.

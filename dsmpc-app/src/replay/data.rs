@@ -295,6 +295,14 @@ fn events(run: &Run, metrics: &Metrics, problem: &Problem) -> Vec<Event> {
             text: format!("run stopped: {cause}"),
         });
     }
+    if let Outcome::Interrupted { step } = &run.outcome {
+        events.push(Event {
+            step: *step,
+            kind: "interrupted",
+            agent: "all".into(),
+            text: "run stopped on request (interrupted)".into(),
+        });
+    }
     events.sort_by_key(|e| e.step);
     events
 }

@@ -65,6 +65,9 @@ pub fn run(problem: &Problem, settings: &RunSettings) -> Run {
     let mut guess: Vec<Vec<f64>> = problem.agents.iter().map(|a| vec![0.0; tp * a.nu()]).collect();
     let mut v_prev: Option<Vec<f64>> = None;
     for t in 0..problem.steps {
+        if run.interrupted(settings, t) {
+            break;
+        }
         let round_start = Instant::now();
         let states = run.current().to_vec();
         let mut input = StepInput {

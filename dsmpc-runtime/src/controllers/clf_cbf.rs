@@ -59,6 +59,9 @@ pub fn run(problem: &Problem, slack: Option<f64>, settings: &RunSettings) -> Run
     let mut run = Run::start(problem);
     let mut previous: Vec<Vec<f64>> = problem.agents.iter().map(|a| vec![0.0; a.nu()]).collect();
     for t in 0..problem.steps {
+        if run.interrupted(settings, t) {
+            break;
+        }
         let round_start = Instant::now();
         let states = run.current().to_vec();
         let beta = problem

@@ -39,7 +39,7 @@ use crate::simulation::Run;
 use crate::solver::reach;
 
 /// Steps an agent must stand still (within [`REST_DISTANCE`]) away from its
-/// leader target before a detour starts.
+/// place before a detour starts.
 pub const STALL_STEPS: usize = 10;
 
 /// Steps a detour lasts.
@@ -49,7 +49,7 @@ pub const DETOUR_STEPS: usize = 30;
 /// are evaluated, to tell whether one of them blocks it.
 const SEGMENT_SAMPLES: usize = 16;
 
-/// One agent's detour: the shift of its leader reference and when it ends.
+/// One agent's detour: the shift of its references and when it ends.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Detour {
     /// Added to the position states of its references (`StepInput::reference_shift`).

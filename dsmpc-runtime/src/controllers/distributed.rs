@@ -381,6 +381,9 @@ impl<'p> Distributed<'p> {
             return false;
         }
         let t = self.run.steps();
+        if self.run.interrupted(&self.settings, t) {
+            return false;
+        }
         let round_start = Instant::now();
         let states = self.run.current().to_vec();
         if self.settings.deadlock_resolution {

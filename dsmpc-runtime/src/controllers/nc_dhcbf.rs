@@ -38,6 +38,9 @@ pub fn run(problem: &Problem, settings: &RunSettings) -> Run {
         .collect();
     let mut run = Run::start(problem);
     for t in 0..problem.steps {
+        if run.interrupted(settings, t) {
+            break;
+        }
         let round_start = Instant::now();
         let states = run.current().to_vec();
         let nominal: Vec<Vec<f64>> = (0..n)

@@ -3,6 +3,7 @@
 //! estimates, the convex iteration and its conic solver. The command line,
 //! the agent processes and the paper's table all map onto these.
 
+use crate::cancel::Cancel;
 use crate::solver::program::continuation::SEGMENTS;
 
 /// What to do when a subproblem fails.
@@ -39,6 +40,8 @@ pub struct RunSettings {
     /// in a run without a stall), for every agent, formation followers
     /// included.
     pub deadlock_resolution: bool,
+    /// Stops the run before its next step once set (default: never set).
+    pub cancel: Cancel,
 }
 
 impl Default for RunSettings {
@@ -51,6 +54,7 @@ impl Default for RunSettings {
             estimate_delay: 0,
             initial_estimate: InitialEstimate::default(),
             deadlock_resolution: true,
+            cancel: Cancel::default(),
         }
     }
 }
@@ -77,6 +81,7 @@ impl RunSettings {
             estimate_delay: 0,
             initial_estimate: InitialEstimate::Hold,
             deadlock_resolution: false,
+            cancel: Cancel::default(),
         }
     }
 
