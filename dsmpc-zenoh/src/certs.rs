@@ -80,6 +80,13 @@ fn write(path: &Path, text: &str, secret: bool) -> Result<(), String> {
         options.mode(0o600);
     }
     let mut file = options.open(path).map_err(at)?;
+    // `mode` applies to a new file only: one written over keeps its own
+    // permissions unless they are set here, before the key is written.
+    #[cfg(unix)]
+    if secret {
+        use std::os::unix::fs::PermissionsExt;
+        file.set_permissions(std::fs::Permissions::from_mode(0o600)).map_err(at)?;
+    }
     std::io::Write::write_all(&mut file, text.as_bytes()).map_err(at)
 }
 
@@ -114,6 +121,11 @@ mod tests {
                 .permissions()
                 .mode();
             assert_eq!(mode & 0o777, 0o600);
+            // Written over a key readable by everyone, the key is the owner's only.
+            let key = out.join("alpha").join(KEY);
+            std::fs::set_permissions(&key, std::fs::Permissions::from_mode(0o644)).unwrap();
+            write_certificates(&out, &["alpha".into()]).unwrap();
+            assert_eq!(std::fs::metadata(&key).unwrap().permissions().mode() & 0o777, 0o600);
         }
         let _ = std::fs::remove_dir_all(&out);
         assert!(write_certificates(&out, &["a/b".into()])

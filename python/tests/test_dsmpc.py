@@ -2,7 +2,10 @@
 numbers, the same messages."""
 
 import csv
+import importlib
 import json
+import os
+import signal
 import subprocess
 import sys
 import threading
@@ -138,6 +141,49 @@ def test_the_gil_is_released_while_a_run_runs(root: Path) -> None:
     elapsed = time.perf_counter() - started
     # Holding the GIL, the run would have let this loop tick at most a few times.
     assert elapsed > 0.05 and ticks > 20
+
+
+def test_ctrl_c_stops_a_run_within_a_step_and_keeps_its_steps(root: Path) -> None:
+    problem = dsmpc.load(root / "scenarios" / "paper-3v-b.toml")
+    sent: list[float] = []
+
+    def interrupt() -> None:
+        time.sleep(1.0)
+        sent.append(time.perf_counter())
+        os.kill(os.getpid(), signal.SIGINT)
+
+    threading.Thread(target=interrupt).start()
+    with pytest.raises(KeyboardInterrupt) as caught:
+        dsmpc.run(problem, steps=10**6)
+    # Within one step or 1 s, whichever is later.
+    assert time.perf_counter() - sent[0] < 1.0
+    run: dsmpc.Run = getattr(caught.value, "run")
+    steps = run.metrics["steps"]
+    assert run.metrics["status"] == "interrupted" and 0 < steps < 10**6
+    assert run.states["1"].shape == (steps + 1, 4)
+    assert "interrupted before step" in run.summary
+
+
+NOTEBOOK = Path("python") / "examples" / "tour.ipynb"
+
+
+def test_the_notebook_runs(root: Path) -> None:
+    nbformat = importlib.import_module("nbformat")
+    nbclient = importlib.import_module("nbclient")
+    notebook = nbformat.read(root / NOTEBOOK, as_version=4)
+    os.environ["DSMPC_ROOT"] = str(root)
+    nbclient.NotebookClient(notebook, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(root)}}).execute()
+    outputs = [o for c in notebook.cells if c.cell_type == "code" for o in c.outputs]
+    assert not [o for o in outputs if o.output_type == "error"]
+    assert any(o.output_type == "display_data" and "image/png" in o.data for o in outputs), "no figure drawn"
+
+
+def test_the_notebook_is_kept_without_outputs(root: Path) -> None:
+    notebook = json.loads((root / NOTEBOOK).read_text())
+    cells = [c for c in notebook["cells"] if c["cell_type"] == "code"]
+    assert cells and all(c["outputs"] == [] and c["execution_count"] is None for c in cells), (
+        f"{NOTEBOOK}: strip its outputs before committing (jupyter nbconvert --clear-output --inplace)"
+    )
 
 
 def test_figures_and_replay_are_written(root: Path, tmp_path: Path) -> None:
