@@ -85,7 +85,8 @@ fn write(path: &Path, text: &str, secret: bool) -> Result<(), String> {
     #[cfg(unix)]
     if secret {
         use std::os::unix::fs::PermissionsExt;
-        file.set_permissions(std::fs::Permissions::from_mode(0o600)).map_err(at)?;
+        file.set_permissions(std::fs::Permissions::from_mode(0o600))
+            .map_err(at)?;
     }
     std::io::Write::write_all(&mut file, text.as_bytes()).map_err(at)
 }

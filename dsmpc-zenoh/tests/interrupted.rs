@@ -36,7 +36,10 @@ fn an_interrupted_launch_merges_the_parts_written_and_exits_130() {
         std::thread::sleep(Duration::from_millis(20));
     }
     let output = launcher.wait_with_output().unwrap();
-    let (stdout, stderr) = (String::from_utf8_lossy(&output.stdout), String::from_utf8_lossy(&output.stderr));
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&output.stdout),
+        String::from_utf8_lossy(&output.stderr),
+    );
     assert_eq!(output.status.code(), Some(130), "{stdout}\n{stderr}");
     assert!(stdout.contains("interrupted before step"), "{stdout}\n{stderr}");
     let metrics: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("metrics.json")).unwrap()).unwrap();

@@ -213,47 +213,58 @@ fn results_do_not_depend_on_the_thread_count() {
 
 /// The fast solver settings (tolerances 1e-4, no iterative refinement) and
 /// real-time iteration, also without equilibration (the swarm benchmark's
-/// fastest choice), keep the closed loop within stated tolerances of the
-/// tight converged run: for the paper's method cost within 0.5 %, min d
-/// within 2e-3, max r within 2e-2; with the defaults' backups, whose rows a
-/// single solve per step meets at other plans, within 1.5 %, 1.5e-2 and 0.15
-/// (`docs/results.md#settings-effect`).
+/// fastest choice), keep the closed loop near the tight converged run, for
+/// the paper's method and for the defaults, on both paper scenarios. Each
+/// case's bounds on the relative cost difference and the absolute min d and
+/// max r differences are about 4x what it measures (never more than 5x;
+/// `docs/results.md#settings-effect`): the runs are deterministic, and a
+/// bound much wider would not see a change in how the fast settings solve.
 #[test]
 fn fast_settings_and_real_time_iteration_stay_close_to_the_tight_run() {
-    for (base, cost, min_d, max_r) in [
-        (RunSettings::paper(), 5e-3, 2e-3, 2e-2),
-        (RunSettings::default(), 1.5e-2, 1.5e-2, 0.15),
-    ] {
-        for name in ["paper-3v.toml", "paper-3v-b.toml"] {
-            let p = scenario(name);
-            let tight = Metrics::of(&p, &run_dsmpc(&p, &base), "dsmpc", None, None);
-            for (rti, equilibrate) in [(false, true), (true, true), (true, false)] {
-                let mut settings = RunSettings {
-                    iteration: dsmpc::IterationSettings {
-                        backup_steps: base.iteration.backup_steps,
-                        terminal_cost: base.iteration.terminal_cost,
-                        ..dsmpc::IterationSettings::fast()
-                    },
-                    ..base.clone()
-                };
-                settings.iteration.conic.equilibrate = equilibrate;
-                settings.iteration.real_time = rti;
-                let run = run_dsmpc(&p, &settings);
-                let label = format!(
-                    "{name} rti={rti} equilibrate={equilibrate} backups={}",
-                    settings.iteration.backup_steps
-                );
-                assert_eq!(run.outcome, Outcome::Completed, "{label}");
-                assert!(min_invariant_psi(&run) >= -1e-6, "{label}: {}", min_invariant_psi(&run));
-                let m = Metrics::of(&p, &run, "dsmpc", None, None);
-                let (c, t) = (m.cost.unwrap(), tight.cost.unwrap());
-                assert!((c / t - 1.0).abs() < cost, "{label}: cost {c} vs {t}");
-                let (d, t) = (m.min_d.unwrap(), tight.min_d.unwrap());
-                assert!((d - t).abs() < min_d, "{label}: min d {d} vs {t}");
-                let (r, t) = (m.max_r.unwrap(), tight.max_r.unwrap());
-                assert!((r - t).abs() < max_r, "{label}: max r {r} vs {t}");
-            }
-        }
+    // (paper's method, scenario, rti, equilibrate, [cost, min d, max r])
+    const CASES: [(bool, &str, bool, bool, [f64; 3]); 12] = [
+        (true, "paper-3v.toml", false, true, [6.6e-4, 1.8e-7, 2.2e-4]),
+        (true, "paper-3v.toml", true, true, [1.7e-3, 4.1e-6, 3.4e-3]),
+        (true, "paper-3v.toml", true, false, [1.8e-3, 2.7e-6, 3.0e-3]),
+        (true, "paper-3v-b.toml", false, true, [8.6e-4, 4.6e-4, 4.8e-3]),
+        (true, "paper-3v-b.toml", true, true, [5e-3, 2e-3, 2e-2]),
+        (true, "paper-3v-b.toml", true, false, [5e-3, 2e-3, 2e-2]),
+        (false, "paper-3v.toml", false, true, [5.5e-5, 3.7e-5, 7.3e-4]),
+        (false, "paper-3v.toml", true, true, [6.2e-4, 8.0e-5, 1.2e-2]),
+        (false, "paper-3v.toml", true, false, [6.1e-4, 7.8e-5, 1.2e-2]),
+        (false, "paper-3v-b.toml", false, true, [8.9e-5, 2.2e-7, 2.0e-3]),
+        (false, "paper-3v-b.toml", true, true, [2.4e-4, 2.1e-6, 4.4e-3]),
+        (false, "paper-3v-b.toml", true, false, [2.0e-4, 7.5e-7, 3.8e-3]),
+    ];
+    for (paper, name, rti, equilibrate, [cost, min_d, max_r]) in CASES {
+        let base = if paper {
+            RunSettings::paper()
+        } else {
+            RunSettings::default()
+        };
+        let p = scenario(name);
+        let tight = Metrics::of(&p, &run_dsmpc(&p, &base), "dsmpc", None, None);
+        let mut settings = RunSettings {
+            iteration: dsmpc::IterationSettings {
+                backup_steps: base.iteration.backup_steps,
+                terminal_cost: base.iteration.terminal_cost,
+                ..dsmpc::IterationSettings::fast()
+            },
+            ..base.clone()
+        };
+        settings.iteration.conic.equilibrate = equilibrate;
+        settings.iteration.real_time = rti;
+        let run = run_dsmpc(&p, &settings);
+        let label = format!("{name} rti={rti} equilibrate={equilibrate} paper={paper}");
+        assert_eq!(run.outcome, Outcome::Completed, "{label}");
+        assert!(min_invariant_psi(&run) >= -1e-6, "{label}: {}", min_invariant_psi(&run));
+        let m = Metrics::of(&p, &run, "dsmpc", None, None);
+        let (c, t) = (m.cost.unwrap(), tight.cost.unwrap());
+        assert!((c / t - 1.0).abs() < cost, "{label}: cost {c} vs {t}");
+        let (d, t) = (m.min_d.unwrap(), tight.min_d.unwrap());
+        assert!((d - t).abs() < min_d, "{label}: min d {d} vs {t}");
+        let (r, t) = (m.max_r.unwrap(), tight.max_r.unwrap());
+        assert!((r - t).abs() < max_r, "{label}: max r {r} vs {t}");
     }
 }
 
