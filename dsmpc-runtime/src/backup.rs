@@ -35,10 +35,7 @@ pub fn brake(a: &Agent, from: &[f64], steps: usize, out: &mut Brake) -> bool {
         out.states.resize((t + 2) * nx, 0.0);
         let (done, next) = out.states.split_at_mut((t + 1) * nx);
         let (x, u) = (&done[t * nx..], &mut out.inputs[t * nu..]);
-        if !a
-            .model
-            .backup(x, &a.params, &a.u_min, &a.u_max, u, &mut out.gains[t * nu * nx..])
-        {
+        if !a.backup(x, u, &mut out.gains[t * nu * nx..]) {
             out.inputs.clear();
             out.gains.clear();
             out.states.truncate(nx);

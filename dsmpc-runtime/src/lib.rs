@@ -14,6 +14,7 @@ mod builder;
 mod cancel;
 mod controllers;
 mod declarations;
+pub mod derived_backup;
 mod estimate;
 mod metrics;
 pub mod moving_chain;

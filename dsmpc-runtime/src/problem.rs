@@ -6,6 +6,7 @@
 //! every number is finite.
 
 use crate::declarations::{BarrierRole, LyapunovFunction, SafetyBarrier, VehicleModel};
+use crate::derived_backup;
 use nalgebra::DMatrix;
 
 /// A symmetric positive definite weight matrix with its Cholesky factor
@@ -200,6 +201,27 @@ impl Agent {
     /// Number of inputs.
     pub fn nu(&self) -> usize {
         self.u_min.len()
+    }
+
+    /// Whether the agent's plans can end with a brake: its model declares
+    /// one, or one is derived from its dynamics (`derived_backup.rs`).
+    pub fn has_backup(&self) -> bool {
+        self.model.has_backup() || derived_backup::position_degree(self.model).is_some()
+    }
+
+    /// The brake u = pi(x) in the agent's input box into `u`, du/dx (nu x
+    /// nx, column-major) into `dudx`: the model's declared backup, else the
+    /// derived one. Returns false, writing nothing, where neither exists.
+    pub fn backup(&self, x: &[f64], u: &mut [f64], dudx: &mut [f64]) -> bool {
+        let (p, lo, hi) = (&self.params, &self.u_min, &self.u_max);
+        if self.model.backup(x, p, lo, hi, u, dudx) {
+            return true;
+        }
+        let Some(degree) = derived_backup::position_degree(self.model) else {
+            return false;
+        };
+        derived_backup::brake(self.model, degree, x, p, lo, hi, u, dudx);
+        true
     }
 
     /// The agent without its inter-agent avoidance barriers (for controllers

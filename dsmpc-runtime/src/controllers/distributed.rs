@@ -334,7 +334,7 @@ impl<'p> Distributed<'p> {
         // Before the first plan every agent's record is its backup from x(0),
         // which every process can compute alike.
         let initial_records: Vec<Option<Record>> = (problem.agents.iter())
-            .map(|a| (steps > 0 && a.model.has_backup()).then(|| Record::backup_from(a, &a.x0, steps, tp)))
+            .map(|a| (steps > 0 && a.has_backup()).then(|| Record::backup_from(a, &a.x0, steps, tp)))
             .collect();
         let commitments = (problem.agents.iter().zip(&initial_records))
             .map(|(a, r)| (r.as_ref().map_or(Vec::new(), |r| r.positions(a)), r.is_some()))

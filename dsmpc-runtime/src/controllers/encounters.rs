@@ -108,7 +108,7 @@ pub fn fill(
 pub fn inactive(problem: &Problem, settings: &RunSettings) -> Option<String> {
     let with_slots = || problem.agents.iter().filter(|a| a.encounters.is_some());
     let without_backup: Vec<&str> = with_slots()
-        .filter(|a| !a.model.has_backup())
+        .filter(|a| !a.has_backup())
         .map(|a| a.model.name())
         .collect();
     let why = if with_slots().next().is_none() {

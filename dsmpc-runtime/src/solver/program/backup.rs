@@ -78,7 +78,7 @@ pub struct Buffers {
 /// Whether a block's plans end with its model's backup: the settings ask
 /// for one and the model declares one.
 pub fn applies(blk: &Block, steps: usize) -> bool {
-    steps > 0 && blk.agent.model.has_backup()
+    steps > 0 && blk.agent.has_backup()
 }
 
 /// Whether segment c (1..=SEGMENTS) of a rollout of `taken` steps covers
