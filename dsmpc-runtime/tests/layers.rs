@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 
 /// The top-level modules, bottom layer first.
 const LAYERS: &[&[&str]] = &[
-    &["declarations", "sparse", "proximity"],
+    &["declarations", "sparse", "proximity", "derived_backup", "cancel"],
     &["problem", "builder", "backup"],
     &["moving_chain"],
     &["solver"],
