@@ -99,6 +99,33 @@ enum GenKind {
         #[arg(long)]
         out: PathBuf,
     },
+    /// A crossing: N agents, joined by no edge, each to its own place
+    /// across a common region (a circle swap, or two groups crossing at
+    /// right angles); only the encounter rule keeps them apart.
+    Crossing {
+        #[arg(long, default_value_t = 8)]
+        agents: usize,
+        /// The agents' models, taken in turn (repeat for a mixed team): any
+        /// planar built-in model.
+        #[arg(long = "model", required = true)]
+        models: Vec<String>,
+        #[arg(long, value_enum, default_value = "circle")]
+        layout: CrossingLayout,
+        /// Starts and places moved by up to 5 cm, headings turned by up to 0.05 rad.
+        #[arg(long)]
+        perturbed: bool,
+        /// Turns the scene and draws the perturbations.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, default_value_t = 8)]
+        tp: usize,
+        /// Steps (of 0.1 s).
+        #[arg(long, default_value_t = 800)]
+        steps: usize,
+        /// Output scenario file.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// A random but valid scenario (2-20 agents, random graph, formation, obstacles, phi, Tp, gamma).
     Random {
         #[arg(long, default_value_t = 1)]
@@ -144,6 +171,24 @@ struct BenchArgs {
     /// Also write the figures as JSON.
     #[arg(long)]
     json: Option<PathBuf>,
+}
+
+/// The layouts of `dsmpc gen crossing`.
+#[derive(Clone, Copy, ValueEnum)]
+enum CrossingLayout {
+    /// On a circle, each agent to the point opposite its start.
+    Circle,
+    /// Two groups crossing at right angles.
+    Groups,
+}
+
+impl CrossingLayout {
+    fn runtime(self) -> dsmpc::crossing::Layout {
+        match self {
+            CrossingLayout::Circle => dsmpc::crossing::Layout::Circle,
+            CrossingLayout::Groups => dsmpc::crossing::Layout::Groups,
+        }
+    }
 }
 
 /// The shapes of `dsmpc gen swarm`.

@@ -8,6 +8,7 @@
 
 pub mod bench;
 mod catalog;
+pub mod crossing;
 mod describe;
 pub mod generate;
 mod plot;

@@ -24,7 +24,7 @@ const SPACING: f64 = 1.0;
 /// (turn rate within 2 rad/s, steering within 0.5 rad), the speed itself
 /// for the single integrator, and jerk within 3 for the 3-D point mass
 /// (whose acceleration is a state).
-fn limits(model: &str) -> (Vec<f64>, Vec<f64>) {
+pub(crate) fn limits(model: &str) -> (Vec<f64>, Vec<f64>) {
     let inf = f64::INFINITY;
     match model {
         "single_integrator" => (vec![inf; 2], vec![SPEED; 2]),

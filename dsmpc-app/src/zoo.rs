@@ -125,12 +125,19 @@ pub(crate) fn kit(model: &'static str) -> Kit {
 
 impl Kit {
     /// The state at (x, y) (z = 0) moving with `speed` along the x axis.
-    pub(crate) fn state(&self, (x, y): (f64, f64), speed: f64) -> Vec<f64> {
+    pub(crate) fn state(&self, at: (f64, f64), speed: f64) -> Vec<f64> {
+        self.pose(at, 0.0, speed)
+    }
+
+    /// The state at (x, y) (z = 0) heading `heading` (rad from the x axis),
+    /// moving with `speed` along it.
+    pub(crate) fn pose(&self, (x, y): (f64, f64), heading: f64, speed: f64) -> Vec<f64> {
+        let (vx, vy) = (speed * heading.cos() + 0.0, speed * heading.sin() + 0.0);
         match self.model {
             "single_integrator" => vec![x, y],
-            "unicycle" | "bicycle" => vec![x, y, 0.0, speed],
-            "point_mass_3d" => vec![x, y, 0.0, speed, 0.0, 0.0, 0.0, 0.0, 0.0],
-            _ => vec![x, y, speed, 0.0],
+            "unicycle" | "bicycle" => vec![x, y, heading, speed],
+            "point_mass_3d" => vec![x, y, 0.0, vx, vy, 0.0, 0.0, 0.0, 0.0],
+            _ => vec![x, y, vx, vy],
         }
     }
 

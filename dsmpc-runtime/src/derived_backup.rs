@@ -9,7 +9,9 @@
 //! first acts on: with r the position's relative degree to the inputs and
 //! x_k the rollout of a constant input u from x,
 //!
-//!     pi(x) = argmin over lo <= u <= hi of ||P (x_r - x_(r-1))||^2 + eps ||u||^2,
+//! ```text
+//! pi(x) = argmin over lo <= u <= hi of ||P (x_r - x_(r-1))||^2 + eps ||u||^2,
+//! ```
 //!
 //! P the position rows. For velocity inputs that is standing still; for
 //! accelerations (a double integrator, a unicycle's speed) the hardest
