@@ -42,7 +42,7 @@ pub use dsmpc_macros::{barrier, lyapunov, model};
 pub use estimate::Estimates;
 pub use metrics::{
     deadlocks, edge_errors, formation_error, place_error, Deadlock, Metrics, NearestBarrier, RunStatus,
-    CONVERGENCE_TOLERANCE, DEADLOCK_STEPS, REST_DISTANCE,
+    CONVERGENCE_TOLERANCE, DEADLOCK_STEPS, REST_DISTANCE, VIOLATION,
 };
 pub use problem::{
     q_norm, Agent, BarrierUse, Edge, Encounters, Leader, Neighbour, Node, NotPositiveDefinite, Obstacle, Problem,

@@ -101,7 +101,14 @@ pub enum RunStatus {
     Infeasible,
     /// Stopped on request (Ctrl-C, [`crate::Cancel`]) after `steps` steps.
     Interrupted,
+    /// Every step applied, but a barrier it asked for fell below
+    /// [`VIOLATION`] ([`Metrics::min_barrier`], [`Metrics::min_agent_d`]).
+    Unsafe,
 }
+
+/// A barrier value below this counts as broken: the solver's tolerance
+/// (1e-6 on the rows it meets) is not.
+pub const VIOLATION: f64 = -1e-6;
 
 impl std::fmt::Display for RunStatus {
     fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
@@ -109,6 +116,7 @@ impl std::fmt::Display for RunStatus {
             RunStatus::Solved => "solved",
             RunStatus::Infeasible => "infeasible",
             RunStatus::Interrupted => "interrupted",
+            RunStatus::Unsafe => "unsafe",
         })
     }
 }
@@ -140,6 +148,13 @@ pub struct Metrics {
     /// Minimum over steps and avoidance pairs of the distance between two
     /// agents minus the required distance (negative: the agents collided).
     pub min_agent_d: Option<f64>,
+    /// The smallest distance between the positions of any two agents
+    /// whose positions have as many coordinates, over all states, whether
+    /// they keep a distance or not (`None`: no such pair).
+    pub closest_agents: Option<f64>,
+    /// The smallest h over every barrier the agents keep (obstacles and
+    /// the distances to formation neighbours), at every state recorded.
+    pub min_barrier: Option<f64>,
     /// Maximum distance between agents joined by an edge.
     pub max_r: Option<f64>,
     /// sum over steps and agents of sum_j ||y_ij||_Q^2 + ||u_i||_R^2 (leader edges included).
@@ -340,6 +355,44 @@ fn smallest_agent_gap(problem: &Problem, run: &Run) -> Option<f64> {
     min_agent_d
 }
 
+/// The smallest distance between two agents' positions of one dimension
+/// over all states: per state, the positions sorted along their first
+/// coordinate and swept, each compared only with those nearer along it
+/// than the best pair so far.
+fn closest_agents(problem: &Problem, run: &Run) -> Option<f64> {
+    let mut best: Option<f64> = None;
+    let mut points: Vec<(usize, Vec<f64>)> = Vec::new();
+    for states in &run.states {
+        points.clear();
+        for (i, a) in problem.agents.iter().enumerate() {
+            let p: Vec<f64> = a.position_indices().iter().map(|&k| states[i][k]).collect();
+            if p.iter().all(|v| v.is_finite()) {
+                points.push((p.len(), p));
+            }
+        }
+        points.sort_by(|a, b| a.0.cmp(&b.0).then(a.1[0].total_cmp(&b.1[0])));
+        for (k, (dim, p)) in points.iter().enumerate() {
+            for (other, q) in &points[k + 1..] {
+                if other != dim || best.is_some_and(|b| q[0] - p[0] >= b) {
+                    break;
+                }
+                let d = p.iter().zip(q).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+                best = Some(best.map_or(d, |b| b.min(d)));
+            }
+        }
+    }
+    best
+}
+
+/// The smallest h (psi_0) over every barrier of every agent at every state
+/// recorded at a step (`Run::barrier_values`).
+fn smallest_barrier(run: &Run) -> Option<f64> {
+    (run.barrier_values.iter().flatten().flatten())
+        .filter_map(|psi| psi.first().copied())
+        .filter(|h| h.is_finite())
+        .reduce(f64::min)
+}
+
 /// sum over steps and agents of sum_j ||y_ij||_Q^2 + ||u_i||_R^2.
 fn closed_loop_cost(problem: &Problem, run: &Run) -> f64 {
     let mut cost = 0.0;
@@ -369,12 +422,15 @@ impl Metrics {
         let (act_mean_s, act_std_s) = mean_and_std(&times);
         let (min_d, max_r) = obstacle_and_edge_distances(problem, run);
         let min_agent_d = smallest_agent_gap(problem, run);
+        let min_barrier = smallest_barrier(run);
+        let broken = |v: Option<f64>| v.is_some_and(|v| v < VIOLATION);
         let cost = closed_loop_cost(problem, run);
         let converged_step = (0..run.states.len())
             .rev()
             .take_while(|&t| place_error(problem, run, t) < CONVERGENCE_TOLERANCE)
             .last();
         let (status, infeasible_step, infeasible_agent, infeasible_cause) = match &run.outcome {
+            Outcome::Completed if broken(min_barrier) || broken(min_agent_d) => (RunStatus::Unsafe, None, None, None),
             Outcome::Completed => (RunStatus::Solved, None, None, None),
             Outcome::Infeasible { step, agent, cause } => (
                 RunStatus::Infeasible,
@@ -396,6 +452,8 @@ impl Metrics {
             act_std_s,
             min_d,
             min_agent_d,
+            closest_agents: closest_agents(problem, run),
+            min_barrier,
             max_r,
             cost: Some(cost),
             converged_step: if run.outcome == Outcome::Completed {
@@ -424,12 +482,22 @@ impl Metrics {
         }
     }
 
+    /// The lowest of the barriers kept and the distances between agents
+    /// less what they keep (infinite: none).
+    pub fn worst_barrier(&self) -> f64 {
+        [self.min_barrier, self.min_agent_d]
+            .into_iter()
+            .flatten()
+            .fold(f64::INFINITY, f64::min)
+    }
+
     /// The one-line summary printed by `dsmpc run`.
     pub fn summary(&self) -> String {
         let f = |v: Option<f64>, digits: usize| v.map_or("-".to_string(), |v| format!("{v:.digits$}"));
         let status = match (self.infeasible_step, &self.infeasible_agent) {
             (Some(s), Some(a)) => format!("infeasible at step {s} (agent {a})"),
             _ if self.status == RunStatus::Interrupted => format!("interrupted before step {}", self.steps),
+            _ if self.status == RunStatus::Unsafe => format!("unsafe (a barrier fell to {:.2e})", self.worst_barrier()),
             _ => self.status.to_string(),
         };
         let stalls: Vec<String> = (self.deadlocks.iter())
@@ -442,6 +510,10 @@ impl Metrics {
             true => String::new(),
             false => format!("; deadlock: {}", stalls.join(", ")),
         };
+        let worst = self.worst_barrier();
+        if worst < VIOLATION && self.status != RunStatus::Unsafe {
+            notes += &format!("; unsafe: a barrier fell to {worst:.2e}");
+        }
         if self.crowded_steps > 0 {
             const NAMED: usize = 3;
             let mut who: Vec<String> = self
@@ -461,7 +533,7 @@ impl Metrics {
             );
         }
         format!(
-            "{} tp={} gamma={} {}: act {} +- {} s, min d {}, max r {}, cost {}, converged at step {}, {} steps, {} fallbacks, {} deferred plans{notes}",
+            "{} tp={} gamma={} {}: act {} +- {} s, min d {}, closest agents {}, max r {}, cost {}, converged at step {}, {} steps, {} fallbacks, {} deferred plans{notes}",
             self.controller,
             self.tp.map_or("-".into(), |t| t.to_string()),
             self.gamma.map_or("-".into(), |g| g.to_string()),
@@ -469,6 +541,7 @@ impl Metrics {
             f(self.act_mean_s, 4),
             f(self.act_std_s, 4),
             f(self.min_d, 3),
+            f(self.closest_agents, 3),
             f(self.max_r, 3),
             f(self.cost, 1),
             self.converged_step.map_or("-".into(), |s| s.to_string()),
