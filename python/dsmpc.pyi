@@ -153,6 +153,7 @@ def run(
     terminal_cost: str = "lqr",
     no_deadlock_resolution: bool = False,
     initial_estimate: str = "rollout",
+    neighbours_only: bool = False,
 ) -> Run:
     """Runs `controller` on `problem` with the options of `dsmpc run`.
 

@@ -85,6 +85,11 @@ pub struct SolverArgs {
     /// detour of its references).
     #[arg(long)]
     pub no_deadlock_resolution: bool,
+    /// Avoidance between formation neighbours only: the agents keep no
+    /// encounter slots, as `[avoidance] encounters = 0` (what the paper's
+    /// method keeps; docs/method.md#refusals).
+    #[arg(long)]
+    pub neighbours_only: bool,
     /// The estimates before the first step: the input-free rollout from x(0)
     /// (default) or x(0) held at every stage (the paper's literal choice).
     #[arg(long, value_enum, default_value_t = InitialEstimateArg::Rollout)]
@@ -110,6 +115,14 @@ pub enum InitialEstimateArg {
 }
 
 impl SolverArgs {
+    /// The problem as these options run it (`--neighbours-only`).
+    pub fn scenario(&self, problem: Problem) -> Problem {
+        match self.neighbours_only {
+            true => problem.neighbours_only(),
+            false => problem,
+        }
+    }
+
     /// Puts the options into `settings`, checked.
     pub fn apply(&self, settings: &mut RunSettings) -> Result<(), String> {
         settings.iteration.real_time = self.rti;
@@ -188,7 +201,7 @@ pub fn run_setup(
     on_infeasible: InfeasiblePolicy,
     solver: &SolverArgs,
 ) -> Result<(Problem, RunSettings), String> {
-    let problem = overridden(problem, overrides.tp, overrides.gamma, overrides.steps)?;
+    let problem = solver.scenario(overridden(problem, overrides.tp, overrides.gamma, overrides.steps)?);
     let mut settings = RunSettings {
         on_infeasible: on_infeasible.runtime(),
         ..RunSettings::default()
@@ -197,13 +210,10 @@ pub fn run_setup(
     Ok((problem, settings))
 }
 
-/// What `dsmpc run` warns of before it runs: unviable starts, and
-/// encounters the settings leave inactive.
+/// What `dsmpc run` warns of before it runs: unviable starts.
 pub fn run_warnings(problem: &Problem, settings: &RunSettings) -> Vec<String> {
     let unviable = crate::unviable_starts(problem, settings.iteration.backup_steps);
-    let mut warnings: Vec<String> = unviable.iter().map(|u| format!("unviable start: {u}")).collect();
-    warnings.extend(crate::encounters_inactive(problem, settings));
-    warnings
+    unviable.iter().map(|u| format!("unviable start: {u}")).collect()
 }
 
 /// A controller by its name (`Controller::name`).
@@ -288,6 +298,7 @@ impl RunOptions {
             (s.no_screening, "--no-screening"),
             (s.relax_decay, "--relax-decay"),
             (s.no_deadlock_resolution, "--no-deadlock-resolution"),
+            (s.neighbours_only, "--neighbours-only"),
         ];
         args.extend(flags.iter().filter(|(on, _)| *on).map(|(_, f)| f.to_string()));
         args
@@ -339,6 +350,7 @@ mod tests {
             "--backup-steps",
             "50",
             "--no-deadlock-resolution",
+            "--neighbours-only",
             "--initial-estimate",
             "hold",
             "--terminal-cost",
@@ -349,6 +361,7 @@ mod tests {
         let agent = Command::parse_from(args).run;
         assert_eq!(format!("{agent:?}"), format!("{launcher:?}"));
         assert_eq!(agent.solver.lookahead, 20);
+        assert!(agent.solver.neighbours_only);
         assert_eq!(agent.solver.backup_steps, 50);
         assert_eq!(agent.solver.terminal_cost, super::TerminalCostArg::Formation);
     }

@@ -170,7 +170,9 @@ fn zoo(dir: &Path, out: &Path, on_infeasible: InfeasiblePolicy, solver: &SolverA
     };
     solver.apply(&mut settings)?;
     output_dir(out)?;
-    let rows = dsmpc::zoo::run_zoo(dir, out, &dsmpc::Catalog::built_in(), &settings).map_err(|e| e.to_string())?;
+    let prepare = |p| solver.scenario(p);
+    let rows =
+        dsmpc::zoo::run_zoo(dir, out, &dsmpc::Catalog::built_in(), &settings, &prepare).map_err(|e| e.to_string())?;
     print!("{}", dsmpc::zoo::markdown(&rows));
     Ok(())
 }
@@ -233,6 +235,9 @@ fn run(args: RunArgs) -> Result<(), String> {
     }
     let (_, metrics) =
         dsmpc::run_and_write(&problem, args.controller, &settings, &args.out).map_err(|e| e.to_string())?;
+    if let Some(reason) = metrics.refusal {
+        return Err(format!("refused: {reason}"));
+    }
     println!("{}", metrics.summary());
     if let Some(cause) = &metrics.infeasible_cause {
         println!("  cause: {cause}");
@@ -311,7 +316,7 @@ fn bench(args: BenchArgs) -> Result<(), String> {
             .map_err(|e| e.to_string())?
         }
     };
-    let problem = overridden(problem, args.tp, None, args.steps)?;
+    let problem = args.solver.scenario(overridden(problem, args.tp, None, args.steps)?);
     let mut settings = RunSettings {
         cancel: dsmpc::interrupt::flag(),
         ..RunSettings::default()

@@ -103,6 +103,7 @@ pub fn bench(problem: &Problem, settings: &RunSettings) -> BenchReport {
                 format!("infeasible at step {step} (agent {agent}): {cause}")
             }
             dsmpc_runtime::Outcome::Interrupted { step } => format!("interrupted before step {step}"),
+            dsmpc_runtime::Outcome::Refused { reason } => format!("refused: {reason}"),
         },
     }
 }

@@ -14,7 +14,7 @@ use crate::scenario::schema::{
     spanned, AgentSpec, AvoidanceSpec, ControllerSpec, LeaderSpec, MatrixSpec, ObstacleSpec, PhiSpec, Scenario,
 };
 use crate::{load_scenario, run_and_write, Catalog};
-use dsmpc_runtime::{Controller, Metrics, RunSettings};
+use dsmpc_runtime::{Controller, Metrics, Problem, RunSettings};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::io;
@@ -283,7 +283,15 @@ pub struct ZooRow {
 /// Runs DSMPC with `settings` on every `*.toml` of `dir` (in name order),
 /// writes each run's records into `out/<stem>/`, the table into
 /// `out/zoo.json` and `out/zoo.md`, and `out/index.html` (the replays).
-pub fn run_zoo(dir: &Path, out: &Path, catalog: &Catalog, settings: &RunSettings) -> io::Result<Vec<ZooRow>> {
+/// `prepare` is applied to every problem loaded (the command line's
+/// `--neighbours-only`).
+pub fn run_zoo(
+    dir: &Path,
+    out: &Path,
+    catalog: &Catalog,
+    settings: &RunSettings,
+    prepare: &dyn Fn(Problem) -> Problem,
+) -> io::Result<Vec<ZooRow>> {
     let mut files: Vec<_> = std::fs::read_dir(dir)
         .map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", dir.display())))?
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -292,7 +300,7 @@ pub fn run_zoo(dir: &Path, out: &Path, catalog: &Catalog, settings: &RunSettings
     files.sort();
     let mut rows = Vec::new();
     for path in files {
-        let problem = load_scenario(&path, catalog).map_err(io::Error::other)?;
+        let problem = prepare(load_scenario(&path, catalog).map_err(io::Error::other)?);
         let stem = path
             .file_stem()
             .map_or_else(String::new, |s| s.to_string_lossy().into_owned());

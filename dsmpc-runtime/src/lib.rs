@@ -34,7 +34,7 @@ pub use builder::{
 };
 pub use cancel::Cancel;
 pub use controllers::distributed::{agent_program, isolated_input, Distributed};
-pub use controllers::encounters::inactive as encounters_inactive;
+pub use controllers::encounters::refusal as encounters_refusal;
 pub use controllers::exchange::{heard_by, AllLocal, EstimateReport, Exchange, PlanReport};
 pub use controllers::{run as run_controller, Controller};
 pub use declarations::{BarrierRole, LyapunovFunction, SafetyBarrier, Structure, VehicleModel};

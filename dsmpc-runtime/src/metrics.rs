@@ -101,6 +101,9 @@ pub enum RunStatus {
     Infeasible,
     /// Stopped on request (Ctrl-C, [`crate::Cancel`]) after `steps` steps.
     Interrupted,
+    /// Not started: the settings cannot keep what the problem asks
+    /// ([`Metrics::refusal`]).
+    Refused,
     /// Every step applied, but a barrier it asked for fell below
     /// [`VIOLATION`] ([`Metrics::min_barrier`], [`Metrics::min_agent_d`]).
     Unsafe,
@@ -117,6 +120,7 @@ impl std::fmt::Display for RunStatus {
             RunStatus::Infeasible => "infeasible",
             RunStatus::Interrupted => "interrupted",
             RunStatus::Unsafe => "unsafe",
+            RunStatus::Refused => "refused",
         })
     }
 }
@@ -139,6 +143,8 @@ pub struct Metrics {
     pub infeasible_agent: Option<String>,
     /// How that program ended.
     pub infeasible_cause: Option<SolveStatus>,
+    /// Why a refused run did not start.
+    pub refusal: Option<String>,
     /// Mean and standard deviation of one agent's subproblem wall time (s).
     pub act_mean_s: Option<f64>,
     /// Their standard deviation (s).
@@ -439,6 +445,7 @@ impl Metrics {
                 Some(cause.clone()),
             ),
             Outcome::Interrupted { .. } => (RunStatus::Interrupted, None, None, None),
+            Outcome::Refused { .. } => (RunStatus::Refused, None, None, None),
         };
         Metrics {
             controller: controller.to_string(),
@@ -448,6 +455,10 @@ impl Metrics {
             infeasible_step,
             infeasible_agent,
             infeasible_cause,
+            refusal: match &run.outcome {
+                Outcome::Refused { reason } => Some(reason.clone()),
+                _ => None,
+            },
             act_mean_s,
             act_std_s,
             min_d,
@@ -497,6 +508,7 @@ impl Metrics {
         let status = match (self.infeasible_step, &self.infeasible_agent) {
             (Some(s), Some(a)) => format!("infeasible at step {s} (agent {a})"),
             _ if self.status == RunStatus::Interrupted => format!("interrupted before step {}", self.steps),
+            _ if self.status == RunStatus::Refused => format!("refused ({})", self.refusal.as_deref().unwrap_or("")),
             _ if self.status == RunStatus::Unsafe => format!("unsafe (a barrier fell to {:.2e})", self.worst_barrier()),
             _ => self.status.to_string(),
         };

@@ -431,6 +431,13 @@ impl Problem {
         self.steps = steps;
         self
     }
+
+    /// The problem with avoidance between formation neighbours only: no
+    /// agent keeps encounter slots (`[avoidance] encounters = 0`).
+    pub fn neighbours_only(mut self) -> Problem {
+        self.agents.iter_mut().for_each(|a| a.encounters = None);
+        self
+    }
 }
 
 /// sqrt(y'Qy).

@@ -50,6 +50,12 @@ pub enum Outcome {
         /// How its program ended.
         cause: SolveStatus,
     },
+    /// Not started: the settings cannot keep a safety request the problem
+    /// makes (`controllers/encounters.rs`, `refusal`).
+    Refused {
+        /// What cannot be kept, and what to change.
+        reason: String,
+    },
     /// Stopped on request ([`RunSettings::cancel`]) before step `step`:
     /// the records hold every step before it.
     Interrupted {
@@ -224,6 +230,14 @@ impl Run {
             predictions: Vec::new(),
             outcome: Outcome::Completed,
         }
+    }
+
+    /// The run refused with `reason`, if there is one.
+    pub fn refused_if(mut self, reason: Option<String>) -> Run {
+        if let Some(reason) = reason {
+            self.outcome = Outcome::Refused { reason };
+        }
+        self
     }
 
     /// Whether the run was asked to stop before `step`; if so, records it

@@ -45,6 +45,10 @@ impl Part {
                 w.u8(2);
                 w.u32(*step);
             }
+            Outcome::Refused { reason } => {
+                w.u8(3);
+                w.str(reason);
+            }
         }
         for states in &run.states {
             states.iter().for_each(|x| w.f64s(x));
@@ -125,6 +129,7 @@ impl Part {
                 cause: r.status()?,
             },
             2 => Outcome::Interrupted { step: r.u32()? },
+            3 => Outcome::Refused { reason: r.str()? },
             tag => return Err(WireError::Tag { what: "outcome", tag }),
         };
         let blank = |v: Vec<f64>| vec![v; n];

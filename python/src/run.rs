@@ -40,6 +40,7 @@ fn choice<T: ValueEnum>(keyword: &str, value: &str) -> PyResult<T> {
     no_equilibration = false, no_screening = false, relax_decay = false,
     lookahead = 0, backup_steps = IterationSettings::default().backup_steps,
     terminal_cost = "lqr", no_deadlock_resolution = false, initial_estimate = "rollout",
+    neighbours_only = false,
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn run(
@@ -64,6 +65,7 @@ pub fn run(
     terminal_cost: &str,
     no_deadlock_resolution: bool,
     initial_estimate: &str,
+    neighbours_only: bool,
 ) -> PyResult<Run> {
     let controller = dsmpc::cli::controller(controller).map_err(PyValueError::new_err)?;
     let on_infeasible: InfeasiblePolicy = choice("on_infeasible", on_infeasible)?;
@@ -81,6 +83,7 @@ pub fn run(
         backup_steps,
         terminal_cost: choice::<TerminalCostArg>("terminal_cost", terminal_cost)?,
         no_deadlock_resolution,
+        neighbours_only,
         initial_estimate: choice::<InitialEstimateArg>("initial_estimate", initial_estimate)?,
     };
     let overrides = Overrides { tp, gamma, steps };
@@ -122,6 +125,9 @@ pub fn run(
             .unwrap_or_default();
         PyRuntimeError::new_err(format!("dsmpc failed inside the run (a bug, please report it): {what}"))
     })?;
+    if let Some(reason) = &metrics.refusal {
+        return Err(PyValueError::new_err(format!("refused: {reason}")));
+    }
     let run = Run {
         problem: Arc::new(problem),
         run,

@@ -160,6 +160,10 @@ pub mod unicycle_place {
 /// fleet (neither declares a backup) swap sides through the middle, each
 /// to its own goal, joined by no edge.
 fn crossing(avoid: bool) -> Problem {
+    crossing_with(avoid, dsmpc::ENCOUNTER_SLOTS)
+}
+
+fn crossing_with(avoid: bool, slots: usize) -> Problem {
     use dsmpc_tests::fleets::fleet_b;
     let unicycle = AgentBuilder::new("unicycle", &plain_unicycle::Model)
         .x0(&[-3.0, 0.05, 0.0, 0.0])
@@ -191,6 +195,7 @@ fn crossing(avoid: bool) -> Problem {
         .edge("west", "integrator", &[0.0; 4]);
     if avoid {
         b = b.avoidance(0.3, 0.5, &[&unicycle_apart::Barrier, &fleet_b::apart::Barrier]);
+        b.avoidance.as_mut().unwrap().encounter_slots = slots;
     }
     b.build().unwrap()
 }
@@ -215,4 +220,33 @@ fn vehicles_declared_without_a_backup_keep_their_distance_as_they_cross() {
         .map(|x| ((x[0][0] - x[1][0]).powi(2) + (x[0][1] - x[1][1]).powi(2)).sqrt())
         .fold(f64::INFINITY, f64::min);
     assert!(closest < 0.3, "without avoidance they come {closest} apart");
+}
+
+/// Settings that cannot keep the distance asked of agents not joined by an
+/// edge refuse to start, naming the agent, its model and why; formation
+/// neighbours only (`encounters = 0`) is never refused.
+#[test]
+fn settings_that_cannot_keep_the_encounters_refuse_to_start() {
+    let apart = crossing(true);
+    let mut no_backups = RunSettings::default();
+    no_backups.iteration.backup_steps = 0;
+    let late = RunSettings {
+        estimate_delay: 1,
+        ..RunSettings::default()
+    };
+    for (settings, why) in [(no_backups.clone(), "backup_steps = 0"), (late, "rounds late")] {
+        for controller in [Controller::Dsmpc, Controller::MpcDc] {
+            let run = dsmpc::run_controller(&apart, controller, &settings);
+            let m = Metrics::for_controller(&apart, &run, controller);
+            assert_eq!((m.status, m.steps), (RunStatus::Refused, 0), "{}", m.summary());
+            let reason = m.refusal.unwrap();
+            assert!(
+                reason.contains("agent `unicycle` (model `plain_unicycle`)") && reason.contains(why),
+                "{reason}"
+            );
+        }
+    }
+    let neighbours_only = crossing_with(true, 0);
+    let run = dsmpc::run_controller(&neighbours_only, Controller::Dsmpc, &no_backups);
+    assert_eq!(run.outcome, dsmpc::Outcome::Completed);
 }

@@ -25,8 +25,11 @@ fn the_zoo_files_are_the_generated_ones_and_load() {
 
 #[test]
 fn decay_relaxation_keeps_going_where_the_dhcbf_stops() {
-    // The paper's method (no backup, a failing program stops the run).
-    let p = scenario("zoo/double_integrator-formation.toml").with_steps(60);
+    // The paper's method (no backup, a failing program stops the run),
+    // which keeps formation neighbours apart only.
+    let p = scenario("zoo/double_integrator-formation.toml")
+        .with_steps(60)
+        .neighbours_only();
     let strict = run_dsmpc(&p, &RunSettings::paper());
     let m = Metrics::of(&p, &strict, "dsmpc", None, None);
     assert_eq!(m.status, RunStatus::Infeasible, "{}", m.summary());

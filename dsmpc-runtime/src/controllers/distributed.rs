@@ -343,6 +343,7 @@ impl<'p> Distributed<'p> {
         let mut settings = settings.clone();
         // Detours are DSMPC's; MPC-DC stays the paper's baseline.
         settings.deadlock_resolution &= safety == SafetyForm::Dhcbf;
+        let run = Run::start(problem).refused_if(encounters::refusal(problem, &settings));
         Distributed {
             problem,
             settings,
@@ -358,7 +359,7 @@ impl<'p> Distributed<'p> {
             records,
             commitments,
             lookouts: (problem.agents.iter()).map(|a| encounters::lookout(a, tp)).collect(),
-            run: Run::start(problem),
+            run,
         }
     }
 

@@ -101,32 +101,34 @@ pub fn fill(
     (near.into_iter().map(|(_, j)| j).collect(), more)
 }
 
-/// Why agents with encounter slots will not keep their distance from the
-/// agents they meet in a run with `settings`, if they will not: the slots
-/// are filled from the others' commitments of the last round, which need
-/// backups and synchronous rounds.
-pub fn inactive(problem: &Problem, settings: &RunSettings) -> Option<String> {
-    let with_slots = || problem.agents.iter().filter(|a| a.encounters.is_some());
-    let without_backup: Vec<&str> = with_slots()
-        .filter(|a| !a.has_backup())
-        .map(|a| a.model.name())
-        .collect();
-    let why = if with_slots().next().is_none() {
-        return None;
-    } else if settings.iteration.backup_steps == 0 {
-        "without backups (backup_steps = 0) there are no commitments".to_string()
+/// Why a run with `settings` cannot keep the distance that its agents
+/// with encounter slots ask for, if it cannot (the run then refuses to
+/// start, [`crate::Outcome::Refused`]): the slots are filled from the
+/// others' commitments of the last round, which need backups (declared or
+/// derived) and synchronous rounds. `encounters = 0` (formation neighbours
+/// only, kept by their guards) is never refused.
+pub fn refusal(problem: &Problem, settings: &RunSettings) -> Option<String> {
+    let first = problem.agents.iter().find(|a| a.encounters.is_some())?;
+    let (agent, why) = if settings.iteration.backup_steps == 0 {
+        (
+            first,
+            "without backups (backup_steps = 0) there are no commitments".to_string(),
+        )
     } else if settings.estimate_delay > 0 {
-        format!(
+        let why = format!(
             "with estimates {} rounds late the commitments are not the last round's",
             settings.estimate_delay
-        )
-    } else if let Some(model) = without_backup.first() {
-        format!("model `{model}` declares no backup, so its agents commit to nothing")
+        );
+        (first, why)
     } else {
-        return None;
+        let a = (problem.agents.iter()).find(|a| a.encounters.is_some() && !a.has_backup())?;
+        (a, "its model declares no backup and its inputs do not move its position within two steps (a jerk input), so no brake is derived and it commits to nothing".to_string())
     };
     Some(format!(
-        "agents not joined by an edge do not keep their distance from each other: {why} (docs/method.md#encounters)"
+        "agent `{}` (model `{}`) keeps its distance from the agents it meets, which this run cannot: {why}; \
+         set `[avoidance] encounters = 0` (formation neighbours only) or keep the backups (docs/method.md#encounters)",
+        agent.name,
+        agent.model.name()
     ))
 }
 
