@@ -19,8 +19,9 @@
 //! brakes of the built-in models. eps (1e-8 of the curvature) only picks
 //! zero for inputs the position does not see (a steering angle at rest).
 //! It is solved by Gauss-Newton on the free inputs of the box (exact in one
-//! step for linear models), du/dx by central differences of the solution. A position of relative degree three or more (a jerk input)
-//! has no such brake: one step of braking overshoots it.
+//! step for linear models), du/dx by central differences of the solution.
+//! A position of relative degree three or more (a jerk input) has no such
+//! brake: one step of braking overshoots it.
 
 use crate::declarations::VehicleModel;
 
