@@ -7,7 +7,7 @@
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use dsmpc::models::barriers::paper_vehicle::circle;
 use dsmpc::models::paper_vehicle;
-use dsmpc::{agent_program, ConvexIteration, Distributed, Problem, RunSettings, SafetyForm, Solution};
+use dsmpc::{agent_program, Controller, ConvexIteration, Method, Problem, RunSettings, SafetyForm, Solution};
 use std::hint::black_box;
 use std::path::Path;
 
@@ -46,12 +46,12 @@ fn generated(c: &mut Criterion) {
 }
 
 /// A loop that has run a few rounds, so solvers exist and estimates are warm.
-fn warmed<'p>(problem: &'p Problem, settings: &RunSettings) -> Distributed<'p> {
-    let mut d = Distributed::new(problem, SafetyForm::Dhcbf, settings);
+fn warmed<'p>(problem: &'p Problem, settings: &RunSettings) -> Controller<'p> {
+    let mut c = Controller::new(problem, Method::Dsmpc, settings);
     for _ in 0..3 {
-        assert!(d.step(), "the run stopped while warming up: {:?}", d.run.outcome);
+        assert!(c.advance(), "the run stopped while warming up: {:?}", c.run().outcome);
     }
-    d
+    c
 }
 
 /// Real-time iteration with the measured fast solver settings.
@@ -91,12 +91,12 @@ fn solves(c: &mut Criterion) {
     let problem = paper_3v();
     let rti = fast_rti();
     c.bench_function("paper-3v round, real-time iteration, fast settings", |bench| {
-        bench.iter_batched(|| warmed(&problem, &rti), |mut d| d.step(), BatchSize::LargeInput)
+        bench.iter_batched(|| warmed(&problem, &rti), |mut c| c.advance(), BatchSize::LargeInput)
     });
     c.bench_function("paper-3v round, converged, tight settings", |bench| {
         bench.iter_batched(
             || warmed(&problem, &RunSettings::default()),
-            |mut d| d.step(),
+            |mut c| c.advance(),
             BatchSize::LargeInput,
         )
     });
@@ -109,7 +109,7 @@ fn rounds(c: &mut Criterion) {
     for n in [3, 100, 1000] {
         let problem = swarm(n);
         group.bench_function(format!("{n} agents"), |bench| {
-            bench.iter_batched(|| warmed(&problem, &rti), |mut d| d.step(), BatchSize::LargeInput)
+            bench.iter_batched(|| warmed(&problem, &rti), |mut c| c.advance(), BatchSize::LargeInput)
         });
     }
     group.finish();

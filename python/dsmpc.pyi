@@ -2,7 +2,8 @@
 control: dsmpc's Rust API from Python (docs/guide/python.md)."""
 
 import os
-from typing import Any, Optional, Union, final
+from collections.abc import Mapping, Sequence
+from typing import Any, Optional, TypedDict, Union, Unpack, final
 
 import numpy as np
 import numpy.typing as npt
@@ -12,6 +13,7 @@ __all__ = [
     "ScenarioError",
     "Problem",
     "Run",
+    "Controller",
     "load",
     "parse",
     "build",
@@ -60,6 +62,12 @@ class Problem:
     @property
     def models(self) -> list[tuple[str, str]]:
         """Each agent's model, by name."""
+    @property
+    def initial_states(self) -> dict[str, _Array]:
+        """Each agent's initial state x(0), by name."""
+    @property
+    def params(self) -> dict[str, dict[str, float]]:
+        """Each agent's model parameters, by agent and parameter name."""
     def describe(self) -> str:
         """What the problem describes (`dsmpc check`)."""
     def unviable_starts(self, backup_steps: int = ...) -> list[str]:
@@ -131,34 +139,67 @@ def parse(text: str, file: str = "<string>") -> Problem:
 def build(scenario: dict[str, Any], name: str = "<dict>") -> Problem:
     """Validates a scenario given as a dict of a scenario file's shape."""
 
-def run(
-    problem: Problem,
-    controller: str = "dsmpc",
-    *,
-    tp: Optional[int] = None,
-    gamma: Optional[float] = None,
-    steps: Optional[int] = None,
-    on_infeasible: str = "fallback",
-    rti: bool = False,
-    fast: bool = False,
-    tolerance: Optional[float] = None,
-    kkt_tolerance: Optional[float] = None,
-    no_refinement: bool = False,
-    no_curvature: bool = False,
-    no_equilibration: bool = False,
-    no_screening: bool = False,
-    relax_decay: bool = False,
-    lookahead: int = 0,
-    backup_steps: int = ...,
-    terminal_cost: str = "lqr",
-    no_deadlock_resolution: bool = False,
-    initial_estimate: str = "rollout",
-    neighbours_only: bool = False,
-) -> Run:
+class _Settings(TypedDict, total=False):
+    """The keywords of `run` and `Controller`: `dsmpc run`'s options, `-`
+    spelled `_` (docs/reference/commands.md). A flag is True or False;
+    None leaves an option at its default."""
+
+    tp: Optional[int]
+    gamma: Optional[float]
+    steps: Optional[int]
+    on_infeasible: str
+    rti: bool
+    fast: bool
+    tolerance: Optional[float]
+    kkt_tolerance: Optional[float]
+    no_refinement: bool
+    no_curvature: bool
+    no_equilibration: bool
+    no_screening: bool
+    relax_decay: bool
+    lookahead: int
+    backup_steps: int
+    terminal_cost: str
+    no_deadlock_resolution: bool
+    initial_estimate: str
+    neighbours_only: bool
+
+def run(problem: Problem, controller: str = "dsmpc", **settings: Unpack[_Settings]) -> Run:
     """Runs `controller` on `problem` with the options of `dsmpc run`.
 
     Ctrl-C stops the run within a step and raises `KeyboardInterrupt`, whose
     `run` attribute holds the steps taken (its status `interrupted`)."""
+
+@final
+class Controller:
+    """A method (DSMPC or a baseline) stepped with the agents' states as
+    measured: `step` takes x(t) of every agent and gives u(t)."""
+
+    def __new__(cls, problem: Problem, controller: str = "dsmpc", **settings: Unpack[_Settings]) -> Controller: ...
+    @property
+    def controller(self) -> str: ...
+    @property
+    def agents(self) -> list[str]: ...
+    @property
+    def steps(self) -> int:
+        """The steps taken so far."""
+    def step(self, states: Mapping[str, Union[Sequence[float], _Array]]) -> dict[str, _Array]:
+        """Every agent's input u(t) from its state x(t) as measured (agent
+        name to state); `ValueError` naming the agent for a bad state."""
+    @property
+    def plans(self) -> dict[str, _Array]:
+        """Each agent's predicted states at the last step, (tp + 1, nx)."""
+    @property
+    def status(self) -> dict[str, Optional[str]]:
+        """How each agent's program ended at the last step."""
+    @property
+    def fell_back(self) -> dict[str, bool]:
+        """Whether each agent fell back at the last step."""
+    @property
+    def run(self) -> Run:
+        """The records of every step whose next states were given."""
+    def reset(self) -> None:
+        """Starts again from the problem's initial states."""
 
 def controllers() -> list[str]:
     """The controllers `run` takes, by name."""

@@ -218,7 +218,7 @@ struct RunArgs {
     run: RunOptions,
     /// dsmpc, mpc-dc, nc-dhcbf, clf-cbf, clf-cbf-relaxed or centralized.
     #[arg(long, value_parser = controller, default_value = "dsmpc")]
-    controller: dsmpc::Controller,
+    controller: dsmpc::Method,
     /// Run DSMPC's agents in N processes that exchange over Zenoh on
     /// loopback (the `dsmpc-agent` program, `cargo build --release -p
     /// dsmpc-zenoh`); the records are those of the in-process run.

@@ -216,10 +216,10 @@ pub fn run_warnings(problem: &Problem, settings: &RunSettings) -> Vec<String> {
     unviable.iter().map(|u| format!("unviable start: {u}")).collect()
 }
 
-/// A controller by its name (`Controller::name`).
-pub fn controller(name: &str) -> Result<crate::Controller, String> {
-    crate::Controller::from_name(name).ok_or_else(|| {
-        let names: Vec<_> = crate::Controller::ALL.iter().map(|c| c.name()).collect();
+/// A controller by its name (`Method::name`).
+pub fn controller(name: &str) -> Result<crate::Method, String> {
+    crate::Method::from_name(name).ok_or_else(|| {
+        let names: Vec<_> = crate::Method::ALL.iter().map(|c| c.name()).collect();
         format!("unknown controller `{name}` (controllers: {})", names.join(", "))
     })
 }
@@ -229,6 +229,15 @@ pub fn controller(name: &str) -> Result<crate::Controller, String> {
 pub struct RunOptions {
     /// Scenario file (TOML).
     pub scenario: PathBuf,
+    /// The overrides and settings.
+    #[command(flatten)]
+    pub settings: SettingsArgs,
+}
+
+/// A run's overrides of its scenario and its settings: what `dsmpc run`
+/// takes beside the file, and the Python package's keywords.
+#[derive(Clone, Debug, clap::Args)]
+pub struct SettingsArgs {
     /// Prediction horizon (overrides the scenario).
     #[arg(long)]
     pub tp: Option<usize>,
@@ -250,6 +259,20 @@ impl RunOptions {
     /// The problem and the run settings.
     pub fn load(&self) -> Result<(Problem, RunSettings), String> {
         let problem = crate::load_scenario(&self.scenario, &crate::Catalog::built_in()).map_err(|e| e.to_string())?;
+        self.settings.setup(problem)
+    }
+
+    /// The same options as command-line arguments (for agent processes).
+    pub fn to_args(&self) -> Vec<String> {
+        let mut args = vec![path(&self.scenario)];
+        args.extend(self.settings.to_args());
+        args
+    }
+}
+
+impl SettingsArgs {
+    /// `problem` with the overrides, and the run settings.
+    pub fn setup(&self, problem: Problem) -> Result<(Problem, RunSettings), String> {
         let overrides = Overrides {
             tp: self.tp,
             gamma: self.gamma,
@@ -258,9 +281,9 @@ impl RunOptions {
         run_setup(problem, overrides, self.on_infeasible, &self.solver)
     }
 
-    /// The same options as command-line arguments (for agent processes).
+    /// The same options as command-line arguments.
     pub fn to_args(&self) -> Vec<String> {
-        let mut args = vec![path(&self.scenario)];
+        let mut args = Vec::new();
         let mut value = |flag: &str, v: Option<String>| {
             if let Some(v) = v {
                 args.extend([flag.to_string(), v]);
@@ -360,9 +383,9 @@ mod tests {
         let args = std::iter::once("dsmpc".to_string()).chain(launcher.to_args());
         let agent = Command::parse_from(args).run;
         assert_eq!(format!("{agent:?}"), format!("{launcher:?}"));
-        assert_eq!(agent.solver.lookahead, 20);
-        assert!(agent.solver.neighbours_only);
-        assert_eq!(agent.solver.backup_steps, 50);
-        assert_eq!(agent.solver.terminal_cost, super::TerminalCostArg::Formation);
+        assert_eq!(agent.settings.solver.lookahead, 20);
+        assert!(agent.settings.solver.neighbours_only);
+        assert_eq!(agent.settings.solver.backup_steps, 50);
+        assert_eq!(agent.settings.solver.terminal_cost, super::TerminalCostArg::Formation);
     }
 }

@@ -13,8 +13,10 @@
 //! - the macros [`model`], [`barrier`] and [`lyapunov`], which turn plain
 //!   Rust declarations into generated dynamics, Jacobians and psi chains at
 //!   compile time;
-//! - the runtime: [`Problem`] and its builder, the controllers
-//!   ([`Controller`]), [`run_controller`], [`Metrics`];
+//! - the runtime: [`Problem`] and its builder, the methods ([`Method`]:
+//!   DSMPC and the paper's baselines), [`run_controller`] (a run with the
+//!   nominal plant), [`Controller`] (stepped with measured states),
+//!   [`Metrics`];
 //! - the built-in vehicles, barriers and formation functions, [`models`];
 //! - with feature `app` (default): scenario files, generators, the paper's
 //!   table, reports, figures and the replay page;
@@ -28,7 +30,7 @@
 //! ```
 //! use dsmpc::models::{barriers, double_integrator, formation};
 //! use dsmpc::nalgebra::DMatrix;
-//! use dsmpc::{AgentBuilder, Controller, Metrics, Phi, Problem, Reference, RunSettings, RunStatus, Tuning};
+//! use dsmpc::{AgentBuilder, Method, Metrics, Phi, Problem, Reference, RunSettings, RunStatus, Tuning};
 //!
 //! let k = DMatrix::from_row_slice(2, 4, &[1.0, 0.0, 1.5, 0.0, 0.0, 1.0, 0.0, 1.5]);
 //! let vehicle = |name, y: f64| {
@@ -49,8 +51,8 @@
 //!     .edge("a", "b", &[0.0, -1.0, 0.0, 0.0])
 //!     .obstacle("disk", &barriers::double_integrator::circle::Barrier, &[("cx", 0.0), ("cy", -1.5), ("r", 0.4)])
 //!     .build()?;
-//! let run = dsmpc::run_controller(&problem, Controller::Dsmpc, &RunSettings::default());
-//! let metrics = Metrics::for_controller(&problem, &run, Controller::Dsmpc);
+//! let run = dsmpc::run_controller(&problem, Method::Dsmpc, &RunSettings::default());
+//! let metrics = Metrics::for_controller(&problem, &run, Method::Dsmpc);
 //! assert_eq!(metrics.status, RunStatus::Solved);
 //! assert!(metrics.min_d.unwrap() >= 0.0);
 //! # Ok::<(), dsmpc::ProblemError>(())

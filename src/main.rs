@@ -211,7 +211,7 @@ fn output_dir(out: &Path) -> Result<(), String> {
 
 fn run(args: RunArgs) -> Result<(), String> {
     if args.processes.is_some() {
-        if args.controller != dsmpc::Controller::Dsmpc {
+        if args.controller != dsmpc::Method::Dsmpc {
             return Err("--processes: only DSMPC runs in separate processes".into());
         }
         // `dsmpc-agent launch` takes run's options, but the controller.

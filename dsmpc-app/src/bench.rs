@@ -2,7 +2,7 @@
 
 use dsmpc_runtime::Problem;
 use dsmpc_runtime::RunSettings;
-use dsmpc_runtime::{run_controller, Controller};
+use dsmpc_runtime::{run_controller, Method};
 use serde::Serialize;
 use std::time::Instant;
 
@@ -63,7 +63,7 @@ pub fn peak_rss_mb() -> Option<f64> {
 /// Runs DSMPC on `problem` and reports its timing.
 pub fn bench(problem: &Problem, settings: &RunSettings) -> BenchReport {
     let start = Instant::now();
-    let run = run_controller(problem, Controller::Dsmpc, settings);
+    let run = run_controller(problem, Method::Dsmpc, settings);
     let wall_s = start.elapsed().as_secs_f64();
     let steps = sorted(run.solve_times.iter().flatten().copied().collect());
     let solves = sorted(

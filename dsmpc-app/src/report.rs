@@ -2,7 +2,7 @@
 
 use crate::plot::run_figure;
 use crate::replay::write_replay;
-use dsmpc_runtime::{run_controller, BarrierUse, Controller, Metrics, Problem, Run, RunSettings, VehicleModel};
+use dsmpc_runtime::{run_controller, BarrierUse, Method, Metrics, Problem, Run, RunSettings, VehicleModel};
 use std::fmt::Write as _;
 use std::io;
 use std::path::Path;
@@ -12,7 +12,7 @@ use std::path::Path;
 /// `replay.html`: what `dsmpc run`, the zoo and the examples leave behind.
 pub fn run_and_write(
     problem: &Problem,
-    controller: Controller,
+    controller: Method,
     settings: &RunSettings,
     out: &Path,
 ) -> io::Result<(Run, Metrics)> {

@@ -4,7 +4,7 @@
 use crate::plot::{overview_figure, run_figure};
 use crate::replay::{write_index, write_replay, IndexEntry};
 use dsmpc_runtime::Metrics;
-use dsmpc_runtime::{run_controller, Controller};
+use dsmpc_runtime::{run_controller, Method};
 use dsmpc_runtime::{Cancel, Outcome, Run, RunSettings};
 use dsmpc_runtime::{Problem, ProblemError};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -15,7 +15,7 @@ use std::path::Path;
 /// One row of the grid: a controller, with Tp and gamma where they apply.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Row {
-    pub controller: Controller,
+    pub controller: Method,
     pub tp: Option<usize>,
     pub gamma: Option<f64>,
 }
@@ -25,23 +25,23 @@ pub fn grid() -> Vec<Row> {
     let row = |controller, tp, gamma| Row { controller, tp, gamma };
     let mut rows: Vec<Row> = [(2, 0.1), (3, 0.1), (5, 0.1), (5, 0.4), (5, 0.8)]
         .into_iter()
-        .map(|(tp, g)| row(Controller::Dsmpc, Some(tp), Some(g)))
+        .map(|(tp, g)| row(Method::Dsmpc, Some(tp), Some(g)))
         .collect();
-    rows.extend([15, 20, 30].map(|tp| row(Controller::MpcDc, Some(tp), None)));
-    rows.push(row(Controller::NcDhcbf, None, None));
-    rows.push(row(Controller::ClfCbf, None, None));
-    rows.push(row(Controller::ClfCbfRelaxed, None, None));
-    rows.push(row(Controller::Centralized, Some(5), None));
+    rows.extend([15, 20, 30].map(|tp| row(Method::MpcDc, Some(tp), None)));
+    rows.push(row(Method::NcDhcbf, None, None));
+    rows.push(row(Method::ClfCbf, None, None));
+    rows.push(row(Method::ClfCbfRelaxed, None, None));
+    rows.push(row(Method::Centralized, Some(5), None));
     rows
 }
 
 /// The panels of Fig. 4: NC-CBF, MPC-DC Tp 20, DSMPC (3, 0.1), (5, 0.1), (5, 0.8).
-const FIG4: [(Controller, Option<usize>, Option<f64>); 5] = [
-    (Controller::NcDhcbf, None, None),
-    (Controller::MpcDc, Some(20), None),
-    (Controller::Dsmpc, Some(3), Some(0.1)),
-    (Controller::Dsmpc, Some(5), Some(0.1)),
-    (Controller::Dsmpc, Some(5), Some(0.8)),
+const FIG4: [(Method, Option<usize>, Option<f64>); 5] = [
+    (Method::NcDhcbf, None, None),
+    (Method::MpcDc, Some(20), None),
+    (Method::Dsmpc, Some(3), Some(0.1)),
+    (Method::Dsmpc, Some(5), Some(0.1)),
+    (Method::Dsmpc, Some(5), Some(0.8)),
 ];
 
 /// The metrics of every row, printed as the paper's table.

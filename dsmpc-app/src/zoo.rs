@@ -14,7 +14,7 @@ use crate::scenario::schema::{
     spanned, AgentSpec, AvoidanceSpec, ControllerSpec, LeaderSpec, MatrixSpec, ObstacleSpec, PhiSpec, Scenario,
 };
 use crate::{load_scenario, run_and_write, Catalog};
-use dsmpc_runtime::{Controller, Metrics, Problem, RunSettings};
+use dsmpc_runtime::{Method, Metrics, Problem, RunSettings};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::io;
@@ -304,7 +304,7 @@ pub fn run_zoo(
         let stem = path
             .file_stem()
             .map_or_else(String::new, |s| s.to_string_lossy().into_owned());
-        let (run, metrics) = run_and_write(&problem, Controller::Dsmpc, settings, &out.join(&stem))?;
+        let (run, metrics) = run_and_write(&problem, Method::Dsmpc, settings, &out.join(&stem))?;
         let mut steps: Vec<f64> = run.solve_times.iter().flatten().copied().collect();
         steps.sort_by(f64::total_cmp);
         rows.push(ZooRow {

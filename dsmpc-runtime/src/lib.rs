@@ -33,10 +33,11 @@ pub use builder::{
     ProblemError, WeightInput, ENCOUNTER_SLOTS, MAX_ENCOUNTER_SLOTS,
 };
 pub use cancel::Cancel;
-pub use controllers::distributed::{agent_program, isolated_input, Distributed};
+pub use controllers::controller::{Controller, StepError};
+pub use controllers::distributed::{agent_program, isolated_input};
 pub use controllers::encounters::refusal as encounters_refusal;
 pub use controllers::exchange::{heard_by, AllLocal, EstimateReport, Exchange, PlanReport};
-pub use controllers::{run as run_controller, Controller};
+pub use controllers::{run as run_controller, Method};
 pub use declarations::{BarrierRole, LyapunovFunction, SafetyBarrier, Structure, VehicleModel};
 pub use dsmpc_macros::{barrier, lyapunov, model};
 pub use estimate::Estimates;
@@ -48,7 +49,7 @@ pub use problem::{
     q_norm, Agent, BarrierUse, Edge, Encounters, Leader, Neighbour, Node, NotPositiveDefinite, Obstacle, Problem,
     Reference, Shape, Tuning, Weight,
 };
-pub use simulation::{node_state, Fallback, Outcome, Run, Timing};
+pub use simulation::{node_state, nominal_next, Fallback, Outcome, Run, Timing};
 pub use solver::convex_iteration::ConvexIteration;
 pub use solver::program::{Block, BlockInput, CostEdge, Other, ProgramSpec, SafetyForm, StepInput, TerminalGroup};
 pub use solver::settings::{
@@ -61,7 +62,7 @@ pub use solver::status::{ConicFailure, ConicStatus, Failure, Group, SolveStatus,
 
 /// Runs DSMPC (the paper's method) on `problem`.
 pub fn run_dsmpc(problem: &Problem, settings: &RunSettings) -> Run {
-    run_controller(problem, Controller::Dsmpc, settings)
+    run_controller(problem, Method::Dsmpc, settings)
 }
 
 #[doc(hidden)]

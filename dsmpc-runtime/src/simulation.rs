@@ -1,6 +1,7 @@
-//! What a closed-loop run records, and the step every controller ends with:
-//! apply one input per agent to the true model.
+//! What a closed-loop run records, and the nominal plant: each agent's own
+//! model stepped with the inputs its controller chose.
 
+use crate::cancel::Cancel;
 use crate::problem::{Node, Problem};
 use crate::solver::settings::{OnInfeasible, RunSettings};
 use crate::solver::solution::Solution;
@@ -242,8 +243,8 @@ impl Run {
 
     /// Whether the run was asked to stop before `step`; if so, records it
     /// as interrupted there.
-    pub fn interrupted(&mut self, settings: &RunSettings, step: usize) -> bool {
-        if !settings.cancel.is_cancelled() {
+    pub fn interrupted(&mut self, cancel: &Cancel, step: usize) -> bool {
+        if !cancel.is_cancelled() {
             return false;
         }
         self.outcome = Outcome::Interrupted { step };
@@ -280,6 +281,17 @@ impl Run {
         true
     }
 
+    /// Leaves out the events of steps not recorded (a step decided whose
+    /// next states never came): fallbacks, deferrals, detours and crowded
+    /// slots at or after step [`Run::steps`].
+    pub fn drop_unrecorded_events(&mut self) {
+        let steps = self.steps();
+        self.fallbacks.retain(|f| f.step < steps);
+        self.deferrals.retain(|&(t, _)| t < steps);
+        self.detours.retain(|&(t, _)| t < steps);
+        self.crowded.retain(|&(t, _)| t < steps);
+    }
+
     /// Number of steps applied.
     pub fn steps(&self) -> usize {
         self.inputs.len()
@@ -299,16 +311,14 @@ impl Run {
         &self.states[self.states.len() - 1]
     }
 
-    /// Applies the step's inputs to the true models and records everything.
-    pub fn apply(&mut self, problem: &Problem, step: StepRecord) {
-        let states = self.current().to_vec();
-        let mut next_states = Vec::with_capacity(states.len());
+    /// Records a step: its decision `step` at the current states and the
+    /// states `next` it led to (the plant's, or measured); psi of every
+    /// barrier is taken at (x(t), u(t)).
+    pub fn record(&mut self, problem: &Problem, step: StepRecord, next: Vec<Vec<f64>>) {
+        let states = self.current();
         let mut values = Vec::with_capacity(states.len());
         for (i, a) in problem.agents.iter().enumerate() {
             let u = &step.inputs[i];
-            let mut next = vec![0.0; a.nx()];
-            a.model.step(&states[i], u, &a.params, &mut next);
-            next_states.push(next);
             let position = a.position_indices();
             let mut scratch = Vec::new();
             values.push(
@@ -331,7 +341,7 @@ impl Run {
             })
             .collect();
         self.predictions.push(predictions);
-        self.states.push(next_states);
+        self.states.push(next);
         self.inputs.push(step.inputs);
         self.barrier_values.push(values);
         self.solve_times.push(step.solve_times);
@@ -344,6 +354,18 @@ impl Run {
         self.compat_margins.push(step.compat_margins);
         self.timings.push(step.timing);
     }
+}
+
+/// x(t+1) of every agent under its model's own step from `states` with
+/// `inputs`: the nominal plant, the world as the controllers predict it.
+pub fn nominal_next(problem: &Problem, states: &[Vec<f64>], inputs: &[Vec<f64>]) -> Vec<Vec<f64>> {
+    (problem.agents.iter().enumerate())
+        .map(|(i, a)| {
+            let mut next = vec![0.0; a.nx()];
+            a.model.step(&states[i], &inputs[i], &a.params, &mut next);
+            next
+        })
+        .collect()
 }
 
 /// The state of a graph node at step t: an agent's recorded state, or a leader's reference.

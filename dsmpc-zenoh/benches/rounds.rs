@@ -7,7 +7,7 @@
 //!
 //!   cargo bench -p dsmpc-zenoh --bench rounds
 
-use dsmpc::{Distributed, Problem, RunSettings, SafetyForm};
+use dsmpc::{Controller, Method, Problem, RunSettings};
 use dsmpc_zenoh::records::{merge, Part};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -19,11 +19,11 @@ fn quantiles(mut v: Vec<f64>) -> (f64, f64) {
 }
 
 fn in_process(problem: &Problem, settings: &RunSettings) -> Vec<f64> {
-    let mut d = Distributed::new(problem, SafetyForm::Dhcbf, settings);
+    let mut c = Controller::new(problem, Method::Dsmpc, settings);
     for _ in 0..problem.steps() {
-        d.step();
+        c.advance();
     }
-    d.run.timings.iter().map(|t| t.round).collect()
+    c.run().timings.iter().map(|t| t.round).collect()
 }
 
 fn over_processes(problem: &Problem, scenario: &Path, processes: usize, flags: &[&str], out: &Path) -> Vec<f64> {

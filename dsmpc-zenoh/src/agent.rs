@@ -4,7 +4,7 @@
 
 use crate::records::Part;
 use crate::transport::{credentials, tls_credentials, Endpoints, Link, ZenohExchange};
-use dsmpc::{Distributed, Problem, RunSettings, SafetyForm};
+use dsmpc::{Controller, Method, Problem, RunSettings};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -90,7 +90,7 @@ pub fn run_agent(problem: &Problem, settings: &RunSettings, args: &AgentProcess)
         commitment_stages: problem.tuning().tp + settings.iteration.backup_steps + 2,
     };
     let exchange = ZenohExchange::join(problem, local.clone(), link).map_err(|e| e.to_string())?;
-    let mut d = Distributed::partition(problem, SafetyForm::Dhcbf, settings, local.clone(), Box::new(exchange));
+    let mut controller = Controller::of_agents(problem, Method::Dsmpc, settings, local.clone(), Box::new(exchange))?;
     // Paced, round k starts k sampling periods after the start barrier; a
     // process that fell behind (stalled, or lost and back) runs its rounds
     // without waiting until it is on time again.
@@ -100,11 +100,11 @@ pub fn run_agent(problem: &Problem, settings: &RunSettings, args: &AgentProcess)
             let due = start + period.mul_f64(k as f64);
             std::thread::sleep(due.saturating_duration_since(Instant::now()));
         }
-        if !d.step() {
+        if !controller.advance() {
             break;
         }
     }
-    let (run, log) = d.close();
+    let (run, log) = controller.close();
     for line in &log {
         eprintln!("{line}");
     }

@@ -7,7 +7,7 @@
 use crate::certs::write_certificates;
 use crate::owners::Owners;
 use crate::records::{merge, notes, Part};
-use dsmpc::{interrupt, Cancel, Controller, Metrics, Problem, Run};
+use dsmpc::{interrupt, Cancel, Method, Metrics, Problem, Run};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -212,7 +212,7 @@ fn read_part(file: &Path, problem: &Problem) -> Result<Part, String> {
 /// summary and what the records are not (`records::notes`).
 pub fn write_merged(problem: &Problem, parts: &[Part], out: &Path) -> Result<String, String> {
     let run: Run = merge(problem, parts).map_err(|e| e.to_string())?;
-    let metrics = Metrics::for_controller(problem, &run, Controller::Dsmpc);
+    let metrics = Metrics::for_controller(problem, &run, Method::Dsmpc);
     dsmpc::write_run(problem, &run, &metrics, out).map_err(|e| e.to_string())?;
     let notes = notes(problem, parts);
     let log = parts.iter().flat_map(|p| &p.log).chain(&notes);

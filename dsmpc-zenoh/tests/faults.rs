@@ -216,7 +216,7 @@ fn assert_records_are_the_in_process_runs(run: &Run) {
     let problem = dsmpc::load_scenario(&scenario(), &dsmpc::Catalog::built_in()).unwrap();
     let parts = parts_of(&run.dirs, &problem);
     let apart = dsmpc_zenoh::records::merge(&problem, &parts).unwrap();
-    let alone = dsmpc::run_controller(&problem, dsmpc::Controller::Dsmpc, &Default::default());
+    let alone = dsmpc::run_controller(&problem, dsmpc::Method::Dsmpc, &Default::default());
     assert_eq!(apart.states, alone.states);
 }
 
@@ -508,7 +508,7 @@ fn run_with_forger(name: &str, forger: Forger) -> bool {
     let problem = problem.with_steps(FORGED_STEPS);
     let parts = parts_of(&run.dirs, &problem);
     let apart = dsmpc_zenoh::records::merge(&problem, &parts).unwrap();
-    let alone = dsmpc::run_controller(&problem, dsmpc::Controller::Dsmpc, &Default::default());
+    let alone = dsmpc::run_controller(&problem, dsmpc::Method::Dsmpc, &Default::default());
     let log = log_of(&run.dirs[0]) + &log_of(&run.dirs[1]);
     if matches!(forger, Forger::Impostor | Forger::TlsImpostor) {
         assert!(
@@ -644,7 +644,7 @@ fn a_stalled_process_is_heard_as_stale_estimates_agents_stay_apart_and_it_catche
     assert_eq!(apart.steps(), STALLED_STEPS, "the run stopped");
     let mut rti = dsmpc::RunSettings::default();
     rti.iteration.real_time = true;
-    let alone = dsmpc::run_controller(&problem, dsmpc::Controller::Dsmpc, &rti);
+    let alone = dsmpc::run_controller(&problem, dsmpc::Method::Dsmpc, &rti);
     assert_ne!(apart.states, alone.states, "the stale estimates changed nothing");
     // Every avoiding pair at least its distance apart at every step.
     let m = dsmpc::Metrics::of(&problem, &apart, "dsmpc", None, None);

@@ -36,7 +36,7 @@ fn assert_same(name: &str, scenario: &Path, processes: usize, options: &[&str]) 
     if options.contains(&"--rti") {
         settings.iteration.real_time = true;
     }
-    dsmpc::run_and_write(&problem, dsmpc::Controller::Dsmpc, &settings, &alone).unwrap();
+    dsmpc::run_and_write(&problem, dsmpc::Method::Dsmpc, &settings, &alone).unwrap();
     let read = |dir: &Path, file: &str| std::fs::read_to_string(dir.join(file)).unwrap();
     assert!(
         read(&apart, "trajectory.csv") == read(&alone, "trajectory.csv"),

@@ -1,7 +1,7 @@
 //! What the examples share: a DSMPC run whose records are written, a
 //! summary printed, and the checks their tests make.
 
-use dsmpc::{Controller, Metrics, Problem, RunSettings};
+use dsmpc::{Method, Metrics, Problem, RunSettings};
 use std::error::Error;
 use std::path::{Path, PathBuf};
 
@@ -14,7 +14,7 @@ pub struct Finish {
 /// Runs `problem` with DSMPC and writes `metrics.json`, `trajectory.csv`,
 /// `run.svg` and `replay.html` into `out`.
 pub fn run_dsmpc(problem: &Problem, out: &Path) -> Result<Finish, Box<dyn Error>> {
-    let (run, metrics) = dsmpc::run_and_write(problem, Controller::Dsmpc, &RunSettings::default(), out)?;
+    let (run, metrics) = dsmpc::run_and_write(problem, Method::Dsmpc, &RunSettings::default(), out)?;
     let final_error = dsmpc::formation_error(problem, &run, run.states.len() - 1);
     Ok(Finish { metrics, final_error })
 }

@@ -10,6 +10,8 @@
 //!   rejection is `dsmpc.ScenarioError` with the command line's message.
 //! - `run` takes `dsmpc run`'s options as keywords and releases the GIL
 //!   while it runs; results come back as numpy arrays and dicts.
+//! - `Controller` is a method stepped with measured states (a robot, a
+//!   simulator, a plant in numpy), with the same keywords.
 //!
 //! Everything Python is behind feature `python` (off by default), so that
 //! `cargo test --workspace` builds no PyO3 extension; maturin turns it on
@@ -18,6 +20,8 @@
 
 #[cfg(feature = "python")]
 mod arrays;
+#[cfg(feature = "python")]
+mod controller;
 #[cfg(feature = "python")]
 mod problem;
 #[cfg(feature = "python")]
@@ -33,6 +37,7 @@ pub use module::init;
 
 #[cfg(feature = "python")]
 mod module {
+    use crate::controller::Controller;
     use crate::problem::{build, load, parse, Problem, ScenarioError};
     use crate::run::{run, Run};
     use dsmpc::Catalog;
@@ -56,6 +61,7 @@ mod module {
         module.add("ScenarioError", module.py().get_type::<ScenarioError>())?;
         module.add_class::<Problem>()?;
         module.add_class::<Run>()?;
+        module.add_class::<Controller>()?;
         module.add_function(wrap_pyfunction!(load, module)?)?;
         module.add_function(wrap_pyfunction!(parse, module)?)?;
         module.add_function(wrap_pyfunction!(build, module)?)?;
@@ -68,7 +74,7 @@ mod module {
     /// The controllers `run` takes, by name: DSMPC and the paper's baselines.
     #[pyfunction]
     fn controllers() -> Vec<&'static str> {
-        dsmpc::Controller::ALL.iter().map(|c| c.name()).collect()
+        dsmpc::Method::ALL.iter().map(|c| c.name()).collect()
     }
 
     /// Every model scenarios can name, with its barriers, their relative

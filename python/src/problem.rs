@@ -87,6 +87,31 @@ impl Problem {
             .collect()
     }
 
+    /// Each agent's initial state x(0), by name.
+    #[getter]
+    fn initial_states<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let dict = PyDict::new(py);
+        for a in self.inner.agents() {
+            dict.set_item(&a.name, crate::arrays::array(py, &a.x0, &[a.nx()])?)?;
+        }
+        Ok(dict)
+    }
+
+    /// Each agent's model parameters, by agent and parameter name (the
+    /// model's `delta` included).
+    #[getter]
+    fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let dict = PyDict::new(py);
+        for a in self.inner.agents() {
+            let params = PyDict::new(py);
+            for (name, value) in a.model.param_names().iter().zip(&a.params) {
+                params.set_item(name, value)?;
+            }
+            dict.set_item(&a.name, params)?;
+        }
+        Ok(dict)
+    }
+
     /// What the problem describes (`dsmpc check`).
     fn describe(&self) -> String {
         dsmpc::describe_problem(&self.inner)

@@ -1,14 +1,15 @@
 //! `run`: one controller on a problem with `dsmpc run`'s options, and its
-//! results as numpy arrays, dicts and the command line's files.
+//! results as numpy arrays, dicts and the command line's files; the
+//! settings as keywords, for `run` and the stepped `Controller`.
 
 use crate::arrays::{array, padded};
 use crate::problem::Problem;
-use clap::ValueEnum;
-use dsmpc::cli::{run_setup, InfeasiblePolicy, InitialEstimateArg, Overrides, SolverArgs, TerminalCostArg};
-use dsmpc::{Controller, IterationSettings, Metrics};
+use clap::{CommandFactory, Parser};
+use dsmpc::cli::SettingsArgs;
+use dsmpc::{Method, Metrics, RunSettings};
 use pyo3::exceptions::{PyIOError, PyRuntimeError, PyUserWarning, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyBool, PyDict};
 use std::ffi::CString;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
@@ -17,82 +18,103 @@ use std::sync::Arc;
 /// How often a run checks for Python's signals (Ctrl-C).
 const SIGNAL_CHECK: std::time::Duration = std::time::Duration::from_millis(50);
 
-/// A keyword's value among a command-line option's values.
-fn choice<T: ValueEnum>(keyword: &str, value: &str) -> PyResult<T> {
-    T::from_str(value, false).map_err(|_| {
-        let names: Vec<String> = (T::value_variants().iter())
-            .filter_map(|v| v.to_possible_value().map(|p| p.get_name().to_string()))
-            .collect();
-        PyValueError::new_err(format!("{keyword}: unknown value `{value}` ({})", names.join(", ")))
-    })
+/// Settings as keywords: `dsmpc run`'s options (the same names, `-`
+/// spelled `_`; `docs/reference/commands.md`), read by the command line's
+/// own parser. A flag is `True` or `False`, `None` leaves an option at its
+/// default; an unknown name or a bad value is a `ValueError` naming it.
+pub(crate) fn settings_args(settings: Option<&Bound<'_, PyDict>>) -> PyResult<SettingsArgs> {
+    #[derive(clap::Parser)]
+    #[command(name = "settings", no_binary_name = true)]
+    struct Keywords {
+        #[command(flatten)]
+        settings: SettingsArgs,
+    }
+    let command = Keywords::command();
+    let mut args = Vec::new();
+    for (key, value) in settings.into_iter().flatten() {
+        let key: String = key.extract()?;
+        let long = key.replace('_', "-");
+        let option = (command.get_arguments())
+            .find(|a| a.get_long() == Some(long.as_str()) && !key.contains('-'))
+            .ok_or_else(|| PyValueError::new_err(format!("unknown setting `{key}`")))?;
+        if value.is_none() {
+            continue;
+        }
+        if option.get_action().takes_values() {
+            args.push(format!("--{long}={}", value.str()?));
+            continue;
+        }
+        let on = value.cast::<PyBool>().map_err(|_| {
+            PyValueError::new_err(format!(
+                "setting `{key}`: True or False, not {}",
+                value.repr().map_or_else(|_| "?".into(), |r| r.to_string())
+            ))
+        })?;
+        if on.is_true() {
+            args.push(format!("--{long}"));
+        }
+    }
+    Ok(Keywords::try_parse_from(&args).map_err(keyword_error)?.settings)
 }
 
-/// Runs `controller` on `problem` with the options of `dsmpc run` (the same
-/// names, `-` spelled `_`; `docs/reference/commands.md`). The GIL is
-/// released while it runs; Ctrl-C (or any signal whose handler raises)
-/// stops it within a step and raises here. Warns (`UserWarning`) where
-/// `dsmpc run` warns.
-#[pyfunction]
-#[pyo3(signature = (
-    problem, controller = "dsmpc", *, tp = None, gamma = None, steps = None,
-    on_infeasible = "fallback", rti = false, fast = false, tolerance = None,
-    kkt_tolerance = None, no_refinement = false, no_curvature = false,
-    no_equilibration = false, no_screening = false, relax_decay = false,
-    lookahead = 0, backup_steps = IterationSettings::default().backup_steps,
-    terminal_cost = "lqr", no_deadlock_resolution = false, initial_estimate = "rollout",
-    neighbours_only = false,
-))]
-#[allow(clippy::too_many_arguments)]
-pub fn run(
+/// The parser's rejection of a keyword's value, in the keyword's name.
+fn keyword_error(e: clap::Error) -> PyErr {
+    use clap::error::{ContextKind, ContextValue};
+    let text = |kind| match e.get(kind) {
+        Some(ContextValue::String(s)) => s.clone(),
+        _ => String::new(),
+    };
+    let option = text(ContextKind::InvalidArg);
+    let keyword = option
+        .trim_start_matches("--")
+        .split(' ')
+        .next()
+        .unwrap_or_default()
+        .replace('-', "_");
+    let value = text(ContextKind::InvalidValue);
+    let message = match e.get(ContextKind::ValidValue) {
+        Some(ContextValue::Strings(valid)) => format!("{keyword}: unknown value `{value}` ({})", valid.join(", ")),
+        _ => {
+            let rendered = e.to_string();
+            let reason = rendered.lines().next().unwrap_or_default();
+            let reason = reason
+                .rsplit("': ")
+                .next()
+                .unwrap_or(reason)
+                .trim_start_matches("error: ");
+            format!("{keyword}: `{value}`: {reason}")
+        }
+    };
+    PyValueError::new_err(message)
+}
+
+/// The method called `controller`, `problem` with the overrides and the
+/// run settings of `settings`; warns (`UserWarning`) where `dsmpc run` warns.
+pub(crate) fn setup(
     py: Python<'_>,
     problem: &Problem,
     controller: &str,
-    tp: Option<usize>,
-    gamma: Option<f64>,
-    steps: Option<usize>,
-    on_infeasible: &str,
-    rti: bool,
-    fast: bool,
-    tolerance: Option<f64>,
-    kkt_tolerance: Option<f64>,
-    no_refinement: bool,
-    no_curvature: bool,
-    no_equilibration: bool,
-    no_screening: bool,
-    relax_decay: bool,
-    lookahead: usize,
-    backup_steps: usize,
-    terminal_cost: &str,
-    no_deadlock_resolution: bool,
-    initial_estimate: &str,
-    neighbours_only: bool,
-) -> PyResult<Run> {
-    let controller = dsmpc::cli::controller(controller).map_err(PyValueError::new_err)?;
-    let on_infeasible: InfeasiblePolicy = choice("on_infeasible", on_infeasible)?;
-    let solver = SolverArgs {
-        rti,
-        fast,
-        tolerance,
-        kkt_tolerance,
-        no_refinement,
-        no_curvature,
-        no_equilibration,
-        no_screening,
-        relax_decay,
-        lookahead,
-        backup_steps,
-        terminal_cost: choice::<TerminalCostArg>("terminal_cost", terminal_cost)?,
-        no_deadlock_resolution,
-        neighbours_only,
-        initial_estimate: choice::<InitialEstimateArg>("initial_estimate", initial_estimate)?,
-    };
-    let overrides = Overrides { tp, gamma, steps };
-    let (problem, settings) =
-        run_setup((*problem.inner).clone(), overrides, on_infeasible, &solver).map_err(PyValueError::new_err)?;
+    settings: Option<&Bound<'_, PyDict>>,
+) -> PyResult<(Method, dsmpc::Problem, RunSettings)> {
+    let method = dsmpc::cli::controller(controller).map_err(PyValueError::new_err)?;
+    let (problem, settings) = (settings_args(settings)?)
+        .setup((*problem.inner).clone())
+        .map_err(PyValueError::new_err)?;
     for warning in dsmpc::cli::run_warnings(&problem, &settings) {
         let message = CString::new(warning.replace('\0', " ")).unwrap_or_default();
         PyErr::warn(py, &py.get_type::<PyUserWarning>(), &message, 1)?;
     }
+    Ok((method, problem, settings))
+}
+
+/// Runs `controller` on `problem` with the settings of `dsmpc run` as
+/// keywords ([`settings_args`]). The GIL is released while it runs; Ctrl-C
+/// (or any signal whose handler raises) stops it within a step and raises
+/// here. Warns (`UserWarning`) where `dsmpc run` warns.
+#[pyfunction]
+#[pyo3(signature = (problem, controller = "dsmpc", **settings))]
+pub fn run(py: Python<'_>, problem: &Problem, controller: &str, settings: Option<&Bound<'_, PyDict>>) -> PyResult<Run> {
+    let (controller, problem, settings) = setup(py, problem, controller, settings)?;
     let cancel = settings.cancel.clone();
     let (outcome, signal) = py.detach(|| {
         std::thread::scope(|scope| {
@@ -151,7 +173,20 @@ pub struct Run {
     problem: Arc<dsmpc::Problem>,
     run: dsmpc::Run,
     metrics: Metrics,
-    controller: Controller,
+    controller: Method,
+}
+
+impl Run {
+    /// The records `run` of `controller` on `problem`, with their metrics.
+    pub(crate) fn new(problem: Arc<dsmpc::Problem>, run: dsmpc::Run, controller: Method) -> Run {
+        let metrics = Metrics::for_controller(&problem, &run, controller);
+        Run {
+            problem,
+            run,
+            metrics,
+            controller,
+        }
+    }
 }
 
 /// A dict with one entry per agent, in the problem's order.

@@ -116,8 +116,12 @@ def test_bad_options_raise_with_what_is_wrong(root: Path) -> None:
         dsmpc.run(problem, tp=0)
     with pytest.raises(ValueError, match="terminal_cost: unknown value `paper` \\(lqr, formation\\)"):
         dsmpc.run(problem, terminal_cost="paper")
-    with pytest.raises(OverflowError):
+    with pytest.raises(ValueError, match="steps: `-1`: invalid digit found in string"):
         dsmpc.run(problem, steps=-1)
+    with pytest.raises(ValueError, match="unknown setting `tolerence`"):
+        dsmpc.run(problem, tolerence=1e-6)  # type: ignore[call-arg]
+    with pytest.raises(ValueError, match="setting `rti`: True or False, not 1"):
+        dsmpc.run(problem, rti=1)  # type: ignore[arg-type]
 
 
 def test_every_controller_runs(root: Path) -> None:
@@ -212,6 +216,63 @@ def test_the_readmes_python_block_runs_as_it_stands(root: Path, tmp_path: Path, 
     monkeypatch.chdir(tmp_path)
     exec(compile(block, "README.md", "exec"), {})
     assert (tmp_path / "paper-3v-py" / "trajectory.csv").is_file()
+
+
+def cli_states(dsmpc_bin: str, scenario: Path, out: Path) -> dict[str, list[list[float]]]:
+    """Each agent's states x(0..=steps) from `dsmpc run`'s trajectory.csv."""
+    subprocess.run([dsmpc_bin, "run", str(scenario), "--out", str(out)], check=True, capture_output=True)
+    lines = (out / "trajectory.csv").read_text().splitlines()
+    columns = lines[0].split(",")
+    states: dict[str, list[list[float]]] = {}
+    for line in lines[1:]:
+        cells = line.split(",")
+        states.setdefault(cells[1], []).append([float(c) for c in cells[2:6]])
+    assert columns[2:6] == ["px", "py", "vx", "vy"]
+    return states
+
+
+def test_a_numpy_plant_in_the_loop_gives_the_command_lines_trajectory(
+    root: Path, dsmpc_bin: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.syspath_prepend(str(root / "python" / "examples"))
+    numpy_plant = importlib.import_module("numpy_plant")
+
+    scenario = root / "scenarios" / "paper-3v-b.toml"
+    looped = numpy_plant.close_loop(dsmpc.load(scenario))
+    cli = cli_states(dsmpc_bin, scenario, tmp_path / "cli")
+    assert looped.metrics["steps"] == 300
+    for name, x in looped.states.items():
+        assert x.shape == (301, 4)
+        assert np.abs(x - np.array(cli[name])).max() < 1e-9, name
+    # A plant that is not the model: the loop goes on, every agent clear of the obstacle.
+    world = numpy_plant.close_loop(dsmpc.load(scenario), world=True)
+    assert world.metrics["steps"] == 300 and world.metrics["min_d"] >= -0.01
+
+
+def test_a_stepped_controller_says_what_is_wrong_with_a_state(root: Path) -> None:
+    problem = dsmpc.load(root / "scenarios" / "paper-3v.toml")
+    controller = dsmpc.Controller(problem, rti=True)
+    good = {name: x.tolist() for name, x in problem.initial_states.items()}
+    with pytest.raises(ValueError, match="agent `3`: no state given"):
+        controller.step({"1": good["1"], "2": good["2"]})
+    with pytest.raises(ValueError, match="no agent `4` in the problem"):
+        controller.step({**good, "4": [0.0] * 4})
+    with pytest.raises(ValueError, match="agent `2`: a state of 3 values, its model has 4"):
+        controller.step({**good, "2": [0.0, 0.0, 0.0]})
+    with pytest.raises(ValueError, match="agent `1`: state `vx` is NaN"):
+        controller.step({**good, "1": [-3.5, -2.0, float("nan"), 0.0]})
+    assert controller.steps == 0 and controller.status == {"1": None, "2": None, "3": None}
+    inputs = controller.step(good)
+    assert set(inputs) == {"1", "2", "3"} and inputs["1"].shape == (2,)
+    assert controller.plans["1"].shape == (problem.tp + 1, 4) and controller.status["1"] == "solved"
+    assert controller.fell_back == {"1": False, "2": False, "3": False}
+    with pytest.raises(ValueError, match="agent `3`: state `px` is inf"):
+        controller.step({**good, "3": [float("inf"), 0.0, 0.0, 0.0]})
+    assert controller.steps == 1 and controller.run.metrics["steps"] == 0  # nothing lost, nothing half-recorded
+    controller.step(good)
+    assert controller.steps == 2 and controller.run.metrics["steps"] == 1
+    controller.reset()
+    assert controller.steps == 0
 
 
 def test_the_comparison_example_runs(root: Path, tmp_path: Path) -> None:

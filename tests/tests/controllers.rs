@@ -5,10 +5,10 @@
 mod common;
 
 use common::*;
-use dsmpc::{run_controller, Controller, Metrics, Outcome, Problem, Run, RunSettings, RunStatus};
+use dsmpc::{run_controller, Method, Metrics, Outcome, Problem, Run, RunSettings, RunStatus};
 
 /// A row of Table 1: the paper's method, as `dsmpc table` runs it.
-fn run(p: &Problem, c: Controller) -> (Run, Metrics) {
+fn run(p: &Problem, c: Method) -> (Run, Metrics) {
     let run = run_controller(p, c, &RunSettings::paper());
     let m = Metrics::for_controller(p, &run, c);
     (run, m)
@@ -41,9 +41,9 @@ fn moved(dx: f64, steps: usize) -> Problem {
 #[test]
 fn every_controller_runs_and_its_metrics_match_its_trajectory() {
     let p = scenario("paper-3v.toml").with_steps(120);
-    for c in Controller::ALL {
+    for c in Method::ALL {
         let q = match c {
-            Controller::MpcDc => with(p.clone(), 15, p.tuning().gamma),
+            Method::MpcDc => with(p.clone(), 15, p.tuning().gamma),
             _ => p.clone(),
         };
         let (run, m) = run(&q, c);
@@ -70,7 +70,7 @@ fn every_controller_runs_and_its_metrics_match_its_trajectory() {
 
 #[test]
 fn moving_the_obstacle_changes_min_d_for_every_controller_that_moves() {
-    for c in [Controller::Dsmpc, Controller::NcDhcbf, Controller::Centralized] {
+    for c in [Method::Dsmpc, Method::NcDhcbf, Method::Centralized] {
         let (_, a) = run(&moved(0.0, 60), c);
         let (_, b) = run(&moved(0.7, 60), c);
         assert!(
@@ -91,7 +91,7 @@ fn a_collision_is_reported_as_negative_min_d() {
         a.avoid = Some(Vec::new());
     }
     let p = b.build().unwrap();
-    for c in [Controller::NcDhcbf, Controller::Centralized] {
+    for c in [Method::NcDhcbf, Method::Centralized] {
         let (_, m) = run(&p, c);
         assert!(
             m.min_d.unwrap() < -0.05,
@@ -106,7 +106,7 @@ fn a_collision_is_reported_as_negative_min_d() {
 
 #[test]
 fn hard_clf_cbf_is_infeasible_at_the_start_and_says_why() {
-    let (run, m) = run(&scenario("paper-3v.toml"), Controller::ClfCbf);
+    let (run, m) = run(&scenario("paper-3v.toml"), Method::ClfCbf);
     assert_eq!(m.status, RunStatus::Infeasible);
     assert_eq!(m.infeasible_step, Some(0));
     let Outcome::Infeasible { cause, .. } = run.outcome else {
@@ -121,7 +121,7 @@ fn mpc_dc_needs_a_long_horizon() {
     // brake with |u| <= 0.5 at Tp = 5 (relative degree 2).
     let p = scenario("paper-3v-b.toml");
     let p = with(p.clone(), 5, p.tuning().gamma);
-    let (_, m) = run(&p, Controller::MpcDc);
+    let (_, m) = run(&p, Method::MpcDc);
     assert_eq!(m.status, RunStatus::Infeasible);
     assert!(m.infeasible_cause.unwrap().to_string().contains("distance"));
 }
@@ -129,11 +129,11 @@ fn mpc_dc_needs_a_long_horizon() {
 #[test]
 fn the_grid_has_every_row_of_table_1() {
     let rows = dsmpc::table::grid();
-    let count = |c: Controller| rows.iter().filter(|r| r.controller == c).count();
-    assert_eq!(count(Controller::Dsmpc), 5);
-    assert_eq!(count(Controller::MpcDc), 3);
+    let count = |c: Method| rows.iter().filter(|r| r.controller == c).count();
+    assert_eq!(count(Method::Dsmpc), 5);
+    assert_eq!(count(Method::MpcDc), 3);
     assert_eq!(rows.len(), 12);
     assert!(rows
         .iter()
-        .any(|r| r.controller == Controller::Centralized && r.tp == Some(5)));
+        .any(|r| r.controller == Method::Centralized && r.tp == Some(5)));
 }

@@ -4,7 +4,7 @@
 //! every distance and arrive (the sweep is `benches/crossings.sh`).
 
 use dsmpc::crossing::{crossing, CrossingSpec, Layout};
-use dsmpc::{Controller, Metrics, Node, Problem, RunSettings, RunStatus};
+use dsmpc::{Method, Metrics, Node, Problem, RunSettings, RunStatus};
 
 fn spec(agents: usize, models: &[&str], layout: Layout, perturbed: bool) -> CrossingSpec {
     CrossingSpec {
@@ -81,8 +81,8 @@ fn small_crossings_keep_every_distance_and_arrive() {
         spec(6, &["unicycle"], Layout::Groups, false),
     ] {
         let p = problem(&s);
-        let run = dsmpc::run_controller(&p, Controller::Dsmpc, &RunSettings::default());
-        let m = Metrics::for_controller(&p, &run, Controller::Dsmpc);
+        let run = dsmpc::run_controller(&p, Method::Dsmpc, &RunSettings::default());
+        let m = Metrics::for_controller(&p, &run, Method::Dsmpc);
         assert_eq!(m.status, RunStatus::Solved, "{}", m.summary());
         assert!(m.min_agent_d.unwrap() >= -1e-6, "{}", m.summary());
         assert!(m.closest_agents.unwrap() >= 0.3 - 1e-6, "{}", m.summary());

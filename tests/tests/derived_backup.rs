@@ -8,7 +8,7 @@
 use dsmpc::derived_backup::{brake, position_degree};
 use dsmpc::models::BUILT_IN;
 use dsmpc::nalgebra::DMatrix;
-use dsmpc::{AgentBuilder, Controller, Metrics, Phi, Problem, Reference, RunSettings, RunStatus, Tuning, VehicleModel};
+use dsmpc::{AgentBuilder, Method, Metrics, Phi, Problem, Reference, RunSettings, RunStatus, Tuning, VehicleModel};
 
 /// Deterministic points in [-1, 1] (xorshift), so failures reproduce.
 fn points(seed: u64) -> impl FnMut(usize) -> Vec<f64> {
@@ -204,8 +204,8 @@ fn crossing_with(avoid: bool, slots: usize) -> Problem {
 fn vehicles_declared_without_a_backup_keep_their_distance_as_they_cross() {
     let apart = crossing(true);
     assert!(apart.agents().iter().all(|a| !a.model.has_backup() && a.has_backup()));
-    let run = dsmpc::run_controller(&apart, Controller::Dsmpc, &RunSettings::default());
-    let m = Metrics::for_controller(&apart, &run, Controller::Dsmpc);
+    let run = dsmpc::run_controller(&apart, Method::Dsmpc, &RunSettings::default());
+    let m = Metrics::for_controller(&apart, &run, Method::Dsmpc);
     assert_eq!(m.status, RunStatus::Solved, "{}", m.summary());
     assert!(m.min_agent_d.unwrap() >= -1e-6, "{}", m.summary());
     assert!(
@@ -215,7 +215,7 @@ fn vehicles_declared_without_a_backup_keep_their_distance_as_they_cross() {
     );
     // Without avoidance they pass through each other: the test has teeth.
     let through = crossing(false);
-    let run = dsmpc::run_controller(&through, Controller::Dsmpc, &RunSettings::default());
+    let run = dsmpc::run_controller(&through, Method::Dsmpc, &RunSettings::default());
     let closest = (run.states.iter())
         .map(|x| ((x[0][0] - x[1][0]).powi(2) + (x[0][1] - x[1][1]).powi(2)).sqrt())
         .fold(f64::INFINITY, f64::min);
@@ -235,7 +235,7 @@ fn settings_that_cannot_keep_the_encounters_refuse_to_start() {
         ..RunSettings::default()
     };
     for (settings, why) in [(no_backups.clone(), "backup_steps = 0"), (late, "rounds late")] {
-        for controller in [Controller::Dsmpc, Controller::MpcDc] {
+        for controller in [Method::Dsmpc, Method::MpcDc] {
             let run = dsmpc::run_controller(&apart, controller, &settings);
             let m = Metrics::for_controller(&apart, &run, controller);
             assert_eq!((m.status, m.steps), (RunStatus::Refused, 0), "{}", m.summary());
@@ -247,6 +247,6 @@ fn settings_that_cannot_keep_the_encounters_refuse_to_start() {
         }
     }
     let neighbours_only = crossing_with(true, 0);
-    let run = dsmpc::run_controller(&neighbours_only, Controller::Dsmpc, &no_backups);
+    let run = dsmpc::run_controller(&neighbours_only, Method::Dsmpc, &no_backups);
     assert_eq!(run.outcome, dsmpc::Outcome::Completed);
 }

@@ -5,7 +5,7 @@
 mod common;
 
 use common::*;
-use dsmpc::{Cancel, Controller, Metrics, Outcome, RunSettings, RunStatus};
+use dsmpc::{Cancel, Method, Metrics, Outcome, RunSettings, RunStatus};
 use std::time::Duration;
 
 fn cancelled() -> RunSettings {
@@ -17,7 +17,7 @@ fn cancelled() -> RunSettings {
 #[test]
 fn every_controller_asked_to_stop_before_it_starts_takes_no_step() {
     let p = scenario("paper-3v-b.toml");
-    for controller in Controller::ALL {
+    for controller in Method::ALL {
         let run = dsmpc::run_controller(&p, controller, &cancelled());
         assert_eq!(run.outcome, Outcome::Interrupted { step: 0 }, "{}", controller.name());
         assert_eq!((run.steps(), run.states.len()), (0, 1), "{}", controller.name());

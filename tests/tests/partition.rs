@@ -6,7 +6,7 @@
 mod common;
 
 use dsmpc::generate::{swarm, SwarmSpec};
-use dsmpc::{Distributed, EstimateReport, Exchange, OnInfeasible, PlanReport, Problem, Run, RunSettings, SafetyForm};
+use dsmpc::{Controller, EstimateReport, Exchange, Method, OnInfeasible, PlanReport, Problem, Run, RunSettings};
 use std::collections::BTreeMap;
 use std::sync::{Arc, Barrier, Mutex};
 
@@ -68,13 +68,13 @@ fn partitioned(problem: &Problem, settings: &RunSettings, parts: &[Vec<usize>], 
             .map(|local| {
                 let member = Box::new(Member(board.clone(), lossy));
                 s.spawn(move || {
-                    let mut d = Distributed::partition(problem, SafetyForm::Dhcbf, settings, local.clone(), member);
+                    let mut c = Controller::of_agents(problem, Method::Dsmpc, settings, local.clone(), member).unwrap();
                     for _ in 0..problem.steps() {
-                        if !d.step() {
+                        if !c.advance() {
                             break;
                         }
                     }
-                    (local.clone(), d.run)
+                    (local.clone(), c.close().0)
                 })
             })
             .collect();
@@ -85,7 +85,7 @@ fn partitioned(problem: &Problem, settings: &RunSettings, parts: &[Vec<usize>], 
 /// Every agent's states and inputs equal to the bit, and the same outcome;
 /// returns the run of the one loop.
 fn assert_same(problem: &Problem, settings: &RunSettings, parts: &[Vec<usize>]) -> Run {
-    let whole = dsmpc::run_controller(problem, dsmpc::Controller::Dsmpc, settings);
+    let whole = dsmpc::run_controller(problem, dsmpc::Method::Dsmpc, settings);
     for (local, run) in partitioned(problem, settings, parts, false) {
         assert_eq!(run.outcome, whole.outcome, "partition {local:?}");
         assert_eq!(run.steps(), whole.steps(), "partition {local:?}");
@@ -198,7 +198,7 @@ fn lost_estimate_reports_are_stale_estimates_and_the_guard_keeps_agents_apart() 
     rti.iteration.real_time = true;
     let parts: [Vec<usize>; 2] = [(0..8).collect(), (8..16).collect()];
     let runs = partitioned(&problem, &rti, &parts, true);
-    let whole = dsmpc::run_controller(&problem, dsmpc::Controller::Dsmpc, &rti);
+    let whole = dsmpc::run_controller(&problem, dsmpc::Method::Dsmpc, &rti);
     // Each agent's states from the partition that ran it.
     let steps = runs.iter().map(|(_, r)| r.steps()).min().unwrap();
     assert!(steps > 10, "stopped at step {steps}");

@@ -54,7 +54,7 @@ fn the_replay_of_paper_3v_plays_in_chromium() {
     }
     let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("replay-paper-3v");
     let problem = common::scenario("paper-3v.toml");
-    let (_, metrics) = dsmpc::run_and_write(&problem, dsmpc::Controller::Dsmpc, &Default::default(), &out).unwrap();
+    let (_, metrics) = dsmpc::run_and_write(&problem, dsmpc::Method::Dsmpc, &Default::default(), &out).unwrap();
     assert_eq!(metrics.status, dsmpc::RunStatus::Solved);
     let page = out.join("replay.html");
     let screenshot = out.join("replay.png");

@@ -4,11 +4,11 @@
 
 mod common;
 
-use dsmpc::{Controller, OnInfeasible, RunSettings};
+use dsmpc::{Method, OnInfeasible, RunSettings};
 use serde_json::Value;
 
 /// Runs `controller` on `problem`, writes the page and returns its data.
-fn page_data(name: &str, problem: &dsmpc::Problem, controller: Controller, settings: &RunSettings) -> Value {
+fn page_data(name: &str, problem: &dsmpc::Problem, controller: Method, settings: &RunSettings) -> Value {
     let out = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("replay-page-{name}"));
     dsmpc::run_and_write(problem, controller, settings, &out).unwrap();
     let page = std::fs::read_to_string(out.join("replay.html")).unwrap();
@@ -28,7 +28,7 @@ fn len(v: &Value) -> usize {
 #[test]
 fn an_infeasible_run_is_marked_where_it_stopped() {
     let problem = common::with(common::scenario("paper-3v.toml"), 3, 0.1);
-    let data = page_data("tp3", &problem, Controller::Dsmpc, &RunSettings::paper());
+    let data = page_data("tp3", &problem, Method::Dsmpc, &RunSettings::paper());
     assert_eq!(data["steps"], 65);
     assert_eq!(data["axes"], serde_json::json!(["px", "py"]));
     assert_eq!(len(&data["agents"]), 3);
@@ -66,7 +66,7 @@ fn fallbacks_are_events_and_failed_steps() {
         ..RunSettings::default()
     };
     settings.iteration.backup_steps = 0;
-    let data = page_data("fallback", &problem, Controller::Dsmpc, &settings);
+    let data = page_data("fallback", &problem, Method::Dsmpc, &settings);
     assert_eq!(data["steps"], 70);
     let fallbacks: Vec<u64> = (data["events"].as_array().unwrap().iter())
         .filter(|e| e["kind"] == "fallback")
@@ -81,13 +81,13 @@ fn fallbacks_are_events_and_failed_steps() {
 #[test]
 fn one_step_controllers_have_no_horizons_and_the_centralised_one_has() {
     let problem = common::scenario("paper-3v.toml").with_steps(5);
-    let filter = page_data("nc", &problem, Controller::NcDhcbf, &RunSettings::default());
+    let filter = page_data("nc", &problem, Method::NcDhcbf, &RunSettings::default());
     assert!(filter["agents"]
         .as_array()
         .unwrap()
         .iter()
         .all(|a| len(&a["horizons"]) == 5 && a["horizons"][0] == serde_json::json!([])));
-    let central = page_data("central", &problem, Controller::Centralized, &RunSettings::default());
+    let central = page_data("central", &problem, Method::Centralized, &RunSettings::default());
     assert!(central["agents"]
         .as_array()
         .unwrap()

@@ -99,7 +99,7 @@ proptest! {
         }
         if let Ok(Ok(problem)) = result {
             let problem = problem.with_steps(2);
-            let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| dsmpc::run_controller(&problem, dsmpc::Controller::Dsmpc, &dsmpc::RunSettings::default())));
+            let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| dsmpc::run_controller(&problem, dsmpc::Method::Dsmpc, &dsmpc::RunSettings::default())));
             prop_assert!(run.is_ok(), "a run panicked on:\n{text}");
         }
     }
@@ -187,7 +187,7 @@ proptest! {
             Ok(problem) => {
                 let problem = problem.with_steps(2);
                 let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                    dsmpc::run_controller(&problem, dsmpc::Controller::Dsmpc, &dsmpc::RunSettings::default())
+                    dsmpc::run_controller(&problem, dsmpc::Method::Dsmpc, &dsmpc::RunSettings::default())
                 }));
                 prop_assert!(run.is_ok(), "a run panicked on {t:?}");
             }

@@ -8,7 +8,7 @@
 mod common;
 
 use dsmpc::generate::{swarm, SwarmSpec};
-use dsmpc::{agent_program, ConvexIteration, Distributed, IterationSettings, RunSettings, SafetyForm, Solution};
+use dsmpc::{agent_program, Controller, ConvexIteration, IterationSettings, Method, RunSettings, SafetyForm, Solution};
 mod counting;
 
 use counting::{in_this_thread, ALLOCATIONS};
@@ -107,14 +107,14 @@ fn allocations_per_round() {
     for (label, rti) in [("converged", false), ("real-time iteration", true)] {
         let mut settings = RunSettings::default();
         settings.iteration.real_time = rti;
-        let mut d = Distributed::new(&p, SafetyForm::Dhcbf, &settings);
+        let mut c = Controller::new(&p, Method::Dsmpc, &settings);
         for _ in 0..5 {
-            d.step();
+            c.advance();
         }
         let before = ALLOCATIONS.load(Ordering::SeqCst);
         let rounds = 20;
         for _ in 0..rounds {
-            d.step();
+            c.advance();
         }
         let per_round = (ALLOCATIONS.load(Ordering::SeqCst) - before) as f64 / rounds as f64;
         println!(

@@ -15,6 +15,7 @@
 //! Inter-agent avoidance barriers (fed by exchanged estimates) are a DSMPC
 //! and MPC-DC feature; this controller leaves them out.
 
+use super::policy::Policy;
 use crate::controllers::clf_cbf::other;
 use crate::estimate::leader_trajectory;
 use crate::problem::Problem;
@@ -57,21 +58,40 @@ fn shift(u: &[f64], nu: usize) -> Vec<f64> {
     s
 }
 
-pub fn run(problem: &Problem, settings: &RunSettings) -> Run {
-    let (tp, lambda) = (problem.tuning.tp, problem.tuning.lambda);
-    let n = problem.agents.len();
-    let mut solver = ConvexIteration::new(program(problem), settings.iteration.clone());
-    let mut run = Run::start(problem);
-    let mut guess: Vec<Vec<f64>> = problem.agents.iter().map(|a| vec![0.0; tp * a.nu()]).collect();
-    let mut v_prev: Option<Vec<f64>> = None;
-    for t in 0..problem.steps {
-        if run.interrupted(settings, t) {
-            break;
+/// Centralised MPC: one program over every agent.
+pub struct Centralized<'p> {
+    problem: &'p Problem,
+    settings: RunSettings,
+    solver: ConvexIteration,
+    /// The last plan shifted (the next guess).
+    guess: Vec<Vec<f64>>,
+    /// The terminal values the last solution reached.
+    v_prev: Option<Vec<f64>>,
+}
+
+impl<'p> Centralized<'p> {
+    /// Sets up the program over every agent.
+    pub fn new(problem: &'p Problem, settings: &RunSettings) -> Self {
+        let tp = problem.tuning.tp;
+        Centralized {
+            problem,
+            settings: settings.clone(),
+            solver: ConvexIteration::new(program(problem), settings.iteration.clone()),
+            guess: problem.agents.iter().map(|a| vec![0.0; tp * a.nu()]).collect(),
+            v_prev: None,
         }
+    }
+}
+
+impl Policy for Centralized<'_> {
+    fn decide(&mut self, run: &mut Run) -> Option<StepRecord> {
+        let (problem, settings, t) = (self.problem, &self.settings, run.steps());
+        let (tp, lambda) = (problem.tuning.tp, problem.tuning.lambda);
+        let n = problem.agents.len();
         let round_start = Instant::now();
         let states = run.current().to_vec();
         let mut input = StepInput {
-            blocks: (states.iter().zip(&guess))
+            blocks: (states.iter().zip(&self.guess))
                 .map(|(x, g)| BlockInput::at(x, g, vec![0.0; g.len()]))
                 .collect(),
             targets: (0..problem.leaders.len())
@@ -80,17 +100,17 @@ pub fn run(problem: &Problem, settings: &RunSettings) -> Run {
             beta: vec![0.0; n],
             reference_shift: Vec::new(),
         };
-        input.beta = match &v_prev {
+        input.beta = match &self.v_prev {
             Some(v) => v.iter().map(|v| lambda * v).collect(),
             None => {
                 let still: Vec<Vec<f64>> = states.iter().map(|x| x.repeat(tp + 1)).collect();
                 (0..n)
-                    .map(|g| lambda.powi(tp as i32) * solver.terminal_value(g, &still, &input))
+                    .map(|g| lambda.powi(tp as i32) * self.solver.terminal_value(g, &still, &input))
                     .collect()
             }
         };
         let start = Instant::now();
-        let solution = solver.solve(&input);
+        let solution = self.solver.solve(&input);
         let time = start.elapsed().as_secs_f64();
         let predicted_states = if solution.status.is_usable() {
             solution.x.clone()
@@ -98,20 +118,19 @@ pub fn run(problem: &Problem, settings: &RunSettings) -> Run {
             Vec::new()
         };
         let plan = if solution.status.is_usable() {
-            v_prev = Some(solution.terminal.clone());
+            self.v_prev = Some(solution.terminal.clone());
             solution.u.clone()
         } else {
             if !run.failed(settings, t, CENTRALISED, &solution.status) {
-                return run;
+                return None;
             }
-            guess.clone()
+            self.guess.clone()
         };
         let nu = |i: usize| problem.agents[i].nu();
-        guess = (0..n).map(|i| shift(&plan[i], nu(i))).collect();
+        self.guess = (0..n).map(|i| shift(&plan[i], nu(i))).collect();
         let inputs = (0..n).map(|i| plan[i][..nu(i)].to_vec()).collect();
         let mut record = StepRecord::new(inputs, &[(solution, time)], Vec::new(), round_start);
         record.predicted_states = predicted_states;
-        run.apply(problem, record);
+        Some(record)
     }
-    run
 }

@@ -14,6 +14,7 @@
 //! Inter-agent avoidance barriers (fed by exchanged estimates) are a DSMPC
 //! and MPC-DC feature; this controller leaves them out.
 
+use super::policy::Policy;
 use crate::estimate::leader_trajectory;
 use crate::problem::{Node, Problem};
 use crate::simulation::{node_state, Run, StepRecord, CENTRALISED};
@@ -53,15 +54,31 @@ pub fn other(node: Node) -> crate::solver::program::Other {
     }
 }
 
-pub fn run(problem: &Problem, slack: Option<f64>, settings: &RunSettings) -> Run {
-    let mut solver = ConvexIteration::new(one_step_program(problem, slack), settings.iteration.clone());
-    let lambda = problem.tuning.lambda;
-    let mut run = Run::start(problem);
-    let mut previous: Vec<Vec<f64>> = problem.agents.iter().map(|a| vec![0.0; a.nu()]).collect();
-    for t in 0..problem.steps {
-        if run.interrupted(settings, t) {
-            break;
+/// The centralised one-step CLF-CBF program.
+pub struct ClfCbf<'p> {
+    problem: &'p Problem,
+    settings: RunSettings,
+    solver: ConvexIteration,
+    /// The inputs applied last (the next guess).
+    previous: Vec<Vec<f64>>,
+}
+
+impl<'p> ClfCbf<'p> {
+    /// Sets up the program, its CLF rows hard or (`slack`) penalised.
+    pub fn new(problem: &'p Problem, slack: Option<f64>, settings: &RunSettings) -> Self {
+        ClfCbf {
+            problem,
+            settings: settings.clone(),
+            solver: ConvexIteration::new(one_step_program(problem, slack), settings.iteration.clone()),
+            previous: problem.agents.iter().map(|a| vec![0.0; a.nu()]).collect(),
         }
+    }
+}
+
+impl Policy for ClfCbf<'_> {
+    fn decide(&mut self, run: &mut Run) -> Option<StepRecord> {
+        let (problem, settings, t) = (self.problem, &self.settings, run.steps());
+        let lambda = problem.tuning.lambda;
         let round_start = Instant::now();
         let states = run.current().to_vec();
         let beta = problem
@@ -69,13 +86,13 @@ pub fn run(problem: &Problem, slack: Option<f64>, settings: &RunSettings) -> Run
             .iter()
             .map(|e| {
                 let a = &problem.agents[e.to];
-                let xj = node_state(problem, &run, e.from, t);
+                let xj = node_state(problem, run, e.from, t);
                 let y: Vec<f64> = (0..a.nx()).map(|k| states[e.to][k] - xj[k] - e.offset[k]).collect();
                 lambda * a.lyapunov.value(&y, &a.lyapunov_params)
             })
             .collect();
         let input = StepInput {
-            blocks: (states.iter().zip(&previous).zip(&problem.agents))
+            blocks: (states.iter().zip(&self.previous).zip(&problem.agents))
                 .map(|((x, u), a)| BlockInput::at(x, u, vec![0.0; a.nu()]))
                 .collect(),
             targets: (0..problem.leaders.len())
@@ -85,13 +102,13 @@ pub fn run(problem: &Problem, slack: Option<f64>, settings: &RunSettings) -> Run
             reference_shift: Vec::new(),
         };
         let start = Instant::now();
-        let solution = solver.solve(&input);
+        let solution = self.solver.solve(&input);
         let time = start.elapsed().as_secs_f64();
         let inputs = if solution.status.is_usable() {
             solution.u.clone()
         } else {
             if !run.failed(settings, t, CENTRALISED, &solution.status) {
-                return run;
+                return None;
             }
             problem
                 .agents
@@ -99,9 +116,7 @@ pub fn run(problem: &Problem, slack: Option<f64>, settings: &RunSettings) -> Run
                 .map(|a| (0..a.nu()).map(|k| 0.0_f64.clamp(a.u_min[k], a.u_max[k])).collect())
                 .collect()
         };
-        previous = inputs.clone();
-        let record = StepRecord::new(inputs, &[(solution, time)], Vec::new(), round_start);
-        run.apply(problem, record);
+        self.previous.clone_from(&inputs);
+        Some(StepRecord::new(inputs, &[(solution, time)], Vec::new(), round_start))
     }
-    run
 }

@@ -17,11 +17,12 @@ use super::commitments::{keeps_clear, Record};
 use super::detour::{self, Detour};
 use super::encounters;
 use super::exchange::{AllLocal, EstimateReport, Exchange, PlanReport};
+use super::policy::Policy;
 use crate::estimate::leader_trajectory;
 use crate::estimate::{consensus, Estimates};
 use crate::problem::{Agent, Node, Problem};
 use crate::proximity::{Bounds, Grid};
-use crate::simulation::{Outcome, Run, StepRecord};
+use crate::simulation::{Run, StepRecord};
 use crate::solver::convex_iteration::ConvexIteration;
 use crate::solver::fallback::{safest_input, stage_zero};
 use crate::solver::lqr;
@@ -300,9 +301,23 @@ pub struct Distributed<'p> {
     commitments: Vec<(Vec<f64>, bool)>,
     /// Every agent's encounter lookout (`encounters.rs`).
     lookouts: Vec<f64>,
-    /// Everything recorded so far (of the other agents: their states and
-    /// inputs where heard, NaN elsewhere).
-    pub run: Run,
+    /// The local agents' plans and consensus inputs of the round decided,
+    /// until it is concluded.
+    decided: Option<(Vec<Plan>, Vec<Vec<f64>>)>,
+}
+
+impl Policy for Distributed<'_> {
+    fn decide(&mut self, run: &mut Run) -> Option<StepRecord> {
+        self.decide_round(run)
+    }
+
+    fn conclude(&mut self, run: &mut Run) {
+        self.conclude_round(run)
+    }
+
+    fn close(&mut self) -> Vec<String> {
+        self.exchange.close()
+    }
 }
 
 impl<'p> Distributed<'p> {
@@ -343,7 +358,6 @@ impl<'p> Distributed<'p> {
         let mut settings = settings.clone();
         // Detours are DSMPC's; MPC-DC stays the paper's baseline.
         settings.deadlock_resolution &= safety == SafetyForm::Dhcbf;
-        let run = Run::start(problem).refused_if(encounters::refusal(problem, &settings));
         Distributed {
             problem,
             settings,
@@ -359,47 +373,27 @@ impl<'p> Distributed<'p> {
             records,
             commitments,
             lookouts: (problem.agents.iter()).map(|a| encounters::lookout(a, tp)).collect(),
-            run,
+            decided: None,
         }
     }
 
-    /// The agents this loop runs.
-    pub fn local(&self) -> &[usize] {
-        &self.local
-    }
-
-    /// Ends the loop: closes its exchange; returns the run and what the
-    /// exchange logged.
-    pub fn close(mut self) -> (Run, Vec<String>) {
-        let log = self.exchange.close();
-        (self.run, log)
-    }
-
-    /// One round: every local agent solves, applies u*(0|t) and shares its
-    /// new estimate. Returns false once the run has stopped.
-    pub fn step(&mut self) -> bool {
-        if self.run.outcome != Outcome::Completed {
-            return false;
-        }
-        let t = self.run.steps();
-        if self.run.interrupted(&self.settings, t) {
-            return false;
-        }
+    /// The first half of a round: every local agent solves and decides
+    /// u*(0|t); `conclude` shares its new estimate once x(t+1) is known.
+    fn decide_round(&mut self, run: &mut Run) -> Option<StepRecord> {
+        let t = run.steps();
         let round_start = Instant::now();
-        let states = self.run.current().to_vec();
+        let states = run.current().to_vec();
         if self.settings.deadlock_resolution {
-            self.update_detours(t);
+            self.update_detours(t, run);
         }
         let mut inputs = std::mem::take(&mut self.inputs);
         let met = self.step_inputs(t, &states, &mut inputs);
-        self.record_encounters(t, met);
+        record_encounters(run, t, &self.local, met);
         self.solve_all(t, &inputs);
-        let planned = self.plans(t, &states, &inputs);
+        let planned = self.plans(t, &states, &inputs, run);
         let etas = inputs.iter().map(|x| x.blocks[0].eta).collect();
         self.inputs = inputs;
-        let Some((plans, remote)) = planned else {
-            return false;
-        };
+        let (plans, remote) = planned?;
         let taus = self.consensus_inputs(t, &plans, &remote);
         let problem = self.problem;
         let mut inputs_now: Vec<Vec<f64>> = (problem.agents.iter()).map(|a| vec![f64::NAN; a.nu()]).collect();
@@ -408,24 +402,32 @@ impl<'p> Distributed<'p> {
         }
         let mut record = StepRecord::new(inputs_now, &self.results, etas, round_start);
         record.predicted_states = plans.iter().map(|p| p.states.clone()).collect();
-        let record = record.spread(problem, &self.local);
-        self.run.apply(problem, record);
-        let next = self.run.current().to_vec();
+        self.decided = Some((plans, taus));
+        Some(record.spread(problem, &self.local))
+    }
+
+    /// The second half of the round decided last, its x(t+1) recorded: the
+    /// records shifted, the new estimates built and shared.
+    fn conclude_round(&mut self, run: &mut Run) {
+        let Some((plans, taus)) = self.decided.take() else {
+            return;
+        };
+        let (problem, t) = (self.problem, run.steps() - 1);
+        let next = run.current().to_vec();
         self.shift_records();
         let applied: Vec<&[f64]> = plans.iter().map(|p| p.inputs.as_slice()).collect();
         self.estimates.update(problem, &self.local, &next, &applied, &taus);
-        self.hear_estimates(t);
+        self.hear_estimates(t, run);
         self.history.push_front(self.estimates.clone());
         self.history.truncate(self.settings.estimate_delay + 1);
         for (&i, plan) in self.local.iter().zip(&plans) {
             self.v_prev[i] = Some(plan.terminal);
         }
-        true
     }
 
     /// Shares the local agents' new estimates and takes in the others'
     /// (their states and applied inputs go into the record).
-    fn hear_estimates(&mut self, t: usize) {
+    fn hear_estimates(&mut self, t: usize, run: &mut Run) {
         if self.local.len() == self.problem.agents.len() {
             // No other agent to tell or to hear: no copies of every estimate.
             return;
@@ -435,7 +437,7 @@ impl<'p> Distributed<'p> {
                 agent: i,
                 states: self.estimates.states[i].clone(),
                 inputs: self.estimates.inputs[i].clone(),
-                applied: self.run.inputs[t][i].clone(),
+                applied: run.inputs[t][i].clone(),
                 commitment: self.commitments[i].0.clone(),
             })
             .collect();
@@ -447,8 +449,8 @@ impl<'p> Distributed<'p> {
         }
         for r in self.exchange.estimates(t, &reports) {
             let nx = self.problem.agents[r.agent].nx();
-            self.run.states[t + 1][r.agent].copy_from_slice(&r.states[..nx]);
-            self.run.inputs[t][r.agent] = r.applied;
+            run.states[t + 1][r.agent].copy_from_slice(&r.states[..nx]);
+            run.inputs[t][r.agent] = r.applied;
             self.estimates.states[r.agent] = r.states;
             self.estimates.inputs[r.agent] = r.inputs;
             self.estimates.ages[r.agent] = 0;
@@ -459,7 +461,7 @@ impl<'p> Distributed<'p> {
     /// Ends the detours that are over and begins one for every local agent
     /// that has just stalled; the DCLF bound of an agent whose reference
     /// moved restarts from it.
-    fn update_detours(&mut self, t: usize) {
+    fn update_detours(&mut self, t: usize, run: &mut Run) {
         for &i in &self.local {
             let over = self.detours[i].as_ref().is_some_and(|d| t >= d.until);
             if over {
@@ -467,29 +469,14 @@ impl<'p> Distributed<'p> {
                 self.v_prev[i] = None;
             }
             if self.detours[i].is_none() && !over {
-                if let Some(shift) = detour::start(self.problem, &self.run, i, t) {
+                if let Some(shift) = detour::start(self.problem, run, i, t) {
                     self.detours[i] = Some(Detour {
                         shift,
                         until: t + detour::DETOUR_STEPS,
                     });
                     self.v_prev[i] = None;
-                    self.run.detours.push((t, i));
+                    run.detours.push((t, i));
                 }
-            }
-        }
-    }
-
-    /// Notes the agents met in each local agent's encounter slots at step t
-    /// (`met`, by local agent): each pair once, and the steps where more were near.
-    fn record_encounters(&mut self, t: usize, met: Vec<(Vec<usize>, usize)>) {
-        for (&i, (others, more)) in self.local.iter().zip(met) {
-            for j in others {
-                if !self.run.encounters.contains(&(i, j)) {
-                    self.run.encounters.push((i, j));
-                }
-            }
-            if more > 0 {
-                self.run.crowded.push((t, i));
             }
         }
     }
@@ -567,7 +554,13 @@ impl<'p> Distributed<'p> {
     /// (`commitments.rs`) or (fallback mode, without a record) its shifted
     /// previous plan; with the other agents' plan reports. `None` when a
     /// failure (of any agent: the first by index) stops the run.
-    fn plans(&mut self, t: usize, states: &[Vec<f64>], inputs: &[StepInput]) -> Option<(Vec<Plan>, Vec<PlanReport>)> {
+    fn plans(
+        &mut self,
+        t: usize,
+        states: &[Vec<f64>],
+        inputs: &[StepInput],
+        run: &mut Run,
+    ) -> Option<(Vec<Plan>, Vec<PlanReport>)> {
         let (problem, settings) = (self.problem, &self.settings);
         let (tp, steps) = (problem.tuning.tp, settings.iteration.backup_steps);
         let mut plans = Vec::with_capacity(self.local.len());
@@ -607,8 +600,7 @@ impl<'p> Distributed<'p> {
                 if let Some(u) = &replaced {
                     planned[..nu].copy_from_slice(u);
                 }
-                self.run
-                    .fail(settings, t, &agent.name, &solution.status, replaced.is_some());
+                run.fail(settings, t, &agent.name, &solution.status, replaced.is_some());
                 plans.push(Plan {
                     inputs: planned,
                     states,
@@ -622,8 +614,7 @@ impl<'p> Distributed<'p> {
             if let Some(u) = &replaced {
                 shifted[..nu].copy_from_slice(u);
             }
-            self.run
-                .fail(settings, t, &agent.name, &solution.status, replaced.is_some());
+            run.fail(settings, t, &agent.name, &solution.status, replaced.is_some());
             plans.push(Plan {
                 inputs: shifted,
                 states: self.estimates.states[i].clone(),
@@ -655,10 +646,10 @@ impl<'p> Distributed<'p> {
             .min_by_key(|(i, _)| *i);
         if let Some((i, status)) = first_stop {
             let status = status.clone();
-            self.run.failed(settings, t, &problem.agents[i].name, &status);
+            run.failed(settings, t, &problem.agents[i].name, &status);
             return None;
         }
-        self.commit(t, &mut plans, candidates, &reports, &remote);
+        self.commit(t, &mut plans, candidates, (&reports, &remote), run);
         Some((plans, remote))
     }
 
@@ -670,8 +661,8 @@ impl<'p> Distributed<'p> {
         t: usize,
         plans: &mut [Plan],
         candidates: Vec<Option<Record>>,
-        local: &[PlanReport],
-        remote: &[PlanReport],
+        (local, remote): (&[PlanReport], &[PlanReport]),
+        run: &mut Run,
     ) {
         let (problem, tp, delay) = (self.problem, self.problem.tuning.tp, self.settings.estimate_delay);
         let mut reported: Vec<Option<&[f64]>> = vec![None; problem.agents.len()];
@@ -716,7 +707,7 @@ impl<'p> Distributed<'p> {
             }
             let record = self.records[li].as_ref().expect("a candidate has a record");
             (plans[li].inputs, plans[li].states) = record.plan(agent, tp);
-            self.run.deferrals.push((t, i));
+            run.deferrals.push((t, i));
         }
     }
 
@@ -764,6 +755,22 @@ impl<'p> Distributed<'p> {
     }
 }
 
+/// Notes in `run` the agents met in each of the `local` agents' encounter
+/// slots at step t (`met`, by local agent): each pair once, and the steps
+/// where more were near.
+fn record_encounters(run: &mut Run, t: usize, local: &[usize], met: Vec<(Vec<usize>, usize)>) {
+    for (&i, (others, more)) in local.iter().zip(met) {
+        for j in others {
+            if !run.encounters.contains(&(i, j)) {
+                run.encounters.push((i, j));
+            }
+        }
+        if more > 0 {
+            run.crowded.push((t, i));
+        }
+    }
+}
+
 /// The smallest distance any two agents keep (the encounter grids' finest cell).
 fn smallest_distance(problem: &Problem) -> f64 {
     (problem.agents.iter())
@@ -779,15 +786,4 @@ struct Plan {
     states: Vec<f64>,
     /// The terminal value v reached (v_prev of the next step).
     terminal: f64,
-}
-
-/// Runs DSMPC (`SafetyForm::Dhcbf`) or MPC-DC (`SafetyForm::Distance`) for the problem's steps.
-pub fn run(problem: &Problem, safety: SafetyForm, settings: &RunSettings) -> Run {
-    let mut d = Distributed::new(problem, safety, settings);
-    for _ in 0..problem.steps {
-        if !d.step() {
-            break;
-        }
-    }
-    d.run
 }

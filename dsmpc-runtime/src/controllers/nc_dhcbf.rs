@@ -11,6 +11,7 @@
 //! Inter-agent avoidance barriers (fed by exchanged estimates) are a DSMPC
 //! and MPC-DC feature; this controller leaves them out.
 
+use super::policy::Policy;
 use crate::estimate::consensus;
 use crate::problem::Problem;
 use crate::simulation::{neighbour_states, Run, StepRecord};
@@ -20,35 +21,44 @@ use crate::solver::settings::RunSettings;
 use rayon::prelude::*;
 use std::time::Instant;
 
-pub fn run(problem: &Problem, settings: &RunSettings) -> Run {
-    let n = problem.agents.len();
-    let mut solvers: Vec<ConvexIteration> = problem
-        .agents
-        .iter()
-        .map(|a| {
-            let block = Block::without_estimates(a);
-            let spec = ProgramSpec {
-                tp: 1,
-                blocks: vec![block],
-                cost_edges: Vec::new(),
-                terminal: Vec::new(),
-            };
-            ConvexIteration::new(spec, settings.iteration.clone())
-        })
-        .collect();
-    let mut run = Run::start(problem);
-    for t in 0..problem.steps {
-        if run.interrupted(settings, t) {
-            break;
+/// NC-DHCBF's filters, one per agent.
+pub struct NcDhcbf<'p> {
+    problem: &'p Problem,
+    settings: RunSettings,
+    solvers: Vec<ConvexIteration>,
+}
+
+impl<'p> NcDhcbf<'p> {
+    /// Sets up every agent's one-step program.
+    pub fn new(problem: &'p Problem, settings: &RunSettings) -> Self {
+        let solvers = (problem.agents.iter())
+            .map(|a| {
+                let spec = ProgramSpec {
+                    tp: 1,
+                    blocks: vec![Block::without_estimates(a)],
+                    cost_edges: Vec::new(),
+                    terminal: Vec::new(),
+                };
+                ConvexIteration::new(spec, settings.iteration.clone())
+            })
+            .collect();
+        NcDhcbf {
+            problem,
+            settings: settings.clone(),
+            solvers,
         }
+    }
+}
+
+impl Policy for NcDhcbf<'_> {
+    fn decide(&mut self, run: &mut Run) -> Option<StepRecord> {
+        let (problem, settings, t) = (self.problem, &self.settings, run.steps());
         let round_start = Instant::now();
         let states = run.current().to_vec();
-        let nominal: Vec<Vec<f64>> = (0..n)
-            .map(|i| consensus(problem, i, &states[i], &neighbour_states(problem, &run, i, t)))
+        let nominal: Vec<Vec<f64>> = (0..problem.agents.len())
+            .map(|i| consensus(problem, i, &states[i], &neighbour_states(problem, run, i, t)))
             .collect();
-        let results: Vec<_> = solvers
-            .par_iter_mut()
-            .enumerate()
+        let results: Vec<_> = (self.solvers.par_iter_mut().enumerate())
             .map(|(i, solver)| {
                 let input = StepInput {
                     blocks: vec![BlockInput::at(&states[i], &nominal[i], nominal[i].clone())],
@@ -59,19 +69,17 @@ pub fn run(problem: &Problem, settings: &RunSettings) -> Run {
                 (solution, start.elapsed().as_secs_f64())
             })
             .collect();
-        let mut inputs = Vec::with_capacity(n);
+        let mut inputs = Vec::with_capacity(results.len());
         for (i, (solution, _)) in results.iter().enumerate() {
             if solution.status.is_usable() {
                 inputs.push(solution.u[0].clone());
                 continue;
             }
             if !run.failed(settings, t, &problem.agents[i].name, &solution.status) {
-                return run;
+                return None;
             }
             inputs.push(nominal[i].clone());
         }
-        let record = StepRecord::new(inputs, &results, Vec::new(), round_start);
-        run.apply(problem, record);
+        Some(StepRecord::new(inputs, &results, Vec::new(), round_start))
     }
-    run
 }
