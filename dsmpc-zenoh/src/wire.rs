@@ -175,6 +175,7 @@ impl Writer {
             Failure::NonFiniteData => self.u8(2),
             Failure::NoEstimate => self.u8(3),
             Failure::NotSolved => self.u8(4),
+            Failure::Deadline => self.u8(5),
         }
     }
 }
@@ -319,6 +320,7 @@ impl<'a> Reader<'a> {
             2 => Failure::NonFiniteData,
             3 => Failure::NoEstimate,
             4 => Failure::NotSolved,
+            5 => Failure::Deadline,
             tag => return Err(WireError::Tag { what: "failure", tag }),
         })
     }
@@ -446,6 +448,7 @@ mod tests {
             },
             SolveStatus::Failed(Failure::Conic(ConicFailure::NumericalError)),
             SolveStatus::Failed(Failure::NoEstimate),
+            SolveStatus::Failed(Failure::Deadline),
         ]
     }
 

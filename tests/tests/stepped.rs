@@ -7,7 +7,8 @@
 mod common;
 
 use common::*;
-use dsmpc::{nominal_next, Controller, Method, Outcome, Run, RunSettings, StepError};
+use dsmpc::{nominal_next, Controller, Failure, Method, Outcome, Run, RunSettings, SolveStatus, StepError};
+use std::time::Duration;
 
 /// Everything two runs record but their wall times, equal to the bit.
 fn assert_same_records(a: &Run, b: &Run, what: &str) {
@@ -138,4 +139,36 @@ fn a_refused_run_refuses_its_first_step() {
     let error = c.step(&x0).unwrap_err();
     assert!(matches!(error, StepError::Stopped(Outcome::Refused { .. })), "{error}");
     assert!(error.to_string().starts_with("refused: "), "{error}");
+}
+
+#[test]
+fn past_the_deadline_an_agent_applies_its_plan_of_record_and_the_run_goes_on() {
+    let p = scenario("paper-3v-b.toml").with_steps(40);
+    let none = dsmpc::run_controller(&p, Method::Dsmpc, &RunSettings::default());
+    let generous = RunSettings {
+        deadline: Some(Duration::from_secs(60)),
+        ..RunSettings::default()
+    };
+    assert_same_records(
+        &dsmpc::run_controller(&p, Method::Dsmpc, &generous),
+        &none,
+        "a deadline never met",
+    );
+    let passed = RunSettings {
+        deadline: Some(Duration::ZERO),
+        ..RunSettings::default()
+    };
+    let mut c = Controller::new(&p, Method::Dsmpc, &passed);
+    while c.run().steps() < p.steps() && c.advance() {}
+    assert_eq!(c.fell_back(), vec![true; 3], "no solve finished before the deadline");
+    let (run, _) = c.close();
+    assert_eq!((run.steps(), &run.outcome), (40, &Outcome::Completed));
+    assert_eq!(run.fallbacks.len(), 40 * 3);
+    let deadline = SolveStatus::Failed(Failure::Deadline);
+    assert!(
+        run.fallbacks.iter().all(|f| f.cause == deadline),
+        "{:?}",
+        run.fallbacks[0]
+    );
+    assert!(min_invariant_psi(&run) >= 0.0, "the plans of record keep the barriers");
 }

@@ -82,6 +82,9 @@ pub struct Controller<'p> {
     pending: Option<StepRecord>,
     /// The local agents' inputs of that step, in `local` order.
     inputs: Vec<Vec<f64>>,
+    /// The step decided last, recorded or not, with every agent's plan
+    /// (x(0..=Tp|t), empty: none) and statuses then.
+    last: Option<(usize, Vec<Vec<f64>>, Vec<SolveStatus>)>,
 }
 
 impl<'p> Controller<'p> {
@@ -142,6 +145,7 @@ impl<'p> Controller<'p> {
             inputs: Vec::with_capacity(local.len()),
             local,
             pending: None,
+            last: None,
         }
     }
 
@@ -208,11 +212,11 @@ impl<'p> Controller<'p> {
     /// ended (for a centralised method, the one program's), or `None` before
     /// the first step.
     pub fn statuses(&self) -> Vec<Option<&SolveStatus>> {
-        let Some(decided) = &self.pending else {
+        let Some((_, _, statuses)) = &self.last else {
             return vec![None; self.local.len()];
         };
         (self.local.iter())
-            .map(|&i| decided.statuses.get(i).or(decided.statuses.first()))
+            .map(|&i| statuses.get(i).or(statuses.first()))
             .collect()
     }
 
@@ -220,22 +224,29 @@ impl<'p> Controller<'p> {
     /// flattened (empty for a method without a horizon, or before the first
     /// step).
     pub fn plans(&self) -> Vec<&[f64]> {
-        let plan = |i: usize| (self.pending.as_ref()?.predicted_states.get(i)).map(Vec::as_slice);
+        let plan = |i: usize| {
+            self.last
+                .as_ref()
+                .and_then(|(_, plans, _)| plans.get(i))
+                .map(Vec::as_slice)
+        };
         self.local.iter().map(|&i| plan(i).unwrap_or(&[])).collect()
     }
 
     /// Whether each local agent fell back at the step decided last (applied
     /// its plan of record, or a shifted or safe input, instead of a solution).
     pub fn fell_back(&self) -> Vec<bool> {
-        let t = self.run().steps();
-        let fell = |name: &str| {
-            (self.run().fallbacks.iter().rev())
-                .take_while(|f| f.step == t)
-                .any(|f| f.agent == name || f.agent == crate::simulation::CENTRALISED)
+        let fell = |t: usize, name: &str| {
+            (self.run.fallbacks.iter().rev())
+                .take_while(|f| f.step >= t)
+                .any(|f| f.step == t && (f.agent == name || f.agent == crate::simulation::CENTRALISED))
         };
-        let pending = self.pending.is_some();
         (self.local.iter())
-            .map(|&i| pending && fell(&self.problem.agents[i].name))
+            .map(|&i| {
+                self.last
+                    .as_ref()
+                    .is_some_and(|(t, _, _)| fell(*t, &self.problem.agents[i].name))
+            })
             .collect()
     }
 
@@ -291,6 +302,8 @@ impl<'p> Controller<'p> {
         self.inputs.clear();
         self.inputs
             .extend(self.local.iter().map(|&i| decided.inputs[i].clone()));
+        let t = self.run.steps();
+        self.last = Some((t, decided.predicted_states.clone(), decided.statuses.clone()));
         self.pending = Some(decided);
         Ok(())
     }

@@ -233,20 +233,26 @@ fn terminal_of_estimate(solver: &ConvexIteration, input: &StepInput) -> f64 {
     solver.terminal_value(0, std::slice::from_ref(&input.blocks[0].estimate), input)
 }
 
-/// Agent `i`'s solve at step t.
+/// Agent `i`'s solve at step t, starting no convex solve after `due`.
 #[cfg(not(feature = "fault-injection"))]
-fn solve(_: &RunSettings, _: usize, _: usize, solver: &mut ConvexIteration, input: &StepInput, out: &mut Solution) {
-    solver.solve_into(input, out)
+fn solve(
+    _: &RunSettings,
+    _: (usize, usize),
+    solver: &mut ConvexIteration,
+    (input, due): (&StepInput, Option<Instant>),
+    out: &mut Solution,
+) {
+    solver.solve_within(input, due, out)
 }
 
-/// Agent `i`'s solve at step t, with the fault injected there, if any.
+/// Agent `i`'s solve at step t, starting no convex solve after `due`,
+/// with the fault injected there, if any.
 #[cfg(feature = "fault-injection")]
 fn solve(
     settings: &RunSettings,
-    t: usize,
-    i: usize,
+    (t, i): (usize, usize),
     solver: &mut ConvexIteration,
-    input: &StepInput,
+    (input, due): (&StepInput, Option<Instant>),
     out: &mut Solution,
 ) {
     let fault = settings
@@ -255,7 +261,7 @@ fn solve(
         .find(|f| f.step == t && f.agent == i)
         .map(|f| f.kind);
     match fault {
-        None => solver.solve_into(input, out),
+        None => solver.solve_within(input, due, out),
         Some(FaultKind::IterationLimit) => {
             let group = Group::Safety(solver.spec().blocks[0].safety);
             *out = solver.failure(input, SolveStatus::IterationLimit { group, by: f64::NAN })
@@ -265,7 +271,7 @@ fn solve(
             if let Some(first) = corrupted.targets.first_mut() {
                 first.iter_mut().for_each(|v| *v = f64::NAN);
             }
-            solver.solve_into(&corrupted, out)
+            solver.solve_within(&corrupted, due, out)
         }
         Some(FaultKind::MissingEstimate) => *out = solver.failure(input, SolveStatus::Failed(Failure::NoEstimate)),
     }
@@ -389,7 +395,8 @@ impl<'p> Distributed<'p> {
         let mut inputs = std::mem::take(&mut self.inputs);
         let met = self.step_inputs(t, &states, &mut inputs);
         record_encounters(run, t, &self.local, met);
-        self.solve_all(t, &inputs);
+        let due = self.settings.deadline.map(|d| round_start + d);
+        self.solve_all(t, &inputs, due);
         let planned = self.plans(t, &states, &inputs, run);
         let etas = inputs.iter().map(|x| x.blocks[0].eta).collect();
         self.inputs = inputs;
@@ -525,23 +532,25 @@ impl<'p> Distributed<'p> {
             .collect()
     }
 
-    /// Every local agent solves its program (in parallel).
-    /// A solve that fails from the guess is tried again from the agent's
-    /// plan of record shifted, which meets every hard row but those the
-    /// shifted plan cannot (`docs/method.md#plan-of-record`).
-    fn solve_all(&mut self, t: usize, inputs: &[StepInput]) {
+    /// Every local agent solves its program (in parallel), starting no
+    /// convex solve after `due`. A solve that fails from the guess is tried
+    /// again (before `due`) from the agent's plan of record shifted, which
+    /// meets every hard row but those the shifted plan cannot
+    /// (`docs/method.md#plan-of-record`).
+    fn solve_all(&mut self, t: usize, inputs: &[StepInput], due: Option<Instant>) {
         let (settings, problem) = (&self.settings, self.problem);
         let tp = problem.tuning.tp;
         (self.solvers.par_iter_mut().zip(self.results.par_iter_mut()).zip(inputs))
             .zip(self.local.par_iter().zip(&self.records))
             .for_each(|(((solver, (solution, seconds)), input), (&i, record))| {
                 let start = Instant::now();
-                solve(settings, t, i, solver, input, solution);
-                if let Some(r) = record.as_ref().filter(|_| !solution.status.is_usable()) {
+                solve(settings, (t, i), solver, (input, due), solution);
+                let in_time = || due.is_none_or(|due| Instant::now() < due);
+                if let Some(r) = record.as_ref().filter(|_| !solution.status.is_usable() && in_time()) {
                     let mut again = input.clone();
                     again.blocks[0].u_guess = r.plan(&problem.agents[i], tp).0;
                     let first = (solution.solves, solution.solver_seconds, solution.assembly_seconds);
-                    solve(settings, t, i, solver, &again, solution);
+                    solve(settings, (t, i), solver, (&again, due), solution);
                     solution.solves += first.0;
                     solution.solver_seconds += first.1;
                     solution.assembly_seconds += first.2;

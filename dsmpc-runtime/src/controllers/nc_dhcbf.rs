@@ -58,6 +58,7 @@ impl Policy for NcDhcbf<'_> {
         let nominal: Vec<Vec<f64>> = (0..problem.agents.len())
             .map(|i| consensus(problem, i, &states[i], &neighbour_states(problem, run, i, t)))
             .collect();
+        let due = settings.deadline.map(|d| round_start + d);
         let results: Vec<_> = (self.solvers.par_iter_mut().enumerate())
             .map(|(i, solver)| {
                 let input = StepInput {
@@ -65,7 +66,7 @@ impl Policy for NcDhcbf<'_> {
                     ..StepInput::default()
                 };
                 let start = Instant::now();
-                let solution = solver.solve(&input);
+                let solution = solver.solve_by(&input, due);
                 (solution, start.elapsed().as_secs_f64())
             })
             .collect();

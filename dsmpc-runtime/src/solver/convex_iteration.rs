@@ -196,8 +196,13 @@ impl ConvexIteration {
 
     /// Solves the program for one step.
     pub fn solve(&mut self, input: &StepInput) -> Solution {
+        self.solve_by(input, None)
+    }
+
+    /// [`ConvexIteration::solve`], starting no convex solve after `due`.
+    pub fn solve_by(&mut self, input: &StepInput, due: Option<Instant>) -> Solution {
         let mut out = Solution::default();
-        self.solve_into(input, &mut out);
+        self.solve_within(input, due, &mut out);
         out
     }
 
@@ -205,6 +210,14 @@ impl ConvexIteration {
     /// the iteration's own: after the first step nothing here allocates but
     /// Clarabel, once per conic solve (`tests/tests/step_allocations.rs`).
     pub fn solve_into(&mut self, input: &StepInput, out: &mut Solution) {
+        self.solve_within(input, None, out)
+    }
+
+    /// [`ConvexIteration::solve_into`], starting no convex solve after
+    /// `due`: the last iterate's status stands (usable where it keeps every
+    /// hard row on the rollout), and with no solve finished the status is
+    /// [`Failure::Deadline`].
+    pub fn solve_within(&mut self, input: &StepInput, due: Option<Instant>, out: &mut Solution) {
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
         let given = (input.blocks.iter()).all(|b| finite(&b.x0) && finite(&b.estimate) && finite(&b.u_guess));
         if !(given && input.targets.iter().all(|t| finite(t))) {
@@ -215,14 +228,14 @@ impl ConvexIteration {
         out.ipm_iterations = 0;
         out.decay_relaxation = 0.0;
         let setups = self.program.setups();
-        self.iterate_into(input, out);
-        self.relax_into(input, out);
+        self.iterate_into(input, due, out);
+        self.relax_into(input, due, out);
         out.setups = self.program.setups() - setups;
     }
 
     /// With decay relaxation on, the step again with faster top decays
     /// when the DHCBF blocked it.
-    fn relax_into(&mut self, input: &StepInput, out: &mut Solution) {
+    fn relax_into(&mut self, input: &StepInput, due: Option<Instant>, out: &mut Solution) {
         if !(self.settings.decay_relaxation && blocked_by_dhcbf(&out.status)) {
             return;
         }
@@ -230,7 +243,7 @@ impl ConvexIteration {
         let (solves, solver, assembly) = (out.solves, out.solver_seconds, out.assembly_seconds);
         for relax in DECAY_RELAXATIONS {
             self.program.relax_decay(relax);
-            self.iterate_into(input, out);
+            self.iterate_into(input, due, out);
             (out.solves, out.solver_seconds, out.assembly_seconds) = (
                 out.solves + solves,
                 out.solver_seconds + solver,
@@ -245,13 +258,17 @@ impl ConvexIteration {
     }
 
     /// The convex iteration from the input's guess, into `out`.
-    fn iterate_into(&mut self, input: &StepInput, out: &mut Solution) {
+    fn iterate_into(&mut self, input: &StepInput, due: Option<Instant>, out: &mut Solution) {
         let mut it = std::mem::take(&mut self.iterates);
         let mut work = std::mem::take(&mut self.work);
         self.start(input, &mut it, &mut work);
         let mut progress = Progress::default();
         let mut failure = None;
         while progress.solves < self.settings.max_iterations {
+            if due.is_some_and(|due| Instant::now() >= due) {
+                failure = (progress.solves == 0).then_some(SolveStatus::Failed(Failure::Deadline));
+                break;
+            }
             match self.conic_step(&mut it, input, &mut progress, out) {
                 ConicStatus::Solved => {}
                 ConicStatus::Infeasible if progress.scale < 1.0 => {

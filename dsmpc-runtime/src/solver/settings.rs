@@ -5,6 +5,7 @@
 
 use crate::cancel::Cancel;
 use crate::solver::program::continuation::SEGMENTS;
+use std::time::Duration;
 
 /// What to do when a subproblem fails.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -42,6 +43,12 @@ pub struct RunSettings {
     pub deadlock_resolution: bool,
     /// Stops the run before its next step once set (default: never set).
     pub cancel: Cancel,
+    /// The compute time a step may take from its start (default none, and
+    /// then a run is deterministic). Once it has passed no convex solve
+    /// starts: an agent applies its last iterate if it keeps every hard row
+    /// on the rollout, else (no solve finished, or the iterate fails) its
+    /// plan of record or fallback, as a failing program does.
+    pub deadline: Option<Duration>,
 }
 
 impl Default for RunSettings {
@@ -55,6 +62,7 @@ impl Default for RunSettings {
             initial_estimate: InitialEstimate::default(),
             deadlock_resolution: true,
             cancel: Cancel::default(),
+            deadline: None,
         }
     }
 }
@@ -82,6 +90,7 @@ impl RunSettings {
             initial_estimate: InitialEstimate::Hold,
             deadlock_resolution: false,
             cancel: Cancel::default(),
+            deadline: None,
         }
     }
 

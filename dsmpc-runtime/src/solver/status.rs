@@ -135,6 +135,9 @@ pub enum Failure {
     NoEstimate,
     /// No solve has run yet.
     NotSolved,
+    /// The step's compute deadline passed before a convex solve finished
+    /// (`RunSettings::deadline`).
+    Deadline,
 }
 
 impl fmt::Display for Failure {
@@ -147,6 +150,7 @@ impl fmt::Display for Failure {
             }
             Failure::NoEstimate => f.write_str("no estimate received from the neighbours this round"),
             Failure::NotSolved => f.write_str("not solved yet"),
+            Failure::Deadline => f.write_str("the step's compute deadline passed before a convex solve finished"),
         }
     }
 }
