@@ -188,6 +188,9 @@ class Controller:
         """Every agent's input u(t) from its state x(t) as measured (agent
         name to state); `ValueError` naming the agent for a bad state."""
     @property
+    def step_seconds(self) -> float:
+        """The wall time of the last step in Rust (s), without Python's part."""
+    @property
     def plans(self) -> dict[str, _Array]:
         """Each agent's predicted states at the last step, (tp + 1, nx)."""
     @property

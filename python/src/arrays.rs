@@ -2,20 +2,24 @@
 //! run's records (numpy is imported, not linked, so the wheel stays abi3).
 
 use pyo3::prelude::*;
-use pyo3::types::{PyByteArray, PyDict, PyTuple};
+use pyo3::sync::PyOnceLock;
+use pyo3::types::{PyByteArray, PyTuple};
 
 /// A float64 array of `shape` holding `data` (row-major; `data.len()` is
-/// the product of `shape`).
+/// the product of `shape`). `numpy.frombuffer` is looked up once: a
+/// stepped controller builds arrays at every step.
 pub fn array<'py>(py: Python<'py>, data: &[f64], shape: &[usize]) -> PyResult<Bound<'py, PyAny>> {
+    static FROMBUFFER: PyOnceLock<Py<PyAny>> = PyOnceLock::new();
     debug_assert_eq!(data.len(), shape.iter().product::<usize>());
     let bytes: Vec<u8> = data.iter().flat_map(|v| v.to_ne_bytes()).collect();
     let buffer = PyByteArray::new(py, &bytes);
-    let kwargs = PyDict::new(py);
-    kwargs.set_item("dtype", "float64")?;
-    let flat = py
-        .import("numpy")?
-        .call_method("frombuffer", (buffer,), Some(&kwargs))?;
-    flat.call_method1("reshape", (PyTuple::new(py, shape)?,))
+    let flat = FROMBUFFER
+        .import(py, "numpy", "frombuffer")?
+        .call1((buffer, "float64"))?;
+    match shape {
+        [_] => Ok(flat),
+        _ => flat.call_method1("reshape", (PyTuple::new(py, shape)?,)),
+    }
 }
 
 /// Rows of possibly different lengths as a (rows, width) array, missing

@@ -6,6 +6,7 @@ use crate::arrays::{array, padded};
 use crate::problem::Problem;
 use crate::run::{setup, Run};
 use dsmpc::{Method, RunSettings, StepError};
+use pyo3::buffer::PyBuffer;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyMapping};
@@ -90,7 +91,11 @@ impl Controller {
             .map(|a| {
                 let value = (states.get_item(&a.name))
                     .map_err(|_| PyValueError::new_err(format!("agent `{}`: no state given", a.name)))?;
-                value.extract::<Vec<f64>>().map_err(|_| {
+                // A one-dimensional float64 array is copied at once; other
+                // sequences value by value.
+                let buffer = PyBuffer::<f64>::get(&value).ok().filter(|b| b.dimensions() == 1);
+                let copied = buffer.map(|b| b.to_vec(value.py()));
+                copied.unwrap_or_else(|| value.extract::<Vec<f64>>()).map_err(|_| {
                     PyValueError::new_err(format!(
                         "agent `{}`: a state is a sequence of {} numbers",
                         a.name,
@@ -156,6 +161,12 @@ impl Controller {
             .detach(|| stepped.with_dependent_mut(|_, c| c.step(&states).map(<[Vec<f64>]>::to_vec)))
             .map_err(step_error)?;
         self.per_agent(py, |i, _| array(py, &inputs[i], &[inputs[i].len()]))
+    }
+
+    /// The wall time of the last step in Rust (s), without Python's part.
+    #[getter]
+    fn step_seconds(&self) -> f64 {
+        self.stepped().borrow_dependent().step_seconds()
     }
 
     /// Each agent's plan at the last step: its predicted states x(k|t),

@@ -22,6 +22,7 @@ use crate::simulation::{nominal_next, Outcome, Run, StepRecord};
 use crate::solver::program::SafetyForm;
 use crate::solver::settings::RunSettings;
 use crate::solver::status::SolveStatus;
+use std::time::Instant;
 
 /// Why a step was not taken. Nothing recorded before it is lost.
 #[derive(Clone, Debug, PartialEq)]
@@ -85,6 +86,8 @@ pub struct Controller<'p> {
     /// The step decided last, recorded or not, with every agent's plan
     /// (x(0..=Tp|t), empty: none) and statuses then.
     last: Option<(usize, Vec<Vec<f64>>, Vec<SolveStatus>)>,
+    /// The wall time of the last call to `step` (s).
+    step_seconds: f64,
 }
 
 impl<'p> Controller<'p> {
@@ -146,6 +149,7 @@ impl<'p> Controller<'p> {
             local,
             pending: None,
             last: None,
+            step_seconds: 0.0,
         }
     }
 
@@ -177,6 +181,7 @@ impl<'p> Controller<'p> {
     /// record. The first step's estimates of the others are built from the
     /// problem's initial states, so those should be the first measurement.
     pub fn step(&mut self, states: &[Vec<f64>]) -> Result<&[Vec<f64>], StepError> {
+        let start = Instant::now();
         self.check(states)?;
         let measured = self.all_states(states);
         match self.pending.take() {
@@ -189,8 +194,17 @@ impl<'p> Controller<'p> {
             }
             None => {}
         }
-        self.decide()?;
+        let decided = self.decide();
+        self.step_seconds = start.elapsed().as_secs_f64();
+        decided?;
         Ok(&self.inputs)
+    }
+
+    /// The wall time of the last call to [`Controller::step`] (s): what a
+    /// step costs the computer it runs on, the previous step's record and
+    /// the exchange included.
+    pub fn step_seconds(&self) -> f64 {
+        self.step_seconds
     }
 
     /// One step with the nominal plant: the step decided (or a new one from
