@@ -152,7 +152,7 @@ class _Settings(TypedDict, total=False):
     fast: bool
     tolerance: Optional[float]
     kkt_tolerance: Optional[float]
-    deadline_ms: Optional[float]
+    compute_deadline_ms: Optional[float]
     no_refinement: bool
     no_curvature: bool
     no_equilibration: bool

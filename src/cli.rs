@@ -43,7 +43,7 @@ pub struct SolverArgs {
     /// The compute time a step may take (ms); past it an agent applies its
     /// last checked iterate or its plan of record (default: none).
     #[arg(long, value_name = "MS")]
-    pub deadline_ms: Option<f64>,
+    pub compute_deadline_ms: Option<f64>,
     /// Stop the convex iteration once an accepted iterate meets the KKT
     /// conditions to this (relative) tolerance; 0: only on a vanishing step.
     #[arg(long)]
@@ -147,9 +147,10 @@ impl SolverArgs {
         if let Some(tol) = self.kkt_tolerance {
             settings.iteration.kkt_tolerance = tol;
         }
-        if let Some(ms) = self.deadline_ms {
+        if let Some(ms) = self.compute_deadline_ms {
             let deadline = (ms.is_finite() && ms >= 0.0).then(|| std::time::Duration::from_secs_f64(ms / 1e3));
-            settings.deadline = Some(deadline.ok_or(format!("--deadline-ms: {ms}: must be a time in ms, 0 or more"))?);
+            settings.compute_deadline =
+                Some(deadline.ok_or(format!("--compute-deadline-ms: {ms}: must be a time in ms, 0 or more"))?);
         }
         if self.no_refinement {
             settings.iteration.conic.iterative_refinement = false;
@@ -303,7 +304,7 @@ impl SettingsArgs {
         let s = &self.solver;
         value("--tolerance", s.tolerance.map(|v| v.to_string()));
         value("--kkt-tolerance", s.kkt_tolerance.map(|v| v.to_string()));
-        value("--deadline-ms", s.deadline_ms.map(|v| v.to_string()));
+        value("--compute-deadline-ms", s.compute_deadline_ms.map(|v| v.to_string()));
         let policy = match self.on_infeasible {
             InfeasiblePolicy::Stop => "stop",
             InfeasiblePolicy::Fallback => "fallback",
@@ -372,7 +373,7 @@ mod tests {
             "1e-5",
             "--kkt-tolerance",
             "0.001",
-            "--deadline-ms",
+            "--compute-deadline-ms",
             "80",
             "--no-refinement",
             "--no-curvature",

@@ -277,13 +277,13 @@ def test_a_stepped_controller_says_what_is_wrong_with_a_state(root: Path) -> Non
 
 def test_past_the_deadline_every_agent_falls_back_and_goes_on(root: Path) -> None:
     problem = dsmpc.load(root / "scenarios" / "paper-3v-b.toml")
-    controller = dsmpc.Controller(problem, deadline_ms=0)
+    controller = dsmpc.Controller(problem, compute_deadline_ms=0)
     inputs = controller.step(problem.initial_states)
     assert controller.fell_back == {"1": True, "2": True, "3": True}
     assert controller.status["1"] == "solver failure: the step's compute deadline passed before a convex solve finished"
     assert all(np.isfinite(u).all() for u in inputs.values())
-    with pytest.raises(ValueError, match="--deadline-ms: -1: must be a time in ms, 0 or more"):
-        dsmpc.Controller(problem, deadline_ms=-1)
+    with pytest.raises(ValueError, match="--compute-deadline-ms: -1: must be a time in ms, 0 or more"):
+        dsmpc.Controller(problem, compute_deadline_ms=-1)
 
 
 def test_the_comparison_example_runs(root: Path, tmp_path: Path) -> None:

@@ -146,7 +146,7 @@ fn past_the_deadline_an_agent_applies_its_plan_of_record_and_the_run_goes_on() {
     let p = scenario("paper-3v-b.toml").with_steps(40);
     let none = dsmpc::run_controller(&p, Method::Dsmpc, &RunSettings::default());
     let generous = RunSettings {
-        deadline: Some(Duration::from_secs(60)),
+        compute_deadline: Some(Duration::from_secs(60)),
         ..RunSettings::default()
     };
     assert_same_records(
@@ -155,7 +155,7 @@ fn past_the_deadline_an_agent_applies_its_plan_of_record_and_the_run_goes_on() {
         "a deadline never met",
     );
     let passed = RunSettings {
-        deadline: Some(Duration::ZERO),
+        compute_deadline: Some(Duration::ZERO),
         ..RunSettings::default()
     };
     let mut c = Controller::new(&p, Method::Dsmpc, &passed);

@@ -110,7 +110,7 @@ impl Policy for Centralized<'_> {
             }
         };
         let start = Instant::now();
-        let solution = (self.solver).solve_by(&input, settings.deadline.map(|d| round_start + d));
+        let solution = (self.solver).solve_by(&input, settings.compute_deadline.map(|d| round_start + d));
         let time = start.elapsed().as_secs_f64();
         let predicted_states = if solution.status.is_usable() {
             solution.x.clone()

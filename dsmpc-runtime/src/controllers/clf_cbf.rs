@@ -102,7 +102,7 @@ impl Policy for ClfCbf<'_> {
             reference_shift: Vec::new(),
         };
         let start = Instant::now();
-        let solution = (self.solver).solve_by(&input, settings.deadline.map(|d| round_start + d));
+        let solution = (self.solver).solve_by(&input, settings.compute_deadline.map(|d| round_start + d));
         let time = start.elapsed().as_secs_f64();
         let inputs = if solution.status.is_usable() {
             solution.u.clone()

@@ -395,7 +395,7 @@ impl<'p> Distributed<'p> {
         let mut inputs = std::mem::take(&mut self.inputs);
         let met = self.step_inputs(t, &states, &mut inputs);
         record_encounters(run, t, &self.local, met);
-        let due = self.settings.deadline.map(|d| round_start + d);
+        let due = self.settings.compute_deadline.map(|d| round_start + d);
         self.solve_all(t, &inputs, due);
         let planned = self.plans(t, &states, &inputs, run);
         let etas = inputs.iter().map(|x| x.blocks[0].eta).collect();

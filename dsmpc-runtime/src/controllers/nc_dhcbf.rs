@@ -58,7 +58,7 @@ impl Policy for NcDhcbf<'_> {
         let nominal: Vec<Vec<f64>> = (0..problem.agents.len())
             .map(|i| consensus(problem, i, &states[i], &neighbour_states(problem, run, i, t)))
             .collect();
-        let due = settings.deadline.map(|d| round_start + d);
+        let due = settings.compute_deadline.map(|d| round_start + d);
         let results: Vec<_> = (self.solvers.par_iter_mut().enumerate())
             .map(|(i, solver)| {
                 let input = StepInput {

@@ -48,7 +48,7 @@ pub struct RunSettings {
     /// starts: an agent applies its last iterate if it keeps every hard row
     /// on the rollout, else (no solve finished, or the iterate fails) its
     /// plan of record or fallback, as a failing program does.
-    pub deadline: Option<Duration>,
+    pub compute_deadline: Option<Duration>,
 }
 
 impl Default for RunSettings {
@@ -62,7 +62,7 @@ impl Default for RunSettings {
             initial_estimate: InitialEstimate::default(),
             deadlock_resolution: true,
             cancel: Cancel::default(),
-            deadline: None,
+            compute_deadline: None,
         }
     }
 }
@@ -90,7 +90,7 @@ impl RunSettings {
             initial_estimate: InitialEstimate::Hold,
             deadlock_resolution: false,
             cancel: Cancel::default(),
-            deadline: None,
+            compute_deadline: None,
         }
     }
 

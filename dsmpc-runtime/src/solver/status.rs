@@ -136,7 +136,7 @@ pub enum Failure {
     /// No solve has run yet.
     NotSolved,
     /// The step's compute deadline passed before a convex solve finished
-    /// (`RunSettings::deadline`).
+    /// (`RunSettings::compute_deadline`).
     Deadline,
 }
 
