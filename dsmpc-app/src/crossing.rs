@@ -8,7 +8,8 @@
 //! model gets the formation tasks' limits (1.5 m/s, 1 m/s^2), so the
 //! straight-line bound of a run is its longest way over 1.5 m/s.
 
-use crate::generate::{agent, edge, Rng};
+use crate::generate::{agent, edge};
+use dsmpc_runtime::Rng;
 use crate::scenario::schema::{spanned, AgentSpec, LeaderSpec, Scenario};
 use crate::tasks::limits;
 use crate::zoo::{avoidance, kit, scenario, ZOO_MODELS};

@@ -8,7 +8,8 @@
 //! leader, every other robot the one ahead of it (and, in the second
 //! column, the robot beside it).
 
-use crate::generate::{agent, edge, Rng};
+use crate::generate::{agent, edge};
+use dsmpc_runtime::Rng;
 use crate::scenario::schema::{spanned, LeaderSpec, Scenario};
 use crate::zoo::{avoidance, kit, scenario, ZOO_MODELS};
 

@@ -17,20 +17,23 @@ mod declarations;
 pub mod derived_backup;
 mod estimate;
 mod metrics;
+mod plant;
 pub mod moving_chain;
 mod problem;
 mod proximity;
+mod rng;
 mod simulation;
 mod solver;
 mod sparse;
+mod world;
 
 /// Where another agent can be: the reach balls of the inter-agent guards.
 pub use solver::reach;
 
 pub use backup::{unviable_starts, UnviableStart};
 pub use builder::{
-    AgentBuilder, AvoidanceBuilder, EdgeBuilder, Named, ObstacleBuilder, Parameters, Phi, Place, ProblemBuilder,
-    ProblemError, WeightInput, ENCOUNTER_SLOTS, MAX_ENCOUNTER_SLOTS,
+    AgentBuilder, AvoidanceBuilder, EdgeBuilder, Named, ObstacleBuilder, Parameters, Phi, Place, PlantBuilder, ProblemBuilder,
+    ProblemError, WeightInput, ENCOUNTER_SLOTS, MAX_ENCOUNTER_SLOTS, MAX_INPUT_DELAY,
 };
 pub use cancel::Cancel;
 pub use controllers::controller::{Controller, StepError};
@@ -43,12 +46,16 @@ pub use dsmpc_macros::{barrier, lyapunov, model};
 pub use estimate::Estimates;
 pub use metrics::{
     deadlocks, edge_errors, formation_error, place_error, Deadlock, Metrics, NearestBarrier, RunStatus,
+    ARRIVAL_TOLERANCE, ARRIVAL_WINDOW,
     CONVERGENCE_TOLERANCE, DEADLOCK_STEPS, REST_DISTANCE, VIOLATION,
 };
+pub use plant::{DisturbanceKind, Plant};
 pub use problem::{
     q_norm, Agent, BarrierUse, Edge, Encounters, Leader, Neighbour, Node, NotPositiveDefinite, Obstacle, Problem,
     Reference, Shape, Tuning, Weight,
 };
+pub use rng::Rng;
+pub use world::World;
 pub use simulation::{node_state, nominal_next, Fallback, Outcome, Run, Timing};
 pub use solver::convex_iteration::ConvexIteration;
 pub use solver::program::{Block, BlockInput, CostEdge, Other, ProgramSpec, SafetyForm, StepInput, TerminalGroup};

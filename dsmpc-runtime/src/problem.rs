@@ -5,6 +5,7 @@
 //! scenario file by `dsmpc-app`); every vector here has the right length and
 //! every number is finite.
 
+use crate::plant::Plant;
 use crate::declarations::{BarrierRole, LyapunovFunction, SafetyBarrier, VehicleModel};
 use crate::derived_backup;
 use nalgebra::DMatrix;
@@ -175,6 +176,9 @@ pub struct Agent {
     /// Avoidance of the agents it is not joined to by an edge, as they come
     /// near (`docs/method.md#encounters`); `None` without avoidance.
     pub encounters: Option<Encounters>,
+    /// Its plant where it is not the model (`plant.rs`; `None`: the model
+    /// is the plant, and the rows are the nominal ones).
+    pub plant: Option<Plant>,
 }
 
 /// How an agent keeps its distance from the agents it meets without an edge
@@ -403,6 +407,11 @@ impl Problem {
     /// The controlled agents.
     pub fn agents(&self) -> &[Agent] {
         &self.agents
+    }
+
+    /// Whether some agent's plant is not its model.
+    pub fn has_plants(&self) -> bool {
+        self.agents.iter().any(|a| a.plant.is_some())
     }
 
     /// The virtual leaders.

@@ -68,8 +68,11 @@ pub enum Outcome {
 /// Everything a run produced, indexed `[step][agent]` unless said otherwise.
 #[derive(Clone, Debug)]
 pub struct Run {
-    /// x_i(t), t = 0..=steps (one more than inputs).
+    /// x_i(t), t = 0..=steps (one more than inputs): what happened.
     pub states: Vec<Vec<Vec<f64>>>,
+    /// x_i(t) as the controllers measured it, where that is not `states`
+    /// (a simulated plant with noise, `world.rs`); empty otherwise.
+    pub measured: Vec<Vec<Vec<f64>>>,
     /// u_i(t) applied, t = 0..steps.
     pub inputs: Vec<Vec<Vec<f64>>>,
     /// psi_0..=psi_m of every barrier of the agent at (x(t), u(t)): `[t][i][barrier]`.
@@ -212,6 +215,7 @@ impl Run {
     pub fn start(problem: &Problem) -> Run {
         Run {
             states: vec![problem.agents.iter().map(|a| a.x0.clone()).collect()],
+            measured: Vec::new(),
             inputs: Vec::new(),
             barrier_values: Vec::new(),
             solve_times: Vec::new(),
@@ -292,6 +296,19 @@ impl Run {
         self.crowded.retain(|&(t, _)| t < steps);
     }
 
+    /// The run as it happened in a world whose states were `happened`
+    /// (one per state recorded), where the recorded states are what the
+    /// controllers measured: those move to [`Run::measured`], and psi is
+    /// taken on what happened.
+    pub fn in_world(mut self, problem: &Problem, happened: Vec<Vec<Vec<f64>>>) -> Run {
+        debug_assert_eq!(happened.len(), self.states.len());
+        self.measured = std::mem::replace(&mut self.states, happened);
+        self.barrier_values = (self.states.iter().zip(&self.inputs))
+            .map(|(x, u)| barrier_values(problem, x, u))
+            .collect();
+        self
+    }
+
     /// Number of steps applied.
     pub fn steps(&self) -> usize {
         self.inputs.len()
@@ -315,25 +332,7 @@ impl Run {
     /// states `next` it led to (the plant's, or measured); psi of every
     /// barrier is taken at (x(t), u(t)).
     pub fn record(&mut self, problem: &Problem, step: StepRecord, next: Vec<Vec<f64>>) {
-        let states = self.current();
-        let mut values = Vec::with_capacity(states.len());
-        for (i, a) in problem.agents.iter().enumerate() {
-            let u = &step.inputs[i];
-            let position = a.position_indices();
-            let mut scratch = Vec::new();
-            values.push(
-                a.barriers
-                    .iter()
-                    .map(|b| {
-                        let mut psi = vec![0.0; b.barrier.relative_degree() + 1];
-                        let neighbour = b.neighbour.map(|n| states[n.agent].as_slice());
-                        let params = b.params_at(position, neighbour, &mut scratch);
-                        b.barrier.psi(&states[i], u, &a.params, params, &b.phi, &mut psi);
-                        psi
-                    })
-                    .collect(),
-            );
-        }
+        let values = barrier_values(problem, self.current(), &step.inputs);
         let predictions = (step.predicted_states.iter().zip(&problem.agents))
             .map(|(x, a)| {
                 let position = a.position_indices();
@@ -354,6 +353,25 @@ impl Run {
         self.compat_margins.push(step.compat_margins);
         self.timings.push(step.timing);
     }
+}
+
+/// psi_0..=psi_m of every barrier of every agent at (x(t), u(t)).
+fn barrier_values(problem: &Problem, states: &[Vec<f64>], inputs: &[Vec<f64>]) -> Vec<Vec<Vec<f64>>> {
+    let mut scratch = Vec::new();
+    (problem.agents.iter().enumerate())
+        .map(|(i, a)| {
+            let position = a.position_indices();
+            (a.barriers.iter())
+                .map(|b| {
+                    let mut psi = vec![0.0; b.barrier.relative_degree() + 1];
+                    let neighbour = b.neighbour.map(|n| states[n.agent].as_slice());
+                    let params = b.params_at(position, neighbour, &mut scratch);
+                    b.barrier.psi(&states[i], &inputs[i], &a.params, params, &b.phi, &mut psi);
+                    psi
+                })
+                .collect()
+        })
+        .collect()
 }
 
 /// x(t+1) of every agent under its model's own step from `states` with

@@ -1,9 +1,9 @@
 //! An agent of a scenario as an [`AgentBuilder`]: its model and Lyapunov
 //! function found by name, `[defaults]` filling what it leaves out.
 
-use super::schema::{AgentSpec, PhiSpec};
+use super::schema::{AgentSpec, PhiSpec, PlantSpec};
 use super::{Context, Result};
-use dsmpc_runtime::{AgentBuilder, Phi};
+use dsmpc_runtime::{AgentBuilder, DisturbanceKind, Phi, PlantBuilder};
 use toml::Spanned;
 
 impl Context<'_> {
@@ -70,6 +70,38 @@ impl Context<'_> {
             .as_ref()
             .or(defaults.avoid.as_ref())
             .map(|v| v.get_ref().clone());
+        let plants = [&a.plant, &defaults.plant].map(|p| p.as_ref());
+        if let Some(span) = plants.iter().flatten().next().map(|p| p.span()) {
+            let [own, default] = plants.map(|p| p.map(|p| p.get_ref().clone()).unwrap_or_default());
+            agent.plant = Some(self.plant(&own.over(&default), span, &field("plant"))?);
+        }
         Ok(agent)
+    }
+
+    /// A plant table as the builder's; the builder checks the values.
+    fn plant(&self, spec: &PlantSpec, span: std::ops::Range<usize>, field: &str) -> Result<PlantBuilder> {
+        let kind = match spec.disturbance_kind.as_deref().map(DisturbanceKind::parse) {
+            None => DisturbanceKind::default(),
+            Some(Some(kind)) => kind,
+            Some(None) => {
+                let message = "`disturbance_kind` is `uniform` or `bias`";
+                return self.error(span, field, message);
+            }
+        };
+        let count = |v: Option<i64>, what: &str| match v {
+            None => Ok(0),
+            Some(v) if v >= 0 => Ok(v as u64),
+            Some(v) => self.error(span.clone(), field, format!("`{what}` must be >= 0, found {v}")),
+        };
+        Ok(PlantBuilder {
+            params: spec.params.iter().flatten().map(|(k, v)| (k.clone(), *v)).collect(),
+            input_gain: spec.input_gain.clone(),
+            disturbance: spec.disturbance.clone(),
+            disturbance_kind: kind,
+            noise: spec.noise.clone(),
+            lag: spec.lag.unwrap_or(0.0),
+            delay: usize::try_from(count(spec.delay, "delay")?).unwrap_or(usize::MAX),
+            seed: count(spec.seed, "seed")?,
+        })
     }
 }

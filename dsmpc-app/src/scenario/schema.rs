@@ -107,6 +107,53 @@ pub struct AgentSpec {
     /// Obstacles this agent avoids (default: all).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub avoid: Option<Spanned<Vec<String>>>,
+    /// Its plant where it is not its model; an agent's fields over `[defaults.plant]`'s.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub plant: Option<Spanned<PlantSpec>>,
+}
+
+/// How a plant differs from its model (`[agents.plant]`, `[defaults.plant]`).
+#[derive(Serialize, Deserialize, Clone, Default)]
+#[serde(deny_unknown_fields)]
+pub struct PlantSpec {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub params: Option<BTreeMap<String, f64>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub input_gain: Option<Vec<f64>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub disturbance: Option<Vec<f64>>,
+    /// `uniform` (default) or `bias`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub disturbance_kind: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub noise: Option<Vec<f64>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lag: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub delay: Option<i64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub seed: Option<i64>,
+}
+
+impl PlantSpec {
+    /// This table's fields, the others from `defaults`.
+    pub fn over(&self, defaults: &PlantSpec) -> PlantSpec {
+        fn pick<T: Clone>(own: &Option<T>, default: &Option<T>) -> Option<T> {
+            own.as_ref().or(default.as_ref()).cloned()
+        }
+        let mut params = defaults.params.clone().unwrap_or_default();
+        params.extend(self.params.iter().flatten().map(|(k, v)| (k.clone(), *v)));
+        PlantSpec {
+            params: (self.params.is_some() || defaults.params.is_some()).then_some(params),
+            input_gain: pick(&self.input_gain, &defaults.input_gain),
+            disturbance: pick(&self.disturbance, &defaults.disturbance),
+            disturbance_kind: pick(&self.disturbance_kind, &defaults.disturbance_kind),
+            noise: pick(&self.noise, &defaults.noise),
+            lag: pick(&self.lag, &defaults.lag),
+            delay: pick(&self.delay, &defaults.delay),
+            seed: pick(&self.seed, &defaults.seed),
+        }
+    }
 }
 
 #[derive(Serialize, Deserialize, Clone)]

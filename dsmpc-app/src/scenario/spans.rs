@@ -27,6 +27,7 @@ fn agent_field(a: &AgentSpec, field: &str) -> Option<Range<usize>> {
         "phi" => span(&a.phi),
         "phi_of" => span(&a.phi_of),
         "avoid" => span(&a.avoid),
+        f if f.starts_with("plant") => span(&a.plant),
         _ => None,
     }
 }

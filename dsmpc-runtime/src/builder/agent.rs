@@ -3,6 +3,7 @@
 
 use super::checks::{error, owned, parameters, values, Named, Parameters, Result};
 use super::error::Place;
+use super::plant::PlantBuilder;
 use super::obstacles::{declared_for_another, describe, Checked};
 use crate::declarations::{BarrierRole, LyapunovFunction, VehicleModel};
 use crate::problem::{Agent, BarrierUse, Weight};
@@ -64,6 +65,8 @@ pub struct AgentBuilder {
     pub phi_of: Vec<(String, Phi)>,
     /// The obstacles it avoids, by name (`None`: every obstacle).
     pub avoid: Option<Vec<String>>,
+    /// Its plant where it is not its model (`None`: the model).
+    pub plant: Option<PlantBuilder>,
 }
 
 impl AgentBuilder {
@@ -85,6 +88,7 @@ impl AgentBuilder {
             phi: None,
             phi_of: Vec::new(),
             avoid: None,
+            plant: None,
         }
     }
 
@@ -161,6 +165,14 @@ impl AgentBuilder {
     pub fn phi_for(mut self, obstacle: &str, phi: Phi) -> Self {
         self.phi_of.retain(|(name, _)| name != obstacle);
         self.phi_of.push((obstacle.to_string(), phi));
+        self
+    }
+
+    /// Its plant, where it is not its model: a simulated run steps the
+    /// plant, and its declared disturbance and noise make the barrier rows
+    /// robust (`docs/method.md#robust-rows`).
+    pub fn plant(mut self, plant: PlantBuilder) -> Self {
+        self.plant = Some(plant);
         self
     }
 
@@ -270,6 +282,9 @@ impl AgentBuilder {
         }
         let what = format!("Lyapunov function `{}`", lyapunov.name());
         let lyapunov_params = parameters(at("lyapunov"), given, lyapunov.param_names(), &what)?;
+        let plant = (self.plant.as_ref())
+            .map(|p| p.build(at, model, &params))
+            .transpose()?;
         let mut agent = Agent {
             name: self.name.clone(),
             model,
@@ -286,6 +301,7 @@ impl AgentBuilder {
             lyapunov_params,
             barriers: Vec::new(),
             encounters: None,
+            plant,
         };
         agent.barriers = self.obstacle_barriers(index, &agent, obstacles)?;
         Ok(agent)

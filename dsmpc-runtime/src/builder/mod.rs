@@ -5,7 +5,7 @@
 //! layer over it: it resolves names and maps a [`Place`] to a file line.
 //!
 //! The checks by topic: `agent.rs` (an agent and its obstacle barriers),
-//! `graph.rs` (leaders and edges), `obstacles.rs`, `avoidance.rs`.
+//! `graph.rs` (leaders and edges), `obstacles.rs`, `avoidance.rs`, `plant.rs`.
 
 mod agent;
 mod avoidance;
@@ -13,6 +13,7 @@ mod checks;
 mod error;
 mod graph;
 mod obstacles;
+mod plant;
 
 pub use agent::{AgentBuilder, Phi, WeightInput};
 pub use avoidance::{AvoidanceBuilder, ENCOUNTER_SLOTS, MAX_ENCOUNTER_SLOTS};
@@ -22,6 +23,7 @@ pub use error::{Place, ProblemError};
 use checks::{error, owned, Result};
 pub use graph::EdgeBuilder;
 pub use obstacles::ObstacleBuilder;
+pub use plant::{PlantBuilder, MAX_INPUT_DELAY};
 
 use crate::declarations::SafetyBarrier;
 use crate::problem::Agent;

@@ -200,6 +200,17 @@ impl<'p> Controller<'p> {
         Ok(&self.inputs)
     }
 
+    /// The states the step decided last led to, as measured: records that
+    /// step without deciding another (the end of a run in a world).
+    pub fn finish(&mut self, states: &[Vec<f64>]) -> Result<(), StepError> {
+        self.check(states)?;
+        let measured = self.all_states(states);
+        if let Some(decided) = self.pending.take() {
+            self.complete(decided, measured);
+        }
+        Ok(())
+    }
+
     /// The wall time of the last call to [`Controller::step`] (s): what a
     /// step costs the computer it runs on, the previous step's record and
     /// the exchange included.

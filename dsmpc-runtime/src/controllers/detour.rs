@@ -215,6 +215,7 @@ mod tests {
             lyapunov_params: Vec::new(),
             barriers: disks.iter().map(disk).collect(),
             encounters: None,
+            plant: None,
         }
     }
 

@@ -57,6 +57,7 @@ fn agent(u_max: f64, barriers: Vec<BarrierUse>) -> Agent {
         lyapunov_params: Vec::new(),
         barriers,
         encounters: None,
+        plant: None,
     }
 }
 

@@ -1,6 +1,10 @@
 //! Table 1's columns, computed from the true simulated trajectories
 //! (definitions in `docs/reference/metrics.md`).
 
+mod world;
+
+pub use world::{ARRIVAL_TOLERANCE, ARRIVAL_WINDOW};
+
 use crate::problem::q_norm;
 use crate::problem::{Node, Problem};
 use crate::proximity::{Bounds, Grid};
@@ -197,6 +201,27 @@ pub struct Metrics {
     pub deadlocks: Vec<Deadlock>,
     /// Deadlock detours begun (`RunSettings::deadlock_resolution`).
     pub detours: usize,
+    /// Episodes in which an agent was outside a safe set, in what happened.
+    pub violations: usize,
+    /// Of those, the ones it came back from before the run ended.
+    pub violations_recovered: usize,
+    /// The lowest value outside: h, or a distance less the one asked.
+    pub worst_violation: Option<f64>,
+    /// The longest episode outside (s).
+    pub longest_violation_s: f64,
+    /// Every agent's time outside, together (agent-seconds).
+    pub violation_s: f64,
+    /// The largest distance between an agent's position one step ahead as
+    /// planned and as it happened (m); `None` without plans.
+    pub max_prediction_error: Option<f64>,
+    /// The longest run of steps an agent spent on its plan of record (s).
+    pub longest_on_record_s: f64,
+    /// The largest position error from its place of any agent, averaged
+    /// over the run's last 2 s (m; `None`: no edges).
+    pub arrival_error: Option<f64>,
+    /// Whether every agent arrived: `arrival_error` at most 0.1 m (a
+    /// completed run only).
+    pub arrived: Option<bool>,
 }
 
 /// y_ij(t) = x_i(t) - x_j(t) - d_ij for every edge, with the edge's agent index.
@@ -309,6 +334,10 @@ fn obstacle_and_edge_distances(problem: &Problem, run: &Run) -> (Option<f64>, Op
     (min_d, max_r)
 }
 
+/// A one-step prediction error the summary line reports (m): far above the
+/// rounding of a model's own step, far below any plant's difference.
+const PREDICTION_NOTED: f64 = 1e-6;
+
 /// Agents farther apart than this many times the distance they keep are
 /// not measured for `min_agent_d` unless joined by an edge (a grid finds
 /// the nearer pairs without looking at all of them).
@@ -320,7 +349,17 @@ const AGENT_GAP_REACH: f64 = 5.0;
 /// [`AGENT_GAP_REACH`] distances.
 fn smallest_agent_gap(problem: &Problem, run: &Run) -> Option<f64> {
     let mut min_agent_d: Option<f64> = None;
-    let position = |states: &[Vec<f64>], i: usize| -> Vec<f64> {
+    for states in &run.states {
+        agent_gaps(problem, states, |_, _, d| min_agent_d = Some(min_agent_d.map_or(d, |m| m.min(d))));
+    }
+    min_agent_d
+}
+
+/// Calls `note(i, j, gap)` with the distance between agents i and j less
+/// the distance they keep, at `states`, for every pair [`smallest_agent_gap`]
+/// measures (a pair joined by an edge as often as its edges).
+fn agent_gaps(problem: &Problem, states: &[Vec<f64>], mut note: impl FnMut(usize, usize, f64)) {
+    let position = |i: usize| -> Vec<f64> {
         problem.agents[i]
             .position_indices()
             .iter()
@@ -328,37 +367,32 @@ fn smallest_agent_gap(problem: &Problem, run: &Run) -> Option<f64> {
             .collect()
     };
     let gap = |p: &[f64], q: &[f64]| p.iter().zip(q).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+    for (i, a) in problem.agents.iter().enumerate() {
+        for n in a.barriers.iter().filter_map(|b| b.neighbour) {
+            note(i, n.agent, gap(&position(i), &position(n.agent)) - n.distance);
+        }
+    }
     let distance = (problem.agents.iter())
         .filter_map(|a| a.encounters.as_ref())
         .map(|e| e.distance)
         .reduce(f64::min);
+    let Some(distance) = distance else { return };
+    let points: Vec<Vec<f64>> = (0..problem.agents.len()).map(position).collect();
+    let boxes: Vec<Option<Bounds>> = (problem.agents.iter().zip(&points))
+        .map(|(a, p)| Bounds::of(p, a.position_indices().len()).filter(|_| a.encounters.is_some()))
+        .collect();
+    let grid = Grid::new(boxes.clone(), distance);
     let mut found = Vec::new();
-    for states in &run.states {
-        let mut note = |d: f64| min_agent_d = Some(min_agent_d.map_or(d, |m| m.min(d)));
-        for (i, a) in problem.agents.iter().enumerate() {
-            for n in a.barriers.iter().filter_map(|b| b.neighbour) {
-                note(gap(&position(states, i), &position(states, n.agent)) - n.distance);
-            }
-        }
-        let Some(distance) = distance else { continue };
-        let points: Vec<Vec<f64>> = (0..problem.agents.len()).map(|i| position(states, i)).collect();
-        let boxes: Vec<Option<Bounds>> = (problem.agents.iter().zip(&points))
-            .map(|(a, p)| Bounds::of(p, a.position_indices().len()).filter(|_| a.encounters.is_some()))
-            .collect();
-        let grid = Grid::new(boxes.clone(), distance);
-        for (i, b) in boxes.iter().enumerate() {
-            let (Some(b), Some(e)) = (b, &problem.agents[i].encounters) else {
-                continue;
-            };
-            grid.near(&b.grown(AGENT_GAP_REACH * e.distance), &mut found);
-            let linked =
-                |j: usize| (problem.agents[i].barriers.iter()).any(|x| x.neighbour.is_some_and(|n| n.agent == j));
-            for &j in found.iter().filter(|&&j| j > i && !linked(j)) {
-                note(gap(&points[i], &points[j]) - e.distance);
-            }
+    for (i, b) in boxes.iter().enumerate() {
+        let (Some(b), Some(e)) = (b, &problem.agents[i].encounters) else {
+            continue;
+        };
+        grid.near(&b.grown(AGENT_GAP_REACH * e.distance), &mut found);
+        let linked = |j: usize| (problem.agents[i].barriers.iter()).any(|x| x.neighbour.is_some_and(|n| n.agent == j));
+        for &j in found.iter().filter(|&&j| j > i && !linked(j)) {
+            note(i, j, gap(&points[i], &points[j]) - e.distance);
         }
     }
-    min_agent_d
 }
 
 /// The smallest distance between two agents' positions of one dimension
@@ -431,6 +465,8 @@ impl Metrics {
         let min_barrier = smallest_barrier(run);
         let broken = |v: Option<f64>| v.is_some_and(|v| v < VIOLATION);
         let cost = closed_loop_cost(problem, run);
+        let outside = world::violations(problem, run);
+        let arrival_error = world::arrival_error(problem, run);
         let converged_step = (0..run.states.len())
             .rev()
             .take_while(|&t| place_error(problem, run, t) < CONVERGENCE_TOLERANCE)
@@ -490,6 +526,16 @@ impl Metrics {
             relaxed_solves: run.decay_relaxations.iter().flatten().filter(|s| **s > 0.0).count(),
             deadlocks: deadlocks(problem, run),
             detours: run.detours.len(),
+            violations: outside.episodes,
+            violations_recovered: outside.recovered,
+            worst_violation: outside.worst,
+            longest_violation_s: outside.longest_s,
+            violation_s: outside.total_s,
+            max_prediction_error: world::largest_prediction_error(problem, run),
+            longest_on_record_s: world::longest_on_record(problem, run),
+            arrival_error,
+            arrived: (run.outcome == Outcome::Completed)
+                .then(|| arrival_error.is_some_and(|e| e <= world::ARRIVAL_TOLERANCE)),
         }
     }
 
@@ -543,6 +589,20 @@ impl Metrics {
                 self.crowded_steps,
                 who.join(", ")
             );
+        }
+        if self.violations > 0 {
+            notes += &format!(
+                "; outside a safe set {} times ({} recovered), worst {:.3}, longest {:.1} s",
+                self.violations,
+                self.violations_recovered,
+                self.worst_violation.unwrap_or(0.0),
+                self.longest_violation_s
+            );
+        }
+        // A plan's first step is the model's: only a plant that is not the
+        // model makes it miss.
+        if let Some(miss) = self.max_prediction_error.filter(|&m| m > PREDICTION_NOTED) {
+            notes += &format!("; one-step predictions missed by up to {miss:.3} m");
         }
         format!(
             "{} tp={} gamma={} {}: act {} +- {} s, min d {}, closest agents {}, max r {}, cost {}, converged at step {}, {} steps, {} fallbacks, {} deferred plans{notes}",
