@@ -95,6 +95,14 @@ enum GenKind {
         /// Prediction horizon (default: drawn from the seed, 6-10).
         #[arg(long)]
         tp: Option<usize>,
+        /// Every robot in a plant that is not its model, declared: gains
+        /// and parameters 10 % off, a disturbance of 5 mm and 2 cm/s per
+        /// step drawn this way, 1 cm of position noise.
+        #[arg(long, value_enum)]
+        world: Option<TaskWorld>,
+        /// The plant's disturbance as a multiple of the one declared (with `--world`).
+        #[arg(long, default_value_t = 1.0, requires = "world")]
+        excess: f64,
         /// Output scenario file.
         #[arg(long)]
         out: PathBuf,
@@ -171,6 +179,15 @@ struct BenchArgs {
     /// Also write the figures as JSON.
     #[arg(long)]
     json: Option<PathBuf>,
+}
+
+/// How `dsmpc gen task --world` draws the disturbance.
+#[derive(Clone, Copy, ValueEnum)]
+enum TaskWorld {
+    /// Zero-mean, uniform within the bound.
+    Uniform,
+    /// The bound at every step.
+    Bias,
 }
 
 /// The layouts of `dsmpc gen crossing`.

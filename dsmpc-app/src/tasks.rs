@@ -10,7 +10,9 @@
 
 use crate::generate::{agent, edge};
 use dsmpc_runtime::Rng;
-use crate::scenario::schema::{spanned, LeaderSpec, Scenario};
+use crate::scenario::schema::{spanned, LeaderSpec, PlantSpec, Scenario};
+use dsmpc_runtime::DisturbanceKind;
+use std::collections::BTreeMap;
 use crate::zoo::{avoidance, kit, scenario, ZOO_MODELS};
 
 /// The speed limit (m/s) and acceleration limit (m/s^2) of every model.
@@ -120,6 +122,47 @@ pub fn formation_task(seed: u64, model: &str, tp: Option<usize>) -> Result<Scena
         .collect();
     s.avoidance = Some(spanned(avoidance()));
     Ok(s)
+}
+
+/// The world of the in-the-loop targets (`docs/reliability.md#in-a-world`)
+/// for an agent of `model`: input gains 10 % off (0.9, 1.1, 0.9, ...), the
+/// paper vehicle's drag and the bicycle's wheelbase 10 % off, a disturbance
+/// of 5 mm per step in position and 2 cm/s in velocity (`kind`; the plant's
+/// `excess` times that), and 1 cm of noise on the position, seeded: the
+/// `[defaults.plant]` of task `s`.
+pub fn put_in_world(s: &mut Scenario, model: &str, kind: DisturbanceKind, excess: f64, seed: u64) -> Result<(), String> {
+    let catalog = crate::Catalog::built_in();
+    let m = catalog
+        .model(model)
+        .ok_or_else(|| format!("`{model}` is not a built-in model ({})", ZOO_MODELS.join(", ")))?;
+    let position = m.position();
+    let per_state = |in_position: f64, in_velocity: f64| -> Vec<f64> {
+        (m.state_names().iter().enumerate())
+            .map(|(k, name)| match () {
+                _ if position.contains(&k) => in_position,
+                _ if name.starts_with('v') => in_velocity,
+                _ => 0.0,
+            })
+            .collect()
+    };
+    let params: BTreeMap<String, f64> = (crate::generate::model_params(model).into_iter())
+        .map(|(name, value)| (name, round(value * 1.1)))
+        .collect();
+    let plant = PlantSpec {
+        params: (!params.is_empty()).then_some(params),
+        input_gain: Some((0..m.nu()).map(|j| if j % 2 == 0 { 0.9 } else { 1.1 }).collect()),
+        disturbance: Some(per_state(0.005, 0.02)),
+        disturbance_kind: Some(kind.name().to_string()),
+        excess: (excess != 1.0).then_some(excess),
+        noise: Some(per_state(0.01, 0.0)),
+        lag: None,
+        delay: None,
+        seed: Some(seed as i64),
+    };
+    if let Some(defaults) = s.defaults.as_mut() {
+        defaults.get_mut().plant = Some(spanned(plant));
+    }
+    Ok(())
 }
 
 /// 4 decimals, as the files write them.

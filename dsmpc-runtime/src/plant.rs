@@ -47,6 +47,10 @@ pub struct Plant {
     pub disturbance: Vec<f64>,
     /// How w is drawn.
     pub disturbance_kind: DisturbanceKind,
+    /// The disturbance the plant applies is this times the bound declared
+    /// (1: as declared; above 1, an excess the rows are not made robust
+    /// against, to see what is only best effort).
+    pub excess: f64,
     /// Per state: the bound of the measurement noise |v_j| (uniform; 0: none).
     pub noise: Vec<f64>,
     /// Time constant of the actuators' first-order lag (s; 0: none).
@@ -66,6 +70,7 @@ impl Plant {
             input_gain: vec![1.0; nu],
             disturbance: vec![0.0; nx],
             disturbance_kind: DisturbanceKind::Uniform,
+            excess: 1.0,
             noise: vec![0.0; nx],
             lag: 0.0,
             delay: 0,
@@ -73,18 +78,16 @@ impl Plant {
         }
     }
 
-    /// The bound of what the controller's one-step prediction of the
-    /// measured state can miss by, per state: the disturbance plus the noise
-    /// of the two measurements it spans (`docs/method.md#robust-rows`).
-    pub fn prediction_error_bound(&self) -> Vec<f64> {
-        (self.disturbance.iter().zip(&self.noise))
-            .map(|(w, v)| w + 2.0 * v)
-            .collect()
+    /// The bound of what the controller's one-step prediction of state `k`
+    /// as measured can miss by: the disturbance plus the noise of the two
+    /// measurements it spans (`docs/method.md#robust-rows`).
+    pub fn prediction_error_bound(&self, k: usize) -> f64 {
+        self.disturbance[k] + 2.0 * self.noise[k]
     }
 
     /// Whether the rows must be made robust: a disturbance or a noise is
     /// declared.
     pub fn is_uncertain(&self) -> bool {
-        self.prediction_error_bound().iter().any(|&e| e > 0.0)
+        (0..self.disturbance.len()).any(|k| self.prediction_error_bound(k) > 0.0)
     }
 }

@@ -92,7 +92,8 @@ impl<'p> World<'p> {
             self.next.resize(a.nx(), 0.0);
             a.model.step(&self.states[i], &self.received, &p.params, &mut self.next);
             let rng = &mut self.disturbance[i];
-            for ((x, &next), &w) in self.states[i].iter_mut().zip(&self.next).zip(&p.disturbance) {
+            for ((x, &next), &bound) in self.states[i].iter_mut().zip(&self.next).zip(&p.disturbance) {
+                let w = bound * p.excess;
                 *x = next
                     + match p.disturbance_kind {
                         _ if w == 0.0 => 0.0,

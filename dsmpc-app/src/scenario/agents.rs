@@ -98,6 +98,7 @@ impl Context<'_> {
             input_gain: spec.input_gain.clone(),
             disturbance: spec.disturbance.clone(),
             disturbance_kind: kind,
+            excess: spec.excess,
             noise: spec.noise.clone(),
             lag: spec.lag.unwrap_or(0.0),
             delay: usize::try_from(count(spec.delay, "delay")?).unwrap_or(usize::MAX),

@@ -125,6 +125,9 @@ pub struct PlantSpec {
     /// `uniform` (default) or `bias`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub disturbance_kind: Option<String>,
+    /// The plant's disturbance as a multiple of the bound declared (default 1).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub excess: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub noise: Option<Vec<f64>>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -148,6 +151,7 @@ impl PlantSpec {
             input_gain: pick(&self.input_gain, &defaults.input_gain),
             disturbance: pick(&self.disturbance, &defaults.disturbance),
             disturbance_kind: pick(&self.disturbance_kind, &defaults.disturbance_kind),
+            excess: pick(&self.excess, &defaults.excess),
             noise: pick(&self.noise, &defaults.noise),
             lag: pick(&self.lag, &defaults.lag),
             delay: pick(&self.delay, &defaults.delay),

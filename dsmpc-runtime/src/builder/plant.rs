@@ -21,6 +21,9 @@ pub struct PlantBuilder {
     pub disturbance: Option<Vec<f64>>,
     /// How the disturbance is drawn.
     pub disturbance_kind: DisturbanceKind,
+    /// The plant's disturbance is this times the bound declared (>= 0;
+    /// `None`: 1). Above 1 it exceeds what the rows are robust against.
+    pub excess: Option<f64>,
     /// Per state: the bound of the uniform measurement noise (>= 0).
     pub noise: Option<Vec<f64>>,
     /// Time constant of the actuators' first-order lag (s, >= 0).
@@ -48,6 +51,12 @@ impl PlantBuilder {
     pub fn disturbance(mut self, bound: &[f64], kind: DisturbanceKind) -> Self {
         self.disturbance = Some(bound.to_vec());
         self.disturbance_kind = kind;
+        self
+    }
+
+    /// The plant's disturbance as this times the bound declared.
+    pub fn excess(mut self, factor: f64) -> Self {
+        self.excess = Some(factor);
         self
     }
 
@@ -110,6 +119,10 @@ impl PlantBuilder {
                 return error(at(field), format!("the bound of `{}` must be >= 0, found {}", states[i], bound[i]));
             }
         }
+        let excess = self.excess.unwrap_or(1.0);
+        if !(excess.is_finite() && excess >= 0.0) {
+            return error(at("plant.excess"), format!("must be finite and >= 0, found {excess}"));
+        }
         if !(self.lag.is_finite() && self.lag >= 0.0) {
             return error(at("plant.lag"), format!("must be finite and >= 0 (s), found {}", self.lag));
         }
@@ -122,6 +135,7 @@ impl PlantBuilder {
             input_gain,
             disturbance,
             disturbance_kind: self.disturbance_kind,
+            excess,
             noise,
             lag: self.lag,
             delay: self.delay,

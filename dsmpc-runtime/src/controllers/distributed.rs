@@ -595,16 +595,18 @@ impl<'p> Distributed<'p> {
             }
             let terminal = terminal_of_estimate(&self.solvers[li], &inputs[li]);
             if let Some(record) = &self.records[li] {
-                // The plan of record keeps every hard row by construction,
-                // the distance from the others' records included while
-                // commitments are heard; with late estimates they are not
-                // (`heard`), and its first input is filtered as a shifted
-                // plan's is.
-                let (mut planned, states) = record.plan(agent, tp);
-                let late = settings.estimate_delay > 0;
-                let nu = agent.nu();
-                let replaced = late
-                    .then(|| safe_first_input(agent, &states[..agent.nx()], &planned[..nu], &inputs[li], tp))
+                // The plan of record keeps every hard row by construction
+                // from the state it predicted, the distance from the
+                // others' records included while commitments are heard.
+                // With late estimates they are not (`heard`), and a state
+                // measured elsewhere (a plant that is not the model) is
+                // not the one it predicted: then its first input is
+                // filtered at the state measured, as a shifted plan's is.
+                let (mut planned, predicted) = record.plan(agent, tp);
+                let (nu, measured) = (agent.nu(), &states[i]);
+                let unsure = settings.estimate_delay > 0 || predicted[..agent.nx()] != measured[..];
+                let replaced = unsure
+                    .then(|| safe_first_input(agent, measured, &planned[..nu], &inputs[li], tp))
                     .flatten();
                 if let Some(u) = &replaced {
                     planned[..nu].copy_from_slice(u);
@@ -612,7 +614,7 @@ impl<'p> Distributed<'p> {
                 run.fail(settings, t, &agent.name, &solution.status, replaced.is_some());
                 plans.push(Plan {
                     inputs: planned,
-                    states,
+                    states: predicted,
                     terminal,
                 });
                 continue;

@@ -7,10 +7,14 @@
 //! (the next state's bounds; h of every obstacle barrier from the first
 //! stage u(0) decides to the end of the horizon with u held; the guards
 //! against the others' reach, `program/guard.rs`), and `psi`,
-//! the DHCBF condition psi_m(x, u) >= 0 that keeps the safe set invariant.
+//! the DHCBF condition psi_m(x, u) >= 0 that keeps the safe set invariant
+//! (made robust as the program's stage 0 is, against a declared plant's
+//! misses: `program/robust.rs`).
 //! When no input meets both, keeping out of collision now comes first.
 
 use crate::moving_chain::Buffers;
+use crate::solver::program::robust;
+use crate::solver::program::SafetyForm;
 use crate::problem::Agent;
 use crate::solver::reach::Reach;
 
@@ -71,17 +75,12 @@ pub fn stage_zero(a: &Agent, x: &[f64], u: &[f64], targets: &[Vec<f64>], reaches
         buffers,
     ));
     let mut psi = f64::INFINITY;
+    let robust = &mut robust::Buffers::default();
     for b in &a.barriers {
-        psi = psi.min(crate::moving_chain::psi_m_at(
-            b,
-            a,
-            &held,
-            u,
-            0,
-            targets,
-            steps.min(tp),
-            buffers,
-        ));
+        let other = b.neighbour.map(|n| &targets[n.slot][..nx]);
+        let tightening = robust::tightening(a, b, SafetyForm::Dhcbf, (x, u), other, robust);
+        let value = crate::moving_chain::psi_m_at(b, a, &held, u, 0, targets, steps.min(tp), buffers);
+        psi = psi.min(value - tightening);
         if b.neighbour.is_none() {
             let m = b.barrier.relative_degree();
             for k in m..=steps {

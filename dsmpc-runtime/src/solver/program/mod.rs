@@ -47,6 +47,7 @@ mod dynamics;
 pub mod guard;
 mod layout;
 pub mod lookahead;
+pub mod robust;
 pub mod safety;
 mod screen;
 pub mod spec;

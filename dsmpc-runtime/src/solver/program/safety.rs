@@ -7,6 +7,7 @@
 
 use super::layout::{Columns, Rows, Sink};
 use super::spec::{Block, SafetyForm, StepInput};
+use super::robust;
 use super::work::Work;
 use crate::moving_chain::{self, Buffers};
 use crate::sparse::Slot;
@@ -100,11 +101,22 @@ impl Safety {
             gu,
             params: scratch,
             chain,
+            robust: robust_work,
+            tightenings,
             ..
         } = work;
         gx.resize(nx, 0.0);
         gu.resize(nu, 0.0);
         let position = a.position_indices();
+        // Robust at stage 0, the row the applied input answers to: the
+        // guarantee of `robust.rs` needs no more, and the later stages keep
+        // the plan as feasible as without a plant.
+        tightenings.clear();
+        for bu in &a.barriers {
+            let other = bu.neighbour.map(|n| &input.targets[n.slot][..nx]);
+            let at = (&xbar[..nx], &ubar[..nu]);
+            tightenings.push(robust::tightening(a, bu, blk.safety, at, other, robust_work));
+        }
         for k in 0..tp {
             let (xk, uk) = (&xbar[k * nx..(k + 1) * nx], &ubar[k * nu..(k + 1) * nu]);
             for (j, bu) in a.barriers.iter().enumerate() {
@@ -127,7 +139,7 @@ impl Safety {
                             out.set(slot, -c * g[e]);
                         }
                     });
-                    out.b[self.rows.start + row] = value - known;
+                    out.b[self.rows.start + row] = value - known - if k == 0 { tightenings[j] } else { 0.0 };
                     continue;
                 }
                 // Avoidance barriers see the neighbour where it is expected at the constrained stage.
@@ -158,7 +170,7 @@ impl Safety {
                 for &(e, s) in &self.u[row] {
                     out.set(s, -gu[e]);
                 }
-                out.b[self.rows.start + row] = c;
+                out.b[self.rows.start + row] = c - if k == 0 { tightenings[j] } else { 0.0 };
             }
         }
     }

@@ -26,4 +26,7 @@ pub struct Work {
     pub gradient: Vec<f64>,
     pub lookahead: super::lookahead::Buffers,
     pub backup: super::backup::Buffers,
+    pub robust: super::robust::Buffers,
+    /// What each barrier's rows keep above zero (`robust.rs`).
+    pub tightenings: Vec<f64>,
 }
