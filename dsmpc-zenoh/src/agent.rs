@@ -60,6 +60,13 @@ pub enum ProofFiles {
 
 /// Runs the agent process to its end; returns its summary line.
 pub fn run_agent(problem: &Problem, settings: &RunSettings, args: &AgentProcess) -> Result<String, String> {
+    if let Some(a) = problem.agents().iter().find(|a| a.plant.is_some()) {
+        return Err(format!(
+            "agent `{}` has a plant that is not its model: plants are simulated in one process \
+             (`dsmpc run` without --processes); an agent process steps the model",
+            a.name
+        ));
+    }
     let mut local = Vec::new();
     for name in &args.agents {
         let i = (problem.agents().iter().position(|a| &a.name == name))

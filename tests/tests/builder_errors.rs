@@ -4,7 +4,7 @@
 
 use dsmpc::models::{barriers, formation, paper_vehicle};
 use dsmpc::nalgebra::DMatrix;
-use dsmpc::{AgentBuilder, Phi, Problem, ProblemBuilder, Reference, Tuning, WeightInput};
+use dsmpc::{AgentBuilder, Phi, PlantBuilder, Problem, ProblemBuilder, Reference, Tuning, WeightInput};
 
 /// A model without declared position states.
 #[dsmpc::model]
@@ -381,6 +381,45 @@ const CASES: &[(Change, &str)] = &[
                 .avoid(&[])
         },
         "edge 1 -> 2, field `from`: agents `1` (px, py, vx, vy) and `2` (px, py, theta, v) have different states; the formation error x_i - x_j - d compares them entry by entry",
+    ),
+    (
+        |b| b.agents[0].plant = Some(PlantBuilder::default().input_gain(&[0.9, 0.0])),
+        "agent `1`, field `plant.input_gain`: the gain of `ax` must be > 0, found 0",
+    ),
+    (
+        |b| b.agents[0].plant = Some(PlantBuilder::default().input_gain(&[0.9])),
+        "agent `1`, field `plant.input_gain`: expected 2 values (ax, ay), found 1",
+    ),
+    (
+        |b| {
+            let kind = dsmpc::DisturbanceKind::Bias;
+            b.agents[1].plant = Some(PlantBuilder::default().disturbance(&[0.01, -0.01, 0.0, 0.0], kind))
+        },
+        "agent `2`, field `plant.disturbance`: the bound of `py` must be >= 0, found -0.01",
+    ),
+    (
+        |b| b.agents[1].plant = Some(PlantBuilder::default().noise(&[0.01, f64::NAN, 0.0, 0.0])),
+        "agent `2`, field `plant.noise`: value 2 (py) must be finite, found NaN",
+    ),
+    (
+        |b| b.agents[0].plant = Some(PlantBuilder::default().params(&[("delta", 0.05)])),
+        "agent `1`, field `plant.params`: a plant steps at the scenario's sampling time: `delta` cannot differ",
+    ),
+    (
+        |b| b.agents[0].plant = Some(PlantBuilder::default().params(&[("drag", 0.05)])),
+        "agent `1`, field `plant.params`: unknown parameter `drag` of model `paper_vehicle` (parameters: delta, a)",
+    ),
+    (
+        |b| b.agents[0].plant = Some(PlantBuilder::default().lag(-0.1)),
+        "agent `1`, field `plant.lag`: must be finite and >= 0 (s), found -0.1",
+    ),
+    (
+        |b| b.agents[0].plant = Some(PlantBuilder::default().excess(f64::INFINITY)),
+        "agent `1`, field `plant.excess`: must be finite and >= 0, found inf",
+    ),
+    (
+        |b| b.agents[0].plant = Some(PlantBuilder::default().delay(1001)),
+        "agent `1`, field `plant.delay`: at most 1000 steps, found 1001",
     ),
     (
         |b| b.agents[1].x0 = Some(vec![-3.5, -2.2, 0.0, 0.0]),

@@ -46,8 +46,10 @@ struct AgentData {
     model: &'static str,
     /// Half the distance it keeps from the agents it avoids (drawn around it).
     keep_out: Option<f32>,
-    /// Position, t = 0..=steps, `dim` values each.
+    /// Position, t = 0..=steps, `dim` values each: where it was.
     positions: Vec<f32>,
+    /// Where its controller measured it, likewise (empty: where it was).
+    measured: Vec<f32>,
     dim: usize,
     /// Predicted positions p(0..=Tp|t) of each step's plan (empty: none).
     horizons: Vec<Vec<f32>>,
@@ -201,6 +203,7 @@ fn agent_data(problem: &Problem, run: &Run, i: usize, with_horizons: bool, psi_e
         model: a.model.name(),
         keep_out: keep_out.map(|d| round(d / 2.0)),
         positions: narrow(run.states.iter().flat_map(|x| position.iter().map(|&k| x[i][k]))),
+        measured: narrow(run.measured.iter().flat_map(|x| position.iter().map(|&k| x[i][k]))),
         dim: position.len(),
         horizons: match with_horizons {
             true => (run.predictions.iter())

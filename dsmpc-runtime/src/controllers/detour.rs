@@ -61,7 +61,7 @@ pub struct Detour {
 /// Where agent `i`'s in-edges put it at step t, less where it is: the mean
 /// over its edges of the source's position (a leader's reference, an
 /// agent's state as heard) plus the offset. `None` when no source is known.
-fn place_error(problem: &Problem, run: &Run, i: usize, t: usize) -> Option<Vec<f64>> {
+pub(super) fn place_error(problem: &Problem, run: &Run, i: usize, t: usize) -> Option<Vec<f64>> {
     let position = problem.agents[i].position_indices();
     let now = &run.states[t][i];
     let places: Vec<Vec<f64>> = (problem.in_edges(i))

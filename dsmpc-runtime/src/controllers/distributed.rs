@@ -15,6 +15,7 @@
 
 use super::commitments::{keeps_clear, Record};
 use super::detour::{self, Detour};
+use super::integral;
 use super::encounters;
 use super::exchange::{AllLocal, EstimateReport, Exchange, PlanReport};
 use super::policy::Policy;
@@ -299,6 +300,9 @@ pub struct Distributed<'p> {
     v_prev: Vec<Option<f64>>,
     /// Each agent's deadlock detour, while one lasts.
     detours: Vec<Option<Detour>>,
+    /// Each agent's integral action on its reference (`integral.rs`; empty
+    /// where its plant declares no disturbance).
+    integrals: Vec<Vec<f64>>,
     /// Each local agent's plan of record (`commitments.rs`), when its model
     /// declares a backup and the settings ask for one.
     records: Vec<Option<Record>>,
@@ -376,6 +380,7 @@ impl<'p> Distributed<'p> {
             history: VecDeque::from([initial]),
             v_prev: vec![None; problem.agents.len()],
             detours: vec![None; problem.agents.len()],
+            integrals: vec![Vec::new(); problem.agents.len()],
             records,
             commitments,
             lookouts: (problem.agents.iter()).map(|a| encounters::lookout(a, tp)).collect(),
@@ -391,6 +396,11 @@ impl<'p> Distributed<'p> {
         let states = run.current().to_vec();
         if self.settings.deadlock_resolution {
             self.update_detours(t, run);
+        }
+        for &i in &self.local {
+            if integral::applies(&self.problem.agents[i]) && self.detours[i].is_none() {
+                integral::integrate(self.problem, run, i, t, &mut self.integrals[i]);
+            }
         }
         let mut inputs = std::mem::take(&mut self.inputs);
         let met = self.step_inputs(t, &states, &mut inputs);
@@ -495,6 +505,7 @@ impl<'p> Distributed<'p> {
         let (problem, delay) = (self.problem, self.settings.estimate_delay);
         let (tp, lambda) = (problem.tuning.tp, problem.tuning.lambda);
         let (estimates, history, detours, v_prev) = (&self.estimates, &self.history, &self.detours, &self.v_prev);
+        let integrals = &self.integrals;
         let commitments = &self.commitments;
         let grid = Grid::new(encounters::boxes(problem, commitments), smallest_distance(problem));
         let (grid, lookouts) = (&grid, &self.lookouts[..]);
@@ -503,8 +514,10 @@ impl<'p> Distributed<'p> {
                 let targets = received(problem, history, delay, i, t);
                 let eta = compatibility_bound(problem, i, &states[i], &estimates.states[i], &targets);
                 input.reference_shift.clear();
+                input.reference_shift.extend_from_slice(&integrals[i]);
                 if let Some(d) = &detours[i] {
-                    input.reference_shift.extend_from_slice(&d.shift);
+                    input.reference_shift.resize(d.shift.len(), 0.0);
+                    input.reference_shift.iter_mut().zip(&d.shift).for_each(|(s, d)| *s += d);
                 }
                 input.targets = targets;
                 input.blocks.resize_with(1, BlockInput::default);

@@ -10,6 +10,7 @@ pub mod detour;
 pub mod distributed;
 pub mod encounters;
 pub mod exchange;
+mod integral;
 mod method;
 mod nc_dhcbf;
 mod policy;
