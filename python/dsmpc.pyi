@@ -93,7 +93,13 @@ class Run:
         """t * delta for every state recorded, shape (steps + 1,)."""
     @property
     def states(self) -> dict[str, _Array]:
-        """Each agent's states x(t), t = 0..=steps: shape (steps + 1, nx)."""
+        """Each agent's states x(t), t = 0..=steps: shape (steps + 1, nx):
+        what happened, in a plant that is not the model too."""
+    @property
+    def measured(self) -> dict[str, _Array]:
+        """Each agent's states as its controller measured them, t =
+        0..=steps: shape (steps + 1, nx); `states` where the plant is the
+        model."""
     @property
     def inputs(self) -> dict[str, _Array]:
         """Each agent's applied inputs u(t), t = 0..steps: shape (steps, nu)."""

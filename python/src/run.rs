@@ -241,6 +241,17 @@ impl Run {
         })
     }
 
+    /// Each agent's states as its controller measured them, t = 0..=steps:
+    /// shape (steps + 1, nx); `states` itself where the plant is the model.
+    #[getter]
+    fn measured<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let measured = if self.run.measured.is_empty() { &self.run.states } else { &self.run.measured };
+        per_agent(py, &self.problem, |i, a| {
+            let rows: Vec<&[f64]> = measured.iter().map(|s| s[i].as_slice()).collect();
+            padded(py, &rows, a.nx())
+        })
+    }
+
     /// Each agent's applied inputs u(t), t = 0..steps: shape (steps, nu).
     #[getter]
     fn inputs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {

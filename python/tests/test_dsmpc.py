@@ -82,6 +82,20 @@ def test_a_dict_of_the_files_shape_is_the_same_problem(root: Path) -> None:
         np.testing.assert_array_equal(from_dict.states[agent], from_file.states[agent])
 
 
+def test_a_plant_in_the_dict_runs_in_a_world_measured_with_its_noise(root: Path) -> None:
+    with (root / "scenarios" / "paper-3v-b.toml").open("rb") as f:
+        scenario = tomllib.load(f)
+    nominal = dsmpc.run(dsmpc.build(scenario), steps=40)
+    scenario["defaults"]["plant"] = {"noise": [0.01, 0.01, 0.0, 0.0], "input_gain": [0.9, 1.1], "seed": 3}
+    world = dsmpc.run(dsmpc.build(scenario), steps=40)
+    for agent in world.agents:
+        np.testing.assert_array_equal(nominal.measured[agent], nominal.states[agent])
+        noise = world.measured[agent] - world.states[agent]
+        assert 0 < np.abs(noise[:, :2]).max() <= 0.01
+        assert not np.any(noise[:, 2:])
+    assert world.metrics["max_prediction_error"] > 1e-3
+
+
 def test_a_bad_scenario_raises_the_command_lines_message(root: Path, dsmpc_bin: str) -> None:
     bad = root / "tests" / "scenarios" / "bad" / "agent-inside-obstacle.toml"
     cli = subprocess.run([dsmpc_bin, "check", str(bad)], capture_output=True, text=True)

@@ -3,9 +3,11 @@
 //! holds an agent off its place at the error where the cost of the error
 //! balances that of the input which would cancel the push; no quadratic
 //! cost removes it. Where an agent's plant declares a disturbance, its
-//! references move by the integral of its place error ([`GAIN`]), near its
-//! place only ([`NEAR`]) and by at most [`LIMIT`], so that the push is
-//! cancelled where the agent is in its place. Like a detour
+//! references move by the integral of its place error ([`GAIN`]) while the
+//! agent has settled near its place ([`NEAR`], [`SETTLED_SPEED`]: an error
+//! it is still closing is not an offset, and integrating it would wind the
+//! shift up), by at most [`LIMIT`], so that the push is cancelled where the
+//! agent is in its place. Like a detour
 //! (`detour.rs`) it moves only what the cost and the terminal set read
 //! (`StepInput::reference_shift`): the safety rows, guards and bounds are
 //! those of every step.
@@ -17,9 +19,16 @@ use crate::simulation::Run;
 /// The integral gain (1/s).
 pub const GAIN: f64 = 0.5;
 
-/// An agent integrates its error within this distance of its place (m):
-/// farther, the error is the way still to go, not an offset.
+/// An agent integrates its error within this distance of its place (m).
 pub const NEAR: f64 = 0.5;
+
+/// ... and while its error changes slower than this (m/s), over
+/// [`SETTLE_STEPS`] steps (long enough that measurement noise does not
+/// look like motion).
+pub const SETTLED_SPEED: f64 = 0.1;
+
+/// The steps over which the error's change is taken.
+pub const SETTLE_STEPS: usize = 10;
 
 /// The largest shift per position state (m).
 pub const LIMIT: f64 = 0.5;
@@ -34,10 +43,17 @@ pub fn applies(a: &Agent) -> bool {
 pub fn integrate(problem: &Problem, run: &Run, i: usize, t: usize, shift: &mut Vec<f64>) {
     let a = &problem.agents[i];
     shift.resize(a.nx(), 0.0);
+    let norm = |v: &[f64]| v.iter().map(|e| e * e).sum::<f64>().sqrt();
     let Some(error) = place_error(problem, run, i, t) else {
         return;
     };
-    if error.iter().map(|e| e * e).sum::<f64>().sqrt() > NEAR {
+    let before = t.checked_sub(SETTLE_STEPS).and_then(|s| place_error(problem, run, i, s));
+    let Some(before) = before else {
+        return;
+    };
+    let change: Vec<f64> = error.iter().zip(&before).map(|(e, b)| e - b).collect();
+    let speed = norm(&change) / (SETTLE_STEPS as f64 * problem.delta);
+    if norm(&error) > NEAR || speed > SETTLED_SPEED {
         return;
     }
     for (&k, e) in a.position_indices().iter().zip(&error) {

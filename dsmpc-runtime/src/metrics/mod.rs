@@ -212,7 +212,8 @@ pub struct Metrics {
     /// Every agent's time outside, together (agent-seconds).
     pub violation_s: f64,
     /// The largest distance between an agent's position one step ahead as
-    /// planned and as it happened (m); `None` without plans.
+    /// planned (from where it was measured) and as it happened (m); `None`
+    /// without plans.
     pub max_prediction_error: Option<f64>,
     /// The longest run of steps an agent spent on its plan of record (s).
     pub longest_on_record_s: f64,

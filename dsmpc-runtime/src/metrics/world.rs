@@ -67,18 +67,21 @@ pub fn violations(problem: &Problem, run: &Run) -> Violations {
 }
 
 /// The largest distance between where an agent's plan put it one step
-/// ahead and where it was (m); `None` without plans.
+/// ahead and where it was (m), the plan moved to start where the agent was
+/// measured (a plan of record starts where it was predicted); `None`
+/// without plans.
 pub fn largest_prediction_error(problem: &Problem, run: &Run) -> Option<f64> {
+    let measured = if run.measured.is_empty() { &run.states } else { &run.measured };
     let mut largest: Option<f64> = None;
     for (t, plans) in run.predictions.iter().enumerate() {
         for (i, plan) in plans.iter().enumerate() {
             let position = problem.agents()[i].position_indices();
-            let (d, next) = (position.len(), &run.states[t + 1][i]);
-            let Some(ahead) = plan.get(d..2 * d) else {
+            let (d, now, next) = (position.len(), &measured[t][i], &run.states[t + 1][i]);
+            let (Some(start), Some(ahead)) = (plan.get(..d), plan.get(d..2 * d)) else {
                 continue;
             };
-            let miss = (ahead.iter().zip(position))
-                .map(|(p, &k)| (p - next[k]).powi(2))
+            let miss = (position.iter().enumerate())
+                .map(|(c, &k)| (ahead[c] - start[c] + now[k] - next[k]).powi(2))
                 .sum::<f64>()
                 .sqrt();
             if miss.is_finite() {
