@@ -132,7 +132,13 @@ fn load(path: &Path) -> Result<Problem, String> {
     load_scenario(path, &dsmpc::Catalog::built_in()).map_err(|e| e.to_string())
 }
 
-fn gen_task(seed: u64, model: &str, tp: Option<usize>, world: Option<(TaskWorld, f64)>, out: &Path) -> Result<(), String> {
+fn gen_task(
+    seed: u64,
+    model: &str,
+    tp: Option<usize>,
+    world: Option<(TaskWorld, f64)>,
+    out: &Path,
+) -> Result<(), String> {
     if tp == Some(0) {
         return Err("--tp: must be at least 1".into());
     }

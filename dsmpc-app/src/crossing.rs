@@ -9,10 +9,10 @@
 //! straight-line bound of a run is its longest way over 1.5 m/s.
 
 use crate::generate::{agent, edge};
-use dsmpc_runtime::Rng;
 use crate::scenario::schema::{spanned, AgentSpec, LeaderSpec, Scenario};
 use crate::tasks::limits;
 use crate::zoo::{avoidance, kit, scenario, ZOO_MODELS};
+use dsmpc_runtime::Rng;
 
 /// How the agents cross.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]

@@ -9,11 +9,11 @@
 //! column, the robot beside it).
 
 use crate::generate::{agent, edge};
-use dsmpc_runtime::Rng;
 use crate::scenario::schema::{spanned, LeaderSpec, PlantSpec, Scenario};
-use dsmpc_runtime::DisturbanceKind;
-use std::collections::BTreeMap;
 use crate::zoo::{avoidance, kit, scenario, ZOO_MODELS};
+use dsmpc_runtime::DisturbanceKind;
+use dsmpc_runtime::Rng;
+use std::collections::BTreeMap;
 
 /// The speed limit (m/s) and acceleration limit (m/s^2) of every model.
 const SPEED: f64 = 1.5;
@@ -130,7 +130,13 @@ pub fn formation_task(seed: u64, model: &str, tp: Option<usize>) -> Result<Scena
 /// of 5 mm per step in position and 2 cm/s in velocity (`kind`; the plant's
 /// `excess` times that), and 1 cm of noise on the position, seeded: the
 /// `[defaults.plant]` of task `s`.
-pub fn put_in_world(s: &mut Scenario, model: &str, kind: DisturbanceKind, excess: f64, seed: u64) -> Result<(), String> {
+pub fn put_in_world(
+    s: &mut Scenario,
+    model: &str,
+    kind: DisturbanceKind,
+    excess: f64,
+    seed: u64,
+) -> Result<(), String> {
     let catalog = crate::Catalog::built_in();
     let m = catalog
         .model(model)

@@ -17,8 +17,8 @@ mod declarations;
 pub mod derived_backup;
 mod estimate;
 mod metrics;
-mod plant;
 pub mod moving_chain;
+mod plant;
 mod problem;
 mod proximity;
 mod rng;
@@ -32,8 +32,8 @@ pub use solver::reach;
 
 pub use backup::{unviable_starts, UnviableStart};
 pub use builder::{
-    AgentBuilder, AvoidanceBuilder, EdgeBuilder, Named, ObstacleBuilder, Parameters, Phi, Place, PlantBuilder, ProblemBuilder,
-    ProblemError, WeightInput, ENCOUNTER_SLOTS, MAX_ENCOUNTER_SLOTS, MAX_INPUT_DELAY,
+    AgentBuilder, AvoidanceBuilder, EdgeBuilder, Named, ObstacleBuilder, Parameters, Phi, Place, PlantBuilder,
+    ProblemBuilder, ProblemError, WeightInput, ENCOUNTER_SLOTS, MAX_ENCOUNTER_SLOTS, MAX_INPUT_DELAY,
 };
 pub use cancel::Cancel;
 pub use controllers::controller::{Controller, StepError};
@@ -46,8 +46,7 @@ pub use dsmpc_macros::{barrier, lyapunov, model};
 pub use estimate::Estimates;
 pub use metrics::{
     deadlocks, edge_errors, formation_error, place_error, Deadlock, Metrics, NearestBarrier, RunStatus,
-    ARRIVAL_TOLERANCE, ARRIVAL_WINDOW,
-    CONVERGENCE_TOLERANCE, DEADLOCK_STEPS, REST_DISTANCE, VIOLATION,
+    ARRIVAL_TOLERANCE, ARRIVAL_WINDOW, CONVERGENCE_TOLERANCE, DEADLOCK_STEPS, REST_DISTANCE, VIOLATION,
 };
 pub use plant::{DisturbanceKind, Plant};
 pub use problem::{
@@ -55,7 +54,6 @@ pub use problem::{
     Reference, Shape, Tuning, Weight,
 };
 pub use rng::Rng;
-pub use world::World;
 pub use simulation::{node_state, nominal_next, Fallback, Outcome, Run, Timing};
 pub use solver::convex_iteration::ConvexIteration;
 pub use solver::program::{Block, BlockInput, CostEdge, Other, ProgramSpec, SafetyForm, StepInput, TerminalGroup};
@@ -66,6 +64,7 @@ pub use solver::settings::{
 pub use solver::settings::{Fault, FaultKind};
 pub use solver::solution::Solution;
 pub use solver::status::{ConicFailure, ConicStatus, Failure, Group, SolveStatus, StageZeroFinding};
+pub use world::World;
 
 /// Runs DSMPC (the paper's method) on `problem`.
 pub fn run_dsmpc(problem: &Problem, settings: &RunSettings) -> Run {

@@ -5,9 +5,9 @@
 //! scenario file by `dsmpc-app`); every vector here has the right length and
 //! every number is finite.
 
-use crate::plant::Plant;
 use crate::declarations::{BarrierRole, LyapunovFunction, SafetyBarrier, VehicleModel};
 use crate::derived_backup;
+use crate::plant::Plant;
 use nalgebra::DMatrix;
 
 /// A symmetric positive definite weight matrix with its Cholesky factor

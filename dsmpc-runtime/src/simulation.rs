@@ -366,7 +366,8 @@ fn barrier_values(problem: &Problem, states: &[Vec<f64>], inputs: &[Vec<f64>]) -
                     let mut psi = vec![0.0; b.barrier.relative_degree() + 1];
                     let neighbour = b.neighbour.map(|n| states[n.agent].as_slice());
                     let params = b.params_at(position, neighbour, &mut scratch);
-                    b.barrier.psi(&states[i], &inputs[i], &a.params, params, &b.phi, &mut psi);
+                    b.barrier
+                        .psi(&states[i], &inputs[i], &a.params, params, &b.phi, &mut psi);
                     psi
                 })
                 .collect()

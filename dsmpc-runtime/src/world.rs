@@ -31,11 +31,17 @@ impl<'p> World<'p> {
     pub fn new(problem: &'p Problem) -> World<'p> {
         let agents = problem.agents();
         let plants: Vec<Plant> = (agents.iter())
-            .map(|a| a.plant.clone().unwrap_or_else(|| Plant::nominal(&a.params, a.nx(), a.nu())))
+            .map(|a| {
+                a.plant
+                    .clone()
+                    .unwrap_or_else(|| Plant::nominal(&a.params, a.nx(), a.nu()))
+            })
             .collect();
         let rest = |i: usize| -> Vec<f64> {
             let a = &agents[i];
-            (a.u_min.iter().zip(&a.u_max)).map(|(lo, hi)| 0.0f64.clamp(*lo, *hi)).collect()
+            (a.u_min.iter().zip(&a.u_max))
+                .map(|(lo, hi)| 0.0f64.clamp(*lo, *hi))
+                .collect()
         };
         // Two streams per agent, so a noise declared or not leaves the
         // disturbance's draws as they are.

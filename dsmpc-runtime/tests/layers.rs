@@ -12,12 +12,20 @@ use std::path::{Path, PathBuf};
 
 /// The top-level modules, bottom layer first.
 const LAYERS: &[&[&str]] = &[
-    &["declarations", "sparse", "proximity", "derived_backup", "cancel"],
+    &[
+        "declarations",
+        "sparse",
+        "proximity",
+        "derived_backup",
+        "cancel",
+        "rng",
+        "plant",
+    ],
     &["problem", "builder", "backup"],
     &["moving_chain"],
     &["solver"],
     &["estimate"],
-    &["simulation"],
+    &["simulation", "world"],
     &["metrics"],
     &["controllers"],
 ];

@@ -290,6 +290,8 @@ pub fn merge(problem: &Problem, parts: &[Part]) -> Result<Run, MergeError> {
     }
     Ok(Run {
         states,
+        // Agent processes step the model (`agent.rs` refuses plants).
+        measured: Vec::new(),
         inputs: columns(parts, &owner, |r| &r.inputs),
         barrier_values,
         solve_times: columns(parts, &owner, |r| &r.solve_times),

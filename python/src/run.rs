@@ -245,7 +245,11 @@ impl Run {
     /// shape (steps + 1, nx); `states` itself where the plant is the model.
     #[getter]
     fn measured<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let measured = if self.run.measured.is_empty() { &self.run.states } else { &self.run.measured };
+        let measured = if self.run.measured.is_empty() {
+            &self.run.states
+        } else {
+            &self.run.measured
+        };
         per_agent(py, &self.problem, |i, a| {
             let rows: Vec<&[f64]> = measured.iter().map(|s| s[i].as_slice()).collect();
             padded(py, &rows, a.nx())

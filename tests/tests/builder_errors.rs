@@ -384,11 +384,11 @@ const CASES: &[(Change, &str)] = &[
     ),
     (
         |b| b.agents[0].plant = Some(PlantBuilder::default().input_gain(&[0.9, 0.0])),
-        "agent `1`, field `plant.input_gain`: the gain of `ax` must be > 0, found 0",
+        "agent `1`, field `plant.input_gain`: the gain of `uy` must be > 0, found 0",
     ),
     (
         |b| b.agents[0].plant = Some(PlantBuilder::default().input_gain(&[0.9])),
-        "agent `1`, field `plant.input_gain`: expected 2 values (ax, ay), found 1",
+        "agent `1`, field `plant.input_gain`: expected 2 values (ux, uy), found 1",
     ),
     (
         |b| {

@@ -38,9 +38,18 @@ fn a_plant_declared_as_its_model_gives_the_nominal_run() {
     let settings = RunSettings::default();
     for method in [Method::Dsmpc, Method::NcDhcbf] {
         let nominal = dsmpc::run_controller(&scenario("paper-3v-b.toml").with_steps(80), method, &settings);
-        let declared = dsmpc::run_controller(&in_plants("paper-3v-b.toml", 80, PlantBuilder::default()), method, &settings);
+        let declared = dsmpc::run_controller(
+            &in_plants("paper-3v-b.toml", 80, PlantBuilder::default()),
+            method,
+            &settings,
+        );
         assert!(nominal.measured.is_empty());
-        assert_eq!(declared.measured, declared.states, "{}: noise-free measurements", method.name());
+        assert_eq!(
+            declared.measured,
+            declared.states,
+            "{}: noise-free measurements",
+            method.name()
+        );
         assert_eq!(declared.states, nominal.states, "{}", method.name());
         assert_eq!(declared.inputs, nominal.inputs, "{}", method.name());
         assert_eq!(declared.barrier_values, nominal.barrier_values, "{}", method.name());
@@ -50,7 +59,11 @@ fn a_plant_declared_as_its_model_gives_the_nominal_run() {
 
 #[test]
 fn gains_and_delays_act_as_declared() {
-    let p = in_plants("paper-3v-b.toml", 10, PlantBuilder::default().input_gain(&[0.5, 2.0]).delay(2));
+    let p = in_plants(
+        "paper-3v-b.toml",
+        10,
+        PlantBuilder::default().input_gain(&[0.5, 2.0]).delay(2),
+    );
     let mut world = World::new(&p);
     let (u, rest) = (inputs(&p, [0.3, -0.2]), inputs(&p, [0.0, 0.0]));
     let x0 = world.states().to_vec();

@@ -3,8 +3,8 @@
 
 use super::checks::{error, owned, parameters, values, Named, Parameters, Result};
 use super::error::Place;
-use super::plant::PlantBuilder;
 use super::obstacles::{declared_for_another, describe, Checked};
+use super::plant::PlantBuilder;
 use crate::declarations::{BarrierRole, LyapunovFunction, VehicleModel};
 use crate::problem::{Agent, BarrierUse, Weight};
 use nalgebra::{DMatrix, DVector};
@@ -282,9 +282,7 @@ impl AgentBuilder {
         }
         let what = format!("Lyapunov function `{}`", lyapunov.name());
         let lyapunov_params = parameters(at("lyapunov"), given, lyapunov.param_names(), &what)?;
-        let plant = (self.plant.as_ref())
-            .map(|p| p.build(at, model, &params))
-            .transpose()?;
+        let plant = (self.plant.as_ref()).map(|p| p.build(at, model, &params)).transpose()?;
         let mut agent = Agent {
             name: self.name.clone(),
             model,

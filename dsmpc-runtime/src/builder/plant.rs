@@ -99,7 +99,11 @@ impl PlantBuilder {
             );
         }
         let names = model.param_names();
-        let mut given: Parameters = names.iter().map(|n| n.to_string()).zip(model_params.iter().copied()).collect();
+        let mut given: Parameters = names
+            .iter()
+            .map(|n| n.to_string())
+            .zip(model_params.iter().copied())
+            .collect();
         given.extend(self.params.iter().cloned());
         let what = format!("model `{}`", model.name());
         let params = parameters(at("plant.params"), &given, names, &what)?;
@@ -116,7 +120,10 @@ impl PlantBuilder {
         }
         for (field, bound) in [("plant.disturbance", &disturbance), ("plant.noise", &noise)] {
             if let Some(i) = bound.iter().position(|&b| b < 0.0) {
-                return error(at(field), format!("the bound of `{}` must be >= 0, found {}", states[i], bound[i]));
+                return error(
+                    at(field),
+                    format!("the bound of `{}` must be >= 0, found {}", states[i], bound[i]),
+                );
             }
         }
         let excess = self.excess.unwrap_or(1.0);
@@ -124,7 +131,10 @@ impl PlantBuilder {
             return error(at("plant.excess"), format!("must be finite and >= 0, found {excess}"));
         }
         if !(self.lag.is_finite() && self.lag >= 0.0) {
-            return error(at("plant.lag"), format!("must be finite and >= 0 (s), found {}", self.lag));
+            return error(
+                at("plant.lag"),
+                format!("must be finite and >= 0 (s), found {}", self.lag),
+            );
         }
         if self.delay > MAX_INPUT_DELAY {
             let message = format!("at most {MAX_INPUT_DELAY} steps, found {}", self.delay);

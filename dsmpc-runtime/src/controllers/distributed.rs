@@ -15,9 +15,9 @@
 
 use super::commitments::{keeps_clear, Record};
 use super::detour::{self, Detour};
-use super::integral;
 use super::encounters;
 use super::exchange::{AllLocal, EstimateReport, Exchange, PlanReport};
+use super::integral;
 use super::policy::Policy;
 use crate::estimate::leader_trajectory;
 use crate::estimate::{consensus, Estimates};
@@ -517,7 +517,11 @@ impl<'p> Distributed<'p> {
                 input.reference_shift.extend_from_slice(&integrals[i]);
                 if let Some(d) = &detours[i] {
                     input.reference_shift.resize(d.shift.len(), 0.0);
-                    input.reference_shift.iter_mut().zip(&d.shift).for_each(|(s, d)| *s += d);
+                    input
+                        .reference_shift
+                        .iter_mut()
+                        .zip(&d.shift)
+                        .for_each(|(s, d)| *s += d);
                 }
                 input.targets = targets;
                 input.blocks.resize_with(1, BlockInput::default);

@@ -47,7 +47,9 @@ pub fn integrate(problem: &Problem, run: &Run, i: usize, t: usize, shift: &mut V
     let Some(error) = place_error(problem, run, i, t) else {
         return;
     };
-    let before = t.checked_sub(SETTLE_STEPS).and_then(|s| place_error(problem, run, i, s));
+    let before = t
+        .checked_sub(SETTLE_STEPS)
+        .and_then(|s| place_error(problem, run, i, s));
     let Some(before) = before else {
         return;
     };

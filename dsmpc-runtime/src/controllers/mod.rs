@@ -18,8 +18,8 @@ mod policy;
 use crate::metrics::Metrics;
 use crate::problem::Problem;
 use crate::simulation::Run;
-use crate::world::World;
 use crate::solver::settings::RunSettings;
+use crate::world::World;
 use controller::Controller;
 pub use method::Method;
 

@@ -1,13 +1,16 @@
 //! Table 1's columns, computed from the true simulated trajectories
 //! (definitions in `docs/reference/metrics.md`).
 
+mod measures;
 mod world;
+
+use measures::agent_gaps;
+pub use measures::{edge_errors, VIOLATION};
 
 pub use world::{ARRIVAL_TOLERANCE, ARRIVAL_WINDOW};
 
 use crate::problem::q_norm;
 use crate::problem::{Node, Problem};
-use crate::proximity::{Bounds, Grid};
 use crate::simulation::{node_state, Outcome, Run};
 use crate::solver::status::SolveStatus;
 
@@ -112,10 +115,6 @@ pub enum RunStatus {
     /// [`VIOLATION`] ([`Metrics::min_barrier`], [`Metrics::min_agent_d`]).
     Unsafe,
 }
-
-/// A barrier value below this counts as broken: the solver's tolerance
-/// (1e-6 on the rows it meets) is not.
-pub const VIOLATION: f64 = -1e-6;
 
 impl std::fmt::Display for RunStatus {
     fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
@@ -225,24 +224,6 @@ pub struct Metrics {
     pub arrived: Option<bool>,
 }
 
-/// y_ij(t) = x_i(t) - x_j(t) - d_ij for every edge, with the edge's agent index.
-pub fn edge_errors(problem: &Problem, run: &Run, t: usize) -> Vec<(usize, Vec<f64>)> {
-    problem
-        .edges
-        .iter()
-        .map(|e| {
-            let xj = node_state(problem, run, e.from, t);
-            let y = run.states[t][e.to]
-                .iter()
-                .zip(&xj)
-                .zip(&e.offset)
-                .map(|((xi, xj), d)| xi - xj - d)
-                .collect();
-            (e.to, y)
-        })
-        .collect()
-}
-
 /// The agents crowded at least once (`Run::crowded`), by first crowded step.
 fn crowded_agents(problem: &Problem, run: &Run) -> Vec<String> {
     let mut first: Vec<(usize, usize)> = Vec::new();
@@ -339,61 +320,18 @@ fn obstacle_and_edge_distances(problem: &Problem, run: &Run) -> (Option<f64>, Op
 /// rounding of a model's own step, far below any plant's difference.
 const PREDICTION_NOTED: f64 = 1e-6;
 
-/// Agents farther apart than this many times the distance they keep are
-/// not measured for `min_agent_d` unless joined by an edge (a grid finds
-/// the nearer pairs without looking at all of them).
-const AGENT_GAP_REACH: f64 = 5.0;
-
 /// The smallest distance between two agents that avoid each other, minus
 /// the distance they must keep, over all states: every pair joined by an
 /// edge, and every pair that meets (`controllers/encounters.rs`) within
-/// [`AGENT_GAP_REACH`] distances.
+/// five distances (`measures.rs`, `AGENT_GAP_REACH`).
 fn smallest_agent_gap(problem: &Problem, run: &Run) -> Option<f64> {
     let mut min_agent_d: Option<f64> = None;
     for states in &run.states {
-        agent_gaps(problem, states, |_, _, d| min_agent_d = Some(min_agent_d.map_or(d, |m| m.min(d))));
+        agent_gaps(problem, states, |_, _, d| {
+            min_agent_d = Some(min_agent_d.map_or(d, |m| m.min(d)))
+        });
     }
     min_agent_d
-}
-
-/// Calls `note(i, j, gap)` with the distance between agents i and j less
-/// the distance they keep, at `states`, for every pair [`smallest_agent_gap`]
-/// measures (a pair joined by an edge as often as its edges).
-fn agent_gaps(problem: &Problem, states: &[Vec<f64>], mut note: impl FnMut(usize, usize, f64)) {
-    let position = |i: usize| -> Vec<f64> {
-        problem.agents[i]
-            .position_indices()
-            .iter()
-            .map(|&k| states[i][k])
-            .collect()
-    };
-    let gap = |p: &[f64], q: &[f64]| p.iter().zip(q).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
-    for (i, a) in problem.agents.iter().enumerate() {
-        for n in a.barriers.iter().filter_map(|b| b.neighbour) {
-            note(i, n.agent, gap(&position(i), &position(n.agent)) - n.distance);
-        }
-    }
-    let distance = (problem.agents.iter())
-        .filter_map(|a| a.encounters.as_ref())
-        .map(|e| e.distance)
-        .reduce(f64::min);
-    let Some(distance) = distance else { return };
-    let points: Vec<Vec<f64>> = (0..problem.agents.len()).map(position).collect();
-    let boxes: Vec<Option<Bounds>> = (problem.agents.iter().zip(&points))
-        .map(|(a, p)| Bounds::of(p, a.position_indices().len()).filter(|_| a.encounters.is_some()))
-        .collect();
-    let grid = Grid::new(boxes.clone(), distance);
-    let mut found = Vec::new();
-    for (i, b) in boxes.iter().enumerate() {
-        let (Some(b), Some(e)) = (b, &problem.agents[i].encounters) else {
-            continue;
-        };
-        grid.near(&b.grown(AGENT_GAP_REACH * e.distance), &mut found);
-        let linked = |j: usize| (problem.agents[i].barriers.iter()).any(|x| x.neighbour.is_some_and(|n| n.agent == j));
-        for &j in found.iter().filter(|&&j| j > i && !linked(j)) {
-            note(i, j, gap(&points[i], &points[j]) - e.distance);
-        }
-    }
 }
 
 /// The smallest distance between two agents' positions of one dimension

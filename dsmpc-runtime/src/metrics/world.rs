@@ -5,7 +5,7 @@
 //! of steps an agent spent on its plan of record; arrival averaged over the
 //! run's end, where a disturbance keeps the place error from settling.
 
-use super::{agent_gaps, edge_errors, VIOLATION};
+use super::measures::{agent_gaps, edge_errors, VIOLATION};
 use crate::problem::Problem;
 use crate::simulation::{Run, CENTRALISED};
 
@@ -71,7 +71,11 @@ pub fn violations(problem: &Problem, run: &Run) -> Violations {
 /// measured (a plan of record starts where it was predicted); `None`
 /// without plans.
 pub fn largest_prediction_error(problem: &Problem, run: &Run) -> Option<f64> {
-    let measured = if run.measured.is_empty() { &run.states } else { &run.measured };
+    let measured = if run.measured.is_empty() {
+        &run.states
+    } else {
+        &run.measured
+    };
     let mut largest: Option<f64> = None;
     for (t, plans) in run.predictions.iter().enumerate() {
         for (i, plan) in plans.iter().enumerate() {
@@ -136,7 +140,5 @@ pub fn arrival_error(problem: &Problem, run: &Run) -> Option<f64> {
             }
         }
     }
-    (sums.into_iter().flatten())
-        .map(|s| s / window as f64)
-        .reduce(f64::max)
+    (sums.into_iter().flatten()).map(|s| s / window as f64).reduce(f64::max)
 }

@@ -13,9 +13,9 @@
 //! When no input meets both, keeping out of collision now comes first.
 
 use crate::moving_chain::Buffers;
+use crate::problem::Agent;
 use crate::solver::program::robust;
 use crate::solver::program::SafetyForm;
-use crate::problem::Agent;
 use crate::solver::reach::Reach;
 
 /// The margins of one input at one state.

@@ -56,7 +56,8 @@ pub fn tightening(
         v.clear();
         v.resize(m + 1, 0.0);
     }
-    bu.barrier.psi(x0, u0, &a.params, bu.params_at(position, other, params), &bu.phi, base);
+    bu.barrier
+        .psi(x0, u0, &a.params, bu.params_at(position, other, params), &bu.phi, base);
     // psi at the state `x` (this agent's) with the other agent at `other`,
     // widening `largest` by its change.
     let mut change = |x: &[f64], other: Option<&[f64]>, largest: &mut Vec<f64>| {

@@ -6,8 +6,8 @@
 //! block's slack sigma (`program/mod.rs`).
 
 use super::layout::{Columns, Rows, Sink};
-use super::spec::{Block, SafetyForm, StepInput};
 use super::robust;
+use super::spec::{Block, SafetyForm, StepInput};
 use super::work::Work;
 use crate::moving_chain::{self, Buffers};
 use crate::sparse::Slot;
