@@ -46,6 +46,21 @@ pub fn describe_problem(p: &Problem) -> String {
             "  state bounds {:?} .. {:?}, input bounds {:?} .. {:?}",
             a.x_min, a.x_max, a.u_min, a.u_max
         );
+        if let Some(plant) = &a.plant {
+            let _ = writeln!(
+                s,
+                "  plant: params {:?}, input gain {:?}, disturbance {:?} ({}, x{}), noise {:?}, lag {} s, delay {} steps, seed {}",
+                plant.params,
+                plant.input_gain,
+                plant.disturbance,
+                plant.disturbance_kind.name(),
+                plant.excess,
+                plant.noise,
+                plant.lag,
+                plant.delay,
+                plant.seed
+            );
+        }
         for b in &a.barriers {
             let _ = writeln!(
                 s,
