@@ -24,7 +24,12 @@ const SIGNAL_CHECK: std::time::Duration = std::time::Duration::from_millis(50);
 /// default; an unknown name or a bad value is a `ValueError` naming it.
 pub(crate) fn settings_args(settings: Option<&Bound<'_, PyDict>>) -> PyResult<SettingsArgs> {
     #[derive(clap::Parser)]
-    #[command(name = "settings", no_binary_name = true)]
+    #[command(
+        name = "settings",
+        no_binary_name = true,
+        disable_help_flag = true,
+        disable_version_flag = true
+    )]
     struct Keywords {
         #[command(flatten)]
         settings: SettingsArgs,

@@ -134,6 +134,8 @@ def test_bad_options_raise_with_what_is_wrong(root: Path) -> None:
         dsmpc.run(problem, steps=-1)
     with pytest.raises(ValueError, match="unknown setting `tolerence`"):
         dsmpc.run(problem, tolerence=1e-6)  # type: ignore[call-arg]
+    with pytest.raises(ValueError, match="unknown setting `help`"):
+        dsmpc.run(problem, help=True)  # type: ignore[call-arg]
     with pytest.raises(ValueError, match="setting `rti`: True or False, not 1"):
         dsmpc.run(problem, rti=1)  # type: ignore[arg-type]
 
