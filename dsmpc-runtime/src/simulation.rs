@@ -330,8 +330,10 @@ impl Run {
 
     /// Records a step: its decision `step` at the current states and the
     /// states `next` it led to (the plant's, or measured); psi of every
-    /// barrier is taken at (x(t), u(t)).
-    pub fn record(&mut self, problem: &Problem, step: StepRecord, next: Vec<Vec<f64>>) {
+    /// barrier is taken at (x(t), u(t)). Returns the step's predicted
+    /// states, of which the record keeps the positions only (a stepped
+    /// controller keeps the plans themselves).
+    pub fn record(&mut self, problem: &Problem, step: StepRecord, next: Vec<Vec<f64>>) -> Vec<Vec<f64>> {
         let values = barrier_values(problem, self.current(), &step.inputs);
         let predictions = (step.predicted_states.iter().zip(&problem.agents))
             .map(|(x, a)| {
@@ -352,6 +354,7 @@ impl Run {
         self.safety_margins.push(step.safety_margins);
         self.compat_margins.push(step.compat_margins);
         self.timings.push(step.timing);
+        step.predicted_states
     }
 }
 

@@ -83,9 +83,11 @@ pub struct Controller<'p> {
     pending: Option<StepRecord>,
     /// The local agents' inputs of that step, in `local` order.
     inputs: Vec<Vec<f64>>,
-    /// The step decided last, recorded or not, with every agent's plan
-    /// (x(0..=Tp|t), empty: none) and statuses then.
-    last: Option<(usize, Vec<Vec<f64>>, Vec<SolveStatus>)>,
+    /// The step decided last, recorded or not.
+    decided: Option<usize>,
+    /// Every agent's plan at that step once it is recorded (x(0..=Tp|t),
+    /// empty: none; while it waits, `pending` holds them).
+    plans: Vec<Vec<f64>>,
     /// The wall time of the last call to `step` (s).
     step_seconds: f64,
 }
@@ -148,7 +150,8 @@ impl<'p> Controller<'p> {
             inputs: Vec::with_capacity(local.len()),
             local,
             pending: None,
-            last: None,
+            decided: None,
+            plans: Vec::new(),
             step_seconds: 0.0,
         }
     }
@@ -237,8 +240,10 @@ impl<'p> Controller<'p> {
     /// ended (for a centralised method, the one program's), or `None` before
     /// the first step.
     pub fn statuses(&self) -> Vec<Option<&SolveStatus>> {
-        let Some((_, _, statuses)) = &self.last else {
-            return vec![None; self.local.len()];
+        let statuses = match (&self.pending, self.decided) {
+            (Some(decided), _) => &decided.statuses[..],
+            (None, Some(t)) => &self.run.statuses[t][..],
+            (None, None) => return vec![None; self.local.len()],
         };
         (self.local.iter())
             .map(|&i| statuses.get(i).or(statuses.first()))
@@ -249,13 +254,10 @@ impl<'p> Controller<'p> {
     /// flattened (empty for a method without a horizon, or before the first
     /// step).
     pub fn plans(&self) -> Vec<&[f64]> {
-        let plan = |i: usize| {
-            self.last
-                .as_ref()
-                .and_then(|(_, plans, _)| plans.get(i))
-                .map(Vec::as_slice)
-        };
-        self.local.iter().map(|&i| plan(i).unwrap_or(&[])).collect()
+        let plans = self.pending.as_ref().map_or(&self.plans, |d| &d.predicted_states);
+        (self.local.iter())
+            .map(|&i| plans.get(i).map_or(&[][..], Vec::as_slice))
+            .collect()
     }
 
     /// Whether each local agent fell back at the step decided last (applied
@@ -267,11 +269,7 @@ impl<'p> Controller<'p> {
                 .any(|f| f.step == t && (f.agent == name || f.agent == crate::simulation::CENTRALISED))
         };
         (self.local.iter())
-            .map(|&i| {
-                self.last
-                    .as_ref()
-                    .is_some_and(|(t, _, _)| fell(*t, &self.problem.agents[i].name))
-            })
+            .map(|&i| self.decided.is_some_and(|t| fell(t, &self.problem.agents[i].name)))
             .collect()
     }
 
@@ -327,15 +325,14 @@ impl<'p> Controller<'p> {
         self.inputs.clear();
         self.inputs
             .extend(self.local.iter().map(|&i| decided.inputs[i].clone()));
-        let t = self.run.steps();
-        self.last = Some((t, decided.predicted_states.clone(), decided.statuses.clone()));
+        self.decided = Some(self.run.steps());
         self.pending = Some(decided);
         Ok(())
     }
 
     /// Records the step `decided` with the states `next` it led to.
     fn complete(&mut self, decided: StepRecord, next: Vec<Vec<f64>>) {
-        self.run.record(self.problem, decided, next);
+        self.plans = self.run.record(self.problem, decided, next);
         self.policy.conclude(&mut self.run);
     }
 }

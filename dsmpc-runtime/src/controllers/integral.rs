@@ -43,7 +43,6 @@ pub fn applies(a: &Agent) -> bool {
 pub fn integrate(problem: &Problem, run: &Run, i: usize, t: usize, shift: &mut Vec<f64>) {
     let a = &problem.agents[i];
     shift.resize(a.nx(), 0.0);
-    let norm = |v: &[f64]| v.iter().map(|e| e * e).sum::<f64>().sqrt();
     let Some(error) = place_error(problem, run, i, t) else {
         return;
     };
@@ -53,9 +52,14 @@ pub fn integrate(problem: &Problem, run: &Run, i: usize, t: usize, shift: &mut V
     let Some(before) = before else {
         return;
     };
-    let change: Vec<f64> = error.iter().zip(&before).map(|(e, b)| e - b).collect();
-    let speed = norm(&change) / (SETTLE_STEPS as f64 * problem.delta);
-    if norm(&error) > NEAR || speed > SETTLED_SPEED {
+    let change = error
+        .iter()
+        .zip(&before)
+        .map(|(e, b)| (e - b).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let speed = change / (SETTLE_STEPS as f64 * problem.delta);
+    if error.iter().map(|e| e * e).sum::<f64>().sqrt() > NEAR || speed > SETTLED_SPEED {
         return;
     }
     for (&k, e) in a.position_indices().iter().zip(&error) {

@@ -45,6 +45,30 @@ impl StageZero {
 /// look ahead; `targets` are the others' estimates (by slot) and `reaches`
 /// their reaches at the guards.
 pub fn stage_zero(a: &Agent, x: &[f64], u: &[f64], targets: &[Vec<f64>], reaches: &[Reach], tp: usize) -> StageZero {
+    margins(a, x, u, (targets, reaches), tp, &tightenings(a, x, u, targets))
+}
+
+/// What each barrier's psi_m must keep above zero at x (`robust.rs`): the
+/// same for every input, since the levels below m do not depend on it.
+fn tightenings(a: &Agent, x: &[f64], u: &[f64], targets: &[Vec<f64>]) -> Vec<f64> {
+    let robust = &mut robust::Buffers::default();
+    (a.barriers.iter())
+        .map(|b| {
+            let other = b.neighbour.map(|n| &targets[n.slot][..a.nx()]);
+            robust::tightening(a, b, SafetyForm::Dhcbf, (x, u), other, robust)
+        })
+        .collect()
+}
+
+/// [`stage_zero`] with the barriers' `tightenings`.
+fn margins(
+    a: &Agent,
+    x: &[f64],
+    u: &[f64],
+    (targets, reaches): (&[Vec<f64>], &[Reach]),
+    tp: usize,
+    tightenings: &[f64],
+) -> StageZero {
     let nx = a.nx();
     let steps = a
         .barriers
@@ -75,10 +99,7 @@ pub fn stage_zero(a: &Agent, x: &[f64], u: &[f64], targets: &[Vec<f64>], reaches
         buffers,
     ));
     let mut psi = f64::INFINITY;
-    let robust = &mut robust::Buffers::default();
-    for b in &a.barriers {
-        let other = b.neighbour.map(|n| &targets[n.slot][..nx]);
-        let tightening = robust::tightening(a, b, SafetyForm::Dhcbf, (x, u), other, robust);
+    for (b, tightening) in a.barriers.iter().zip(tightenings) {
         let value = crate::moving_chain::psi_m_at(b, a, &held, u, 0, targets, steps.min(tp), buffers);
         psi = psi.min(value - tightening);
         if b.neighbour.is_none() {
@@ -116,6 +137,7 @@ pub fn safest_input(
             _ => (0, s.hard),
         }
     };
+    let tightenings = tightenings(a, x, &a.u_min, targets);
     let mut best: Option<(Vec<f64>, StageZero, (u8, f64))> = None;
     for index in 0..points.pow(nu as u32) {
         let mut rest = index;
@@ -124,7 +146,7 @@ pub fn safest_input(
             rest /= points;
             *ui = a.u_min[i] + s * (a.u_max[i] - a.u_min[i]);
         }
-        let margins = stage_zero(a, x, &u, targets, reaches, tp);
+        let margins = margins(a, x, &u, (targets, reaches), tp, &tightenings);
         let distance = prefer.map_or(0.0, |p| u.iter().zip(p).map(|(a, b)| (a - b).powi(2)).sum());
         let r = rank(&margins, distance);
         if best.as_ref().is_none_or(|b| r > b.2) {

@@ -58,33 +58,32 @@ pub fn tightening(
     }
     bu.barrier
         .psi(x0, u0, &a.params, bu.params_at(position, other, params), &bu.phi, base);
-    // psi at the state `x` (this agent's) with the other agent at `other`,
-    // widening `largest` by its change.
-    let mut change = |x: &[f64], other: Option<&[f64]>, largest: &mut Vec<f64>| {
-        let p = bu.params_at(position, other, params);
-        bu.barrier.psi(x, u0, &a.params, p, &bu.phi, moved);
-        for ((l, v), b) in largest.iter_mut().zip(&*moved).zip(&*base) {
-            *l = l.max((v - b).abs());
+    // Adds to `deltas` the largest change of each level as `start` (this
+    // agent's state, or with `theirs` the other's) moves to either end of
+    // the bound `e` of state k.
+    let mut widen = |start: &[f64], theirs: bool, (k, e): (usize, f64), deltas: &mut Vec<f64>| {
+        largest.iter_mut().for_each(|l| *l = 0.0);
+        for sign in [-1.0, 1.0] {
+            x.clear();
+            x.extend_from_slice(start);
+            x[k] += sign * e;
+            let (at, with) = if theirs { (x0, Some(&x[..])) } else { (&x[..], other) };
+            let p = bu.params_at(position, with, params);
+            bu.barrier.psi(at, u0, &a.params, p, &bu.phi, moved);
+            for ((l, v), b) in largest.iter_mut().zip(&*moved).zip(&*base) {
+                *l = l.max((v - b).abs());
+            }
         }
+        deltas.iter_mut().zip(&*largest).for_each(|(d, l)| *d += l);
     };
     for k in 0..x0.len() {
         let e = plant.prediction_error_bound(k);
         if e <= 0.0 {
             continue;
         }
-        let theirs = other.filter(|_| position.contains(&k));
-        for moves_other in [false, true].into_iter().take(1 + usize::from(theirs.is_some())) {
-            largest.iter_mut().for_each(|l| *l = 0.0);
-            for sign in [-1.0, 1.0] {
-                x.clear();
-                x.extend_from_slice(if moves_other { theirs.unwrap_or(x0) } else { x0 });
-                x[k] += sign * e;
-                match moves_other {
-                    false => change(x, other, largest),
-                    true => change(x0, Some(x), largest),
-                }
-            }
-            deltas.iter_mut().zip(&*largest).for_each(|(d, l)| *d += l);
+        widen(x0, false, (k, e), deltas);
+        if let Some(theirs) = other.filter(|_| position.contains(&k)) {
+            widen(theirs, true, (k, e), deltas);
         }
     }
     match form {
